@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.25)
+project(semvs VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: the simulator and the servo loop are numeric hot paths.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+option(SEMVS_BUILD_TESTS "Build unit and service-level tests" ON)
+option(SEMVS_BUILD_VISP_PEER "Build the ViSP comparison benchmarks" ON)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d photo)
+find_package(Ceres REQUIRED)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json REQUIRED)
+if(SEMVS_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  include(GoogleTest)
+endif()
+find_package(benchmark QUIET)
+if(SEMVS_BUILD_VISP_PEER)
+  find_package(VISP QUIET)
+endif()
+
+# Warnings for our own code only (generated DDS code is compiled without them).
+add_library(semvs_warnings INTERFACE)
+target_compile_options(semvs_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+
+set(SEMVS_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
+# Runtime data (QoS XML, scenarios, deployment) is read from the source tree.
+add_compile_definitions(SEMVS_SOURCE_ROOT="${CMAKE_CURRENT_SOURCE_DIR}")
+
+add_subdirectory(idl)
+add_subdirectory(common)
+add_subdirectory(tools/cli)   # defines the `semvs` binary; services add commands to it
+add_subdirectory(services)
+if(SEMVS_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,1 @@
+# Service-level tests: added per service (see docs/adding-a-service.md).

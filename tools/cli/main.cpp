@@ -1,0 +1,85 @@
+// semvs: one entry point for every tool, benchmark and the main job.
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "semvs/cli/command.h"
+#include "semvs/common/check.h"
+
+namespace semvs::cli {
+
+std::map<std::string, Command>& Registry() {
+  static std::map<std::string, Command> registry;
+  return registry;
+}
+
+std::string BinaryDir() {
+  std::error_code ec;
+  auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(".") : exe.parent_path().string();
+}
+
+namespace {
+
+void PrintUsage() {
+  std::printf("usage: semvs COMMAND [options]   (semvs COMMAND --help for its options)\n\ncommands:\n");
+  for (const auto& [name, cmd] : Registry()) std::printf("  %-22s %s\n", name.c_str(), cmd.summary.c_str());
+  if (!Registry().count("demo"))
+    std::printf("  %-22s %s\n", "demo", "the simulated 6-DoF positioning (not built yet)");
+}
+
+int RunCommand(const std::string& name, int argc, char** argv, int skip) {
+  std::vector<char*> args;
+  std::string full = "semvs " + name;
+  args.push_back(full.data());
+  for (int i = skip; i < argc; ++i) args.push_back(argv[i]);
+  args.push_back(nullptr);
+  try {
+    return Registry().at(name).run(static_cast<int>(args.size()) - 1, args.data());
+  } catch (const semvs::InputError& e) {
+    std::fprintf(stderr, "semvs %s: %s\n", name.c_str(), e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "semvs %s: error: %s\n", name.c_str(), e.what());
+    return 1;
+  }
+}
+
+}  // namespace
+}  // namespace semvs::cli
+
+int main(int argc, char** argv) {
+  using namespace semvs::cli;
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
+      !std::strcmp(argv[1], "help")) {
+    PrintUsage();
+    return argc < 2 ? 2 : 0;
+  }
+  if (argc >= 3) {
+    const std::string two = std::string(argv[1]) + " " + argv[2];
+    if (Registry().count(two)) return RunCommand(two, argc, argv, 3);
+  }
+  const std::string one = argv[1];
+  if (Registry().count(one)) return RunCommand(one, argc, argv, 2);
+  if (one == "demo") {
+    std::fprintf(stderr,
+                 "semvs demo: the main job is not there yet: the supervisor service "
+                 "(services/supervisor) that composes imaging, stage, dfd, servo and "
+                 "autofocus into the hybrid 6-DoF positioning has not landed.\n");
+    return 3;
+  }
+  if (one == "bench") {
+    std::fprintf(stderr, "semvs bench: unknown benchmark '%s'. Available:\n", argc >= 3 ? argv[2] : "");
+    for (const auto& [name, cmd] : Registry())
+      if (name.rfind("bench ", 0) == 0) std::fprintf(stderr, "  %s\n", name.c_str());
+    return 2;
+  }
+  std::fprintf(stderr, "semvs: unknown command '%s'\n\n", argv[1]);
+  PrintUsage();
+  return 2;
+}
