@@ -1,0 +1,132 @@
+#pragma once
+// The embedded SEM + stage simulator: the ground truth of every test and
+// benchmark (see ../shared/brief/PHYSICS.md). It must never call the algorithms
+// it is used to test (dfd, servo, autofocus, calibration, tracker).
+//
+// Geometry (all lengths in micrometres, angles in radians):
+//  - Sample frame F_o: fixed to the stage's top plate; the sample surface is
+//    z_o = h(x_o, y_o) (the height map), its texture a(x_o, y_o) in [0, 1].
+//  - Stage frame F_F: the hexapod's base. The stage pose q (a Pose6) gives
+//    F_T_o = Trans(q.t) * Trans(pivot) * R(q.r) * Trans(-pivot): rotations
+//    act about the pivot point (default: the plate origin, on the sample surface).
+//  - Camera frame F_c: origin at the pole piece, z along the beam towards the
+//    sample, x to the image's right, y down. c_T_F (cM_F) is a configuration
+//    value; by default the beam looks down the stage's -z axis and the stage
+//    origin lies at Z_c = nominal working distance: X_c = x_F, Y_c = -y_F,
+//    Z_c = W0 - z_F. Moving the stage +z brings the sample towards the column.
+//  - Parallel projection (default): u = u0 + p_x X_c, v = v0 + p_y Y_c, with
+//    p = k M (px/um), k scaled with the frame width (k = 0.00897 px/um/x at
+//    1024 px wide, Zeiss AURIGA, thesis Table 2.3); u0, v0 at the image centre
+//    ((w-1)/2, (h-1)/2).
+//  - Perspective: u = u0 + f_px X_c / Z_c (and v likewise) with an effective
+//    focal length chosen so that p = f_px / Z_c at the nominal distance.
+//  - Defocus: the surface point at depth Z_c is blurred by a Gaussian of
+//    sigma_um = sqrt(probe_um^2 + (0.5 * alpha * |Z_c - W|)^2), alpha = beam
+//    half-angle = aperture_radius / W; depth of field D = 2 s / alpha (eq. 1.2)
+//    with s = 1/p the pixel size on the sample.
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "semvs/common/frame.h"
+#include "semvs/common/pose.h"
+
+namespace semvs::sim {
+
+enum class Projection { kParallel, kPerspective };
+
+// What the column is set to. Validated by IsValid; the service refuses
+// commands that would make it invalid.
+struct ColumnState {
+  double magnification = 1000;
+  double working_distance_mm = 10.0;   // focus distance W
+  double dwell_time_us = 1.0;          // per pixel
+  double probe_current_pa = 100;
+  int frame_averaging = 1;
+  int width = 512;
+  int height = 512;
+  Projection projection = Projection::kParallel;
+
+  bool IsValid(std::string* why) const;
+  double PixelsPerUm() const;          // p = k M at this width (parallel)
+  double PixelSizeUm() const { return 1.0 / PixelsPerUm(); }
+  double FrameTimeS() const;           // dwell x pixels x averaging + line flyback
+};
+
+// Options of the physics; defaults follow PHYSICS.md and the thesis.
+struct PhysicsOptions {
+  double k_px_per_um_per_x_at_1024 = 0.00897;
+  double aperture_radius_um = 90;     // alpha = R_a / W ~ 9 mrad at 10 mm
+  double probe_size_um = 0.0;         // in-focus probe (Gaussian sigma), um
+  double nominal_wd_mm = 10.0;        // W0: where the stage origin sits
+  // Noise
+  double electrons_per_pa_us = 0.05;  // mean SE count per pixel = this * I * dwell
+  double detector_noise = 2.0;        // Gaussian sigma, grey levels (0..255)
+  double line_correlation = 0.0;      // 0..1, horizontal AR(1) noise coefficient
+  double brightness = 0.0, contrast = 1.0;  // grey = 255 * (offset + gain * signal)
+  bool brightness_wander = false;     // slow gain/offset wander
+  bool brightness_steps = false;      // sudden steps
+  bool drift = false;                 // random walk + linear image drift
+  bool wd_rotation_scale = false;     // small rotation/scale with WD (§6.4.3)
+  bool edge_tilt_contrast = true;     // SE yield ~ 1/cos(theta) and edges
+  double lens_hysteresis_um = 0.0;    // WD lag when reversing direction
+
+  bool IsValid(std::string* why) const;
+};
+
+class Sample;  // samples.h
+
+// A scenario (deploy/scenarios/NAME.yaml): sample, column, physics, frame
+// size, goal stage pose and the start offset from the goal.
+struct Scenario {
+  std::string name;
+  std::string description;
+  std::shared_ptr<const Sample> sample;
+  ColumnState column;
+  PhysicsOptions physics;
+  Pose6 goal_pose;          // stage pose at the desired image
+  Pose6 start_offset;       // start = goal + offset (per component)
+  Eigen::Isometry3d camera_T_stage = Eigen::Isometry3d::Identity();  // truth cM_F
+  Eigen::Vector3d pivot_um = Eigen::Vector3d::Zero();               // in the plate frame
+  uint64_t seed = 1;
+};
+
+// Loads deploy/scenarios/NAME.yaml (or a path ending in .yaml); throws
+// InputError with the reason on unknown names or bad fields.
+Scenario LoadScenario(const std::string& name_or_path);
+std::vector<std::string> ListScenarios();
+
+// One rendered frame plus the truth behind it.
+struct SimImage {
+  Frame frame;              // mono8 image + metadata (stage_pose = truth)
+  cv::Mat depth_um;         // CV_32F: Z_c of the surface point seen by each pixel
+  cv::Mat sigma_px;         // CV_32F: defocus blur sigma per pixel
+};
+
+// The simulated microscope looking at a sample on the simulated stage.
+// Deterministic: the same inputs and seed give the same bytes.
+class Microscope {
+ public:
+  explicit Microscope(const Scenario& scenario);
+
+  // Renders the sample at stage pose `stage_pose` with column `column`.
+  // `seed` drives the noise (and drift/wander when on); `time_s` drives the
+  // time-dependent effects (drift, wander).
+  SimImage Render(const Pose6& stage_pose, const ColumnState& column, uint64_t seed,
+                double time_s = 0) const;
+  // Same geometry and blur, no noise and no time effects.
+  SimImage RenderNoiseFree(const Pose6& stage_pose, const ColumnState& column) const;
+
+  // Working distance (mm) that brings the sample surface point on the optical
+  // axis into focus at this stage pose.
+  double InFocusWorkingDistanceMm(const Pose6& stage_pose) const;
+  double DepthOfFieldUm(const ColumnState& column) const;  // eq. 1.2
+  const Scenario& scenario() const { return scenario_; }
+
+ private:
+  Scenario scenario_;
+};
+
+}  // namespace semvs::sim
