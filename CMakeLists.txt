@@ -47,9 +47,14 @@ set(SEMVS_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 # Runtime data (QoS XML, scenarios, deployment) is read from the source tree.
 add_compile_definitions(SEMVS_SOURCE_ROOT="${CMAKE_CURRENT_SOURCE_DIR}")
 
+include(cmake/semvs.cmake)
+
 add_subdirectory(idl)
 add_subdirectory(common)
 add_subdirectory(tools/cli)   # defines the `semvs` binary; services add commands to it
+if(SEMVS_BUILD_TESTS)
+  add_subdirectory(tests/harness)  # before services: their service tests link it
+endif()
 add_subdirectory(services)
 if(SEMVS_BUILD_TESTS)
   add_subdirectory(tests)

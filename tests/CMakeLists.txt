@@ -1,1 +1,3 @@
-# Service-level tests: added per service (see docs/adding-a-service.md).
+# Service-level tests of the foundation; each service adds its own under
+# services/<name>/ with semvs_add_service_test (cmake/semvs.cmake).
+add_subdirectory(common)

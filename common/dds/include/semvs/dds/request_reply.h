@@ -1,0 +1,177 @@
+#pragma once
+// Request/reply over two topics, "<base>_request" and "<base>_reply" (Fast DDS
+// 2.9 has no RPC). Every request type has `RequestId id` and every reply
+// `ReplyStatus status` whose id echoes the request's: the requester's GUID
+// prefix plus a per-client counter. Replies go to every client; each client
+// keeps those addressed to it. Both use the reliable "command" QoS class.
+// A request may get several replies (the stage: accepted, then done).
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "semvs/common/check.h"
+#include "semvs/common/status.h"
+#include "semvs/dds/dispatcher.h"
+#include "semvs/dds/participant.h"
+#include "semvs/dds/topics.h"
+
+namespace semvs::dds {
+
+inline std::string RequestTopic(const std::string& base) { return base + "_request"; }
+inline std::string ReplyTopic(const std::string& base) { return base + "_reply"; }
+
+// Fills a reply's status.
+template <typename Rep>
+void SetReplyStatus(Rep* rep, const msg::RequestId& id, msg::ReplyCode code, const std::string& message) {
+  rep->status().id(id);
+  rep->status().code(code);
+  rep->status().message(message);
+}
+
+// Server side: handlers run on the dispatcher thread. A handler fills the
+// reply it is given (status defaults to REPLY_OK) or throws: InputError →
+// REPLY_REFUSED with the message, other exceptions → REPLY_ERROR.
+// Later replies to the same request go through Reply().
+template <typename Req, typename Rep>
+class Server {
+ public:
+  using Handler = std::function<void(const Req&, Rep*)>;
+
+  Server(Participant& p, Dispatcher& d, const std::string& base, Handler handler)
+      : requests_(p, RequestTopic(base), qos::kCommand),
+        replies_(p, ReplyTopic(base), qos::kCommand),
+        handler_(std::move(handler)) {
+    d.On<Req>(requests_, [this](const Req& req, const SampleInfo&) { Serve(req); });
+  }
+
+  void Reply(const Req& req, Rep rep) {
+    rep.status().id(req.id());
+    replies_.Write(rep);
+  }
+  Reader<Req>& requests() { return requests_; }
+
+ private:
+  void Serve(const Req& req) {
+    Rep rep;
+    SetReplyStatus(&rep, req.id(), msg::REPLY_OK, "");
+    try {
+      handler_(req, &rep);
+    } catch (const InputError& e) {
+      rep = Rep();
+      SetReplyStatus(&rep, req.id(), msg::REPLY_REFUSED, e.what());
+    } catch (const std::exception& e) {
+      rep = Rep();
+      SetReplyStatus(&rep, req.id(), msg::REPLY_ERROR, e.what());
+    }
+    rep.status().id(req.id());
+    replies_.Write(rep);
+  }
+
+  Reader<Req> requests_;
+  Writer<Rep> replies_;
+  Handler handler_;
+};
+
+// Client side: blocking calls with a caller-side timeout; thread-safe.
+template <typename Req, typename Rep>
+class Client {
+ public:
+  Client(Participant& p, const std::string& base)
+      : base_(base), guid_(p.guid_prefix()),
+        requests_(p, RequestTopic(base), qos::kCommand),
+        replies_(p, ReplyTopic(base), qos::kCommand) {}
+
+  // Waits until a server is matched both ways (so its reply cannot be lost).
+  bool WaitForServer(std::chrono::milliseconds timeout) {
+    const auto deadline = Clock::now() + timeout;
+    if (!requests_.WaitForMatch(1, timeout)) return false;
+    auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    return replies_.WaitForMatch(1, std::max(left, std::chrono::milliseconds(0)));
+  }
+
+  // Sends `req` (its id is assigned here) and waits for the first reply.
+  // Errors: kTimeout when no server answers (absent or too slow), kRefused /
+  // kFailed when the server replied REFUSED / ERROR (message kept).
+  Result<Rep> Call(Req req, std::chrono::milliseconds timeout, uint64_t* request_id = nullptr) {
+    const uint64_t id = Send(&req, timeout);
+    if (request_id) *request_id = id;
+    if (id == 0) return Status(StatusCode::kTimeout, "no server on " + RequestTopic(base_) +
+                                                     " within " + std::to_string(timeout.count()) + " ms");
+    return WaitReply(id, timeout);
+  }
+
+  // Sends without waiting for the reply; returns the request id (0 if no server).
+  uint64_t Send(Req* req, std::chrono::milliseconds match_timeout) {
+    if (!WaitForServer(match_timeout)) return 0;
+    uint64_t id;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      id = ++next_id_;
+    }
+    req->id().request_id(id);
+    req->id().requester(guid_);
+    if (!requests_.Write(*req)) return 0;
+    return id;
+  }
+
+  // Waits for the next reply to request `id` (replies are queued in order).
+  Result<Rep> WaitReply(uint64_t id, std::chrono::milliseconds timeout) {
+    const auto deadline = Clock::now() + timeout;
+    std::unique_lock<std::mutex> lock(mu_);
+    while (true) {
+      Drain();
+      auto& q = pending_[id];
+      if (!q.empty()) {
+        Rep rep = std::move(q.front());
+        q.pop_front();
+        return ToResult(std::move(rep));
+      }
+      if (Clock::now() >= deadline)
+        return Status(StatusCode::kTimeout, "no reply on " + ReplyTopic(base_) + " for request " +
+                                                std::to_string(id) + " within " +
+                                                std::to_string(timeout.count()) + " ms");
+      lock.unlock();
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      eprosima::fastrtps::Duration_t d(static_cast<int32_t>(left.count() / 1000),
+                                       static_cast<uint32_t>((left.count() % 1000) * 1000000));
+      replies_.raw()->wait_for_unread_message(d);
+      lock.lock();
+    }
+  }
+
+  const std::string& requester() const { return guid_; }
+
+ private:
+  // Takes every available reply into the per-request queues (mu_ held).
+  void Drain() {
+    Rep rep;
+    SampleInfo info;
+    while (replies_.TakeNext(&rep, &info)) {
+      if (!info.valid_data || rep.status().id().requester() != guid_) continue;
+      pending_[rep.status().id().request_id()].push_back(rep);
+    }
+  }
+  static Result<Rep> ToResult(Rep rep) {
+    switch (rep.status().code()) {
+      case msg::REPLY_REFUSED: return Status(StatusCode::kRefused, rep.status().message());
+      case msg::REPLY_ERROR: return Status(StatusCode::kFailed, rep.status().message());
+      case msg::REPLY_TIMEOUT: return Status(StatusCode::kTimeout, rep.status().message());
+      default: return rep;  // OK, ACCEPTED, CANCELLED: the caller reads the body
+    }
+  }
+
+  std::string base_;
+  std::string guid_;
+  Writer<Req> requests_;
+  Reader<Rep> replies_;
+  std::mutex mu_;
+  uint64_t next_id_ = 0;
+  std::map<uint64_t, std::deque<Rep>> pending_;
+};
+
+}  // namespace semvs::dds

@@ -1,0 +1,147 @@
+#include "semvs/dds/health.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+
+#include "semvs/dds/convert.h"
+#include "semvs/dds/topics.h"
+
+namespace semvs::dds {
+
+const char* ToString(msg::HealthLevel level) {
+  switch (level) {
+    case msg::HEALTH_STARTING: return "starting";
+    case msg::HEALTH_OK: return "ok";
+    case msg::HEALTH_DEGRADED: return "degraded";
+    case msg::HEALTH_ERROR: return "error";
+    case msg::HEALTH_STOPPING: return "stopping";
+  }
+  return "?";
+}
+
+const char* ToString(msg::LifecycleState state) {
+  switch (state) {
+    case msg::LIFECYCLE_UNCONFIGURED: return "unconfigured";
+    case msg::LIFECYCLE_INACTIVE: return "inactive";
+    case msg::LIFECYCLE_ACTIVE: return "active";
+    case msg::LIFECYCLE_FINALIZED: return "finalized";
+  }
+  return "?";
+}
+
+HealthPublisher::HealthPublisher(Participant& p, std::string service)
+    : service_(std::move(service)), writer_(p, topics::kHealth, qos::kHealth) {}
+
+void HealthPublisher::Publish(msg::LifecycleState lifecycle, msg::HealthLevel level, const std::string& message) {
+  msg::Health h;
+  h.service(service_);
+  h.header().stamp(NowTime());
+  h.header().frame_id("");
+  h.header().seq(++seq_);
+  h.lifecycle(lifecycle);
+  h.level(level);
+  h.message(message);
+  h.pid(static_cast<uint32_t>(::getpid()));
+  char host[64] = {0};
+  ::gethostname(host, sizeof host - 1);
+  h.host(host);
+  writer_.Write(h);
+}
+
+namespace {
+std::string HandleKey(const fdds::InstanceHandle_t& h) {
+  std::string out;
+  char buf[3];
+  for (size_t i = 0; i < 16; ++i) {
+    std::snprintf(buf, sizeof buf, "%02x", static_cast<unsigned>(h.value[i]));
+    out += buf;
+  }
+  return out;
+}
+}  // namespace
+
+HealthMonitor::HealthMonitor(Participant& p) : participant_(p) {
+  listener_.owner = this;
+  topic_ = p.TopicFor<msg::Health>(topics::kHealth);
+  fdds::StatusMask mask = fdds::StatusMask::data_available();
+  mask << fdds::StatusMask::liveliness_changed();
+  reader_ = p.subscriber()->create_datareader_with_profile(topic_, qos::kHealth, &listener_, mask);
+  if (!reader_) ThrowEntityError("data reader", topics::kHealth, qos::kHealth);
+}
+
+HealthMonitor::~HealthMonitor() {
+  if (reader_) {
+    reader_->set_listener(nullptr);
+    participant_.subscriber()->delete_datareader(reader_);
+  }
+}
+
+void HealthMonitor::Update(fdds::DataReader* r) {
+  msg::Health h;
+  SampleInfo info;
+  std::lock_guard<std::mutex> lock(mu_);
+  while (r->take_next_sample(&h, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+    if (info.valid_data) {
+      const std::string name = h.service().to_string();
+      auto& s = services_[name];
+      s.last = h;
+      s.alive = true;
+      s.updated = Clock::now();
+      service_of_writer_[HandleKey(info.publication_handle)] = name;
+    } else {
+      // Instance disposed or its writer is gone: the service is not alive.
+      for (auto& [name, s] : services_) {
+        msg::Health key;
+        key.service(name);
+        if (r->lookup_instance(&key) == info.instance_handle) s.alive = false;
+      }
+    }
+  }
+  cv_.notify_all();
+}
+
+void HealthMonitor::Listener::on_data_available(fdds::DataReader* r) { owner->Update(r); }
+
+void HealthMonitor::Listener::on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) {
+  std::lock_guard<std::mutex> lock(owner->mu_);
+  if (s.not_alive_count_change > 0 || s.alive_count_change < 0) {
+    auto it = owner->service_of_writer_.find(HandleKey(s.last_publication_handle));
+    if (it != owner->service_of_writer_.end()) owner->services_[it->second].alive = false;
+  } else if (s.alive_count_change > 0) {
+    auto it = owner->service_of_writer_.find(HandleKey(s.last_publication_handle));
+    if (it != owner->service_of_writer_.end()) owner->services_[it->second].alive = true;
+  }
+  owner->cv_.notify_all();
+}
+
+std::map<std::string, ServiceHealth> HealthMonitor::Snapshot() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return services_;
+}
+
+bool HealthMonitor::IsHealthy(const std::string& service) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = services_.find(service);
+  return it != services_.end() && it->second.alive && it->second.last.lifecycle() == msg::LIFECYCLE_ACTIVE &&
+         (it->second.last.level() == msg::HEALTH_OK || it->second.last.level() == msg::HEALTH_DEGRADED);
+}
+
+bool HealthMonitor::WaitHealthy(const std::string& service, std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(mu_);
+  return cv_.wait_for(lock, timeout, [&] {
+    auto it = services_.find(service);
+    return it != services_.end() && it->second.alive && it->second.last.lifecycle() == msg::LIFECYCLE_ACTIVE &&
+           (it->second.last.level() == msg::HEALTH_OK || it->second.last.level() == msg::HEALTH_DEGRADED);
+  });
+}
+
+bool HealthMonitor::WaitGone(const std::string& service, std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(mu_);
+  return cv_.wait_for(lock, timeout, [&] {
+    auto it = services_.find(service);
+    return it != services_.end() && !it->second.alive;
+  });
+}
+
+}  // namespace semvs::dds

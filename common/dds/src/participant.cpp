@@ -1,0 +1,138 @@
+#include "semvs/dds/participant.h"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <stdexcept>
+
+#include "semvs/common/check.h"
+#include "semvs/common/yaml_options.h"
+
+namespace semvs::dds {
+
+using eprosima::fastrtps::types::ReturnCode_t;
+
+std::string QosFilePath() {
+  if (const char* env = std::getenv("SEMVS_QOS_FILE"); env && *env) return env;
+  return SourceRoot() + "/deploy/qos/semvs_qos.xml";
+}
+
+uint32_t DefaultDomainId() {
+  const char* env = std::getenv("SEMVS_DOMAIN");
+  if (!env || !*env) return 0;
+  char* end = nullptr;
+  const long v = std::strtol(env, &end, 10);
+  SEMVS_THROW_UNLESS(end && *end == '\0' && v >= 0 && v <= 232,
+                     "SEMVS_DOMAIN must be an integer in [0, 232], got '" << env << "'");
+  return static_cast<uint32_t>(v);
+}
+
+bool ParticipantOptions::IsValid(std::string* why) const {
+  if (domain_id > 232) {
+    if (why) *why = "domain id must be in [0, 232], got " + std::to_string(domain_id);
+    return false;
+  }
+  if (profile.empty()) {
+    if (why) *why = "participant profile must not be empty";
+    return false;
+  }
+  return true;
+}
+
+void MatchCounter::Set(int count, int) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    count_ = count;
+  }
+  cv_.notify_all();
+}
+
+int MatchCounter::count() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return count_;
+}
+
+bool MatchCounter::WaitFor(int at_least, std::chrono::milliseconds timeout) const {
+  std::unique_lock<std::mutex> lock(mu_);
+  return cv_.wait_for(lock, timeout, [&] { return count_ >= at_least; });
+}
+
+namespace {
+
+// Loads the QoS library once per process.
+void LoadQosLibrary() {
+  static std::once_flag once;
+  static std::string error;
+  std::call_once(once, [] {
+    const std::string path = QosFilePath();
+    if (!std::filesystem::exists(path)) {
+      error = "QoS library not found: " + path + " (set SEMVS_ROOT or SEMVS_QOS_FILE)";
+      return;
+    }
+    if (fdds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(path) != ReturnCode_t::RETCODE_OK)
+      error = "cannot load QoS library " + path;
+  });
+  SEMVS_THROW_UNLESS(error.empty(), error);
+}
+
+std::string HexPrefix(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix) {
+  std::string out;
+  char buf[3];
+  for (auto b : prefix.value) {
+    std::snprintf(buf, sizeof buf, "%02x", static_cast<unsigned>(b));
+    out += buf;
+  }
+  return out;
+}
+
+}  // namespace
+
+void ThrowEntityError(const std::string& what, const std::string& topic, const std::string& profile) {
+  throw std::runtime_error("cannot create " + what + " on '" + topic + "' with QoS profile '" + profile +
+                           "' (unknown profile in " + QosFilePath() + "?)");
+}
+
+Participant::Participant(const ParticipantOptions& options) : options_(options) {
+  std::string why;
+  SEMVS_THROW_UNLESS(options.IsValid(&why), why);
+  LoadQosLibrary();
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipantQos qos;
+  SEMVS_THROW_UNLESS(factory->get_participant_qos_from_profile(options.profile, qos) == ReturnCode_t::RETCODE_OK,
+                     "unknown participant profile '" << options.profile << "' in " << QosFilePath());
+  qos.name(options.name);
+  participant_ = factory->create_participant(options.domain_id, qos);
+  if (!participant_)
+    throw std::runtime_error("cannot create DDS participant on domain " + std::to_string(options.domain_id) +
+                             " with profile " + options.profile);
+  guid_prefix_ = HexPrefix(participant_->guid().guidPrefix);
+  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (!publisher_ || !subscriber_) throw std::runtime_error("cannot create DDS publisher/subscriber");
+}
+
+Participant::~Participant() {
+  if (!participant_) return;
+  participant_->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+fdds::Topic* Participant::GetOrCreateTopic(const std::string& name, fdds::TypeSupport type) {
+  std::lock_guard<std::mutex> lock(topics_mu_);
+  if (auto it = topics_.find(name); it != topics_.end()) {
+    SEMVS_THROW_UNLESS(it->second->get_type_name() == type.get_type_name(),
+                       "topic '" << name << "' already has type " << it->second->get_type_name() << ", not "
+                                 << type.get_type_name());
+    return it->second;
+  }
+  const std::string type_name = type.get_type_name();
+  if (participant_->find_type(type_name).empty()) type.register_type(participant_);
+  fdds::Topic* t = participant_->create_topic(name, type_name, fdds::TOPIC_QOS_DEFAULT);
+  if (!t) throw std::runtime_error("cannot create topic '" + name + "' of type " + type_name);
+  topics_[name] = t;
+  return t;
+}
+
+}  // namespace semvs::dds

@@ -1,0 +1,204 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+  semvs QoS library, version 1. The classes of docs/topics.md as named
+  profiles. Participant profiles choose transports and discovery; data
+  writer/reader profiles (same name on both sides) choose the QoS class.
+  Loaded by every semvs process (common/dds). Edit here, never in code.
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <!-- UDP bound to the loopback interface only: nothing leaves the host. -->
+      <transport_descriptor>
+        <transport_id>semvs_udp_loopback</transport_id>
+        <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+        <maxInitialPeersRange>40</maxInitialPeersRange>
+        <interfaceWhiteList>
+          <address>127.0.0.1</address>
+        </interfaceWhiteList>
+      </transport_descriptor>
+      <!-- Shared memory with segments well above a 4 MB frame (default 512 KiB loses 1 MB frames). -->
+      <transport_descriptor>
+        <transport_id>semvs_shm</transport_id>
+        <type>SHM</type>
+        <segment_size>33554432</segment_size>
+        <maxInitialPeersRange>40</maxInitialPeersRange>
+      </transport_descriptor>
+      <!-- Lab: UDP on all interfaces of a dedicated rig LAN. -->
+      <transport_descriptor>
+        <transport_id>semvs_udp_lab</transport_id>
+        <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+      </transport_descriptor>
+    </transport_descriptors>
+
+    <!-- Default for the local demo, tests, CI and benchmarks: SHM + UDP on 127.0.0.1. -->
+    <participant profile_name="semvs_loopback" is_default_profile="true">
+      <rtps>
+        <userTransports>
+          <transport_id>semvs_shm</transport_id>
+          <transport_id>semvs_udp_loopback</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+          <initialPeersList>
+            <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+          </initialPeersList>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- Shared memory only (transport benchmark, SHM integration test). -->
+    <participant profile_name="semvs_shm_only">
+      <rtps>
+        <userTransports>
+          <transport_id>semvs_shm</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- UDP on 127.0.0.1 only (transport benchmark, UDP integration test). -->
+    <participant profile_name="semvs_udp_only">
+      <rtps>
+        <userTransports>
+          <transport_id>semvs_udp_loopback</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+          <initialPeersList>
+            <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+          </initialPeersList>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!--
+      Lab across hosts or subnets: a discovery-server client. The server list
+      comes from ROS_DISCOVERY_SERVER (e.g. "192.168.10.2:11811"), which Fast
+      DDS reads at start; run the server with `fastdds discovery -i 0 -l IP -p 11811`.
+    -->
+    <participant profile_name="semvs_lab">
+      <rtps>
+        <userTransports>
+          <transport_id>semvs_udp_lab</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+      </rtps>
+    </participant>
+
+    <!-- QoS classes. Writer and reader profiles share names. -->
+    <!-- image stream: best effort, keep last 2, volatile. -->
+    <data_writer profile_name="image_stream">
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>2</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="image_stream">
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>2</depth></historyQos></topic>
+    </data_reader>
+
+    <!-- image reliable: frames that must not drop (step mode, servo loop). -->
+    <data_writer profile_name="image_reliable">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="image_reliable">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>
+    </data_reader>
+
+    <!-- command / request / reply: reliable, keep last 10, volatile; stale commands expire. -->
+    <data_writer profile_name="command">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <lifespan><duration><sec>10</sec></duration></lifespan>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>250000000</nanosec></announcement_period>
+        </liveliness>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="command">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec></lease_duration></liveliness>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+    </data_reader>
+
+    <!-- state / config / latest result: late joiners get the latest. -->
+    <data_writer profile_name="state">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="state">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+    </data_reader>
+
+    <!-- health: like state, with liveliness on a short lease. -->
+    <data_writer profile_name="health">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>250000000</nanosec></announcement_period>
+        </liveliness>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="health">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec></lease_duration>
+        </liveliness>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+    </data_reader>
+  </profiles>
+</dds>

@@ -1,0 +1,9 @@
+add_executable(semvs_test_peer test_peer.cpp)
+target_link_libraries(semvs_test_peer PRIVATE semvs_common_dds semvs_warnings)
+set_target_properties(semvs_test_peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SEMVS_BIN_DIR})
+
+add_executable(semvs-echo echo_service.cpp)
+target_link_libraries(semvs-echo PRIVATE semvs_common_dds semvs_warnings)
+set_target_properties(semvs-echo PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SEMVS_BIN_DIR})
+
+semvs_add_service_test(semvs_foundation_tests SOURCES foundation_test.cpp DEPENDS semvs_test_peer semvs-echo)

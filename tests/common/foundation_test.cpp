@@ -1,0 +1,96 @@
+// Foundation service-level tests: real processes, real DDS, private domains.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "semvs/dds/request_reply.h"
+#include "semvs/testing/harness.h"
+
+namespace semvs::testing {
+namespace {
+
+std::string Peer() { return BinDir() + "/semvs_test_peer"; }
+
+void ExchangeFrames(const std::string& profile, int bad) {
+  ServiceTest t(profile);
+  const std::vector<std::string> common{"--width", "1024", "--height", "768", "--count", "3", "--profile", profile};
+  auto sub_args = common;
+  sub_args.insert(sub_args.begin(), "sub");
+  sub_args.insert(sub_args.end(), {"--expect-rejected", std::to_string(bad)});
+  auto pub_args = common;
+  pub_args.insert(pub_args.begin(), "pub");
+  pub_args.insert(pub_args.end(), {"--bad", std::to_string(bad)});
+  Process& sub = t.StartExecutable("sub", Peer(), sub_args);
+  Process& pub = t.StartExecutable("pub", Peer(), pub_args);
+  EXPECT_EQ(pub.Wait(60s), 0) << pub.Log();
+  EXPECT_EQ(sub.Wait(60s), 0) << sub.Log();
+}
+
+TEST(FrameExchange, Shm1024x768EveryByteAndHeader) { ExchangeFrames("semvs_shm_only", 0); }
+TEST(FrameExchange, UdpLoopback1024x768EveryByteAndHeader) { ExchangeFrames("semvs_udp_only", 0); }
+TEST(FrameExchange, BufferDisagreeingWithHeaderIsRejectedNotFatal) { ExchangeFrames("semvs_loopback", 2); }
+
+using EchoClient = dds::Client<msg::ColumnCommand, msg::ColumnReply>;
+
+TEST(RequestReply, AbsentServerTimesOutWithClearError) {
+  ServiceTest t;
+  EchoClient client(t.participant(), "rt/semvs/test/echo");
+  msg::ColumnCommand req;
+  req.value(1);
+  const auto start = dds::Clock::now();
+  auto r = client.Call(req, 300ms);
+  const auto took = dds::Clock::now() - start;
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kTimeout);
+  EXPECT_NE(r.status().message().find("rt/semvs/test/echo_request"), std::string::npos) << r.status().message();
+  EXPECT_GE(took, 300ms);
+}
+
+TEST(RequestReply, ServerRefusesOrErrorsWithExplicitReply) {
+  ServiceTest t;
+  Process& echo = t.Start("echo");
+  ASSERT_TRUE(t.WaitHealthy("echo")) << echo.Log();
+  EchoClient client(t.participant(), "rt/semvs/test/echo");
+  msg::ColumnCommand req;
+  req.value(21);
+  auto ok = client.Call(req, 10s);
+  ASSERT_TRUE(ok.ok()) << ok.status().ToString();
+  EXPECT_EQ(ok->status().code(), msg::REPLY_OK);
+  EXPECT_DOUBLE_EQ(ok->state().magnification(), 42);
+  EXPECT_EQ(ok->status().id().requester(), client.requester());
+
+  req.value(-1);
+  auto refused = client.Call(req, 10s);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), StatusCode::kRefused);
+  EXPECT_NE(refused.status().message().find("value must be >= 0"), std::string::npos);
+
+  req.value(std::nan(""));
+  auto failed = client.Call(req, 10s);
+  ASSERT_FALSE(failed.ok());
+  EXPECT_EQ(failed.status().code(), StatusCode::kFailed);
+  EXPECT_EQ(echo.Stop(), 0) << echo.Log();
+}
+
+TEST(ManagedService, CleanStopOnSigtermAndDeathSeenByMonitor) {
+  ServiceTest t;
+  Process& a = t.Start("echo");
+  ASSERT_TRUE(t.WaitHealthy("echo")) << a.Log();
+  EXPECT_TRUE(t.health().IsHealthy("echo"));
+  a.Kill();  // no goodbye: liveliness must tell
+  EXPECT_TRUE(t.health().WaitGone("echo", 10s));
+  Process& b = t.Start("echo");
+  ASSERT_TRUE(t.WaitHealthy("echo")) << b.Log();
+  EXPECT_EQ(b.Stop(), 0) << b.Log();
+}
+
+TEST(ManagedService, BadOptionsExitWithUsageCode) {
+  ServiceTest t;
+  Process& p = t.Start("echo", {"--profile", "no_such_profile"});
+  EXPECT_EQ(p.Wait(20s), 2) << p.Log();
+  Process& q = t.Start("echo", {"--set", "novalue"});
+  EXPECT_EQ(q.Wait(20s), 2) << q.Log();
+}
+
+}  // namespace
+}  // namespace semvs::testing

@@ -1,0 +1,89 @@
+#pragma once
+// Service-level test harness: start real service processes on a private DDS
+// domain derived from the running test, wait for them to report healthy,
+// exchange samples with them, stop them and collect exit codes and logs.
+//
+//   TEST(Stage, RelativeMove) {
+//     semvs::testing::ServiceTest t;                 // domain from the test name
+//     auto& stage = t.Start("stage", {"--set", "rate_hz=100"});
+//     ASSERT_TRUE(t.WaitHealthy("stage")) << stage.Log();
+//     auto client = t.participant().MakeWriter<...>(...);
+//     ...
+//     EXPECT_EQ(stage.Stop(), 0) << stage.Log();
+//   }
+#include <sys/types.h>
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "semvs/dds/health.h"
+#include "semvs/dds/participant.h"
+
+namespace semvs::testing {
+
+using namespace std::chrono_literals;  // NOLINT: test-only header
+
+// Folder of the built executables (build/bin).
+std::string BinDir();
+// A domain id in [10, 209] derived from the current gtest test's full name,
+// so parallel tests do not share a domain.
+uint32_t TestDomainId();
+
+// One child process; its stdout+stderr go to a log file.
+class Process {
+ public:
+  Process(std::string name, const std::string& executable, const std::vector<std::string>& args,
+          const std::map<std::string, std::string>& env, const std::string& log_path);
+  ~Process();  // stops the process if still running
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+
+  pid_t pid() const { return pid_; }
+  bool Running();
+  // SIGTERM, wait up to `grace`, then SIGKILL. Returns the exit code (128+sig if signalled).
+  int Stop(std::chrono::milliseconds grace = 5000ms);
+  void Kill();  // SIGKILL, no grace: a crash as the rest of the system sees it
+  // Waits for the process to exit by itself; -1 on timeout.
+  int Wait(std::chrono::milliseconds timeout);
+  std::string Log() const;   // the captured output (for failure messages)
+  const std::string& name() const { return name_; }
+
+ private:
+  int Reap(int status);
+  std::string name_;
+  std::string log_path_;
+  pid_t pid_ = -1;
+  int exit_code_ = -1;
+};
+
+// A test's private world: a domain, a participant for the test itself, a
+// health monitor, and the service processes it started.
+class ServiceTest {
+ public:
+  explicit ServiceTest(const std::string& profile = "semvs_loopback");
+  ~ServiceTest();
+
+  uint32_t domain() const { return domain_; }
+  dds::Participant& participant() { return *participant_; }
+  dds::HealthMonitor& health() { return *health_; }
+
+  // Starts build/bin/semvs-<service> with --domain and `args`.
+  Process& Start(const std::string& service, const std::vector<std::string>& args = {});
+  // Starts any executable (full path) on this test's domain (SEMVS_DOMAIN set).
+  Process& StartExecutable(const std::string& name, const std::string& executable,
+                           const std::vector<std::string>& args = {});
+  bool WaitHealthy(const std::string& service, std::chrono::milliseconds timeout = 20s);
+  const std::string& log_dir() const { return log_dir_; }
+
+ private:
+  uint32_t domain_;
+  std::string log_dir_;
+  std::unique_ptr<dds::Participant> participant_;
+  std::unique_ptr<dds::HealthMonitor> health_;
+  std::vector<std::unique_ptr<Process>> processes_;
+};
+
+}  // namespace semvs::testing
