@@ -1,0 +1,5 @@
+# The local deployment: `semvs up` starts these, in this order, as separate
+# processes on this host with the loopback profile, and waits for each one to
+# report healthy before starting the next. `exec` defaults to semvs-<name>.
+profile: semvs_loopback
+services: []
