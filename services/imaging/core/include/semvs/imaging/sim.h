@@ -27,6 +27,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -62,7 +63,11 @@ struct PhysicsOptions {
   double probe_size_um = 0.0;         // in-focus probe (Gaussian sigma), um
   double nominal_wd_mm = 10.0;        // W0: where the stage origin sits
   // Noise
-  double electrons_per_pa_us = 0.05;  // mean SE count per pixel = this * I * dwell
+  // Mean detected SE count per pixel of full-scale signal = this * I * dwell
+  // (x averaging). 10 gives a noise sigma of about 3.5 grey levels on a
+  // mid-grey surface at the medium scan speed (3.3 us, 100 pA), the level of
+  // Table 5.2's unfiltered Image-1 (3.375), and about 11 at the fast 0.25 us.
+  double electrons_per_pa_us = 10.0;
   double detector_noise = 2.0;        // Gaussian sigma, grey levels (0..255)
   double line_correlation = 0.0;      // 0..1, horizontal AR(1) noise coefficient
   double brightness = 0.0, contrast = 1.0;  // grey = 255 * (offset + gain * signal)
@@ -72,6 +77,20 @@ struct PhysicsOptions {
   bool wd_rotation_scale = false;     // small rotation/scale with WD (§6.4.3)
   bool edge_tilt_contrast = true;     // SE yield ~ 1/cos(theta) and edges
   double lens_hysteresis_um = 0.0;    // WD lag when reversing direction
+
+  // Parameters of the switchable effects above (used only when switched on).
+  double edge_gain = 0.5;                 // SE edge brightening per um^-1 of convexity
+  double max_tilt_factor = 4.0;           // cap of the 1/cos(theta) yield
+  double drift_rate_x_um_per_s = 0.002;   // linear image drift (on the sample)
+  double drift_rate_y_um_per_s = -0.001;
+  double drift_walk_um = 0.05;            // rms of the slow random walk
+  double wander_gain = 0.03;              // rms relative gain wander
+  double wander_offset = 0.02;            // rms offset wander (fraction of full scale)
+  double wander_period_s = 60;            // typical period of the wander
+  double step_interval_s = 30;            // brightness steps happen every this long
+  double step_size = 0.08;                // rms of a step (relative gain and offset)
+  double wd_rotation_rad_per_mm = 0.0017; // image rotation per mm of WD change (~0.1 deg)
+  double wd_scale_per_mm = 0.004;         // relative image scale change per mm of WD
 
   bool IsValid(std::string* why) const;
 };
@@ -103,7 +122,25 @@ struct SimImage {
   Frame frame;              // mono8 image + metadata (stage_pose = truth)
   cv::Mat depth_um;         // CV_32F: Z_c of the surface point seen by each pixel
   cv::Mat sigma_px;         // CV_32F: defocus blur sigma per pixel
+  cv::Mat signal;           // CV_32F: noise-free grey level (0..255, unclipped,
+                            // before quantisation), for finite differences
 };
+
+// The default truth cM_F of the header comment: the beam looks down the
+// stage's -z axis and the stage origin sits at Z_c = nominal WD
+// (X_c = x_F, Y_c = -y_F, Z_c = W0 - z_F). LoadScenario uses it; set it on a
+// Scenario you build by hand.
+Eigen::Isometry3d DefaultCameraTStage(double nominal_wd_mm);
+
+// Lens hysteresis (PHYSICS.md): the focus actually reached lags the commanded
+// working distance by `hysteresis_um` / 2 in the direction of the last move.
+// A pure step: the service keeps the state between commands.
+struct LensHysteresisState {
+  double effective_wd_mm = 0;
+  int last_direction = 0;  // -1, 0, +1
+};
+LensHysteresisState StepLensHysteresis(double commanded_wd_mm, double hysteresis_um,
+                                       const LensHysteresisState& state);
 
 // The simulated microscope looking at a sample on the simulated stage.
 // Deterministic: the same inputs and seed give the same bytes.
@@ -123,6 +160,11 @@ class Microscope {
   // axis into focus at this stage pose.
   double InFocusWorkingDistanceMm(const Pose6& stage_pose) const;
   double DepthOfFieldUm(const ColumnState& column) const;  // eq. 1.2
+  // p = k M (px/um) with this scenario's physics k (ColumnState::PixelsPerUm
+  // uses the default k).
+  double PixelsPerUm(const ColumnState& column) const;
+  // Defocus blur sigma (px) of a surface point at depth depth_um (eq. of the header).
+  double DefocusSigmaPx(const ColumnState& column, double depth_um) const;
   const Scenario& scenario() const { return scenario_; }
 
  private:

@@ -1,0 +1,17 @@
+# Imaging: the embedded SEM simulator (DDS-free core), CLI commands, and the
+# semvs-imaging service adapter.
+add_library(semvs_imaging_core STATIC
+  core/src/sim.cpp core/src/samples.cpp core/src/scenario.cpp)
+target_include_directories(semvs_imaging_core PUBLIC core/include)
+target_link_libraries(semvs_imaging_core
+  PUBLIC semvs_common_core opencv_core opencv_imgproc
+  PRIVATE opencv_imgcodecs semvs_warnings)
+
+if(SEMVS_BUILD_TESTS)
+  add_executable(semvs_imaging_core_tests core/tests/sim_test.cpp)
+  target_link_libraries(semvs_imaging_core_tests PRIVATE semvs_imaging_core semvs_warnings GTest::gtest_main)
+  gtest_discover_tests(semvs_imaging_core_tests DISCOVERY_MODE PRE_TEST)
+endif()
+
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_imaging.cpp)
+target_link_libraries(semvs PRIVATE semvs_imaging_core opencv_imgcodecs)

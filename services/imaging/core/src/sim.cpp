@@ -1,0 +1,529 @@
+// Image formation of the simulated SEM (see sim.h for the geometry and
+// ../shared/brief/PHYSICS.md for the physics). One frame is:
+//  1. per pixel, the beam ray (parallel or perspective) is intersected with
+//     the sample's height field in the plate frame (fixed-point iteration);
+//  2. the secondary-electron signal there = texture (box-filtered over the
+//     pixel footprint: anti-aliasing) x 1/cos(theta) tilt yield x edge term;
+//  3. per-pixel Gaussian defocus from the depth map (layered: a few blur
+//     levels, linearly blended per pixel by that pixel's sigma);
+//  4. gain/offset (with optional wander and steps), Poisson shot noise with
+//     mean count proportional to dwell x current x averaging, Gaussian
+//     detector noise, optional line correlation, 8-bit quantisation.
+#include "semvs/imaging/sim.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "semvs/common/check.h"
+#include "semvs/imaging/samples.h"
+
+namespace semvs::sim {
+namespace {
+
+constexpr double kDefaultK = 0.00897;   // px/um/x at 1024 px (thesis Table 2.3)
+constexpr double kLineFlybackUs = 20;   // per scan line
+constexpr double kTwoPi = 6.283185307179586;
+
+uint64_t SplitMix64(uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+double HashUniform(uint64_t seed, uint64_t i) {
+  return (SplitMix64(seed ^ SplitMix64(i)) >> 11) * (1.0 / 9007199254740992.0);
+}
+double HashNormal(uint64_t seed, uint64_t i) {
+  const double u1 = std::max(1e-300, HashUniform(seed, 2 * i));
+  const double u2 = HashUniform(seed, 2 * i + 1);
+  return std::sqrt(-2 * std::log(u1)) * std::cos(kTwoPi * u2);
+}
+
+// A smooth, zero-mean, unit-rms random function of time: four sinusoids with
+// seeded frequencies around 1/period and seeded phases. Used for the slow
+// drift random walk and the brightness wander (band-limited, continuous in t,
+// so successive frames see a coherent path).
+double SmoothWander(uint64_t seed, double t_s, double period_s) {
+  double v = 0;
+  for (int j = 0; j < 4; ++j) {
+    const double f = (0.5 + 1.5 * HashUniform(seed, 10 + j)) / period_s;
+    const double phase = kTwoPi * HashUniform(seed, 20 + j);
+    v += std::sin(kTwoPi * f * t_s + phase);
+  }
+  return v * std::sqrt(2.0 / 4.0);
+}
+
+// Sum of the brightness steps that happened before t (a random walk of
+// steps, one every `interval_s`).
+double StepsUntil(uint64_t seed, double t_s, double interval_s) {
+  const long long n = std::min<long long>(100000, static_cast<long long>(std::floor(t_s / interval_s)));
+  double v = 0;
+  for (long long i = 1; i <= n; ++i) v += HashNormal(seed, static_cast<uint64_t>(i));
+  return v;
+}
+
+// Poisson deviate of mean lambda from a standard normal z (so the noise field
+// can be drawn in bulk and line-correlated before the transform): exact
+// inversion of the Poisson CDF at u = Phi(z) for small means, the normal
+// approximation lambda + sqrt(lambda) z above 30 counts.
+inline float PoissonFromNormal(double lambda, float z) {
+  if (lambda <= 0) return 0;
+  if (lambda >= 30) return static_cast<float>(lambda + std::sqrt(lambda) * z);
+  const double u = 0.5 * std::erfc(-z * 0.7071067811865476);
+  double p = std::exp(-lambda), cdf = p;
+  int k = 0;
+  while (u > cdf && k < 200) {
+    ++k;
+    p *= lambda / k;
+    cdf += p;
+  }
+  return static_cast<float>(k);
+}
+
+bool Fail(std::string* why, const std::string& msg) {
+  if (why) *why = msg;
+  return false;
+}
+
+cv::Mat BlurSigma(const cv::Mat& src, double sigma_px) {
+  cv::Mat out;
+  if (sigma_px < 0.25) return src;
+  if (sigma_px <= 6) {
+    cv::GaussianBlur(src, out, cv::Size(0, 0), sigma_px, sigma_px, cv::BORDER_REFLECT);
+    return out;
+  }
+  // Large blur: filter at reduced resolution (the result is smooth anyway).
+  int d = 1;
+  while (sigma_px / (2 * d) >= 3) d *= 2;
+  cv::Mat small;
+  cv::resize(src, small, cv::Size((src.cols + d - 1) / d, (src.rows + d - 1) / d), 0, 0, cv::INTER_AREA);
+  const double s_small = std::sqrt(std::max(0.25, sigma_px * sigma_px - d * d / 4.0)) / d;
+  cv::GaussianBlur(small, small, cv::Size(0, 0), s_small, s_small, cv::BORDER_REFLECT);
+  cv::resize(small, out, src.size(), 0, 0, cv::INTER_LINEAR);
+  return out;
+}
+
+// Per-pixel defocus, layered: blur the sharp signal at L sigmas spanning the
+// frame's range and blend the two levels bracketing each pixel's sigma.
+cv::Mat LayeredDefocus(const cv::Mat& sharp, const cv::Mat& sigma_px) {
+  double smin = 0, smax = 0;
+  cv::minMaxLoc(sigma_px, &smin, &smax);
+  if (smax < 0.25) return sharp.clone();
+  if (smax - smin < 0.15) return BlurSigma(sharp, 0.5 * (smin + smax)).clone();
+  const int levels = std::clamp(static_cast<int>(std::ceil((smax - smin) / 0.4)) + 1, 2, 8);
+  const double step = (smax - smin) / (levels - 1);
+  std::vector<cv::Mat> blurred(levels);
+  for (int k = 0; k < levels; ++k) blurred[k] = BlurSigma(sharp, smin + k * step);
+  cv::Mat out(sharp.size(), CV_32F);
+  cv::parallel_for_(cv::Range(0, sharp.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const float* s = sigma_px.ptr<float>(y);
+      float* o = out.ptr<float>(y);
+      for (int x = 0; x < sharp.cols; ++x) {
+        const double f = (s[x] - smin) / step;
+        const int k = std::clamp(static_cast<int>(f), 0, levels - 2);
+        const float t = static_cast<float>(std::clamp(f - k, 0.0, 1.0));
+        o[x] = (1 - t) * blurred[k].ptr<float>(y)[x] + t * blurred[k + 1].ptr<float>(y)[x];
+      }
+    }
+  });
+  return out;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- options
+
+bool ColumnState::IsValid(std::string* why) const {
+  if (!(magnification >= 10 && magnification <= 1e6)) return Fail(why, "magnification must be in [10, 1e6]");
+  if (!(working_distance_mm >= 1 && working_distance_mm <= 60)) return Fail(why, "working_distance_mm must be in [1, 60]");
+  if (!(dwell_time_us >= 0.05 && dwell_time_us <= 1000)) return Fail(why, "dwell_time_us must be in [0.05, 1000]");
+  if (!(probe_current_pa >= 0.1 && probe_current_pa <= 1e5)) return Fail(why, "probe_current_pa must be in [0.1, 1e5]");
+  if (frame_averaging < 1 || frame_averaging > 64) return Fail(why, "frame_averaging must be in [1, 64]");
+  if (width < 16 || width > 4096 || height < 16 || height > 4096) return Fail(why, "frame size must be in [16, 4096] px");
+  return true;
+}
+
+double ColumnState::PixelsPerUm() const { return kDefaultK * magnification * width / 1024.0; }
+
+double ColumnState::FrameTimeS() const {
+  return (dwell_time_us * width + kLineFlybackUs) * height * frame_averaging * 1e-6;
+}
+
+bool PhysicsOptions::IsValid(std::string* why) const {
+  if (!(k_px_per_um_per_x_at_1024 > 0)) return Fail(why, "k must be positive");
+  if (!(aperture_radius_um > 0)) return Fail(why, "aperture_radius_um must be positive");
+  if (!(probe_size_um >= 0)) return Fail(why, "probe_size_um must be >= 0");
+  if (!(nominal_wd_mm > 0)) return Fail(why, "nominal_wd_mm must be positive");
+  if (!(electrons_per_pa_us > 0)) return Fail(why, "electrons_per_pa_us must be positive");
+  if (!(detector_noise >= 0)) return Fail(why, "detector_noise must be >= 0");
+  if (!(line_correlation >= 0 && line_correlation < 1)) return Fail(why, "line_correlation must be in [0, 1)");
+  if (!(contrast > 0)) return Fail(why, "contrast must be positive");
+  if (!(lens_hysteresis_um >= 0)) return Fail(why, "lens_hysteresis_um must be >= 0");
+  if (!(edge_gain >= 0 && max_tilt_factor >= 1)) return Fail(why, "edge_gain >= 0 and max_tilt_factor >= 1 required");
+  if (!(wander_period_s > 0 && step_interval_s > 0)) return Fail(why, "wander_period_s and step_interval_s must be positive");
+  if (!(drift_walk_um >= 0 && wander_gain >= 0 && wander_offset >= 0 && step_size >= 0))
+    return Fail(why, "drift/wander/step amplitudes must be >= 0");
+  return true;
+}
+
+Eigen::Isometry3d DefaultCameraTStage(double nominal_wd_mm) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  T.translation() = Eigen::Vector3d(0, 0, nominal_wd_mm * 1000.0);
+  return T;
+}
+
+LensHysteresisState StepLensHysteresis(double commanded_wd_mm, double hysteresis_um,
+                                       const LensHysteresisState& state) {
+  LensHysteresisState next = state;
+  const double eps_mm = 1e-9;
+  const double previous_command = state.effective_wd_mm + state.last_direction * hysteresis_um * 0.5e-3;
+  if (state.last_direction == 0 && state.effective_wd_mm == 0) {
+    next.effective_wd_mm = commanded_wd_mm;  // first command: no history
+    return next;
+  }
+  if (commanded_wd_mm > previous_command + eps_mm) next.last_direction = 1;
+  if (commanded_wd_mm < previous_command - eps_mm) next.last_direction = -1;
+  next.effective_wd_mm = commanded_wd_mm - next.last_direction * hysteresis_um * 0.5e-3;
+  return next;
+}
+
+// ---------------------------------------------------------------- Microscope
+
+Microscope::Microscope(const Scenario& scenario) : scenario_(scenario) {
+  std::string why;
+  SEMVS_THROW_UNLESS(scenario_.sample != nullptr, "scenario '" << scenario_.name << "' has no sample");
+  SEMVS_THROW_UNLESS(scenario_.column.IsValid(&why), "scenario column: " << why);
+  SEMVS_THROW_UNLESS(scenario_.physics.IsValid(&why), "scenario physics: " << why);
+}
+
+double Microscope::PixelsPerUm(const ColumnState& column) const {
+  return scenario_.physics.k_px_per_um_per_x_at_1024 * column.magnification * column.width / 1024.0;
+}
+
+double Microscope::DefocusSigmaPx(const ColumnState& column, double depth_um) const {
+  const double w_um = column.working_distance_mm * 1000.0;
+  const double alpha = scenario_.physics.aperture_radius_um / w_um;  // beam half-angle
+  const double blur_um = 0.5 * alpha * std::abs(depth_um - w_um);
+  const double probe = scenario_.physics.probe_size_um;
+  return std::sqrt(probe * probe + blur_um * blur_um) * PixelsPerUm(column);
+}
+
+double Microscope::DepthOfFieldUm(const ColumnState& column) const {
+  // Eq. 1.2: D = 2 s / alpha, s = pixel size on the sample, alpha = R_a / W.
+  const double alpha = scenario_.physics.aperture_radius_um / (column.working_distance_mm * 1000.0);
+  return 2.0 / PixelsPerUm(column) / alpha;
+}
+
+namespace {
+
+// The camera-frame ray of each pixel, in plate coordinates, as affine
+// functions of (u, v): origin o = o0 + u ou + v ov, direction d = d0 + u du + v dv,
+// with the direction's camera z component 1 so the ray parameter t is Z_c.
+struct RayField {
+  Eigen::Vector3d o0, ou, ov, d0, du, dv;
+};
+
+struct FrameGeometry {
+  RayField rays;
+  double p_px_per_um = 0;   // parallel pixel scale (perspective: at Z_c = W0)
+  double f_px = 0;          // perspective focal length (px), 0 in parallel
+  double image_scale = 1;   // WD-dependent image scale (1 when off)
+};
+
+FrameGeometry MakeGeometry(const Scenario& sc, double p, const Pose6& pose, const ColumnState& col,
+                           double drift_x_um, double drift_y_um, int margin) {
+  const PhysicsOptions& ph = sc.physics;
+  FrameGeometry g;
+  g.p_px_per_um = p;
+  // stage_T_plate = Trans(q.t) Trans(pivot) R(q.r) Trans(-pivot).
+  Eigen::Isometry3d R = pose.ToIsometry();
+  R.translation().setZero();
+  Eigen::Isometry3d stage_T_plate = Eigen::Translation3d(Eigen::Vector3d(pose.x_um, pose.y_um, pose.z_um)) *
+                                    Eigen::Translation3d(sc.pivot_um) * R *
+                                    Eigen::Translation3d(-sc.pivot_um);
+  const Eigen::Isometry3d plate_T_camera = (sc.camera_T_stage * stage_T_plate).inverse();
+  const Eigen::Matrix3d A = plate_T_camera.linear();
+  const Eigen::Vector3d b = plate_T_camera.translation();
+
+  // Small rotation and scale of the image with the WD change (§6.4.3).
+  double theta = 0, scale = 1;
+  if (ph.wd_rotation_scale) {
+    const double dw_mm = col.working_distance_mm - ph.nominal_wd_mm;
+    theta = ph.wd_rotation_rad_per_mm * dw_mm;
+    scale = 1 + ph.wd_scale_per_mm * dw_mm;
+  }
+  g.image_scale = scale;
+  // Ideal (unrotated, unscaled) centred coordinates of padded pixel (u, v):
+  // [a; b] = R(-theta) ([u; v] - c) / scale.
+  const double u0 = 0.5 * (col.width - 1) + margin, v0 = 0.5 * (col.height - 1) + margin;
+  const double c = std::cos(theta) / scale, s = std::sin(theta) / scale;
+  // a = c (u-u0) + s (v-v0), b = -s (u-u0) + c (v-v0)
+  const Eigen::Vector2d da_du(c, -s), da_dv(s, c);  // d(a,b)/du, d(a,b)/dv
+  const Eigen::Vector2d ab0 = -u0 * da_du - v0 * da_dv;
+
+  if (col.projection == Projection::kParallel) {
+    // Camera origin (X_c, Y_c, 0) = (a/p - drift_x, b/p - drift_y, 0), direction (0, 0, 1).
+    auto origin_of = [&](const Eigen::Vector2d& ab, bool affine_part) {
+      Eigen::Vector3d oc(ab.x() / p, ab.y() / p, 0);
+      if (!affine_part) oc -= Eigen::Vector3d(drift_x_um, drift_y_um, 0);
+      return affine_part ? Eigen::Vector3d(A * oc) : Eigen::Vector3d(A * oc + b);
+    };
+    g.rays.o0 = origin_of(ab0, false);
+    g.rays.ou = origin_of(da_du, true);
+    g.rays.ov = origin_of(da_dv, true);
+    g.rays.d0 = A * Eigen::Vector3d(0, 0, 1);
+    g.rays.du.setZero();
+    g.rays.dv.setZero();
+  } else {
+    // Pinhole at the pole piece: direction (a/f - drift_x/W0, b/f - drift_y/W0, 1),
+    // f = p W0 so that p = f / Z_c at the nominal distance.
+    const double w0_um = ph.nominal_wd_mm * 1000.0;
+    g.f_px = p * w0_um;
+    g.rays.o0 = b;
+    g.rays.ou.setZero();
+    g.rays.ov.setZero();
+    g.rays.d0 = A * Eigen::Vector3d(ab0.x() / g.f_px - drift_x_um / w0_um, ab0.y() / g.f_px - drift_y_um / w0_um, 1);
+    g.rays.du = A * Eigen::Vector3d(da_du.x() / g.f_px, da_du.y() / g.f_px, 0);
+    g.rays.dv = A * Eigen::Vector3d(da_dv.x() / g.f_px, da_dv.y() / g.f_px, 0);
+  }
+  return g;
+}
+
+struct SurfaceHit {
+  bool hit = false;
+  double depth_um = 0;
+  float x_um = 0, y_um = 0;
+  Sample::Surface surface;
+  Eigen::Vector3d dir;
+};
+
+inline SurfaceHit IntersectRay(const Sample& sample, const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+  SurfaceHit h;
+  h.dir = d;
+  if (std::abs(d.z()) < 1e-6) return h;  // grazing: no hit
+  // Plane z = 0 first, then the fixed point t = (h(x(t), y(t)) - o_z) / d_z
+  // (converges while slope * tan(tilt) < 1).
+  double t = -o.z() / d.z();
+  h.x_um = static_cast<float>(o.x() + t * d.x());
+  h.y_um = static_cast<float>(o.y() + t * d.y());
+  if (!sample.flat()) {
+    for (int it = 0; it < 3; ++it) {
+      h.surface = sample.SurfaceAt(h.x_um, h.y_um);
+      t = (h.surface.height_um - o.z()) / d.z();
+      h.x_um = static_cast<float>(o.x() + t * d.x());
+      h.y_um = static_cast<float>(o.y() + t * d.y());
+    }
+    h.surface = sample.SurfaceAt(h.x_um, h.y_um);
+  }
+  h.hit = t > 0;
+  h.depth_um = t;  // the direction's camera z is 1: t = Z_c
+  return h;
+}
+
+}  // namespace
+
+double Microscope::InFocusWorkingDistanceMm(const Pose6& stage_pose) const {
+  ColumnState col = scenario_.column;
+  const FrameGeometry g = MakeGeometry(scenario_, PixelsPerUm(col), stage_pose, col, 0, 0, 0);
+  const double u0 = 0.5 * (col.width - 1), v0 = 0.5 * (col.height - 1);
+  const Eigen::Vector3d o = g.rays.o0 + u0 * g.rays.ou + v0 * g.rays.ov;
+  const Eigen::Vector3d d = g.rays.d0 + u0 * g.rays.du + v0 * g.rays.dv;
+  const SurfaceHit h = IntersectRay(*scenario_.sample, o, d);
+  SEMVS_THROW_UNLESS(h.hit, "the optical axis does not meet the sample at this pose");
+  return h.depth_um / 1000.0;
+}
+
+namespace {
+
+struct RenderRequest {
+  const Scenario* scenario;
+  double p;
+  Pose6 pose;
+  ColumnState column;
+  bool noise;
+  uint64_t seed;
+  double time_s;
+};
+
+SimImage RenderFrame(const Microscope& scope, const RenderRequest& rq) {
+  const Scenario& sc = *rq.scenario;
+  const PhysicsOptions& ph = sc.physics;
+  const ColumnState& col = rq.column;
+  std::string why;
+  SEMVS_THROW_UNLESS(col.IsValid(&why), "column: " << why);
+  SEMVS_THROW_UNLESS(rq.pose.AllFinite(), "stage pose is not finite");
+  const Sample& sample = *sc.sample;
+  const double p = rq.p;
+  const double w_um = col.working_distance_mm * 1000.0;
+  const double alpha = ph.aperture_radius_um / w_um;  // beam half-angle R_a / W
+  const double w0_um = ph.nominal_wd_mm * 1000.0;
+
+  // Time effects (off in the noise-free render), driven by the scenario seed
+  // so consecutive frames follow one coherent path.
+  const bool timed = rq.noise;
+  double drift_x = 0, drift_y = 0, gain = ph.contrast, offset = ph.brightness;
+  if (timed && ph.drift) {
+    drift_x = ph.drift_rate_x_um_per_s * rq.time_s + ph.drift_walk_um * SmoothWander(sc.seed ^ 0xd1, rq.time_s, 120);
+    drift_y = ph.drift_rate_y_um_per_s * rq.time_s + ph.drift_walk_um * SmoothWander(sc.seed ^ 0xd2, rq.time_s, 120);
+  }
+  if (timed && ph.brightness_wander) {
+    gain *= 1 + ph.wander_gain * SmoothWander(sc.seed ^ 0xb1, rq.time_s, ph.wander_period_s);
+    offset += ph.wander_offset * SmoothWander(sc.seed ^ 0xb2, rq.time_s, ph.wander_period_s);
+  }
+  if (timed && ph.brightness_steps) {
+    gain *= std::max(0.05, 1 + ph.step_size * StepsUntil(sc.seed ^ 0x51, rq.time_s, ph.step_interval_s));
+    offset += ph.step_size * StepsUntil(sc.seed ^ 0x52, rq.time_s, ph.step_interval_s);
+  }
+
+  // Margin so the blur near the frame border sees the sample beyond it:
+  // estimate the largest sigma on a coarse grid of rays.
+  int margin = 0;
+  {
+    const FrameGeometry g = MakeGeometry(sc, p, rq.pose, col, drift_x, drift_y, 0);
+    double smax = 0;
+    for (int j = 0; j <= 8; ++j) {
+      for (int i = 0; i <= 8; ++i) {
+        const double u = (col.width - 1) * i / 8.0, v = (col.height - 1) * j / 8.0;
+        const SurfaceHit h = IntersectRay(sample, g.rays.o0 + u * g.rays.ou + v * g.rays.ov,
+                                          g.rays.d0 + u * g.rays.du + v * g.rays.dv);
+        if (!h.hit) continue;
+        const double p_local = g.f_px > 0 ? g.f_px / h.depth_um : p;
+        smax = std::max(smax, 0.5 * alpha * std::abs(h.depth_um - w_um) * p_local * g.image_scale);
+      }
+    }
+    smax = std::hypot(smax, ph.probe_size_um * p) + 0.5;
+    margin = std::min(48, static_cast<int>(std::ceil(3 * smax)));
+  }
+  const FrameGeometry g = MakeGeometry(sc, p, rq.pose, col, drift_x, drift_y, margin);
+  const int W = col.width + 2 * margin, H = col.height + 2 * margin;
+  cv::Mat sharp(H, W, CV_32F), depth(H, W, CV_32F), sigma(H, W, CV_32F);
+  const double probe2 = ph.probe_size_um * ph.probe_size_um;
+  const float max_tilt = static_cast<float>(ph.max_tilt_factor);
+  const float edge_gain = static_cast<float>(ph.edge_gain);
+  const bool contrast_on = ph.edge_tilt_contrast;
+
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    for (int v = rows.start; v < rows.end; ++v) {
+      float* s_row = sharp.ptr<float>(v);
+      float* z_row = depth.ptr<float>(v);
+      float* b_row = sigma.ptr<float>(v);
+      const Eigen::Vector3d o_v = g.rays.o0 + v * g.rays.ov;
+      const Eigen::Vector3d d_v = g.rays.d0 + v * g.rays.dv;
+      for (int u = 0; u < W; ++u) {
+        const Eigen::Vector3d o = o_v + u * g.rays.ou;
+        const Eigen::Vector3d d = d_v + u * g.rays.du;
+        const SurfaceHit h = IntersectRay(sample, o, d);
+        if (!h.hit) {
+          s_row[u] = 0;
+          z_row[u] = 0;
+          b_row[u] = 0;
+          continue;
+        }
+        const Eigen::Vector3d beam = d.normalized();
+        const double p_local = (g.f_px > 0 ? g.f_px / h.depth_um : p) * g.image_scale;
+        // Footprint of the pixel on the (mean) sample plane: anti-aliasing.
+        const float footprint = static_cast<float>(1.0 / p_local / std::max(0.3, std::abs(beam.z())));
+        float signal = sample.Albedo(h.x_um, h.y_um, footprint);
+        if (contrast_on) {
+          // SE yield ~ 1/cos(theta), theta between the surface normal and the beam.
+          const Sample::Surface& sf = h.surface;
+          const double nz = 1.0 / std::sqrt(1.0 + sf.dhdx * sf.dhdx + sf.dhdy * sf.dhdy);
+          const double cos_t = std::abs((-sf.dhdx * beam.x() - sf.dhdy * beam.y() + beam.z()) * nz);
+          float tilt = static_cast<float>(1.0 / std::max(cos_t, 1e-3));
+          tilt = std::min(tilt, max_tilt);
+          // Edge effect: more SE escape on convex edges (negative Laplacian).
+          const float edge = 1.0f + std::min(1.0f, edge_gain * std::max(0.0f, -sf.laplacian_per_um));
+          signal *= tilt * edge;
+        }
+        s_row[u] = signal;
+        z_row[u] = static_cast<float>(h.depth_um);
+        // sigma_um = sqrt(probe^2 + (alpha/2 |Z_c - W|)^2)  (defocus cone)
+        const double blur_um = 0.5 * alpha * std::abs(h.depth_um - w_um);
+        b_row[u] = static_cast<float>(std::sqrt(probe2 + blur_um * blur_um) * p_local);
+      }
+    }
+  });
+
+  const cv::Mat blurred = LayeredDefocus(sharp, sigma);
+  const cv::Rect roi(margin, margin, col.width, col.height);
+  SimImage out;
+  out.depth_um = depth(roi).clone();
+  out.sigma_px = sigma(roi).clone();
+  // Grey level: 255 (offset + gain signal).
+  cv::Mat s = blurred(roi);
+  out.signal.create(col.height, col.width, CV_32F);
+  for (int y = 0; y < col.height; ++y) {
+    const float* a = s.ptr<float>(y);
+    float* o = out.signal.ptr<float>(y);
+    for (int x = 0; x < col.width; ++x) o[x] = static_cast<float>(255.0 * (offset + gain * a[x]));
+  }
+
+  cv::Mat grey;
+  if (!rq.noise) {
+    grey = out.signal;
+  } else {
+    // Shot noise: n ~ Poisson(N s), N = e/(pA us) * I * dwell * averaging
+    // counts for full-scale signal; detector noise sigma / sqrt(averaging).
+    const double n_full = ph.electrons_per_pa_us * col.probe_current_pa * col.dwell_time_us * col.frame_averaging;
+    const double det = ph.detector_noise / std::sqrt(static_cast<double>(col.frame_averaging));
+    cv::Mat z1(col.height, col.width, CV_32F), z2(col.height, col.width, CV_32F);
+    cv::RNG rng(SplitMix64(rq.seed) | 1);
+    rng.fill(z1, cv::RNG::NORMAL, 0, 1);
+    rng.fill(z2, cv::RNG::NORMAL, 0, 1);
+    if (ph.line_correlation > 0) {
+      // AR(1) along each scan line; keeps unit variance.
+      const float rho = static_cast<float>(ph.line_correlation);
+      const float k = std::sqrt(1 - rho * rho);
+      for (cv::Mat* z : {&z1, &z2}) {
+        for (int y = 0; y < col.height; ++y) {
+          float* r = z->ptr<float>(y);
+          for (int x = 1; x < col.width; ++x) r[x] = rho * r[x - 1] + k * r[x];
+        }
+      }
+    }
+    grey.create(col.height, col.width, CV_32F);
+    cv::parallel_for_(cv::Range(0, col.height), [&](const cv::Range& rows) {
+      for (int y = rows.start; y < rows.end; ++y) {
+        const float* a = s.ptr<float>(y);
+        const float* n1 = z1.ptr<float>(y);
+        const float* n2 = z2.ptr<float>(y);
+        float* o = grey.ptr<float>(y);
+        for (int x = 0; x < col.width; ++x) {
+          const double lambda = n_full * std::max(0.0f, a[x]);
+          const double counts = PoissonFromNormal(lambda, n1[x]);
+          o[x] = static_cast<float>(255.0 * (offset + gain * counts / n_full) + det * n2[x]);
+        }
+      }
+    });
+  }
+  grey.convertTo(out.frame.image, CV_8U);  // rounds and saturates to 0..255
+
+  out.frame.stamp_s = rq.time_s;
+  out.frame.pixel_size_um = 1.0 / p;
+  out.frame.magnification = col.magnification;
+  out.frame.working_distance_mm = col.working_distance_mm;
+  out.frame.dwell_time_us = col.dwell_time_us;
+  out.frame.stage_pose = rq.pose;
+  (void)scope;
+  (void)w0_um;
+  return out;
+}
+
+}  // namespace
+
+SimImage Microscope::Render(const Pose6& stage_pose, const ColumnState& column, uint64_t seed,
+                            double time_s) const {
+  return RenderFrame(*this, {&scenario_, PixelsPerUm(column), stage_pose, column, true, seed, time_s});
+}
+
+SimImage Microscope::RenderNoiseFree(const Pose6& stage_pose, const ColumnState& column) const {
+  return RenderFrame(*this, {&scenario_, PixelsPerUm(column), stage_pose, column, false, 0, 0});
+}
+
+}  // namespace semvs::sim
