@@ -1,0 +1,707 @@
+#include "semvs/tracker/template_tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgproc.hpp>
+
+#include "semvs/common/check.h"
+
+namespace semvs::tracker {
+
+namespace {
+
+constexpr int kMaxUnknowns = kMaxWarpParams + 1;  // warp + sigma
+using MatN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxUnknowns, kMaxUnknowns>;
+using VecN = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxUnknowns, 1>;
+using MapVecf = Eigen::Map<Eigen::VectorXf>;
+using CMapVecf = Eigen::Map<const Eigen::VectorXf>;
+
+cv::Mat ToFloat(const cv::Mat& image) {
+  SEMVS_THROW_UNLESS(!image.empty(), "empty image");
+  SEMVS_THROW_UNLESS(image.channels() == 1, "tracker needs a single-channel image, got "
+                                                << image.channels() << " channels");
+  SEMVS_THROW_UNLESS(image.depth() == CV_8U || image.depth() == CV_16U || image.depth() == CV_32F,
+                     "tracker needs a CV_8U, CV_16U or CV_32F image");
+  cv::Mat f;
+  image.convertTo(f, CV_32F);
+  return f;
+}
+
+// Mean over the interior of the squared central-difference gradient: the
+// gradient feature G of eq. 7.13 divided by the pixel count (so it does not
+// depend on the template size).
+double MeanGradient(const float* img, int w, int h) {
+  double sum = 0;
+  int count = 0;
+  for (int r = 1; r + 1 < h; ++r) {
+    const float* p = img + r * w;
+    for (int c = 1; c + 1 < w; ++c) {
+      const double gx = 0.5 * (p[c + 1] - p[c - 1]);
+      const double gy = 0.5 * (p[c + w] - p[c - w]);
+      sum += gx * gx + gy * gy;
+    }
+    count += w - 2;
+  }
+  return count > 0 ? sum / count : 0.0;
+}
+
+// ZNCC of a and b over the pixels not listed in `out` (whose a values are 0).
+double MaskedZncc(const float* a, const float* b, int n, const std::vector<int>& out) {
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  for (int i = 0; i < n; ++i) {
+    const double x = a[i], y = b[i];
+    sa += x;
+    sb += y;
+    saa += x * x;
+    sbb += y * y;
+    sab += x * y;
+  }
+  for (int i : out) {  // remove the masked pixels (a = 0 there)
+    const double y = b[i];
+    sb -= y;
+    sbb -= y * y;
+  }
+  const double m = n - static_cast<double>(out.size());
+  if (m < 2) return -1;
+  const double va = saa - sa * sa / m, vb = sbb - sb * sb / m, cab = sab - sa * sb / m;
+  if (va <= 1e-12 || vb <= 1e-12) return 0;
+  return cab / std::sqrt(va * vb);
+}
+
+}  // namespace
+
+const char* ToString(Method method) {
+  switch (method) {
+    case Method::kSsd: return "ssd";
+    case Method::kZncc: return "zncc";
+    case Method::kDefocus: return "defocus";
+  }
+  return "?";
+}
+
+Result<Method> ParseMethod(const std::string& text) {
+  if (text == "ssd") return Method::kSsd;
+  if (text == "zncc") return Method::kZncc;
+  if (text == "defocus") return Method::kDefocus;
+  return InvalidInput("unknown method '" + text + "' (ssd | zncc | defocus)");
+}
+
+bool TrackerOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (pyramid_levels < 1 || pyramid_levels > 5) return fail("pyramid_levels must be in 1..5");
+  if (max_iterations < 1 || max_iterations > 500) return fail("max_iterations must be in 1..500");
+  if (!(convergence_px > 0)) return fail("convergence_px must be > 0");
+  if (!(sigma_step_px > 0) || !(sigma_max_px >= sigma_step_px) || sigma_max_px > 30)
+    return fail("need 0 < sigma_step_px <= sigma_max_px <= 30");
+  if (sigma_max_px / sigma_step_px > 200) return fail("sigma grid too fine (> 200 levels)");
+  if (!(min_quality >= -1 && min_quality < 1)) return fail("min_quality must be in [-1, 1)");
+  if (!(min_visible_fraction > 0 && min_visible_fraction <= 1))
+    return fail("min_visible_fraction must be in (0, 1]");
+  if (!(max_scale_change > 0)) return fail("max_scale_change must be > 0");
+  if (!(reacquire_min_zncc > -1 && reacquire_min_zncc < 1))
+    return fail("reacquire_min_zncc must be in (-1, 1)");
+  if (reacquire_level < 0 || reacquire_level > 4) return fail("reacquire_level must be in 0..4");
+  return true;
+}
+
+// ---------------------------------------------------------------------------
+// Precomputed template.
+
+struct Template::Level {
+  int w = 0, h = 0, n_px = 0;
+  double scale = 1;                 // level coordinates = scale * level-0 coordinates
+  std::vector<float> x, y;          // template coordinates of each pixel (level units)
+  int n_warp = 0, n_unknowns = 0;
+  // Per sigma grid index k:
+  std::vector<std::vector<float>> T;    // blurred template (raw grey levels)
+  std::vector<std::vector<float>> Tn;   // ZNCC: zero-mean, unit-norm template
+  std::vector<std::vector<float>> D;    // defocus: dT/dsigma between k and k+1
+  std::vector<std::vector<float>> SD;   // steepest descent images, column-major (n_warp x N)
+  std::vector<MatN> H;                  // Gauss-Newton Hessian of [SD, D]
+  std::vector<double> G;                // mean gradient of T_k (eq. 7.13 / pixel)
+};
+
+Template::Template() = default;
+Template::~Template() = default;
+Template::Template(Template&&) noexcept = default;
+Template& Template::operator=(Template&&) noexcept = default;
+
+TrackState Template::InitialState() const {
+  TrackState s;
+  s.warp = Warp::Translation(options_.warp, roi_.x + centre_px_.x(), roi_.y + centre_px_.y());
+  s.velocity = Warp(options_.warp);
+  s.sigma_px = 0;
+  s.status = TrackStatus::kOk;
+  return s;
+}
+
+double Template::TemplateGradient(double sigma_px) const {
+  const Level& lv = *levels_.front();
+  const double step = sigma_grid_px_.size() > 1 ? sigma_grid_px_[1] : 1.0;
+  const int K = static_cast<int>(sigma_grid_px_.size());
+  const double f = std::clamp(sigma_px / step, 0.0, K - 1.0);
+  const int k = std::min(static_cast<int>(f), K - 1);
+  if (k == K - 1) return lv.G[k];
+  const double a = f - k;
+  return (1 - a) * lv.G[k] + a * lv.G[k + 1];
+}
+
+cv::Mat Template::BlurredTemplate(double sigma_px) const {
+  const Level& lv = *levels_.front();
+  const double step = sigma_grid_px_.size() > 1 ? sigma_grid_px_[1] : 1.0;
+  const int K = static_cast<int>(sigma_grid_px_.size());
+  const double f = std::clamp(sigma_px / step, 0.0, K - 1.0);
+  const int k = std::min(static_cast<int>(f), K - 1);
+  const double a = f - k;
+  cv::Mat out(lv.h, lv.w, CV_32F);
+  for (int i = 0; i < lv.n_px; ++i) {
+    const float v0 = lv.T[k][i];
+    const float v1 = k + 1 < K ? lv.T[k + 1][i] : v0;
+    out.at<float>(i / lv.w, i % lv.w) = static_cast<float>((1 - a) * v0 + a * v1);
+  }
+  return out;
+}
+
+Result<Template> BuildTemplate(const cv::Mat& reference, const cv::Rect& roi,
+                               const TrackerOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) return InvalidInput("tracker options: " + why);
+  if (reference.empty()) return InvalidInput("empty reference image");
+  if (reference.channels() != 1 ||
+      !(reference.depth() == CV_8U || reference.depth() == CV_16U || reference.depth() == CV_32F))
+    return InvalidInput("reference must be single-channel CV_8U, CV_16U or CV_32F");
+  const cv::Rect image_rect(0, 0, reference.cols, reference.rows);
+  if (roi.width < 16 || roi.height < 16)
+    return InvalidInput("template ROI must be at least 16x16 px");
+  if ((roi & image_rect) != roi) return InvalidInput("template ROI is not inside the image");
+  const int n_levels = options.pyramid_levels;
+  if ((roi.width >> (n_levels - 1)) < 8 || (roi.height >> (n_levels - 1)) < 8)
+    return InvalidInput("template too small for " + std::to_string(n_levels) + " pyramid levels");
+
+  Template t;
+  t.options_ = options;
+  t.roi_ = roi;
+  t.centre_px_ = Eigen::Vector2d((roi.width - 1) * 0.5, (roi.height - 1) * 0.5);
+  const bool defocus = options.method == Method::kDefocus;
+  if (defocus) {
+    const int K = static_cast<int>(std::floor(options.sigma_max_px / options.sigma_step_px + 1e-9)) + 1;
+    for (int k = 0; k < K; ++k) t.sigma_grid_px_.push_back(k * options.sigma_step_px);
+  } else {
+    t.sigma_grid_px_ = {0.0};
+  }
+  const double sigma_max = t.sigma_grid_px_.back();
+  // Margin: room for the blur kernel, the pyramid and the gradient stencil;
+  // a multiple of 2^(levels-1) so the pyramid pixels stay aligned.
+  const int align = 1 << (n_levels - 1);
+  const int need = static_cast<int>(std::ceil(4 * sigma_max)) + 4 * align + 2;
+  const int m = ((need + align - 1) / align) * align;
+  t.margin_px_ = m;
+  cv::Mat ref_f = ToFloat(reference);
+  cv::Mat padded;
+  cv::copyMakeBorder(ref_f, padded, m, m, m, m, cv::BORDER_REFLECT_101);
+  t.reference_region_f32_ =
+      padded(cv::Rect(roi.x, roi.y, roi.width + 2 * m, roi.height + 2 * m)).clone();
+
+  const int K = static_cast<int>(t.sigma_grid_px_.size());
+  const int n_warp = NumParams(options.warp);
+  const Warp identity(options.warp);
+  for (int L = 0; L < n_levels; ++L) {
+    auto lv = std::make_unique<Template::Level>();
+    lv->scale = 1.0 / (1 << L);
+    lv->w = roi.width >> L;
+    lv->h = roi.height >> L;
+    lv->n_px = lv->w * lv->h;
+    lv->n_warp = n_warp;
+    lv->n_unknowns = n_warp + (defocus ? 1 : 0);
+    const double cx = t.centre_px_.x() * lv->scale, cy = t.centre_px_.y() * lv->scale;
+    lv->x.resize(lv->n_px);
+    lv->y.resize(lv->n_px);
+    for (int r = 0; r < lv->h; ++r)
+      for (int c = 0; c < lv->w; ++c) {
+        lv->x[r * lv->w + c] = static_cast<float>(c - cx);
+        lv->y[r * lv->w + c] = static_cast<float>(r - cy);
+      }
+    lv->T.resize(K);
+    lv->SD.resize(K);
+    lv->H.resize(K);
+    lv->G.resize(K);
+    if (options.method == Method::kZncc) lv->Tn.resize(K);
+    if (defocus) lv->D.resize(K);
+    t.levels_.push_back(std::move(lv));
+  }
+
+  // Blur the region at each sigma of the grid (eq. 7.14-7.15), build the
+  // pyramid, and cut the template plus its gradient at every level.
+  std::vector<std::vector<std::vector<float>>> gx(n_levels), gy(n_levels);
+  for (int L = 0; L < n_levels; ++L) {
+    gx[L].resize(K);
+    gy[L].resize(K);
+  }
+  for (int k = 0; k < K; ++k) {
+    cv::Mat blurred;
+    const double s = t.sigma_grid_px_[k];
+    if (s > 0) {
+      const int half = static_cast<int>(std::ceil(4 * s));
+      cv::GaussianBlur(t.reference_region_f32_, blurred, cv::Size(2 * half + 1, 2 * half + 1), s, s,
+                       cv::BORDER_REFLECT_101);
+    } else {
+      blurred = t.reference_region_f32_;
+    }
+    cv::Mat level_img = blurred;
+    for (int L = 0; L < n_levels; ++L) {
+      if (L > 0) {
+        cv::Mat down;
+        cv::pyrDown(level_img, down);
+        level_img = down;
+      }
+      Template::Level& lv = *t.levels_[L];
+      const int off = m >> L;
+      lv.T[k].resize(lv.n_px);
+      gx[L][k].resize(lv.n_px);
+      gy[L][k].resize(lv.n_px);
+      for (int r = 0; r < lv.h; ++r) {
+        const float* p = level_img.ptr<float>(r + off) + off;
+        const float* pu = level_img.ptr<float>(r + off - 1) + off;
+        const float* pd = level_img.ptr<float>(r + off + 1) + off;
+        for (int c = 0; c < lv.w; ++c) {
+          const int i = r * lv.w + c;
+          lv.T[k][i] = p[c];
+          gx[L][k][i] = 0.5f * (p[c + 1] - p[c - 1]);
+          gy[L][k][i] = 0.5f * (pd[c] - pu[c]);
+        }
+      }
+      lv.G[k] = MeanGradient(lv.T[k].data(), lv.w, lv.h);
+    }
+  }
+
+  for (int L = 0; L < n_levels; ++L) {
+    Template::Level& lv = *t.levels_[L];
+    const int N = lv.n_px;
+    for (int k = 0; k < K; ++k) {
+      // Steepest descent images at the identity warp: grad T * dw/du (eq. 7.2).
+      std::vector<float>& sd = lv.SD[k];
+      sd.assign(static_cast<size_t>(n_warp) * N, 0.f);
+      for (int i = 0; i < N; ++i) {
+        const WarpJacobian J = identity.Jacobian(Eigen::Vector2d(lv.x[i], lv.y[i]));
+        for (int j = 0; j < n_warp; ++j)
+          sd[static_cast<size_t>(j) * N + i] =
+              static_cast<float>(gx[L][k][i] * J(0, j) + gy[L][k][i] * J(1, j));
+      }
+      if (options.method == Method::kZncc) {
+        // ZNCC as SSD between zero-mean unit-norm patches: the Jacobian of the
+        // normalised template is P * SD / |T - mean|, P projecting out the
+        // constant and the template itself (gain/offset invariance).
+        CMapVecf T(lv.T[k].data(), N);
+        const double mean = T.mean();
+        Eigen::VectorXf tn = (T.array() - static_cast<float>(mean)).matrix();
+        const double norm = tn.norm();
+        if (norm < 1e-6) return Refused("template has no texture (constant intensity)");
+        tn /= static_cast<float>(norm);
+        lv.Tn[k].assign(tn.data(), tn.data() + N);
+        for (int j = 0; j < n_warp; ++j) {
+          MapVecf col(sd.data() + static_cast<size_t>(j) * N, N);
+          col.array() -= col.mean();
+          col -= tn * tn.dot(col);
+          col /= static_cast<float>(norm);
+        }
+      }
+    }
+    if (defocus) {
+      for (int k = 0; k < K; ++k) {
+        const int k0 = std::min(k, K - 2), k1 = k0 + 1;
+        lv.D[k].resize(N);
+        const float inv_step = static_cast<float>(1.0 / options.sigma_step_px);
+        for (int i = 0; i < N; ++i) lv.D[k][i] = (lv.T[k1][i] - lv.T[k0][i]) * inv_step;
+      }
+    }
+    const int n = lv.n_unknowns;
+    for (int k = 0; k < K; ++k) {
+      MatN H = MatN::Zero(n, n);
+      auto col = [&](int j) -> CMapVecf {
+        if (j < n_warp) return CMapVecf(lv.SD[k].data() + static_cast<size_t>(j) * N, N);
+        return CMapVecf(lv.D[k].data(), N);
+      };
+      for (int a = 0; a < n; ++a)
+        for (int b = a; b < n; ++b) {
+          H(a, b) = H(b, a) = static_cast<double>(col(a).cast<double>().dot(col(b).cast<double>()));
+        }
+      lv.H[k] = H;
+    }
+  }
+  // Refuse a template without texture: the translation block of the level-0
+  // Hessian (in-focus) must be well away from singular.
+  {
+    const Template::Level& lv = *t.levels_.front();
+    const double mean_grad2 = lv.G[0];
+    if (!(mean_grad2 > 1e-6)) return Refused("template has no texture (zero gradient)");
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(
+        lv.H[0].topLeftCorner(n_warp, n_warp).cast<double>());
+    const double lmax = es.eigenvalues().maxCoeff(), lmin = es.eigenvalues().minCoeff();
+    if (!(lmin > 1e-12 * lmax) || !(lmax > 0))
+      return Refused("template is degenerate for the " + std::string(ToString(options.warp)) +
+                     " warp (singular Hessian)");
+  }
+  return t;
+}
+
+// ---------------------------------------------------------------------------
+// Per-frame tracking.
+
+struct Tracker::Workspace {
+  std::vector<cv::Mat> pyramid;     // CV_32F image per level
+  std::vector<float> warped, residual, model;
+  std::vector<int> out;             // template pixels falling outside the frame
+  cv::Mat score;                    // re-acquisition search map
+};
+
+Tracker::Tracker(std::shared_ptr<const Template> tmpl) : tmpl_(std::move(tmpl)), ws_(new Workspace) {
+  SEMVS_THROW_UNLESS(tmpl_ != nullptr, "tracker needs a template");
+  const int N = tmpl_->levels_.front()->n_px;
+  ws_->warped.resize(N);
+  ws_->residual.resize(N);
+  ws_->model.resize(N);
+  ws_->out.reserve(N);
+  ws_->pyramid.resize(tmpl_->levels_.size());
+}
+Tracker::~Tracker() = default;
+Tracker::Tracker(Tracker&&) noexcept = default;
+
+namespace {
+
+// Samples I at w(x, u) for every template pixel (bilinear). Pixels whose
+// four neighbours are not all inside the frame are listed in `out`, value 0.
+// Returns the mean variance a(1-a) per axis of the bilinear kernels used:
+// the blur that resampling itself adds.
+double WarpImage(const cv::Mat& I, const Eigen::Matrix3d& M, const std::vector<float>& xs,
+                 const std::vector<float>& ys, float* warped, std::vector<int>* out) {
+  out->clear();
+  double interp_var = 0;
+  const int N = static_cast<int>(xs.size());
+  const double m00 = M(0, 0), m01 = M(0, 1), m02 = M(0, 2);
+  const double m10 = M(1, 0), m11 = M(1, 1), m12 = M(1, 2);
+  const double m20 = M(2, 0), m21 = M(2, 1), m22 = M(2, 2);
+  const bool projective = m20 != 0 || m21 != 0 || m22 != 1;
+  const double umax = I.cols - 1, vmax = I.rows - 1;
+  const size_t stride = I.step1();
+  const float* base = I.ptr<float>(0);
+  for (int i = 0; i < N; ++i) {
+    const double x = xs[i], y = ys[i];
+    double u = m00 * x + m01 * y + m02, v = m10 * x + m11 * y + m12;
+    if (projective) {
+      const double d = m20 * x + m21 * y + m22;
+      u /= d;
+      v /= d;
+    }
+    if (!(u >= 0 && v >= 0 && u < umax && v < vmax)) {
+      warped[i] = 0;
+      out->push_back(i);
+      continue;
+    }
+    const int iu = static_cast<int>(u), iv = static_cast<int>(v);
+    const float a = static_cast<float>(u - iu), b = static_cast<float>(v - iv);
+    const float* p = base + iv * stride + iu;
+    const float* q = p + stride;
+    warped[i] = (1 - b) * (p[0] + a * (p[1] - p[0])) + b * (q[0] + a * (q[1] - q[0]));
+    interp_var += a * (1 - a) + b * (1 - b);
+  }
+  const size_t inside = xs.size() - out->size();
+  return inside > 0 ? 0.5 * interp_var / inside : 0.0;
+}
+
+double MaxCornerMotion(const Warp& inc, int w, int h) {
+  const double hx = 0.5 * w, hy = 0.5 * h;
+  double m = 0;
+  for (const Eigen::Vector2d& c : {Eigen::Vector2d(-hx, -hy), Eigen::Vector2d(hx, -hy),
+                                  Eigen::Vector2d(hx, hy), Eigen::Vector2d(-hx, hy)})
+    m = std::max(m, (inc.Apply(c) - c).norm());
+  return m;
+}
+
+// Sigma from the gradient G by inverting the template's G(sigma) table
+// (eq. 7.12 and 7.18: the Newton step on G, done exactly on the grid).
+double SigmaFromGradient(const std::vector<double>& G, double step, double g) {
+  const int K = static_cast<int>(G.size());
+  if (g >= G[0]) return 0;
+  for (int k = 0; k + 1 < K; ++k) {
+    if (g <= G[k] && g >= G[k + 1]) {
+      const double d = G[k] - G[k + 1];
+      return step * (k + (d > 0 ? (G[k] - g) / d : 0.0));
+    }
+  }
+  return step * (K - 1);
+}
+
+}  // namespace
+
+TrackResult Tracker::Step(const cv::Mat& image, const TrackState& state) {
+  const Template& t = *tmpl_;
+  const TrackerOptions& opt = t.options_;
+  Workspace& ws = *ws_;
+  SEMVS_THROW_UNLESS(!image.empty() && image.channels() == 1 &&
+                         (image.depth() == CV_8U || image.depth() == CV_16U ||
+                          image.depth() == CV_32F),
+                     "tracker needs a non-empty single-channel CV_8U, CV_16U or CV_32F image");
+  const int n_levels = static_cast<int>(t.levels_.size());
+  SEMVS_THROW_UNLESS((image.cols >> (n_levels - 1)) >= 8 && (image.rows >> (n_levels - 1)) >= 8,
+                     "image too small for the pyramid");
+  image.convertTo(ws.pyramid[0], CV_32F);
+  for (int L = 1; L < n_levels; ++L) cv::pyrDown(ws.pyramid[L - 1], ws.pyramid[L]);
+
+  TrackResult result;
+  result.state = state;
+  const double sigma_max = t.sigma_grid_px_.back();
+  const double sigma0 = std::clamp(state.sigma_px, 0.0, sigma_max);
+  Warp warp = state.warp;
+  double sigma = sigma0;
+  bool searched = false;
+  std::string why;
+  if (state.status == TrackStatus::kLost) {
+    if (!opt.reacquire) {
+      result.state.frames_since_ok = state.frames_since_ok + 1;
+      result.why_lost = "lost (re-acquisition off)";
+      return result;
+    }
+    if (!Search(state.warp, sigma0, &warp, &why)) {
+      result.state.frames_since_ok = state.frames_since_ok + 1;
+      result.why_lost = why;
+      return result;
+    }
+    searched = true;
+  } else if (opt.predict_motion) {
+    warp = warp.Compose(state.velocity);
+  }
+
+  Refinement run = Refine(&warp, &sigma);
+  why = Judge(run, warp, sigma);
+  if (!why.empty() && !searched && opt.reacquire) {
+    // The local optimum is bad (fast motion, occlusion): try the global
+    // ZNCC search on this very frame before declaring the track lost.
+    Warp found = state.warp;
+    std::string why_search;
+    if (Search(state.warp, sigma0, &found, &why_search)) {
+      double s2 = sigma0;
+      Refinement run2 = Refine(&found, &s2);
+      run2.iterations += run.iterations;
+      const std::string why2 = Judge(run2, found, s2);
+      if (why2.empty()) {
+        run = run2;
+        warp = found;
+        sigma = s2;
+        why.clear();
+        searched = true;
+      }
+    }
+  }
+
+  result.iterations = run.iterations;
+  result.converged = run.converged;
+  result.quality = run.quality;
+  result.visible_fraction = run.visible;
+  result.gradient_g = run.gradient;
+  result.why_lost = why;
+  // The bilinear resampling blurs by a(1-a) per axis on top of the image's
+  // own blur; the reported sigma removes it (variances add).
+  result.sigma_px = std::sqrt(std::max(0.0, sigma * sigma - run.interp_var_px2));
+  TrackState& s = result.state;
+  if (why.empty()) {
+    s.velocity = searched ? Warp(opt.warp) : state.warp.Inverse().Compose(warp);
+    s.warp = warp;
+    s.sigma_px = sigma;
+    s.status = TrackStatus::kOk;
+    s.frames_since_ok = 0;
+    result.reacquired = searched;
+  } else {
+    // Keep the last good warp and blur: re-acquisition starts from them.
+    s.status = TrackStatus::kLost;
+    s.velocity = Warp(opt.warp);
+    s.frames_since_ok = state.frames_since_ok + 1;
+  }
+  return result;
+}
+
+std::string Tracker::Judge(const Refinement& run, const Warp& warp, double sigma) const {
+  const TrackerOptions& opt = tmpl_->options_;
+  std::ostringstream why;
+  if (!warp.AllFinite() || !std::isfinite(sigma)) {
+    why << "diverged (non-finite warp)";
+  } else if (std::abs(std::log(std::max(warp.scale(), 1e-9))) > opt.max_scale_change) {
+    why << "diverged (scale " << warp.scale() << ")";
+  } else if (run.visible < opt.min_visible_fraction) {
+    why << "template left the frame (visible " << run.visible << " < "
+        << opt.min_visible_fraction << ")";
+  } else if (run.quality < opt.min_quality) {
+    why << "low quality (ZNCC " << run.quality << " < " << opt.min_quality << ")";
+  }
+  return why.str();
+}
+
+bool Tracker::Search(const Warp& last, double sigma, Warp* found, std::string* why) {
+  // ZNCC search over the frame with the template as last seen (rotation,
+  // scale and blur of the last good warp), at a coarse pyramid level.
+  const Template& t = *tmpl_;
+  const TrackerOptions& opt = t.options_;
+  Workspace& ws = *ws_;
+  const int n_levels = static_cast<int>(t.levels_.size());
+  const int R = std::min(opt.reacquire_level, n_levels - 1);
+  const Eigen::Matrix3d M = last.Matrix();
+  const Eigen::Matrix2d A = M.topLeftCorner<2, 2>();
+  cv::Mat patch;
+  cv::Mat src = t.reference_region_f32_;
+  if (sigma > 0.1) {
+    const int half = static_cast<int>(std::ceil(4 * sigma));
+    cv::GaussianBlur(src, src, cv::Size(2 * half + 1, 2 * half + 1), sigma, sigma,
+                     cv::BORDER_REFLECT_101);
+  }
+  // patch(y) = region(c + margin + A^-1 (y - c)) on the template grid.
+  const Eigen::Matrix2d Ai = A.inverse();
+  const Eigen::Vector2d c = t.centre_px_, off(t.margin_px_, t.margin_px_);
+  const Eigen::Vector2d b = c + off - Ai * c;
+  const cv::Mat map = (cv::Mat_<double>(2, 3) << Ai(0, 0), Ai(0, 1), b.x(), Ai(1, 0), Ai(1, 1), b.y());
+  cv::warpAffine(src, patch, map, cv::Size(t.roi_.width, t.roi_.height),
+                 cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REFLECT_101);
+  for (int L = 0; L < R; ++L) cv::pyrDown(patch, patch);
+  const cv::Mat& search = ws.pyramid[R];
+  if (search.cols < patch.cols || search.rows < patch.rows) {
+    *why = "lost (frame smaller than the template)";
+    return false;
+  }
+  cv::matchTemplate(search, patch, ws.score, cv::TM_CCOEFF_NORMED);
+  double best = 0;
+  cv::Point loc;
+  cv::minMaxLoc(ws.score, nullptr, &best, nullptr, &loc);
+  if (!(best >= opt.reacquire_min_zncc)) {
+    std::ostringstream w;
+    w << "lost (search peak ZNCC " << best << " < " << opt.reacquire_min_zncc << ")";
+    *why = w.str();
+    return false;
+  }
+  Eigen::Matrix3d Mn = Eigen::Matrix3d::Identity();
+  Mn.topLeftCorner<2, 2>() = A;
+  Mn(0, 2) = loc.x * double(1 << R) + t.centre_px_.x();
+  Mn(1, 2) = loc.y * double(1 << R) + t.centre_px_.y();
+  *found = Warp::FromMatrix(opt.warp, Mn);
+  return true;
+}
+
+Tracker::Refinement Tracker::Refine(Warp* warp_io, double* sigma_io) {
+  const Template& t = *tmpl_;
+  const TrackerOptions& opt = t.options_;
+  Workspace& ws = *ws_;
+  const bool defocus = opt.method == Method::kDefocus;
+  const int K = static_cast<int>(t.sigma_grid_px_.size());
+  const double sigma_step = opt.sigma_step_px;
+  const double sigma_max = t.sigma_grid_px_.back();
+  const int n_levels = static_cast<int>(t.levels_.size());
+  Warp warp = *warp_io;
+  double sigma = *sigma_io;
+  Refinement run;
+  for (int L = n_levels - 1; L >= 0; --L) {
+    const Template::Level& lv = *t.levels_[L];
+    const cv::Mat& I = ws.pyramid[L];
+    const int N = lv.n_px, n = lv.n_unknowns, nw = lv.n_warp;
+    Warp w_level = warp.Rescaled(lv.scale);
+    const double tol = L == 0 ? opt.convergence_px : 0.05;
+    run.converged = false;
+    for (int it = 0; it < opt.max_iterations; ++it) {
+      ++run.iterations;
+      const double f = std::clamp(sigma / sigma_step, 0.0, K - 1.0);
+      const int k = defocus ? std::min(static_cast<int>(f), K - 1) : 0;
+      const float a = defocus ? static_cast<float>(sigma - k * sigma_step) : 0.f;
+      const double interp_var = WarpImage(I, w_level.Matrix(), lv.x, lv.y, ws.warped.data(), &ws.out);
+      if (L == 0) run.interp_var_px2 = interp_var;
+      CMapVecf Iw(ws.warped.data(), N);
+      MapVecf e(ws.residual.data(), N);
+      MapVecf model(ws.model.data(), N);
+      const double m = N - static_cast<double>(ws.out.size());
+      if (m < n + 2) break;
+      if (opt.method == Method::kZncc) {
+        const double s = Iw.cast<double>().sum();
+        const double ss = Iw.cast<double>().squaredNorm();
+        const double mean = s / m;
+        const double norm = std::sqrt(std::max(ss - m * mean * mean, 1e-12));
+        e = ((Iw.array() - static_cast<float>(mean)) / static_cast<float>(norm)).matrix() -
+            CMapVecf(lv.Tn[k].data(), N);
+        model = CMapVecf(lv.Tn[k].data(), N);
+      } else if (defocus) {
+        // T_sigma, linear between the grid levels (eq. 7.14 precomputed).
+        model = CMapVecf(lv.T[k].data(), N) + a * CMapVecf(lv.D[k].data(), N);
+        e = Iw - model;
+      } else {
+        model = CMapVecf(lv.T[0].data(), N);
+        e = Iw - model;
+      }
+      for (int i : ws.out) e[i] = 0;
+      if (L == 0) {
+        run.visible = m / N;
+        run.quality = MaskedZncc(ws.warped.data(), ws.model.data(), N, ws.out);
+      }
+      // b = J^T e, J = [SD, D] (eq. 7.5 in inverse-compositional form).
+      VecN b(n);
+      for (int j = 0; j < nw; ++j)
+        b(j) = CMapVecf(lv.SD[k].data() + static_cast<size_t>(j) * N, N).dot(e);
+      const bool joint_sigma = defocus && opt.sigma_update == SigmaUpdate::kJointIntensity;
+      if (defocus) b(nw) = CMapVecf(lv.D[k].data(), N).dot(e);
+      // Hessian of the visible pixels: the precomputed one (eq. 7.6) minus
+      // the pixels that fell outside the frame.
+      MatN H = lv.H[k];
+      if (!ws.out.empty()) {
+        VecN Ji(n);
+        for (int i : ws.out) {
+          for (int j = 0; j < nw; ++j) Ji(j) = lv.SD[k][static_cast<size_t>(j) * N + i];
+          if (defocus) Ji(nw) = lv.D[k][i];
+          H.noalias() -= Ji * Ji.transpose();
+        }
+      }
+      VecN delta;
+      if (joint_sigma) {
+        delta = H.ldlt().solve(b);
+      } else {
+        delta = VecN::Zero(n);
+        delta.head(nw) = H.topLeftCorner(nw, nw).ldlt().solve(b.head(nw));
+      }
+      if (!delta.allFinite()) break;
+      // Inverse-compositional update: w <- w o w(du)^-1.
+      const Warp inc(opt.warp, Warp(opt.warp).params() + delta.head(nw));
+      w_level = w_level.Compose(inc.Inverse());
+      double dsigma = 0;
+      if (joint_sigma) {
+        const double s_new = std::clamp(sigma + delta(nw), 0.0, sigma_max);
+        dsigma = s_new - sigma;
+        sigma = s_new;
+      } else if (defocus) {
+        // The thesis's alternation (eq. 7.12, 7.18): sigma such that
+        // G(T_sigma) matches G of the warped image.
+        const double g = MeanGradient(ws.warped.data(), lv.w, lv.h);
+        const double s_new = SigmaFromGradient(lv.G, sigma_step, g);
+        dsigma = s_new - sigma;
+        sigma = s_new;
+      }
+      if (!w_level.AllFinite()) break;
+      if (MaxCornerMotion(inc, lv.w, lv.h) < tol && std::abs(dsigma) < 0.005) {
+        run.converged = true;
+        break;
+      }
+    }
+    warp = w_level.Rescaled(1.0 / lv.scale);
+  }
+  const Template::Level& l0 = *t.levels_.front();
+  run.gradient = MeanGradient(ws.warped.data(), l0.w, l0.h);
+  *warp_io = warp;
+  *sigma_io = sigma;
+  return run;
+}
+
+double Zncc(const float* a, const float* b, int n) {
+  static const std::vector<int> kNone;
+  return MaskedZncc(a, b, n, kNone);
+}
+
+}  // namespace semvs::tracker
