@@ -98,6 +98,7 @@ void HealthMonitor::Update(fdds::DataReader* r) {
       }
     }
   }
+  ++generation_;
   cv_.notify_all();
 }
 
@@ -112,6 +113,7 @@ void HealthMonitor::Listener::on_liveliness_changed(fdds::DataReader*, const fdd
     auto it = owner->service_of_writer_.find(HandleKey(s.last_publication_handle));
     if (it != owner->service_of_writer_.end()) owner->services_[it->second].alive = true;
   }
+  ++owner->generation_;
   owner->cv_.notify_all();
 }
 
@@ -144,4 +146,12 @@ bool HealthMonitor::WaitGone(const std::string& service, std::chrono::millisecon
   });
 }
 
+}  // namespace semvs::dds
+
+namespace semvs::dds {
+bool HealthMonitor::WaitForChange(std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(mu_);
+  const uint64_t seen = generation_;
+  return cv_.wait_for(lock, timeout, [&] { return generation_ != seen; });
+}
 }  // namespace semvs::dds

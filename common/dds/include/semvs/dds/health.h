@@ -44,6 +44,8 @@ class HealthMonitor {
   // Waits until `service` is not alive (writer gone) — or timeout.
   bool WaitGone(const std::string& service, std::chrono::milliseconds timeout);
   bool IsHealthy(const std::string& service);
+  // Waits until any health sample or liveliness change arrives (or timeout).
+  bool WaitForChange(std::chrono::milliseconds timeout);
 
  private:
   struct Listener : fdds::DataReaderListener {
@@ -57,6 +59,7 @@ class HealthMonitor {
   std::mutex mu_;
   std::condition_variable cv_;
   std::map<std::string, ServiceHealth> services_;
+  uint64_t generation_ = 0;
   std::map<std::string, std::string> service_of_writer_;  // publication handle (hex) -> service
   Listener listener_;
   fdds::Topic* topic_ = nullptr;
