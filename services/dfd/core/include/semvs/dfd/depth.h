@@ -7,6 +7,7 @@
 // model is trained and used on one side (Z < Z0 or Z > Z0) only. Training
 // samples on the other side are dropped; estimates are restricted to the
 // trained range and flagged `clamped` when the observation lies outside it.
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,8 +27,17 @@ struct TrainingSample {
   bool sigma_valid = false;
 };
 
+// Form of the σ(Z) model. The thesis's eq. 7.26 is an empirical fit; the
+// Gaussian-beam model of PHYSICS.md gives σ² quadratic in Z, which fits a
+// cone-shaped beam exactly and is offered for comparison.
+enum class SigmaForm {
+  kInverseQuadratic,   // σ = 1/(q0 + q1 Z + q2 Z²)    eq. 7.26
+  kQuadraticSigmaSq,   // σ² = c0 + c1 Z + c2 Z²       beam-cone model
+};
+
 struct DepthTrainingOptions {
   DefocusSide side = DefocusSide::kBelowFocus;
+  SigmaForm sigma_form = SigmaForm::kInverseQuadratic;
   // Samples closer than this to the best focus are left out of the σ fit
   // (σ is noise-biased there, §4.3.3); 0 keeps all.
   double sigma_exclusion_um = 0;
@@ -41,7 +51,10 @@ struct DepthModel {
   double best_focus_z_um = 0;        // argmax G, refined by a parabola through its neighbours
   DefocusSide side = DefocusSide::kBelowFocus;
   double z_min_um = 0, z_max_um = 0; // trained range on `side` (includes the focus)
-  std::optional<RationalModel> sigma_model;  // eq. 7.26 (when σ samples were valid)
+  SigmaForm sigma_form = SigmaForm::kInverseQuadratic;
+  std::optional<RationalModel> sigma_model;  // eq. 7.26 (kInverseQuadratic, when σ samples were valid)
+  // kQuadraticSigmaSq: σ² = c0 + c1 z' + c2 z'², z' = (Z − center)/scale.
+  std::optional<std::array<double, 5>> sigma_sq_quadratic;  // {center, scale, c0, c1, c2}
   RationalModel g_model;                     // eq. 7.27
   double g_residual_std = 0;         // σ_ε of eq. 7.27 on the training data
   double sigma_residual_std = 0;
@@ -49,6 +62,9 @@ struct DepthModel {
   // G predicted at z, with z clamped to the trained range (observation model H
   // of eq. 7.33 for the particle filter).
   double PredictG(double z_um) const;
+  // σ predicted at z (clamped to the trained range); NaN without a σ model.
+  double PredictSigma(double z_um) const;
+  bool has_sigma_model() const { return sigma_model.has_value() || sigma_sq_quadratic.has_value(); }
 };
 
 // Fits both models. InvalidInput on bad options or samples; Refused when fewer

@@ -27,8 +27,11 @@ struct EstimatorOptions {
   double aperture_radius_um = 90;
   double probe_sigma_um = 0;
   DefocusSide side = DefocusSide::kBelowFocus;  // one-sided assumption (§7.4.2)
+  // Particle filter; SetModel overrides its init/limit ranges with the trained
+  // range and τ with 1/(2 σ_ε²) from the training residual (eq. 7.38).
   ParticleFilterOptions particle_filter;
   bool use_particle_filter = true;
+  double default_dt_s = 0.1;         // frame interval when stamps do not advance
 
   bool IsValid(std::string* why) const;
 };
@@ -46,7 +49,10 @@ struct FrameEstimate {
   std::string function;
   SharpnessValue sharpness;
   GradientFeature gradient;
-  double dg_dz_per_um = 0;      // analytic L_G (0 when no σ is known)
+  // Analytic L_G (eq. 4.24) with ∂(σ²)/∂Z from the optics: 2σk (eq. 4.25) with
+  // σ the Fourier blur when a reference is set, else from the trained depth.
+  // G is per pixel here (and in the depth model): dg_dz is per pixel too.
+  double dg_dz_per_um = 0;
   bool jacobian_valid = false;
   std::optional<BlurEstimate> blur;
   std::optional<DepthEstimate> depth_from_sigma;

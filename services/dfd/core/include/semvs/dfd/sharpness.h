@@ -94,15 +94,16 @@ Result<std::array<SharpnessValue, kNumSharpnessFunctions>> AllSharpness(
     const cv::Mat& image, const cv::Rect& roi, const SharpnessOptions& options = {});
 
 // Single-image noise level (standard deviation of additive white noise, grey
-// levels), in the spirit of Liu, Tanaka & Okutomi 2013 (the method the thesis
-// uses for Table 5.2): patches are ranked by texture strength (gradient
-// energy), and the noise variance is the smallest eigenvalue of the
-// covariance of the weakest-texture patches, iterated to a fixed point.
+// levels), after Liu, Tanaka & Okutomi 2013 (the method the thesis uses for
+// Table 5.2): the noise variance is the smallest eigenvalue of the covariance
+// of weak-texture patches (corrected for the finite-sample bias of that
+// eigenvalue); weak-texture patches are those whose gradient energy is below
+// the 99th percentile expected for noise alone, iterated to a fixed point.
 struct NoiseEstimateOptions {
-  int patch_px = 7;                 // square patch side
-  int stride_px = 3;
-  double weak_fraction = 0.3;       // fraction of patches kept as "weak texture"
-  int iterations = 3;
+  int patch_px = 5;                 // square patch side
+  int stride_px = 1;
+  double weak_fraction = 1.0;       // fraction of patches (lowest texture) of the first pass
+  int iterations = 4;
 
   bool IsValid(std::string* why) const;
 };

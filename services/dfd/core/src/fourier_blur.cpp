@@ -1,0 +1,163 @@
+#include "semvs/dfd/fourier_blur.h"
+
+#include <cmath>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "internal.h"
+
+namespace semvs::dfd {
+namespace {
+
+constexpr int kMinSide = 16;
+
+// Mean-removed, optionally windowed ROI → full complex spectrum (CV_32FC2).
+void Spectrum(const cv::Mat& f, const cv::Mat& window, cv::Mat* spectrum) {
+  cv::Mat centred = f - cv::mean(f)[0];
+  if (!window.empty()) centred = centred.mul(window);
+  cv::dft(centred, *spectrum, cv::DFT_COMPLEX_OUTPUT);
+}
+
+double WindowEnergy(const cv::Mat& window, const cv::Size& size) {
+  if (window.empty()) return static_cast<double>(size.area());
+  return cv::sum(window.mul(window))[0];
+}
+
+}  // namespace
+
+bool FourierBlurOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(min_radius_cpp >= 0 && min_radius_cpp < 0.5)) return fail("min_radius_cpp must be in [0, 0.5)");
+  if (!(max_radius_cpp > min_radius_cpp && max_radius_cpp <= 0.5))
+    return fail("max_radius_cpp must be in (min_radius_cpp, 0.5]");
+  if (!std::isfinite(noise_level)) return fail("noise_level must be finite");
+  if (!(min_snr >= 0)) return fail("min_snr must be >= 0");
+  if (!std::isfinite(bias_sigma_px)) return fail("bias_sigma_px must be finite");
+  if (min_bins < 1) return fail("min_bins must be >= 1");
+  return prefilter.IsValid(why);
+}
+
+Result<FourierReference> FourierReference::Create(const cv::Mat& reference, const cv::Rect& roi,
+                                                  const FourierBlurOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) return InvalidInput("Fourier blur options: " + why);
+  auto r = internal::CheckImageAndRoi(reference, roi, kMinSide);
+  if (!r.ok()) return r.status();
+  auto f = PrefilterRoi(reference, *r, options.prefilter);
+  if (!f.ok()) return f.status();
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(*f, mean, stddev);
+  if (stddev[0] < 1.0) {
+    return Refused("no focus information: the reference is texture-less (std " +
+                   std::to_string(stddev[0]) + ")");
+  }
+  FourierReference ref;
+  ref.roi_ = *r;
+  ref.options_ = options;
+  const int w = r->width, h = r->height;
+  if (options.hann_window) cv::createHanningWindow(ref.window_, r->size(), CV_32F);
+  ref.noise_level_ = options.noise_level >= 0 ? options.noise_level : internal::ImmerkaerNoise(*f);
+  cv::Mat spectrum;
+  Spectrum(*f, ref.window_, &spectrum);
+  // Confidence region R_c on the half plane u ≥ 0 (the spectrum of a real image is Hermitian).
+  const double rmin = options.min_radius_cpp > 0 ? options.min_radius_cpp
+                                                 : 2.0 / std::min(w, h);
+  const double rmax = options.max_radius_cpp;
+  for (int v = 0; v < h; ++v) {
+    const double fv = (v <= h / 2 ? v : v - h) / static_cast<double>(h);
+    const cv::Vec2f* row = spectrum.ptr<cv::Vec2f>(v);
+    for (int u = 0; u <= w / 2; ++u) {
+      const double fu = u / static_cast<double>(w);
+      const double rho2 = fu * fu + fv * fv;
+      if (rho2 < rmin * rmin || rho2 > rmax * rmax) continue;
+      ref.bin_index_.push_back(v * w + u);
+      ref.rho_sq_.push_back(static_cast<float>(rho2));
+      ref.ref_power_.push_back(row[u][0] * row[u][0] + row[u][1] * row[u][1]);
+    }
+  }
+  if (static_cast<int>(ref.bin_index_.size()) < options.min_bins) {
+    return InvalidInput("Fourier blur: the confidence region holds too few bins for this ROI");
+  }
+  return ref;
+}
+
+Result<BlurEstimate> EstimateBlurWithBias(const FourierReference& reference, const cv::Mat& current,
+                                          double bias_sigma_px) {
+  const FourierBlurOptions& o = reference.options_;
+  if (!std::isfinite(bias_sigma_px)) return InvalidInput("bias_sigma_px must be finite");
+  if (current.empty()) return InvalidInput("empty image");
+  auto r = internal::CheckImageAndRoi(current, reference.roi_, kMinSide);
+  if (!r.ok()) return r.status();
+  auto f = PrefilterRoi(current, reference.roi_, o.prefilter);
+  if (!f.ok()) return f.status();
+  cv::Mat spectrum;
+  Spectrum(*f, reference.window_, &spectrum);
+  const double cur_noise = o.noise_level >= 0 ? o.noise_level : internal::ImmerkaerNoise(*f);
+  const double energy = WindowEnergy(reference.window_, reference.roi_.size());
+  const double n_ref = reference.noise_level_ * reference.noise_level_ * energy;
+  const double n_cur = cur_noise * cur_noise * energy;
+  const auto* bins = reinterpret_cast<const cv::Vec2f*>(spectrum.data);
+  SEMVS_DEMAND(spectrum.isContinuous(), "dft output must be continuous");
+  // Weighted least squares through the origin of y_k = ½ ln(P*_k / P_k)
+  // against a_k = 2π²ρ_k², weights P*_k (eq. 4.46 averaged over R_c).
+  double swa2 = 0, sway = 0, sw = 0, swy2a = 0;
+  int used = 0;
+  const double two_pi_sq = 2.0 * M_PI * M_PI;
+  for (size_t i = 0; i < reference.bin_index_.size(); ++i) {
+    const cv::Vec2f c = bins[reference.bin_index_[i]];
+    double p = static_cast<double>(c[0]) * c[0] + static_cast<double>(c[1]) * c[1];
+    double ps = reference.ref_power_[i];
+    if (o.subtract_noise_power) {
+      if (p < o.min_snr * n_cur || ps < o.min_snr * n_ref) continue;
+      p -= n_cur;
+      ps -= n_ref;
+    }
+    if (!(p > 0) || !(ps > 0)) continue;
+    const double a = two_pi_sq * reference.rho_sq_[i];
+    const double y = 0.5 * std::log(ps / p);
+    const double w = ps;
+    swa2 += w * a * a;
+    sway += w * a * y;
+    swy2a += w * y * y;  // Σ w a² (y/a)²
+    sw += w;
+    ++used;
+  }
+  if (used < o.min_bins || !(swa2 > 0)) {
+    std::ostringstream oss;
+    oss << "no focus information: only " << used << " usable frequency bins (need " << o.min_bins
+        << ")";
+    return Refused(oss.str());
+  }
+  BlurEstimate out;
+  out.bins_used = used;
+  out.noise_level = cur_noise;
+  out.sigma_sq_px2 = sway / swa2;
+  // Weighted spread of the per-bin σ²_k = y_k/a_k with weights w a².
+  const double mean_sq = swy2a / swa2;
+  out.sigma_sq_std_px2 = std::sqrt(std::max(0.0, mean_sq - out.sigma_sq_px2 * out.sigma_sq_px2));
+  out.sigma_raw_px = std::copysign(std::sqrt(std::abs(out.sigma_sq_px2)), out.sigma_sq_px2);
+  out.sigma_px = std::max(0.0, out.sigma_raw_px - bias_sigma_px);
+  return out;
+}
+
+Result<BlurEstimate> EstimateBlur(const FourierReference& reference, const cv::Mat& current) {
+  return EstimateBlurWithBias(reference, current, reference.options_.bias_sigma_px);
+}
+
+Result<double> CalibrateNoiseBias(const FourierReference& reference,
+                                  const std::vector<cv::Mat>& same_depth_images) {
+  if (same_depth_images.size() < 2) return InvalidInput("noise bias: need at least 2 images");
+  double sum = 0;
+  for (const cv::Mat& img : same_depth_images) {
+    auto e = EstimateBlurWithBias(reference, img, 0.0);
+    if (!e.ok()) return e.status();
+    sum += e->sigma_raw_px;
+  }
+  return sum / static_cast<double>(same_depth_images.size());
+}
+
+}  // namespace semvs::dfd
