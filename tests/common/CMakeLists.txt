@@ -7,3 +7,9 @@ target_link_libraries(semvs-echo PRIVATE semvs_common_dds semvs_warnings)
 set_target_properties(semvs-echo PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SEMVS_BIN_DIR})
 
 semvs_add_service_test(semvs_foundation_tests SOURCES foundation_test.cpp DEPENDS semvs_test_peer semvs-echo)
+
+if(SEMVS_BUILD_TESTS)
+  add_test(NAME Lab.TwoHostsViaDiscoveryServer
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lab_two_hosts.sh $<TARGET_FILE:semvs_test_peer> ${SEMVS_SOURCE_ROOT})
+  set_tests_properties(Lab.TwoHostsViaDiscoveryServer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS service)
+endif()
