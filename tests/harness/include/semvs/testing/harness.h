@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "semvs/common/process.h"
 #include "semvs/dds/health.h"
 #include "semvs/dds/participant.h"
 
@@ -32,32 +33,7 @@ std::string BinDir();
 // so parallel tests do not share a domain.
 uint32_t TestDomainId();
 
-// One child process; its stdout+stderr go to a log file.
-class Process {
- public:
-  Process(std::string name, const std::string& executable, const std::vector<std::string>& args,
-          const std::map<std::string, std::string>& env, const std::string& log_path);
-  ~Process();  // stops the process if still running
-  Process(const Process&) = delete;
-  Process& operator=(const Process&) = delete;
-
-  pid_t pid() const { return pid_; }
-  bool Running();
-  // SIGTERM, wait up to `grace`, then SIGKILL. Returns the exit code (128+sig if signalled).
-  int Stop(std::chrono::milliseconds grace = 5000ms);
-  void Kill();  // SIGKILL, no grace: a crash as the rest of the system sees it
-  // Waits for the process to exit by itself; -1 on timeout.
-  int Wait(std::chrono::milliseconds timeout);
-  std::string Log() const;   // the captured output (for failure messages)
-  const std::string& name() const { return name_; }
-
- private:
-  int Reap(int status);
-  std::string name_;
-  std::string log_path_;
-  pid_t pid_ = -1;
-  int exit_code_ = -1;
-};
+using semvs::Process;
 
 // A test's private world: a domain, a participant for the test itself, a
 // health monitor, and the service processes it started.
