@@ -1,0 +1,114 @@
+#pragma once
+// The hybrid 6-DoF positioning law of thesis ch. 5, as one pure step:
+// z by the image gradient G (eq. 5.11, 5.13), the other five DoFs by image
+// intensity (eq. 5.8–5.10, computed by the servo core and passed in), with the
+// three-stage schedule of §5.3.3:
+//   stage 1  z only, by gradient          (coarse depth)
+//   stage 2  vx, vy, wx, wy, wz by intensity (coarse in-plane)
+//   stage 3  all six: intensity + gradient with the coupling of eq. 5.13
+// plus gain scheduling near the goal (§5.3.3, second experiment),
+// convergence and divergence criteria, and iteration limits.
+//
+// The z task. G(Z) peaks at focus, where the desired image was taught, so
+// e_G = G − G* has a Jacobian J_G that vanishes at the goal: eq. 5.11 is
+// well conditioned far from focus and singular at it. We therefore use eq.
+// 5.11 with J_G from a secant of the last (Z, G) pairs while far (after a
+// probe step has found the side of focus, cf. ERRATA on eq. 6.11), and near
+// the goal drive dG/dZ to zero with a local quadratic fit of G(Z) over the
+// recent samples (a Newton step on the peak). The samples are corrected for
+// the G change the other DoFs cause, G_corr = G − J_g·Δq (eq. 5.12), with J_g
+// estimated online (Broyden update) — that is eq. 5.13's coupling term.
+//
+// Units: µm, rad; the twist is in the stage frame at the servo's reference
+// point. Step mode: the command is a displacement to apply before the next
+// frame (twist × period).
+#include <array>
+#include <deque>
+#include <string>
+
+#include "semvs/common/pose.h"
+#include "semvs/common/status.h"
+
+namespace semvs::supervisor {
+
+enum class Stage { kDepth, kInPlane, kAll, kConverged, kDiverged, kLimit };
+const char* ToString(Stage s);
+
+struct HybridOptions {
+  // Stage 1 (z by gradient)
+  double probe_step_um = 15;          // first z step, its sign found by G
+  double max_z_step_um = 60;          // clamp of one z step
+  double lambda_z = 0.8;              // eq. 5.11 gain
+  double depth_done_fraction = 0.02;  // stage 1 ends when |ΔZ| step < this × depth of field ...
+  double depth_of_field_um = 50;      // ... (set from the column)
+  int peak_window = 7;                // samples in the local quadratic fit
+  // Stage 2/3 (intensity)
+  double lambda = 0.8;                // applied to the servo twist (it has its own gain)
+  double inplane_done_error = 6.0;    // stage 2 → 3 when the mean |e| per pixel falls below
+  int inplane_min_iterations = 3;
+  // Gain scheduling (§5.3.3): z gain × this when |G − G*| / G* < threshold.
+  double schedule_threshold = 0.03;
+  double schedule_factor = 0.3;
+  // Convergence: every controlled step below these for `settle_iterations`.
+  double converge_translation_um = 0.02;
+  double converge_rotation_rad = 2e-5;
+  double converge_z_um = 0.5;
+  int settle_iterations = 3;
+  // Divergence: error per pixel above `diverge_factor` × its best for this many iterations.
+  double diverge_factor = 3.0;
+  int diverge_iterations = 8;
+  int max_iterations = 300;
+  bool coupling = true;               // eq. 5.13 term (J_g q̇)
+
+  bool IsValid(std::string* why) const;
+};
+
+// What one frame tells the law.
+struct Observation {
+  double g = 0;                       // G per pixel of the current frame
+  double g_desired = 0;               // G* of the desired image
+  double error_mean_abs = 0;          // intensity error per pixel
+  Twist6 intensity_twist = Twist6::Zero();  // servo output (5 DoF, vz = 0), per second
+  double period_s = 1.0;              // the servo's period: twist × period = step
+  bool intensity_valid = true;        // servo status ok
+};
+
+struct ZSample {
+  double z_um;                        // accumulated commanded z (stage encoder frame)
+  double g;
+};
+
+// Explicit state: no hidden memory between steps.
+struct HybridState {
+  Stage stage = Stage::kDepth;
+  int iteration = 0;
+  int stage_iteration = 0;
+  double z_um = 0;                    // accumulated commanded z since start
+  int z_side = 0;                     // +1/−1: direction of increasing G; 0 unknown
+  std::deque<ZSample> samples;
+  Eigen::Matrix<double, 5, 1> j_g = Eigen::Matrix<double, 5, 1>::Zero();  // ∂G/∂(vx,vy,wx,wy,wz) per step
+  Eigen::Matrix<double, 5, 1> last_q_step = Eigen::Matrix<double, 5, 1>::Zero();
+  double last_g = 0;
+  double last_z_step = 0;
+  bool have_last = false;
+  int settled = 0;
+  double best_error = 1e300;
+  int worse = 0;
+};
+
+struct HybridCommand {
+  Twist6 step = Twist6::Zero();       // displacement to apply (µm, rad), stage frame at P_ref
+  HybridState next;
+  bool done = false;                  // converged, diverged or at the limit
+  std::string event;                  // a stage change or a stop reason, for logs
+  double e_g = 0;                     // G − G*
+  double z_gain = 0;                  // the z gain used (after scheduling)
+};
+
+HybridCommand HybridStep(const Observation& obs, const HybridState& state, const HybridOptions& options);
+
+// The peak of a least-squares parabola through `samples` (z of max G), if
+// the fit is concave; for tests and the report.
+Result<double> QuadraticPeak(const std::deque<ZSample>& samples, int window);
+
+}  // namespace semvs::supervisor

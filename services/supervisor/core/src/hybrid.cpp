@@ -1,0 +1,221 @@
+#include "semvs/supervisor/hybrid.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Dense>
+
+namespace semvs::supervisor {
+
+namespace {
+// Rotations are weighed as the motion of a point this far from the pivot when
+// the coupling Jacobian J_g is estimated (µm per rad): keeps the Broyden
+// update's norm meaningful across translations and rotations.
+constexpr double kRotationScaleUm = 50.0;
+constexpr double kBroydenGain = 0.5;
+
+Eigen::Matrix<double, 5, 1> InPlane(const Twist6& t) {
+  Eigen::Matrix<double, 5, 1> q;
+  q << t[0], t[1], t[3] * kRotationScaleUm, t[4] * kRotationScaleUm, t[5] * kRotationScaleUm;
+  return q;
+}
+
+double Clamp(double v, double limit) { return std::clamp(v, -limit, limit); }
+}  // namespace
+
+const char* ToString(Stage s) {
+  switch (s) {
+    case Stage::kDepth: return "depth (z by gradient)";
+    case Stage::kInPlane: return "in-plane (5 DoF by intensity)";
+    case Stage::kAll: return "all (6 DoF hybrid)";
+    case Stage::kConverged: return "converged";
+    case Stage::kDiverged: return "diverged";
+    case Stage::kLimit: return "iteration limit";
+  }
+  return "?";
+}
+
+bool HybridOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(probe_step_um > 0) || !(max_z_step_um >= probe_step_um)) return fail("need 0 < probe_step_um <= max_z_step_um");
+  if (!(lambda_z > 0 && lambda_z <= 1) || !(lambda > 0 && lambda <= 1)) return fail("gains must be in (0, 1]");
+  if (!(depth_of_field_um > 0)) return fail("depth_of_field_um must be > 0");
+  if (peak_window < 3) return fail("peak_window must be >= 3");
+  if (!(schedule_factor > 0 && schedule_factor <= 1)) return fail("schedule_factor must be in (0, 1]");
+  if (max_iterations < 1 || settle_iterations < 1 || diverge_iterations < 1) return fail("iteration counts must be >= 1");
+  if (!(diverge_factor > 1)) return fail("diverge_factor must be > 1");
+  return true;
+}
+
+Result<double> QuadraticPeak(const std::deque<ZSample>& all, int window) {
+  // Fit around the maximum: the `window` samples of largest G, where the
+  // parabola is a fair local model of G(z) (far samples would bend it).
+  std::vector<ZSample> samples(all.begin(), all.end());
+  std::sort(samples.begin(), samples.end(), [](const ZSample& a, const ZSample& b) { return a.g > b.g; });
+  const int n = std::min<int>(window, static_cast<int>(samples.size()));
+  if (n < 3) return Refused("fewer than 3 samples");
+  samples.resize(n);
+  double zc = 0;
+  for (const auto& s : samples) zc += s.z_um;
+  zc /= n;
+  double spread = 0;
+  for (const auto& s : samples) spread = std::max(spread, std::abs(s.z_um - zc));
+  if (spread < 1e-3) return Refused("samples do not span z");
+  // G = a + b z + c z², z centred and scaled for conditioning.
+  Eigen::MatrixXd A(n, 3);
+  Eigen::VectorXd y(n);
+  for (int i = 0; i < n; ++i) {
+    const double z = (samples[i].z_um - zc) / spread;
+    A.row(i) << 1, z, z * z;
+    y[i] = samples[i].g;
+  }
+  const Eigen::Vector3d p = A.colPivHouseholderQr().solve(y);
+  if (!(p[2] < 0)) return Refused("G(z) fit is not concave");
+  double peak = zc - spread * p[1] / (2 * p[2]);
+  if (!std::isfinite(peak)) return Refused("degenerate fit");
+  // Never extrapolate far beyond the samples: clamp to their span (+50 %).
+  double lo = samples[0].z_um, hi = samples[0].z_um;
+  for (const auto& s : samples) lo = std::min(lo, s.z_um), hi = std::max(hi, s.z_um);
+  const double margin = 0.5 * (hi - lo);
+  return std::clamp(peak, lo - margin, hi + margin);
+}
+
+HybridCommand HybridStep(const Observation& obs, const HybridState& state, const HybridOptions& o) {
+  HybridCommand cmd;
+  HybridState& n = cmd.next;
+  n = state;
+  ++n.iteration;
+  ++n.stage_iteration;
+  cmd.e_g = obs.g - obs.g_desired;
+
+  // Eq. 5.12: the in-plane step just taken changed G by J_g·Δq; refine J_g
+  // (Broyden) from what z alone does not explain, then express the older
+  // samples at the current in-plane pose so the z fit sees only z.
+  if (n.have_last && o.coupling) {
+    const double dq2 = n.last_q_step.squaredNorm();
+    if (dq2 > 1e-6) {
+      // J_g is learned from steps where z stood still (stage 2, or stage 3
+      // steps with a negligible z move): then ΔG is the in-plane effect alone.
+      if (std::abs(n.last_z_step) < 0.05) {
+        const double residual = (obs.g - n.last_g) - n.j_g.dot(n.last_q_step);
+        n.j_g += kBroydenGain * residual * n.last_q_step / dq2;
+      }
+      const double shift = n.j_g.dot(n.last_q_step);
+      for (auto& s : n.samples) s.g += shift;
+    }
+  }
+  n.samples.push_back({n.z_um, obs.g});
+  while (static_cast<int>(n.samples.size()) > 4 * o.peak_window) n.samples.pop_front();
+
+  // Divergence and limits are judged on the intensity error.
+  if (obs.intensity_valid) {
+    if (obs.error_mean_abs < n.best_error) n.best_error = obs.error_mean_abs;
+    n.worse = (n.stage != Stage::kDepth && obs.error_mean_abs > o.diverge_factor * n.best_error) ? n.worse + 1 : 0;
+  }
+
+  double dz = 0;
+  Twist6 inplane = Twist6::Zero();
+  double z_gain = o.lambda_z;
+  if (std::abs(cmd.e_g) < o.schedule_threshold * std::abs(obs.g_desired)) z_gain *= o.schedule_factor;
+  cmd.z_gain = z_gain;
+
+  switch (n.stage) {
+    case Stage::kDepth: {
+      const size_t k = n.samples.size();
+      if (n.z_side == 0 && k == 1) {
+        dz = o.probe_step_um;  // probe: which way does G grow?
+        cmd.event = "probe z";
+      } else if (n.z_side == 0) {
+        const bool grew = n.samples[k - 1].g > n.samples[k - 2].g;
+        n.z_side = grew ? +1 : -1;
+        // Keep going if G grew, else go back past the start.
+        dz = grew ? o.probe_step_um : -2 * o.probe_step_um;
+        cmd.event = grew ? "focus is towards +z" : "focus is towards -z";
+      } else {
+        const auto& a = n.samples[k - 2];
+        const auto& b = n.samples[k - 1];
+        const bool passed_peak = b.g < a.g && std::abs(b.z_um - a.z_um) > 1e-6;
+        auto peak = QuadraticPeak(n.samples, o.peak_window);
+        if (passed_peak && peak.ok()) {
+          dz = Clamp(*peak - n.z_um, o.max_z_step_um);
+          if (std::abs(dz) < 0.25 * o.depth_of_field_um || n.stage_iteration > 25) {
+            n.stage = Stage::kInPlane;
+            n.stage_iteration = 0;
+            cmd.event = "depth coarse done: G peak";
+          }
+        } else {
+          // Eq. 5.11: Ż = −λ_z J_G⁻¹ e_G, J_G from the secant of the last two samples.
+          const double dz_ab = b.z_um - a.z_um;
+          const double jg = std::abs(dz_ab) > 1e-6 ? (b.g - a.g) / dz_ab : 0;
+          double step = (std::abs(jg) > 1e-12) ? -z_gain * cmd.e_g / jg : n.z_side * o.probe_step_um;
+          // Only ever move towards increasing G while far from the peak.
+          if (step * n.z_side <= 0) step = n.z_side * o.probe_step_um;
+          dz = Clamp(step, o.max_z_step_um);
+        }
+        if (n.stage == Stage::kDepth && n.stage_iteration > 30) {
+          n.stage = Stage::kInPlane;
+          n.stage_iteration = 0;
+          cmd.event = "depth coarse stopped after 30 steps";
+        }
+      }
+      break;
+    }
+    case Stage::kInPlane: {
+      if (obs.intensity_valid) inplane = o.lambda * obs.intensity_twist * obs.period_s;
+      if ((obs.error_mean_abs < o.inplane_done_error && n.stage_iteration >= o.inplane_min_iterations) ||
+          n.stage_iteration > 80) {
+        n.stage = Stage::kAll;
+        n.stage_iteration = 0;
+        n.settled = 0;
+        cmd.event = "in-plane coarse done";
+      }
+      break;
+    }
+    case Stage::kAll: {
+      if (obs.intensity_valid) inplane = o.lambda * obs.intensity_twist * obs.period_s;
+      // Near the goal: Newton on dG/dZ = 0 with the local fit (see header).
+      if (auto peak = QuadraticPeak(n.samples, o.peak_window); peak.ok()) {
+        dz = Clamp(z_gain * (*peak - n.z_um), 0.25 * o.depth_of_field_um);
+      }
+      const bool small = inplane.head<2>().norm() < o.converge_translation_um &&
+                         inplane.tail<3>().norm() < o.converge_rotation_rad && std::abs(dz) < o.converge_z_um;
+      n.settled = small ? n.settled + 1 : 0;
+      if (n.settled >= o.settle_iterations) {
+        n.stage = Stage::kConverged;
+        cmd.done = true;
+        cmd.event = "converged";
+      }
+      break;
+    }
+    default:
+      cmd.done = true;
+      return cmd;
+  }
+
+  if (!cmd.done && n.worse >= o.diverge_iterations) {
+    n.stage = Stage::kDiverged;
+    cmd.done = true;
+    cmd.event = "diverged: intensity error grew " + std::to_string(o.diverge_factor) + "x above its best";
+    dz = 0;
+    inplane.setZero();
+  } else if (!cmd.done && n.iteration >= o.max_iterations) {
+    n.stage = Stage::kLimit;
+    cmd.done = true;
+    cmd.event = "iteration limit reached";
+  }
+
+  cmd.step = inplane;
+  cmd.step[2] = dz;
+  n.last_g = obs.g;
+  n.last_z_step = dz;
+  n.last_q_step = InPlane(inplane);
+  n.have_last = true;
+  n.z_um += dz;
+  return cmd;
+}
+
+}  // namespace semvs::supervisor

@@ -1,0 +1,127 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "semvs/supervisor/hybrid.h"
+
+namespace semvs::supervisor {
+namespace {
+
+// A synthetic G(z) peaked at z_focus (the desired image's depth), like the
+// Gaussian-defocus gradient of ch. 4: G = G* / (1 + ((z − z_f)/w)²).
+double G(double z, double z_focus, double g_star = 100, double w = 40) {
+  const double d = (z - z_focus) / w;
+  return g_star / (1 + d * d);
+}
+
+TEST(QuadraticPeak, FindsVertexAndRefusesConvexOrFlat) {
+  std::deque<ZSample> s;
+  for (double z : {-10.0, -5.0, 0.0, 5.0, 10.0}) s.push_back({z, -(z - 2.0) * (z - 2.0)});
+  auto p = QuadraticPeak(s, 5);
+  ASSERT_TRUE(p.ok());
+  EXPECT_NEAR(*p, 2.0, 1e-9);
+  for (auto& x : s) x.g = -x.g;
+  EXPECT_FALSE(QuadraticPeak(s, 5).ok());
+  std::deque<ZSample> flat{{1, 1}, {1, 2}, {1, 3}};
+  EXPECT_FALSE(QuadraticPeak(flat, 3).ok());
+}
+
+// Stage 1 drives z to the G peak from either side, starting 120 µm away.
+void DepthFrom(double start_offset_um) {
+  HybridOptions o;
+  HybridState s;
+  const double z_focus = -start_offset_um;  // z is accumulated from the start
+  double z = 0;
+  for (int i = 0; i < 40 && s.stage == Stage::kDepth; ++i) {
+    Observation obs;
+    obs.g = G(z, z_focus);
+    obs.g_desired = 100;
+    obs.error_mean_abs = 50;
+    auto c = HybridStep(obs, s, o);
+    z += c.step[2];
+    EXPECT_EQ(c.step.head<2>().norm() + c.step.tail<3>().norm(), 0) << "stage 1 moves z only";
+    s = c.next;
+  }
+  EXPECT_EQ(s.stage, Stage::kInPlane);
+  EXPECT_NEAR(z, z_focus, 0.25 * o.depth_of_field_um) << "from " << start_offset_um;
+}
+
+TEST(Hybrid, DepthStageConvergesFromAbove) { DepthFrom(120); }
+TEST(Hybrid, DepthStageConvergesFromBelow) { DepthFrom(-120); }
+
+TEST(Hybrid, InPlaneStageAppliesTheIntensityTwistOnly) {
+  HybridOptions o;
+  HybridState s;
+  s.stage = Stage::kInPlane;
+  Observation obs;
+  obs.g = obs.g_desired = 100;
+  obs.error_mean_abs = 30;
+  obs.intensity_twist << 2, -1, 0, 1e-3, 0, -2e-3;
+  obs.period_s = 1;
+  auto c = HybridStep(obs, s, o);
+  EXPECT_DOUBLE_EQ(c.step[0], o.lambda * 2);
+  EXPECT_DOUBLE_EQ(c.step[5], o.lambda * -2e-3);
+  EXPECT_EQ(c.step[2], 0);
+}
+
+TEST(Hybrid, ZeroErrorAtGoalConvergesWithZeroSteps) {
+  HybridOptions o;
+  HybridState s;
+  s.stage = Stage::kAll;
+  Observation obs;
+  obs.g = obs.g_desired = 100;
+  obs.error_mean_abs = 0.5;
+  bool done = false;
+  for (int i = 0; i < o.settle_iterations && !done; ++i) {
+    auto c = HybridStep(obs, s, o);
+    EXPECT_EQ(c.step.norm(), 0);
+    done = c.done;
+    s = c.next;
+  }
+  EXPECT_TRUE(done);
+  EXPECT_EQ(s.stage, Stage::kConverged);
+}
+
+TEST(Hybrid, GrowingErrorIsDivergence) {
+  HybridOptions o;
+  HybridState s;
+  s.stage = Stage::kAll;
+  Observation obs;
+  obs.g = obs.g_desired = 100;
+  obs.intensity_twist << 1, 0, 0, 0, 0, 0;
+  obs.error_mean_abs = 1;
+  s = HybridStep(obs, s, o).next;
+  obs.error_mean_abs = 10;
+  HybridCommand c;
+  for (int i = 0; i < o.diverge_iterations; ++i) {
+    c = HybridStep(obs, s, o);
+    s = c.next;
+  }
+  EXPECT_TRUE(c.done);
+  EXPECT_EQ(s.stage, Stage::kDiverged);
+  EXPECT_EQ(c.step.norm(), 0) << "no step on divergence";
+}
+
+TEST(Hybrid, GainIsScheduledNearTheGoal) {
+  HybridOptions o;
+  HybridState s;
+  s.stage = Stage::kAll;
+  Observation obs;
+  obs.g_desired = 100;
+  obs.g = 99.5;
+  EXPECT_DOUBLE_EQ(HybridStep(obs, s, o).z_gain, o.lambda_z * o.schedule_factor);
+  obs.g = 50;
+  EXPECT_DOUBLE_EQ(HybridStep(obs, s, o).z_gain, o.lambda_z);
+}
+
+TEST(Hybrid, OptionsValidation) {
+  HybridOptions o;
+  std::string why;
+  EXPECT_TRUE(o.IsValid(&why));
+  o.lambda_z = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_FALSE(why.empty());
+}
+
+}  // namespace
+}  // namespace semvs::supervisor
