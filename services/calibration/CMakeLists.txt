@@ -8,12 +8,20 @@ add_library(semvs_calibration_core STATIC
   core/src/calibrate.cpp
   core/src/sweep.cpp
   core/src/synthetic.cpp
+  core/src/rig.cpp
   core/src/json.cpp)
 target_include_directories(semvs_calibration_core PUBLIC core/include)
 target_link_libraries(semvs_calibration_core
   PUBLIC semvs_common_core Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_calib3d
          nlohmann_json::nlohmann_json
   PRIVATE semvs_warnings)
+
+# Views rendered by the embedded simulator (links the imaging core; the
+# calibration core above stays independent of the simulator it is tested on).
+if(TARGET semvs_imaging_core)
+  add_library(semvs_calibration_sim STATIC core/src/sim_capture.cpp)
+  target_link_libraries(semvs_calibration_sim PUBLIC semvs_calibration_core semvs_imaging_core PRIVATE semvs_warnings)
+endif()
 
 if(SEMVS_BUILD_TESTS)
   add_executable(semvs_calibration_core_tests

@@ -25,22 +25,25 @@ namespace {
 struct Grid {
   int cols = 0, rows = 0;
   std::vector<cv::Point2f> corners;  // row-major cols x rows
-  bool refined = false;
 };
 
 bool FindGrid(const cv::Mat& gray, const PatternSpec& spec, const DetectOptions& opt, Grid* grid) {
   const cv::Size size(spec.cols, spec.rows);
   std::vector<cv::Point2f> corners;
   cv::Mat meta;
-  int flags = cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY | cv::CALIB_CB_NORMALIZE_IMAGE;
-  if (opt.allow_larger) flags |= cv::CALIB_CB_LARGER;
-  if (cv::findChessboardCornersSB(gray, size, corners, flags, meta) && !corners.empty()) {
-    grid->cols = opt.allow_larger && !meta.empty() ? meta.cols : spec.cols;
-    grid->rows = opt.allow_larger && !meta.empty() ? meta.rows : spec.rows;
-    if (static_cast<size_t>(grid->cols) * grid->rows == corners.size()) {
-      grid->corners = std::move(corners);
-      grid->refined = false;
-      return true;
+  // Fast pass first (corners are refined by cornerSubPix afterwards), the
+  // exhaustive search only when it finds nothing (3-4x slower).
+  for (int extra : {0, int(cv::CALIB_CB_EXHAUSTIVE)}) {
+    int flags = cv::CALIB_CB_NORMALIZE_IMAGE | extra;
+    if (opt.allow_larger) flags |= cv::CALIB_CB_LARGER;
+    corners.clear();
+    if (cv::findChessboardCornersSB(gray, size, corners, flags, meta) && !corners.empty()) {
+      grid->cols = opt.allow_larger && !meta.empty() ? meta.cols : spec.cols;
+      grid->rows = opt.allow_larger && !meta.empty() ? meta.rows : spec.rows;
+      if (static_cast<size_t>(grid->cols) * grid->rows == corners.size()) {
+        grid->corners = std::move(corners);
+        return true;
+      }
     }
   }
   if (!opt.classic_fallback) return false;
@@ -51,7 +54,6 @@ bool FindGrid(const cv::Mat& gray, const PatternSpec& spec, const DetectOptions&
   grid->cols = spec.cols;
   grid->rows = spec.rows;
   grid->corners = std::move(corners);
-  grid->refined = false;
   return true;
 }
 
@@ -62,7 +64,6 @@ void RefineCorners(const cv::Mat& gray, double square_px, const DetectOptions& o
   const int half = std::clamp(static_cast<int>(0.3 * square_px), 2, opt.subpix_window_px);
   cv::cornerSubPix(gray, grid->corners, cv::Size(half, half), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
-  grid->refined = true;
 }
 
 double MedianSpacingPx(const Grid& g) {
@@ -170,11 +171,13 @@ Result<ViewObservation> DetectChessboard(const cv::Mat& image, const std::vector
     return Refused(who + ": corner grid inconsistent with a plane (homography rms " +
                    std::to_string(q.homography_rms_px) + " px)");
   const cv::Scalar sharp = cv::estimateChessboardSharpness(gray, cv::Size(grid.cols, grid.rows), grid.corners);
-  q.sharpness_px = sharp[0];
-  q.contrast = sharp[2] - sharp[1];
-  if (q.sharpness_px > options.max_sharpness_px)
+  // OpenCV reports 9999 when it cannot measure (some partial grids): no check then.
+  const bool measurable = sharp[0] < 9999;
+  q.sharpness_px = measurable ? sharp[0] : -1;
+  q.contrast = measurable ? sharp[2] - sharp[1] : -1;
+  if (measurable && q.sharpness_px > options.max_sharpness_px)
     return Refused(who + ": too blurred (edge width " + std::to_string(q.sharpness_px) + " px)");
-  if (q.contrast < options.min_contrast)
+  if (measurable && q.contrast < options.min_contrast)
     return Refused(who + ": contrast " + std::to_string(q.contrast) + " below " + std::to_string(options.min_contrast));
   if (q.min_border_px < options.min_border_px) return Refused(who + ": corners touch the image border");
   obs.quality = q;

@@ -32,8 +32,8 @@ std::vector<PatternSpec> MultiScaleRig(int cols = 9, int rows = 7);
 struct ViewQuality {
   double square_px = 0;         // median corner spacing in the image
   double homography_rms_px = 0; // residual of a plane-to-image homography fit
-  double sharpness_px = 0;      // cv::estimateChessboardSharpness: edge rise width
-  double contrast = 0;          // mean (max − min) brightness around the corners
+  double sharpness_px = 0;      // cv::estimateChessboardSharpness: edge rise width (-1: not measurable)
+  double contrast = 0;          // mean (max − min) brightness around the corners (-1: not measurable)
   double min_border_px = 0;     // closest corner to the image border
 };
 
