@@ -699,6 +699,11 @@ Tracker::Refinement Tracker::Refine(Warp* warp_io, double* sigma_io) {
   return run;
 }
 
+cv::Mat Tracker::WarpedPatch() const {
+  const Template::Level& l0 = *tmpl_->levels_.front();
+  return cv::Mat(l0.h, l0.w, CV_32F, ws_->warped.data());
+}
+
 double Zncc(const float* a, const float* b, int n) {
   static const std::vector<int> kNone;
   return MaskedZncc(a, b, n, kNone);

@@ -133,6 +133,10 @@ class Tracker {
   // image: CV_8UC1, CV_16UC1 or CV_32FC1. Throws InputError on other types.
   TrackResult Step(const cv::Mat& image, const TrackState& state);
   const Template& tmpl() const { return *tmpl_; }
+  // The current image sampled on the template grid at the last warp of the
+  // last Step (CV_32F, template size): the tracked zone, aligned with the
+  // template. A view of an internal buffer, valid until the next Step.
+  cv::Mat WarpedPatch() const;
 
  private:
   struct Workspace;
