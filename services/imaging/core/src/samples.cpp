@@ -52,14 +52,19 @@ inline float Coverage(double c, double w, double a, double b) {
   return static_cast<float>(std::max(0.0, hi - lo) / w);
 }
 
-// Zero-mean, unit-std smooth random field of `n` x `n` texels whose features
-// are about `feature_texels` wide (bicubic upsampling of white noise).
+// Zero-mean, unit-std smooth isotropic random field of `n` x `n` texels with
+// features about `feature_texels` wide: white noise Gaussian-blurred
+// (sigma = feature / 4) on a grid coarse enough for the blur to cover ~1.5
+// cells, then upsampled (the field is already smooth, so no grid artefacts).
 cv::Mat SmoothNoise(int n, double feature_texels, cv::RNG& rng) {
-  const int g = std::max(2, static_cast<int>(std::ceil(n / std::max(1.0, feature_texels))) + 3);
-  cv::Mat grid(g, g, CV_32F);
+  const double sigma = std::max(0.5, feature_texels / 4.0);
+  const double cell = std::max(1.0, sigma / 1.5);
+  const int m = static_cast<int>(std::ceil(n / cell)) + 1;
+  cv::Mat grid(m, m, CV_32F);
   rng.fill(grid, cv::RNG::NORMAL, 0, 1);
-  cv::Mat out;
-  cv::resize(grid, out, cv::Size(n, n), 0, 0, cv::INTER_CUBIC);
+  cv::GaussianBlur(grid, grid, cv::Size(0, 0), sigma / cell, sigma / cell, cv::BORDER_REFLECT);
+  cv::Mat out = grid;
+  if (m != n) cv::resize(grid, out, cv::Size(n, n), 0, 0, cv::INTER_CUBIC);
   cv::Scalar mean, stddev;
   cv::meanStdDev(out, mean, stddev);
   out = (out - mean[0]) / std::max(1e-6, stddev[0]);
@@ -264,7 +269,7 @@ std::shared_ptr<const Sample> MakeMembrane(const MembraneOptions& o) {
   albedo = 0.45 + (o.texture_contrast * 0.5 / std::sqrt(wsum)) * albedo;
 
   // Relief on a coarser grid: slow bulges + wrinkles with steep flanks.
-  const double htexel = std::max(o.texel_um, 0.5);
+  const double htexel = std::max({o.texel_um, 0.5, o.size_um / 2000.0});
   const int hn = static_cast<int>(std::lround(o.size_um / htexel));
   cv::Mat height = o.relief_um * 0.5 * SmoothNoise(hn, 120.0 / htexel, rng);
   cv::Mat ridges(hn, hn, CV_32F, cv::Scalar(0));
@@ -448,11 +453,11 @@ std::shared_ptr<const Sample> MakeSampleFromYaml(const YAML::Node& node) {
   SEMVS_THROW_UNLESS(node["kind"], "scenario 'sample' needs a 'kind'");
   const std::string key = YAML::Dump(node);
   static std::mutex mu;
-  static std::map<std::string, std::weak_ptr<const Sample>> cache;
+  // Strong references: samples are immutable and a process uses only a few.
+  static std::map<std::string, std::shared_ptr<const Sample>> cache;
   {
     std::lock_guard<std::mutex> lock(mu);
-    if (auto it = cache.find(key); it != cache.end())
-      if (auto s = it->second.lock()) return s;
+    if (auto it = cache.find(key); it != cache.end()) return it->second;
   }
   const std::string kind = node["kind"].as<std::string>();
   std::shared_ptr<const Sample> sample;

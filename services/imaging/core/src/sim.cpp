@@ -91,7 +91,17 @@ bool Fail(std::string* why, const std::string& msg) {
 
 cv::Mat BlurSigma(const cv::Mat& src, double sigma_px) {
   cv::Mat out;
-  if (sigma_px < 0.25) return src;
+  if (sigma_px < 0.02) return src;
+  if (sigma_px < 0.7) {
+    // A sampled Gaussian degenerates to a delta below ~0.5 px, which would make
+    // the whole depth of field look identical. Use the 3-tap kernel
+    // [a, 1 - 2a, a] with the same variance (2a = sigma^2), so the blur (and
+    // any sharpness measure) keeps changing smoothly through focus.
+    const float a = static_cast<float>(0.5 * sigma_px * sigma_px);
+    const cv::Mat k = (cv::Mat_<float>(3, 1) << a, 1 - 2 * a, a);
+    cv::sepFilter2D(src, out, CV_32F, k, k, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+    return out;
+  }
   if (sigma_px <= 6) {
     cv::GaussianBlur(src, out, cv::Size(0, 0), sigma_px, sigma_px, cv::BORDER_REFLECT);
     return out;
@@ -112,8 +122,8 @@ cv::Mat BlurSigma(const cv::Mat& src, double sigma_px) {
 cv::Mat LayeredDefocus(const cv::Mat& sharp, const cv::Mat& sigma_px) {
   double smin = 0, smax = 0;
   cv::minMaxLoc(sigma_px, &smin, &smax);
-  if (smax < 0.25) return sharp.clone();
-  if (smax - smin < 0.15) return BlurSigma(sharp, 0.5 * (smin + smax)).clone();
+  if (smax < 0.02) return sharp.clone();
+  if (smax - smin < 0.1) return BlurSigma(sharp, 0.5 * (smin + smax)).clone();
   const int levels = std::clamp(static_cast<int>(std::ceil((smax - smin) / 0.4)) + 1, 2, 8);
   const double step = (smax - smin) / (levels - 1);
   std::vector<cv::Mat> blurred(levels);

@@ -80,7 +80,7 @@ struct MembraneOptions {
   double texel_um = 0.25;       // texture raster resolution
   double relief_um = 6;         // amplitude of the slow bulges (tilt observability)
   double wrinkle_height_um = 1.2;  // ridges with steep flanks (SE edge contrast)
-  int wrinkles = 60;
+  int wrinkles = 250;
   double texture_contrast = 0.35;  // std of the albedo texture around its mean
   int debris = 900;             // small bright particles / dark pits (a few px at 1000x)
   uint64_t seed = 7;
