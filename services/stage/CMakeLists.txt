@@ -11,3 +11,22 @@ if(SEMVS_BUILD_TESTS)
   target_link_libraries(semvs_stage_core_tests PRIVATE semvs_stage_core semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_stage_core_tests DISCOVERY_MODE PRE_TEST)
 endif()
+
+# DDS adapter, CLI and service-level tests (docs/adding-a-service.md).
+add_library(semvs_stage_msg STATIC service/stage_msg.cpp)
+target_include_directories(semvs_stage_msg PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(semvs_stage_msg PUBLIC semvs_stage_core semvs_common_dds nlohmann_json::nlohmann_json
+  PRIVATE semvs_warnings)
+
+semvs_add_service_executable(stage SOURCES service/stage_service.cpp LIBS semvs_stage_msg)
+
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_stage.cpp)
+target_link_libraries(semvs PRIVATE semvs_stage_msg semvs_common_dds)
+
+if(SEMVS_BUILD_TESTS)
+  add_executable(semvs_stage_test_commander tests/velocity_commander.cpp)
+  target_link_libraries(semvs_stage_test_commander PRIVATE semvs_common_dds CLI11::CLI11 semvs_warnings)
+  set_target_properties(semvs_stage_test_commander PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SEMVS_BIN_DIR})
+  semvs_add_service_test(semvs_stage_service_tests SOURCES tests/stage_service_test.cpp
+    DEPENDS semvs-stage semvs semvs_stage_test_commander)
+endif()

@@ -1,0 +1,271 @@
+// semvs-stage: the stage service, a thin DDS adapter around a StageBackend
+// (the simulated hexapod, backend "sim"). Topics, command semantics and the
+// state machine: docs/stage.md. Everything below runs on the dispatcher thread
+// except WatchListener's callbacks, which only Post() to it.
+#include <fastdds/rtps/common/InstanceHandle.h>
+
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <memory>
+
+#include "semvs/common/log.h"
+#include "semvs/common/yaml_options.h"
+#include "semvs/dds/convert.h"
+#include "semvs/dds/request_reply.h"
+#include "semvs/dds/service.h"
+#include "semvs/dds/topics.h"
+#include "semvs/stage/backend.h"
+#include "stage_msg.h"
+
+namespace semvs::stage {
+namespace {
+
+namespace fdds = eprosima::fastdds::dds;
+
+double NowS() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+std::string HexPrefixOf(const fdds::InstanceHandle_t& handle) {
+  const eprosima::fastrtps::rtps::GUID_t guid = eprosima::fastrtps::rtps::iHandle2GUID(handle);
+  std::string out;
+  char buf[3];
+  for (auto b : guid.guidPrefix.value) {
+    std::snprintf(buf, sizeof buf, "%02x", static_cast<unsigned>(b));
+    out += buf;
+  }
+  return out;
+}
+
+// Service options (YAML / --set). The backend's own options live under `sim`.
+struct ServiceOptions {
+  double rate_hz = 100;           // state publication rate
+  uint32_t device_id = 0;         // key of the state and stop topics
+  std::string backend = "sim";    // only the simulator lives in this process
+  double watchdog_grace_s = 0.05; // second watchdog: stop if the backend's did not
+  StageOptions sim;
+
+  bool IsValid(std::string* why) const {
+    if (!(rate_hz >= 1 && rate_hz <= 1000)) return (*why = "rate_hz must lie in [1, 1000]", false);
+    if (backend != "sim")
+      return (*why = "backend '" + backend + "' is not built into semvs-stage (only 'sim'; a bridge is its own process)",
+              false);
+    if (!(watchdog_grace_s >= 0 && watchdog_grace_s <= 1)) return (*why = "watchdog_grace_s must lie in [0, 1]", false);
+    return sim.IsValid(why);
+  }
+};
+
+ServiceOptions ReadServiceOptions(const YAML::Node& node) {
+  ServiceOptions o;
+  RejectUnknownKeys(node, {"rate_hz", "device_id", "backend", "watchdog_grace_s", "sim"}, "stage config");
+  ReadOpt(node, "rate_hz", &o.rate_hz);
+  ReadOpt(node, "device_id", &o.device_id);
+  ReadOpt(node, "backend", &o.backend);
+  ReadOpt(node, "watchdog_grace_s", &o.watchdog_grace_s);
+  o.sim = ReadStageOptions(node["sim"]);
+  return o;
+}
+
+// Sees the command writers of every requester: liveliness lost or unmatched
+// means that requester's participant is gone (crashed, killed, unplugged).
+class WatchListener : public fdds::DataReaderListener {
+ public:
+  explicit WatchListener(std::function<void(std::string)> lost) : lost_(std::move(lost)) {}
+  void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override {
+    if (s.not_alive_count_change > 0) lost_(HexPrefixOf(s.last_publication_handle));
+  }
+  void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) override {
+    if (s.current_count_change < 0) lost_(HexPrefixOf(s.last_publication_handle));
+  }
+
+ private:
+  std::function<void(std::string)> lost_;
+};
+
+class StageService : public dds::ManagedService {
+ public:
+  StageService() : ManagedService("stage") {}
+
+ protected:
+  Status OnConfigure(const YAML::Node& config) override {
+    try {
+      options_ = ReadServiceOptions(config);
+    } catch (const InputError& e) {
+      return InvalidInput(e.what());
+    }
+    std::string why;
+    if (!options_.IsValid(&why)) return InvalidInput(why);
+    backend_ = std::make_unique<SimStage>(options_.sim, NowS());
+
+    state_ = participant().MakeWriter<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
+    stop_ = participant().MakeReader<msg::StageStop>(dds::topics::kStageStop, dds::qos::kCommand);
+    dispatcher().On<msg::StageStop>(*stop_, [this](const msg::StageStop& m, const dds::SampleInfo&) { OnStop(m); });
+    server_ = std::make_unique<dds::Server<msg::StageCommand, msg::StageReply>>(
+        participant(), dispatcher(), dds::topics::kStageCommand,
+        [this](const msg::StageCommand& req, msg::StageReply* rep) { OnCommand(req, rep); });
+
+    watch_listener_ = std::make_unique<WatchListener>([this](std::string prefix) {
+      dispatcher().Post([this, prefix] { OnRequesterLost(prefix); });
+    });
+    fdds::Topic* topic = participant().TopicFor<msg::StageCommand>(dds::RequestTopic(dds::topics::kStageCommand));
+    fdds::StatusMask mask = fdds::StatusMask::liveliness_changed();
+    mask << fdds::StatusMask::subscription_matched();
+    watch_ = participant().subscriber()->create_datareader_with_profile(topic, dds::qos::kCommand,
+                                                                        watch_listener_.get(), mask);
+    if (!watch_) return Failed("cannot create the requester-liveliness reader");
+
+    const auto period = std::chrono::milliseconds(std::max(1, static_cast<int>(1000.0 / options_.rate_hz)));
+    dispatcher().Every(period, [this] { Tick(); }, "state");
+    spdlog::info("stage: backend {} ({} time), state at {} Hz, device {}", backend_->Name(),
+                 ToString(options_.sim.time_mode), options_.rate_hz, options_.device_id);
+    Tick();  // the first state sample, for late joiners (transient local)
+    return Status::Ok();
+  }
+
+  void OnDeactivate() override {
+    try {
+      if (backend_) {
+        StopBackend("service deactivating");
+        Tick();
+      }
+    } catch (const std::exception& e) {
+      spdlog::error("stage: while stopping on deactivate: {}", e.what());
+    }
+  }
+
+  void OnShutdown() override {
+    if (watch_) {
+      watch_->set_listener(nullptr);
+      participant().subscriber()->delete_datareader(watch_);
+      watch_ = nullptr;
+    }
+    server_.reset();
+    stop_.reset();
+    state_.reset();
+  }
+
+ private:
+  // A command waiting for its terminal reply (done / aborted).
+  struct Pending {
+    msg::StageCommand request;
+  };
+
+  void OnCommand(const msg::StageCommand& req, msg::StageReply* rep) {
+    const double now = NowS();
+    Command cmd = FromMsg(req, next_id_ + 1);  // InputError (unknown kind) -> REFUSED
+    const Status st = backend_->Execute(cmd, now);
+    rep->pose(dds::ToMsg(last_status_.pose));
+    if (!st.ok()) {
+      dds::SetReplyStatus(rep, req.id(), msg::REPLY_REFUSED, st.ToString());
+      rep->phase(msg::STAGE_REPLY_REFUSED);
+      spdlog::info("stage: refused {} request {} from {}: {}", ToString(cmd.kind), req.id().request_id(),
+                   req.id().requester(), st.ToString());
+      return;
+    }
+    ++next_id_;
+    last_request_id_ = req.id().request_id();
+    if (cmd.kind == CommandKind::kVelocity) {
+      // A renewal ends its predecessor without a terminal reply (docs/stage.md).
+      if (velocity_id_ != 0) pending_.erase(velocity_id_);
+      velocity_id_ = cmd.id;
+      velocity_owner_ = cmd.requester;
+      velocity_deadline_s_ = now + cmd.timeout_s;
+      spdlog::debug("stage: velocity request {} from {}", req.id().request_id(), req.id().requester());
+    } else {
+      velocity_owner_.clear();
+      spdlog::info("stage: accepted {} request {} from {}", ToString(cmd.kind), req.id().request_id(),
+                   req.id().requester());
+    }
+    pending_[cmd.id] = Pending{req};
+    dds::SetReplyStatus(rep, req.id(), msg::REPLY_ACCEPTED, "accepted");
+    rep->phase(msg::STAGE_REPLY_ACCEPTED);
+    // After the server has written "accepted": poll, reply done if it already
+    // is (kFast), publish the changed state.
+    dispatcher().Post([this] { Tick(); });
+  }
+
+  void OnStop(const msg::StageStop& m) {
+    if (m.device_id() != options_.device_id) return;
+    StopBackend("stop topic" + (m.reason().empty() ? std::string() : ": " + m.reason()));
+    Tick();
+  }
+
+  void OnRequesterLost(const std::string& prefix) {
+    if (velocity_owner_.empty() || prefix != velocity_owner_) return;
+    spdlog::warn("stage: commanding participant {} lost during a velocity motion: stopping", prefix);
+    StopBackend("commanding participant " + prefix + " lost");
+    Tick();
+  }
+
+  void StopBackend(const std::string& reason) {
+    backend_->Stop(reason, NowS());
+    velocity_owner_.clear();
+  }
+
+  void Tick() {
+    const double now = NowS();
+    StageReport report = backend_->Poll(now);
+    HandleEvents(report);
+    // Second watchdog, independent of the backend's: a velocity motion past its
+    // deadline (plus grace) is stopped here even if the backend failed to.
+    if (!velocity_owner_.empty() && now > velocity_deadline_s_ + options_.watchdog_grace_s &&
+        report.status.motion == MotionPhase::kMoving) {
+      spdlog::warn("stage: backend still moving {:.3f} s after the velocity deadline: service watchdog stops it",
+                   now - velocity_deadline_s_);
+      StopBackend("service watchdog: velocity not renewed in time");
+      report = backend_->Poll(now);
+      HandleEvents(report);
+    }
+    last_status_ = report.status;
+    state_->Write(ToMsg(report.status, options_.device_id, ++seq_, last_request_id_));
+  }
+
+  void HandleEvents(const StageReport& report) {
+    for (const CommandEvent& e : report.events) {
+      if (e.command_id == velocity_id_) {
+        velocity_id_ = 0;
+        velocity_owner_.clear();
+      }
+      auto it = pending_.find(e.command_id);
+      if (it == pending_.end()) continue;
+      msg::StageReply rep;
+      rep.pose(dds::ToMsg(e.pose));
+      if (e.kind == EventKind::kDone) {
+        dds::SetReplyStatus(&rep, it->second.request.id(), msg::REPLY_OK, e.reason);
+        rep.phase(msg::STAGE_REPLY_DONE);
+      } else {
+        dds::SetReplyStatus(&rep, it->second.request.id(), msg::REPLY_CANCELLED, e.reason);
+        rep.phase(msg::STAGE_REPLY_ABORTED);
+        spdlog::info("stage: request {} aborted: {}", it->second.request.id().request_id(), e.reason);
+      }
+      server_->Reply(it->second.request, rep);
+      pending_.erase(it);
+    }
+  }
+
+  ServiceOptions options_;
+  std::unique_ptr<StageBackend> backend_;
+  std::unique_ptr<dds::Writer<msg::StageState>> state_;
+  std::unique_ptr<dds::Reader<msg::StageStop>> stop_;
+  std::unique_ptr<dds::Server<msg::StageCommand, msg::StageReply>> server_;
+  std::unique_ptr<WatchListener> watch_listener_;
+  fdds::DataReader* watch_ = nullptr;
+
+  std::map<uint64_t, Pending> pending_;  // internal command id -> request
+  uint64_t next_id_ = 0;
+  uint64_t last_request_id_ = 0;
+  uint64_t seq_ = 0;
+  StageStatus last_status_;
+  uint64_t velocity_id_ = 0;       // the velocity command in force (internal id)
+  std::string velocity_owner_;     // its requester while it moves the stage
+  double velocity_deadline_s_ = 0;
+};
+
+}  // namespace
+}  // namespace semvs::stage
+
+int main(int argc, char** argv) {
+  return semvs::dds::ServiceMain(argc, argv, "stage", "6-DoF hexapod stage service (sim backend)",
+                                 [] { return std::make_unique<semvs::stage::StageService>(); });
+}
