@@ -13,5 +13,10 @@ if(SEMVS_BUILD_TESTS)
   gtest_discover_tests(semvs_imaging_core_tests DISCOVERY_MODE PRE_TEST)
 endif()
 
-target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_imaging.cpp)
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_imaging.cpp ${CMAKE_CURRENT_SOURCE_DIR}/bench_imaging.cpp)
 target_link_libraries(semvs PRIVATE semvs_imaging_core opencv_imgcodecs)
+
+if(SEMVS_BUILD_TESTS)
+  add_test(NAME SimBenchRenderSmoke
+    COMMAND sh -c "$<TARGET_FILE:semvs> bench render --smoke --json | python3 -c \"import json,sys; d=json.load(sys.stdin); r=d['results']; assert len(r)==2 and all(k in x for x in r for k in ('width','height','ms_per_frame')), d\"")
+endif()

@@ -287,10 +287,15 @@ std::shared_ptr<const Sample> MakeMembrane(const MembraneOptions& o) {
       p = q;
     }
   }
-  cv::GaussianBlur(ridges, ridges, cv::Size(0, 0), 1.2 / htexel * 1.0);
-  double rmax = 0;
-  cv::minMaxLoc(ridges, nullptr, &rmax);
-  if (rmax > 0) height += (o.wrinkle_height_um / rmax) * ridges;
+  // Ridge profile: Gaussian of sigma 0.8 um; normalised by the peak of one
+  // isolated unit-amplitude line so a wrinkle of amp 1 is wrinkle_height_um tall.
+  const double ridge_sigma = std::max(0.8 / htexel, 0.7);
+  cv::GaussianBlur(ridges, ridges, cv::Size(0, 0), ridge_sigma);
+  cv::Mat probe(64, 64, CV_32F, cv::Scalar(0));
+  cv::line(probe, cv::Point(0, 32 * 16), cv::Point(63 * 16, 32 * 16), cv::Scalar(1.0), 2, cv::LINE_AA, 4);
+  cv::GaussianBlur(probe, probe, cv::Size(0, 0), ridge_sigma);
+  const double peak = probe.at<float>(32, 32);
+  if (peak > 0) height += (o.wrinkle_height_um / peak) * ridges;
 
   // Debris: small bright particles (raised) and dark pits, 0.3-1.5 um.
   cv::Mat bumps(hn, hn, CV_32F, cv::Scalar(0));

@@ -89,9 +89,12 @@ bool Fail(std::string* why, const std::string& msg) {
   return false;
 }
 
-cv::Mat BlurSigma(const cv::Mat& src, double sigma_px) {
-  cv::Mat out;
-  if (sigma_px < 0.02) return src;
+// Gaussian blur of `src` into `out` (reused between frames).
+void BlurSigma(const cv::Mat& src, double sigma_px, cv::Mat& out) {
+  if (sigma_px < 0.02) {
+    src.copyTo(out);
+    return;
+  }
   if (sigma_px < 0.7) {
     // A sampled Gaussian degenerates to a delta below ~0.5 px, which would make
     // the whole depth of field look identical. Use the 3-tap kernel
@@ -100,35 +103,44 @@ cv::Mat BlurSigma(const cv::Mat& src, double sigma_px) {
     const float a = static_cast<float>(0.5 * sigma_px * sigma_px);
     const cv::Mat k = (cv::Mat_<float>(3, 1) << a, 1 - 2 * a, a);
     cv::sepFilter2D(src, out, CV_32F, k, k, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
-    return out;
+    return;
   }
   if (sigma_px <= 6) {
     cv::GaussianBlur(src, out, cv::Size(0, 0), sigma_px, sigma_px, cv::BORDER_REFLECT);
-    return out;
+    return;
   }
   // Large blur: filter at reduced resolution (the result is smooth anyway).
   int d = 1;
   while (sigma_px / (2 * d) >= 3) d *= 2;
-  cv::Mat small;
+  thread_local cv::Mat small;
   cv::resize(src, small, cv::Size((src.cols + d - 1) / d, (src.rows + d - 1) / d), 0, 0, cv::INTER_AREA);
   const double s_small = std::sqrt(std::max(0.25, sigma_px * sigma_px - d * d / 4.0)) / d;
   cv::GaussianBlur(small, small, cv::Size(0, 0), s_small, s_small, cv::BORDER_REFLECT);
   cv::resize(small, out, src.size(), 0, 0, cv::INTER_LINEAR);
-  return out;
 }
 
 // Per-pixel defocus, layered: blur the sharp signal at L sigmas spanning the
 // frame's range and blend the two levels bracketing each pixel's sigma.
-cv::Mat LayeredDefocus(const cv::Mat& sharp, const cv::Mat& sigma_px) {
+void LayeredDefocus(const cv::Mat& sharp, const cv::Mat& sigma_px, cv::Mat& out) {
   double smin = 0, smax = 0;
   cv::minMaxLoc(sigma_px, &smin, &smax);
-  if (smax < 0.02) return sharp.clone();
-  if (smax - smin < 0.1) return BlurSigma(sharp, 0.5 * (smin + smax)).clone();
+  if (smax < 0.02) {
+    sharp.copyTo(out);
+    return;
+  }
+  if (smax - smin < 0.1) {
+    BlurSigma(sharp, 0.5 * (smin + smax), out);
+    return;
+  }
   const int levels = std::clamp(static_cast<int>(std::ceil((smax - smin) / 0.4)) + 1, 2, 8);
   const double step = (smax - smin) / (levels - 1);
-  std::vector<cv::Mat> blurred(levels);
-  for (int k = 0; k < levels; ++k) blurred[k] = BlurSigma(sharp, smin + k * step);
-  cv::Mat out(sharp.size(), CV_32F);
+  // Thread-local scratch, accessed through a reference: the parallel_for_
+  // workers must see this thread's buffers, not their own.
+  thread_local std::vector<cv::Mat> tl_blurred;
+  std::vector<cv::Mat>& blurred = tl_blurred;
+  blurred.resize(levels);
+  for (int k = 0; k < levels; ++k) BlurSigma(sharp, smin + k * step, blurred[k]);
+  out.create(sharp.size(), CV_32F);
   cv::parallel_for_(cv::Range(0, sharp.rows), [&](const cv::Range& rows) {
     for (int y = rows.start; y < rows.end; ++y) {
       const float* s = sigma_px.ptr<float>(y);
@@ -141,7 +153,6 @@ cv::Mat LayeredDefocus(const cv::Mat& sharp, const cv::Mat& sigma_px) {
       }
     }
   });
-  return out;
 }
 
 }  // namespace
@@ -323,13 +334,18 @@ inline SurfaceHit IntersectRay(const Sample& sample, const Eigen::Vector3d& o, c
   h.x_um = static_cast<float>(o.x() + t * d.x());
   h.y_um = static_cast<float>(o.y() + t * d.y());
   if (!sample.flat()) {
-    for (int it = 0; it < 3; ++it) {
+    // Stops when the point moves less than 0.1 nm (at once for a beam along
+    // the plate normal, after 2-3 steps for the tilts of the stage).
+    for (int it = 0; it < 6; ++it) {
       h.surface = sample.SurfaceAt(h.x_um, h.y_um);
       t = (h.surface.height_um - o.z()) / d.z();
-      h.x_um = static_cast<float>(o.x() + t * d.x());
-      h.y_um = static_cast<float>(o.y() + t * d.y());
+      const float nx = static_cast<float>(o.x() + t * d.x());
+      const float ny = static_cast<float>(o.y() + t * d.y());
+      const bool converged = std::abs(nx - h.x_um) + std::abs(ny - h.y_um) < 1e-4f;
+      h.x_um = nx;
+      h.y_um = ny;
+      if (converged) break;
     }
-    h.surface = sample.SurfaceAt(h.x_um, h.y_um);
   }
   h.hit = t > 0;
   h.depth_um = t;  // the direction's camera z is 1: t = Z_c
@@ -361,7 +377,7 @@ struct RenderRequest {
   double time_s;
 };
 
-SimImage RenderFrame(const Microscope& scope, const RenderRequest& rq) {
+SimImage RenderFrame(const RenderRequest& rq) {
   const Scenario& sc = *rq.scenario;
   const PhysicsOptions& ph = sc.physics;
   const ColumnState& col = rq.column;
@@ -372,7 +388,6 @@ SimImage RenderFrame(const Microscope& scope, const RenderRequest& rq) {
   const double p = rq.p;
   const double w_um = col.working_distance_mm * 1000.0;
   const double alpha = ph.aperture_radius_um / w_um;  // beam half-angle R_a / W
-  const double w0_um = ph.nominal_wd_mm * 1000.0;
 
   // Time effects (off in the noise-free render), driven by the scenario seed
   // so consecutive frames follow one coherent path.
@@ -412,7 +427,15 @@ SimImage RenderFrame(const Microscope& scope, const RenderRequest& rq) {
   }
   const FrameGeometry g = MakeGeometry(sc, p, rq.pose, col, drift_x, drift_y, margin);
   const int W = col.width + 2 * margin, H = col.height + 2 * margin;
-  cv::Mat sharp(H, W, CV_32F), depth(H, W, CV_32F), sigma(H, W, CV_32F);
+  // Scratch buffers reused between frames (no per-frame page faults).
+  // (Thread-local, used through references so the parallel_for_ workers
+  // see this thread's buffers.)
+  thread_local cv::Mat tl_sharp, tl_depth, tl_sigma, tl_blurred, tl_z1, tl_z2, tl_grey;
+  cv::Mat &sharp = tl_sharp, &depth = tl_depth, &sigma = tl_sigma, &blurred = tl_blurred;
+  cv::Mat &z1 = tl_z1, &z2 = tl_z2, &grey_noisy = tl_grey;
+  sharp.create(H, W, CV_32F);
+  depth.create(H, W, CV_32F);
+  sigma.create(H, W, CV_32F);
   const double probe2 = ph.probe_size_um * ph.probe_size_um;
   const float max_tilt = static_cast<float>(ph.max_tilt_factor);
   const float edge_gain = static_cast<float>(ph.edge_gain);
@@ -460,7 +483,7 @@ SimImage RenderFrame(const Microscope& scope, const RenderRequest& rq) {
     }
   });
 
-  const cv::Mat blurred = LayeredDefocus(sharp, sigma);
+  LayeredDefocus(sharp, sigma, blurred);
   const cv::Rect roi(margin, margin, col.width, col.height);
   SimImage out;
   out.depth_um = depth(roi).clone();
@@ -482,7 +505,8 @@ SimImage RenderFrame(const Microscope& scope, const RenderRequest& rq) {
     // counts for full-scale signal; detector noise sigma / sqrt(averaging).
     const double n_full = ph.electrons_per_pa_us * col.probe_current_pa * col.dwell_time_us * col.frame_averaging;
     const double det = ph.detector_noise / std::sqrt(static_cast<double>(col.frame_averaging));
-    cv::Mat z1(col.height, col.width, CV_32F), z2(col.height, col.width, CV_32F);
+    z1.create(col.height, col.width, CV_32F);
+    z2.create(col.height, col.width, CV_32F);
     cv::RNG rng(SplitMix64(rq.seed) | 1);
     rng.fill(z1, cv::RNG::NORMAL, 0, 1);
     rng.fill(z2, cv::RNG::NORMAL, 0, 1);
@@ -497,7 +521,8 @@ SimImage RenderFrame(const Microscope& scope, const RenderRequest& rq) {
         }
       }
     }
-    grey.create(col.height, col.width, CV_32F);
+    grey_noisy.create(col.height, col.width, CV_32F);
+    grey = grey_noisy;
     cv::parallel_for_(cv::Range(0, col.height), [&](const cv::Range& rows) {
       for (int y = rows.start; y < rows.end; ++y) {
         const float* a = s.ptr<float>(y);
@@ -520,8 +545,6 @@ SimImage RenderFrame(const Microscope& scope, const RenderRequest& rq) {
   out.frame.working_distance_mm = col.working_distance_mm;
   out.frame.dwell_time_us = col.dwell_time_us;
   out.frame.stage_pose = rq.pose;
-  (void)scope;
-  (void)w0_um;
   return out;
 }
 
@@ -529,11 +552,11 @@ SimImage RenderFrame(const Microscope& scope, const RenderRequest& rq) {
 
 SimImage Microscope::Render(const Pose6& stage_pose, const ColumnState& column, uint64_t seed,
                             double time_s) const {
-  return RenderFrame(*this, {&scenario_, PixelsPerUm(column), stage_pose, column, true, seed, time_s});
+  return RenderFrame({&scenario_, PixelsPerUm(column), stage_pose, column, true, seed, time_s});
 }
 
 SimImage Microscope::RenderNoiseFree(const Pose6& stage_pose, const ColumnState& column) const {
-  return RenderFrame(*this, {&scenario_, PixelsPerUm(column), stage_pose, column, false, 0, 0});
+  return RenderFrame({&scenario_, PixelsPerUm(column), stage_pose, column, false, 0, 0});
 }
 
 }  // namespace semvs::sim
