@@ -1,0 +1,50 @@
+# servo: photometric visual servoing (thesis §3.2, §5.1).
+#  semvs_servo_core  DDS-free algorithm library (feature, interaction matrix,
+#                    laws, coarse alignment, diagnostics, kinematic stage)
+#  semvs_servo_sim   closed loop against the simulator (needs semvs_imaging_core)
+#  semvs CLI commands `servo-sim` and `bench servo`; semvs-servo (DDS adapter).
+add_library(semvs_servo_core STATIC
+  core/src/photometric.cpp
+  core/src/coarse.cpp
+  core/src/kinematic_stage.cpp)
+target_include_directories(semvs_servo_core PUBLIC core/include)
+target_link_libraries(semvs_servo_core
+  PUBLIC semvs_common_core Eigen3::Eigen opencv_core opencv_imgproc
+  PRIVATE semvs_warnings)
+
+if(SEMVS_BUILD_TESTS)
+  add_executable(semvs_servo_core_tests
+    core/tests/photometric_test.cpp
+    core/tests/coarse_test.cpp
+    core/tests/kinematic_stage_test.cpp)
+  target_link_libraries(semvs_servo_core_tests PRIVATE semvs_servo_core semvs_warnings GTest::gtest_main)
+  gtest_discover_tests(semvs_servo_core_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "Servo.")
+endif()
+
+if(TARGET semvs_imaging_core AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/closed_loop.cpp)
+  add_library(semvs_servo_sim STATIC core/src/closed_loop.cpp)
+  target_include_directories(semvs_servo_sim PUBLIC core/include)
+  target_link_libraries(semvs_servo_sim PUBLIC semvs_servo_core semvs_imaging_core PRIVATE semvs_warnings)
+
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_servo.cpp ${CMAKE_CURRENT_SOURCE_DIR}/bench_servo.cpp)
+  target_link_libraries(semvs PRIVATE semvs_servo_sim)
+  if(VISP_FOUND)
+    # ViSP is GPL: linked only into the comparison benchmark's translation unit
+    # of the `semvs` tool, never into the servo core or service.
+    target_compile_definitions(semvs PRIVATE SEMVS_HAVE_VISP=1)
+    target_include_directories(semvs SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
+    target_link_libraries(semvs PRIVATE ${VISP_LIBRARIES})
+  endif()
+
+  if(SEMVS_BUILD_TESTS)
+    add_executable(semvs_servo_sim_tests core/tests/sim_jacobian_test.cpp core/tests/closed_loop_test.cpp)
+    target_link_libraries(semvs_servo_sim_tests PRIVATE semvs_servo_sim semvs_warnings GTest::gtest_main)
+    gtest_discover_tests(semvs_servo_sim_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "Servo.")
+    add_test(NAME Servo.BenchSmoke
+      COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/core/tests/check_bench_json.py $<TARGET_FILE:semvs>)
+  endif()
+endif()
+
+if(EXISTS ${CMAKE_SOURCE_DIR}/common/dds/READY AND TARGET semvs_common_dds AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/service/CMakeLists.txt)
+  add_subdirectory(service)
+endif()

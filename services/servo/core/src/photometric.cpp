@@ -1,0 +1,485 @@
+#include "semvs/servo/photometric.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgproc.hpp>
+
+#include "semvs/common/check.h"
+
+namespace semvs::servo {
+
+using RowMajorJ = Eigen::Matrix<float, Eigen::Dynamic, 6>;
+
+struct DesiredImage::Data {
+  FeatureOptions options;
+  int width = 0, height = 0;
+  uint64_t seq = 0;
+  cv::Rect roi;                  // pixels considered (border removed)
+  int n_roi = 0;                 // roi.area()
+  int n_used = 0;                // roi pixels with non-zero weight
+  std::vector<float> desired;    // filtered desired intensity, roi row-major
+  std::vector<float> weight;     // 0/1 per roi pixel; empty = all ones
+  // Geometry per roi pixel: w = s (gu, gv, -(xn gu + yn gv)) (xn = yn = 0 for
+  // the parallel model) and d = X - X_r (camera frame, um).
+  std::vector<float> s, xn, yn, dx, dy, dz;
+  RowMajorJ j_stage;             // J* (n_roi x 6), zero rows where masked
+  Matrix6d hessian = Matrix6d::Zero();
+  Eigen::Matrix3d c_R_F = Eigen::Matrix3d::Identity();
+  double pixels_per_um = 0;      // at the reference depth
+  double char_length_um = 0;
+  Eigen::Vector3d ref_c = Eigen::Vector3d::Zero();
+  cv::Mat filtered_full;         // CV_32F
+};
+
+const char* ToString(ProjectionModel m) { return m == ProjectionModel::kParallel ? "parallel" : "perspective"; }
+const char* ToString(ControlLaw l) { return l == ControlLaw::kGaussNewton ? "gn" : "lm"; }
+const char* ToString(JacobianAt j) {
+  switch (j) {
+    case JacobianAt::kDesired: return "desired";
+    case JacobianAt::kCurrent: return "current";
+    case JacobianAt::kMean: return "mean";
+  }
+  return "?";
+}
+const char* ToString(ServoPhase p) { return p == ServoPhase::kFine ? "fine" : "coarse"; }
+
+bool Parse(const std::string& s, ProjectionModel* out) {
+  if (s == "parallel") *out = ProjectionModel::kParallel;
+  else if (s == "perspective") *out = ProjectionModel::kPerspective;
+  else return false;
+  return true;
+}
+bool Parse(const std::string& s, ControlLaw* out) {
+  if (s == "gn") *out = ControlLaw::kGaussNewton;
+  else if (s == "lm") *out = ControlLaw::kLevenbergMarquardt;
+  else return false;
+  return true;
+}
+bool Parse(const std::string& s, JacobianAt* out) {
+  if (s == "desired") *out = JacobianAt::kDesired;
+  else if (s == "current") *out = JacobianAt::kCurrent;
+  else if (s == "mean") *out = JacobianAt::kMean;
+  else return false;
+  return true;
+}
+
+std::string DofMaskToString(uint8_t mask) {
+  static const char* kNames[6] = {"vx", "vy", "vz", "wx", "wy", "wz"};
+  std::string out;
+  for (int i = 0; i < 6; ++i)
+    if (mask & (1u << i)) out += (out.empty() ? "" : ",") + std::string(kNames[i]);
+  return out;
+}
+
+Eigen::Isometry3d DefaultCameraTStage(double nominal_wd_mm) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  T.translation() = Eigen::Vector3d(0, 0, nominal_wd_mm * 1000.0);
+  return T;
+}
+
+namespace {
+bool Fail(std::string* why, const std::string& msg) {
+  if (why) *why = msg;
+  return false;
+}
+
+// Converts to float and applies the feature's Gaussian pre-filter.
+void Filter(const cv::Mat& image, double sigma_px, cv::Mat* converted, cv::Mat* out) {
+  image.convertTo(*converted, CV_32F);
+  if (sigma_px > 0) {
+    cv::GaussianBlur(*converted, *out, cv::Size(0, 0), sigma_px, sigma_px, cv::BORDER_REFLECT);
+  } else {
+    converted->copyTo(*out);
+  }
+}
+
+// One pixel's row of the stage-frame Jacobian from its image gradient
+// (grey/px) and geometry: J = -[w, d x w] B (see photometric.h).
+inline void JacobianRow(const DesiredImage::Data& g, int i, float gu, float gv, float* row) {
+  const float s = g.s[i];
+  const float w1 = s * gu, w2 = s * gv;
+  const float w3 = g.xn.empty() ? 0.f : -s * (g.xn[i] * gu + g.yn[i] * gv);
+  const float dx = g.dx[i], dy = g.dy[i], dz = g.dz[i];
+  const float c[6] = {-w1, -w2, -w3, -(dy * w3 - dz * w2), -(dz * w1 - dx * w3), -(dx * w2 - dy * w1)};
+  const Eigen::Matrix3d& R = g.c_R_F;
+  // Row vector times B = diag(R, R).
+  for (int k = 0; k < 3; ++k) {
+    row[k] = static_cast<float>(c[0] * R(0, k) + c[1] * R(1, k) + c[2] * R(2, k));
+    row[3 + k] = static_cast<float>(c[3] * R(0, k) + c[4] * R(1, k) + c[5] * R(2, k));
+  }
+}
+
+// Image gradient (grey/px) of a filtered full-frame image at roi pixel (x, y):
+// the 5-tap central derivative (-1, 8, 0, -8, 1) / 12, exact to 4th order
+// (the 3-tap one underestimates a 7 px wavelength by 14 %).
+inline void Gradient(const cv::Mat& f, int x, int y, float* gu, float* gv) {
+  constexpr float k1 = 8.f / 12.f, k2 = 1.f / 12.f;
+  const float* r = f.ptr<float>(y);
+  *gu = k1 * (r[x + 1] - r[x - 1]) - k2 * (r[x + 2] - r[x - 2]);
+  *gv = k1 * (f.ptr<float>(y + 1)[x] - f.ptr<float>(y - 1)[x]) - k2 * (f.ptr<float>(y + 2)[x] - f.ptr<float>(y - 2)[x]);
+}
+
+Status CheckFrame(const Frame& frame, const char* what) {
+  if (frame.image.empty()) return InvalidInput(std::string(what) + " image is empty");
+  if (frame.image.channels() != 1 || (frame.image.depth() != CV_8U && frame.image.depth() != CV_16U &&
+                                      frame.image.depth() != CV_32F))
+    return InvalidInput(std::string(what) + " image must be mono8, mono16 or 32F single channel");
+  return Status::Ok();
+}
+}  // namespace
+
+bool FeatureOptions::IsValid(std::string* why) const {
+  if (border_px < 3) return Fail(why, "border_px must be >= 3 (5-tap derivative)");
+  if (!(blur_sigma_px >= 0) || blur_sigma_px > 20) return Fail(why, "blur_sigma_px must be in [0, 20]");
+  if (!(focal_px >= 0) || !std::isfinite(focal_px)) return Fail(why, "focal_px must be >= 0 and finite");
+  if (!camera_T_stage.matrix().allFinite() || !reference_point_stage_um.allFinite())
+    return Fail(why, "camera_T_stage and reference_point_stage_um must be finite");
+  const Eigen::Matrix3d R = camera_T_stage.linear();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
+    return Fail(why, "camera_T_stage rotation is not a proper rotation");
+  return true;
+}
+
+bool CoarseOptions::IsValid(std::string* why) const {
+  if (!(min_response >= 0 && min_response < 1)) return Fail(why, "coarse.min_response must be in [0, 1)");
+  if (!(trigger_shift_px >= 0) || !(trigger_rotation_rad >= 0)) return Fail(why, "coarse triggers must be >= 0");
+  if (max_steps < 0 || max_steps > 20) return Fail(why, "coarse.max_steps must be in [0, 20]");
+  if (max_size_px < 32) return Fail(why, "coarse.max_size_px must be >= 32");
+  if (!(max_rotation_rad >= 0 && max_rotation_rad <= M_PI / 2)) return Fail(why, "coarse.max_rotation_rad must be in [0, pi/2]");
+  if (!(rotation_step_rad > 1e-4 && rotation_step_rad <= 0.2)) return Fail(why, "coarse.rotation_step_rad must be in (1e-4, 0.2]");
+  return true;
+}
+
+bool ServoOptions::IsValid(std::string* why) const {
+  if (!(gain > 0) || !std::isfinite(gain)) return Fail(why, "gain must be > 0 and finite");
+  if (!(mu >= 0) || !std::isfinite(mu)) return Fail(why, "mu must be >= 0 and finite");
+  if (dof_mask & ~kDof6) return Fail(why, "dof_mask has bits beyond the 6 DoFs");
+  if (!(tikhonov_relative >= 0 && tikhonov_relative < 1)) return Fail(why, "tikhonov_relative must be in [0, 1)");
+  if (!(weak_dof_ratio >= 0 && weak_dof_ratio < 1)) return Fail(why, "weak_dof_ratio must be in [0, 1)");
+  if (!(period_s > 0) || !std::isfinite(period_s)) return Fail(why, "period_s must be > 0");
+  return coarse.IsValid(why);
+}
+
+Result<DesiredImage> DesiredImage::Make(const Frame& desired, const FeatureOptions& options, const cv::Mat& depth_um,
+                                        const cv::Mat& mask) {
+  std::string why;
+  if (!options.IsValid(&why)) return InvalidInput("feature options: " + why);
+  if (Status s = CheckFrame(desired, "desired"); !s.ok()) return s;
+  const int w = desired.image.cols, h = desired.image.rows;
+  if (w <= 2 * options.border_px + 4 || h <= 2 * options.border_px + 4)
+    return InvalidInput("desired image too small for border_px " + std::to_string(options.border_px));
+  if (!(desired.pixel_size_um > 0) || !std::isfinite(desired.pixel_size_um))
+    return InvalidInput("desired frame has no pixel size (pixel_size_um must be > 0)");
+  if (!depth_um.empty() && (depth_um.type() != CV_32F || depth_um.size() != desired.image.size()))
+    return InvalidInput("depth_um must be CV_32F of the frame size");
+  if (!mask.empty() && (mask.type() != CV_8U || mask.size() != desired.image.size()))
+    return InvalidInput("mask must be CV_8U of the frame size");
+
+  auto d = std::make_shared<Data>();
+  d->options = options;
+  d->width = w;
+  d->height = h;
+  d->seq = desired.seq;
+  const int b = options.border_px;
+  d->roi = cv::Rect(b, b, w - 2 * b, h - 2 * b);
+  d->n_roi = d->roi.area();
+  d->c_R_F = options.camera_T_stage.linear();
+  d->ref_c = options.camera_T_stage * options.reference_point_stage_um;
+  const double z_ref = d->ref_c.z();
+  const bool perspective = options.projection == ProjectionModel::kPerspective;
+  if (perspective && !(z_ref > 0)) return InvalidInput("perspective model: the reference point must be in front of the camera");
+  const double f_px = perspective ? (options.focal_px > 0 ? options.focal_px : z_ref / desired.pixel_size_um) : 0;
+  d->pixels_per_um = perspective ? f_px / z_ref : 1.0 / desired.pixel_size_um;
+  d->char_length_um = 0.5 * std::max(w, h) / d->pixels_per_um;
+
+  cv::Mat converted;
+  Filter(desired.image, options.blur_sigma_px, &converted, &d->filtered_full);
+
+  const double u0 = 0.5 * (w - 1), v0 = 0.5 * (h - 1);
+  const int n = d->n_roi;
+  d->desired.resize(n);
+  d->s.resize(n);
+  d->dx.resize(n);
+  d->dy.resize(n);
+  d->dz.resize(n);
+  if (perspective) {
+    d->xn.resize(n);
+    d->yn.resize(n);
+  }
+  if (!mask.empty()) d->weight.assign(n, 1.f);
+  d->j_stage.resize(n, 6);
+  int i = 0;
+  int used = 0;
+  double grad_sq = 0;
+  for (int y = d->roi.y; y < d->roi.y + d->roi.height; ++y) {
+    for (int x = d->roi.x; x < d->roi.x + d->roi.width; ++x, ++i) {
+      d->desired[i] = d->filtered_full.at<float>(y, x);
+      double Z = depth_um.empty() ? z_ref : depth_um.at<float>(y, x);
+      if (!std::isfinite(Z) || (perspective && !(Z > 0))) Z = z_ref;
+      double X, Y;
+      if (perspective) {
+        const double xn = (x - u0) / f_px, yn = (y - v0) / f_px;
+        d->xn[i] = static_cast<float>(xn);
+        d->yn[i] = static_cast<float>(yn);
+        d->s[i] = static_cast<float>(f_px / Z);
+        X = xn * Z;
+        Y = yn * Z;
+      } else {
+        d->s[i] = static_cast<float>(d->pixels_per_um);
+        X = (x - u0) / d->pixels_per_um;
+        Y = (y - v0) / d->pixels_per_um;
+      }
+      d->dx[i] = static_cast<float>(X - d->ref_c.x());
+      d->dy[i] = static_cast<float>(Y - d->ref_c.y());
+      d->dz[i] = static_cast<float>(Z - z_ref);
+      float gu, gv;
+      Gradient(d->filtered_full, x, y, &gu, &gv);
+      float tmp[6];
+      JacobianRow(*d, i, gu, gv, tmp);
+      const bool on = mask.empty() || mask.at<uint8_t>(y, x) != 0;
+      if (!on) d->weight[i] = 0.f;
+      for (int k = 0; k < 6; ++k) d->j_stage(i, k) = on ? tmp[k] : 0.f;
+      if (on) {
+        ++used;
+        grad_sq += double(gu) * gu + double(gv) * gv;
+      }
+    }
+  }
+  d->n_used = used;
+  if (used < 64) return InvalidInput("fewer than 64 usable pixels after border and mask");
+  // A texture-less desired image has no interaction matrix to speak of.
+  if (grad_sq / used < 1e-8) return Refused("desired image is texture-less (zero gradient): nothing to servo on");
+  d->hessian = (d->j_stage.transpose().cast<double>() * d->j_stage.cast<double>());
+  return DesiredImage(std::move(d));
+}
+
+int DesiredImage::width() const { return data_->width; }
+int DesiredImage::height() const { return data_->height; }
+uint64_t DesiredImage::frame_seq() const { return data_->seq; }
+const FeatureOptions& DesiredImage::options() const { return data_->options; }
+int DesiredImage::pixel_count() const { return data_->n_used; }
+double DesiredImage::pixels_per_um() const { return data_->pixels_per_um; }
+double DesiredImage::characteristic_length_um() const { return data_->char_length_um; }
+Eigen::Vector3d DesiredImage::reference_point_camera_um() const { return data_->ref_c; }
+Matrix6d DesiredImage::Hessian() const { return data_->hessian; }
+cv::Mat DesiredImage::FilteredImage() const { return data_->filtered_full.clone(); }
+
+Eigen::MatrixXd DesiredImage::InteractionMatrix() const { return data_->j_stage.cast<double>(); }
+
+Eigen::MatrixXd InteractionMatrixOf(const cv::Mat& image, const DesiredImage& geometry) {
+  const auto& g = geometry.data();
+  SEMVS_THROW_UNLESS(image.cols == g.width && image.rows == g.height, "image size differs from the desired image");
+  cv::Mat converted, filtered;
+  Filter(image, g.options.blur_sigma_px, &converted, &filtered);
+  Eigen::MatrixXd J(g.n_roi, 6);
+  int i = 0;
+  for (int y = g.roi.y; y < g.roi.y + g.roi.height; ++y)
+    for (int x = g.roi.x; x < g.roi.x + g.roi.width; ++x, ++i) {
+      float gu, gv, row[6];
+      Gradient(filtered, x, y, &gu, &gv);
+      JacobianRow(g, i, gu, gv, row);
+      const float wgt = g.weight.empty() ? 1.f : g.weight[i];
+      for (int k = 0; k < 6; ++k) J(i, k) = row[k] * wgt;
+    }
+  return J;
+}
+
+namespace {
+
+// Control law on the selected DoFs (eq. 5.8 / 5.10) plus diagnostics.
+void SolveLaw(const Matrix6d& H, const Vector6d& b, uint8_t mask, double char_length_um, const ServoOptions& o,
+              ServoOutput* out) {
+  int idx[6];
+  int k = 0;
+  for (int j = 0; j < 6; ++j)
+    if (mask & (1u << j)) idx[k++] = j;
+  Eigen::MatrixXd Hs(k, k);
+  Eigen::VectorXd bs(k), scale(k);
+  // Scaled units: rotations times the characteristic length L, so a column is
+  // grey per um of motion at distance L and the eigenvalues are comparable.
+  for (int r = 0; r < k; ++r) scale[r] = idx[r] >= 3 ? 1.0 / char_length_um : 1.0;
+  for (int r = 0; r < k; ++r) {
+    bs[r] = scale[r] * b[idx[r]];
+    for (int c = 0; c < k; ++c) Hs(r, c) = scale[r] * H(idx[r], idx[c]) * scale[c];
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Hs);
+  const Eigen::VectorXd lambda = eig.eigenvalues();  // ascending
+  const double lmax = std::max(lambda[k - 1], 0.0);
+  auto& diag = out->diagnostics;
+  diag.singular_value_count = k;
+  for (int r = 0; r < k; ++r) diag.singular_values[r] = std::max(lambda[k - 1 - r], 0.0);
+  diag.condition_number_raw = lambda[0] > 0 ? lmax / lambda[0] : std::numeric_limits<double>::infinity();
+  diag.weak_dof_mask = 0;
+  for (int r = 0; r < k; ++r) {
+    const double ratio = lmax > 0 ? std::sqrt(std::max(lambda[r], 0.0) / lmax) : 0.0;
+    if (ratio >= o.weak_dof_ratio) continue;
+    for (int c = 0; c < k; ++c)
+      if (eig.eigenvectors()(c, r) * eig.eigenvectors()(c, r) > 0.25) diag.weak_dof_mask |= uint8_t(1u << idx[c]);
+  }
+  if (!(lmax > 0)) {
+    out->status = Refused("interaction matrix is zero on the controlled DoFs (no texture?)");
+    return;
+  }
+  // A = H + mu diag(H) (eq. 5.10) or H (Gauss-Newton), plus the Tikhonov floor.
+  Eigen::MatrixXd A = Hs;
+  if (o.law == ControlLaw::kLevenbergMarquardt) A.diagonal() += o.mu * Hs.diagonal();
+  A.diagonal().array() += o.tikhonov_relative * lmax;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig_a(A, Eigen::EigenvaluesOnly);
+  diag.condition_number = eig_a.eigenvalues()[0] > 0 ? eig_a.eigenvalues()[k - 1] / eig_a.eigenvalues()[0]
+                                                     : std::numeric_limits<double>::infinity();
+  // q_dot = -lambda A^-1 J^T e, back in unscaled units.
+  const Eigen::VectorXd y = -o.gain * A.ldlt().solve(bs);
+  out->twist.setZero();
+  for (int r = 0; r < k; ++r) out->twist[idx[r]] = scale[r] * y[r];
+  if (!out->twist.allFinite()) {
+    out->twist.setZero();
+    out->status = Failed("control law produced a non-finite twist");
+  }
+}
+
+}  // namespace
+
+ServoOutput ServoStep(const Frame& current, const DesiredImage& desired, const ServoOptions& options,
+                      const ServoState& state, ServoWorkspace* workspace) {
+  ServoOutput out;
+  out.next_state = state;
+  std::string why;
+  if (!options.IsValid(&why)) {
+    out.status = InvalidInput("servo options: " + why);
+    return out;
+  }
+  if (Status s = CheckFrame(current, "current"); !s.ok()) {
+    out.status = s;
+    return out;
+  }
+  const auto& g = desired.data();
+  if (current.image.cols != g.width || current.image.rows != g.height) {
+    std::ostringstream m;
+    m << "frame size " << current.image.cols << "x" << current.image.rows << " differs from the desired image "
+      << g.width << "x" << g.height;
+    out.status = InvalidInput(m.str());
+    return out;
+  }
+  ServoWorkspace local;
+  ServoWorkspace& ws = workspace ? *workspace : local;
+  Filter(current.image, g.options.blur_sigma_px, &ws.current_f, &ws.filtered);
+
+  const bool perspective = g.options.projection == ProjectionModel::kPerspective;
+  uint8_t mask = options.dof_mask ? options.dof_mask : (perspective ? kDof6 : kDof5);
+  if (!perspective) mask &= uint8_t(~kDofVz);  // eq. 3.13: v_z is not observable (null column)
+  out.dof_mask = mask;
+
+  // Error e = I - I* (eq. 5.1) over the used pixels.
+  const int n = g.n_roi;
+  ws.error.resize(n);
+  float* e = ws.error.data();
+  double abs_sum = 0, sq_sum = 0;
+  {
+    int i = 0;
+    for (int y = g.roi.y; y < g.roi.y + g.roi.height; ++y) {
+      const float* r = ws.filtered.ptr<float>(y) + g.roi.x;
+      const float* dd = g.desired.data() + i;
+      if (g.weight.empty()) {
+        for (int x = 0; x < g.roi.width; ++x) {
+          const float v = r[x] - dd[x];
+          e[i + x] = v;
+          abs_sum += std::fabs(v);
+          sq_sum += double(v) * v;
+        }
+      } else {
+        const float* wt = g.weight.data() + i;
+        for (int x = 0; x < g.roi.width; ++x) {
+          const float v = (r[x] - dd[x]) * wt[x];
+          e[i + x] = v;
+          abs_sum += std::fabs(v);
+          sq_sum += double(v) * v;
+        }
+      }
+      i += g.roi.width;
+    }
+  }
+  auto& diag = out.diagnostics;
+  diag.n_pixels = g.n_used;
+  diag.error_sq_sum = sq_sum;
+  diag.error_mean_abs = abs_sum / g.n_used;
+  diag.error_rms = std::sqrt(sq_sum / g.n_used);
+  out.next_state.iteration = state.iteration + 1;
+
+  // Coarse global alignment first, when asked and not done yet.
+  if (options.coarse.enabled && !state.coarse_done) {
+    if (state.coarse_steps >= options.coarse.max_steps) {
+      out.next_state.coarse_done = true;
+    } else {
+      auto est = CoarseAlign(ws.filtered, g.filtered_full, options.coarse);
+      if (!est.ok()) {
+        out.next_state.coarse_done = true;  // fall through to the fine servo
+      } else if (est->shift_px.norm() > options.coarse.trigger_shift_px ||
+                 std::fabs(est->rotation_rad) > options.coarse.trigger_rotation_rad) {
+        out.phase = ServoPhase::kCoarse;
+        out.coarse = *est;
+        Twist6 t = CoarseTwist(*est, desired, options.period_s);
+        for (int j = 0; j < 6; ++j)
+          if (!(mask & (1u << j))) t[j] = 0;
+        out.twist = t;
+        out.next_state.coarse_steps = state.coarse_steps + 1;
+        return out;
+      } else {
+        out.next_state.coarse_done = true;
+      }
+    }
+  }
+
+  // J^T e and H for the selected evaluation point of the interaction matrix.
+  Vector6d b = Vector6d::Zero();
+  Matrix6d H;
+  if (options.jacobian == JacobianAt::kDesired) {
+    const Eigen::Map<const Eigen::VectorXf> ev(e, n);
+    b = (g.j_stage.transpose() * ev).cast<double>();
+    H = g.hessian;
+  } else {
+    constexpr int kBlock = 1024;
+    ws.block.resize(kBlock, 6);
+    Eigen::Matrix<float, 6, 6> Hb;
+    Eigen::Matrix<float, 6, 1> bb;
+    H.setZero();
+    int fill = 0;
+    int start = 0;
+    const bool mean = options.jacobian == JacobianAt::kMean;
+    auto flush = [&]() {
+      if (fill == 0) return;
+      const auto blk = ws.block.topRows(fill);
+      Hb.noalias() = blk.transpose() * blk;
+      bb.noalias() = blk.transpose() * Eigen::Map<const Eigen::VectorXf>(e + start, fill);
+      H += Hb.cast<double>();
+      b += bb.cast<double>();
+      start += fill;
+      fill = 0;
+    };
+    int i = 0;
+    for (int y = g.roi.y; y < g.roi.y + g.roi.height; ++y) {
+      for (int x = g.roi.x; x < g.roi.x + g.roi.width; ++x, ++i) {
+        float gu, gv, row[6];
+        Gradient(ws.filtered, x, y, &gu, &gv);
+        JacobianRow(g, i, gu, gv, row);
+        const float wt = g.weight.empty() ? 1.f : g.weight[i];
+        for (int k = 0; k < 6; ++k) {
+          const float v = mean ? 0.5f * (row[k] * wt + g.j_stage(i, k)) : row[k] * wt;
+          ws.block(fill, k) = v;
+        }
+        if (++fill == kBlock) flush();
+      }
+    }
+    flush();
+  }
+  SolveLaw(H, b, mask, g.char_length_um, options, &out);
+  return out;
+}
+
+}  // namespace semvs::servo
