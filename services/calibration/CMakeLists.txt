@@ -9,10 +9,11 @@ add_library(semvs_calibration_core STATIC
   core/src/sweep.cpp
   core/src/synthetic.cpp
   core/src/rig.cpp
+  core/src/image_views.cpp
   core/src/json.cpp)
 target_include_directories(semvs_calibration_core PUBLIC core/include)
 target_link_libraries(semvs_calibration_core
-  PUBLIC semvs_common_core Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_calib3d
+  PUBLIC semvs_common_core Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs
          nlohmann_json::nlohmann_json
   PRIVATE semvs_warnings)
 
@@ -31,4 +32,35 @@ if(SEMVS_BUILD_TESTS)
     core/tests/sweep_test.cpp)
   target_link_libraries(semvs_calibration_core_tests PRIVATE semvs_calibration_core semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_calibration_core_tests DISCOVERY_MODE PRE_TEST)
+endif()
+
+# CLI: `semvs calibrate` and `semvs bench calibration` (need the simulator).
+if(TARGET semvs_calibration_sim)
+  target_sources(semvs PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR}/cli_calibration.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/run_scenario.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/bench_calibration.cpp)
+  target_include_directories(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(semvs PRIVATE semvs_calibration_sim nlohmann_json::nlohmann_json)
+endif()
+
+if(SEMVS_BUILD_TESTS AND TARGET semvs_calibration_sim)
+  # The benchmark's smoke run prints parseable JSON with the issue's figures.
+  add_test(NAME CalibrationBenchSmoke
+    COMMAND python3 -c "import json,subprocess,sys; j=json.loads(subprocess.run(sys.argv[1:],check=True,capture_output=True,text=True).stdout); [j[k] for k in ('sweep','noise','distortion_none_simulated','distortion_recovered','perspective_ambiguity','real_images')]; s=j['sweep']; assert s['points'] and 'kx' in s['k'] and 'worst_p_err_rel' in s, s; r=j['real_images']; assert (not r['available']) or ('rms_px' in r['ours'] and 'rms_px' in r['opencv']), r"
+            $<TARGET_FILE:semvs> bench calibration --smoke --json)
+  set_tests_properties(CalibrationBenchSmoke PROPERTIES TIMEOUT 300)
+  # CLI: JSON keys on a scenario; bad input -> message and non-zero exit.
+  add_test(NAME CalibrationCliScenarioJson
+    COMMAND python3 -c "import json,subprocess,sys; j=json.loads(subprocess.run(sys.argv[1:],check=True,capture_output=True,text=True).stdout); [j[k] for k in ('model','px','py','rms_px','views','solve_ms','truth','magnification')]; assert all('rms_px' in v for v in j['views']); assert 'u0' not in j; assert abs(j['px_err_rel'])<1e-3, j['px_err_rel']"
+            $<TARGET_FILE:semvs> calibrate --scenario calibration-rig --model parallel --views 4 --json)
+  add_test(NAME CalibrationCliBadPattern
+    COMMAND $<TARGET_FILE:semvs> calibrate --images /nonexistent --pattern chessboard:9x7 --model parallel)
+  set_tests_properties(CalibrationCliBadPattern PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME CalibrationCliNoRig
+    COMMAND $<TARGET_FILE:semvs> calibrate --scenario thesis-sem-1000x --model parallel)
+  set_tests_properties(CalibrationCliNoRig PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME CalibrationCliPatternNotFound
+    COMMAND $<TARGET_FILE:semvs> calibrate --images ${CMAKE_CURRENT_SOURCE_DIR}/core/tests/data/blank --pattern chessboard:9x7:10)
+  set_tests_properties(CalibrationCliPatternNotFound PROPERTIES WILL_FAIL TRUE)
 endif()
