@@ -20,13 +20,14 @@ target_link_libraries(semvs_stage_msg PUBLIC semvs_stage_core semvs_common_dds n
 
 semvs_add_service_executable(stage SOURCES service/stage_service.cpp LIBS semvs_stage_msg)
 
-target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_stage.cpp)
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_stage.cpp ${CMAKE_CURRENT_SOURCE_DIR}/bench_stage.cpp)
 target_link_libraries(semvs PRIVATE semvs_stage_msg semvs_common_dds)
 
 if(SEMVS_BUILD_TESTS)
-  add_executable(semvs_stage_test_commander tests/velocity_commander.cpp)
-  target_link_libraries(semvs_stage_test_commander PRIVATE semvs_common_dds CLI11::CLI11 semvs_warnings)
-  set_target_properties(semvs_stage_test_commander PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SEMVS_BIN_DIR})
+  # The velocity commander these tests kill is `semvs bench stage-peer`.
   semvs_add_service_test(semvs_stage_service_tests SOURCES tests/stage_service_test.cpp
-    DEPENDS semvs-stage semvs semvs_stage_test_commander)
+    DEPENDS semvs-stage semvs)
+  add_test(NAME StageBench.SmokeJsonHasTheFigures
+    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_bench_json.py $<TARGET_FILE:semvs>)
+  set_tests_properties(StageBench.SmokeJsonHasTheFigures PROPERTIES LABELS service TIMEOUT 180)
 endif()

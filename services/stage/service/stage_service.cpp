@@ -73,9 +73,14 @@ class WatchListener : public fdds::DataReaderListener {
  public:
   explicit WatchListener(std::function<void(std::string)> lost) : lost_(std::move(lost)) {}
   void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override {
+    spdlog::debug("stage: command writer liveliness: alive {} ({:+}), not alive {} ({:+}), writer {}", s.alive_count,
+                  s.alive_count_change, s.not_alive_count, s.not_alive_count_change,
+                  HexPrefixOf(s.last_publication_handle));
     if (s.not_alive_count_change > 0) lost_(HexPrefixOf(s.last_publication_handle));
   }
   void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) override {
+    spdlog::debug("stage: command writers matched {} ({:+}), writer {}", s.current_count, s.current_count_change,
+                  HexPrefixOf(s.last_publication_handle));
     if (s.current_count_change < 0) lost_(HexPrefixOf(s.last_publication_handle));
   }
 

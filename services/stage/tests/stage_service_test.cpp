@@ -212,8 +212,9 @@ double KillCommanderAndMeasureStop(ServiceTest& t, Process& stage, double timeou
   StateWatch watch(t.participant());
   char timeout_arg[32];
   std::snprintf(timeout_arg, sizeof timeout_arg, "%g", timeout_s);
-  Process& commander = t.StartExecutable("commander", BinDir() + "/semvs_stage_test_commander",
-                                         {"--vx", "150", "--timeout-s", timeout_arg, "--period-ms", "50"});
+  Process& commander = t.StartExecutable("commander", BinDir() + "/semvs",
+                                         {"bench", "stage-peer", "--vx", "150", "--timeout-s", timeout_arg,
+                                          "--period-ms", "50"});
   auto moving = watch.WaitFor(
       [](const msg::StageState& s) { return std::abs(dds::FromMsg(s.velocity())[0] - 150) < 1e-6; }, 20s);
   if (!moving) {
