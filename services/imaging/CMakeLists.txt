@@ -1,7 +1,7 @@
 # Imaging: the embedded SEM simulator (DDS-free core), CLI commands, and the
 # semvs-imaging service adapter.
 add_library(semvs_imaging_core STATIC
-  core/src/sim.cpp core/src/samples.cpp core/src/scenario.cpp)
+  core/src/sim.cpp core/src/samples.cpp core/src/scenario.cpp core/src/column_control.cpp)
 target_include_directories(semvs_imaging_core PUBLIC core/include)
 target_link_libraries(semvs_imaging_core
   PUBLIC semvs_common_core opencv_core opencv_imgproc
@@ -20,3 +20,14 @@ if(SEMVS_BUILD_TESTS)
   add_test(NAME SimBenchRenderSmoke
     COMMAND sh -c "$<TARGET_FILE:semvs> bench render --smoke --json | python3 -c \"import json,sys; d=json.load(sys.stdin); r=d['results']; assert len(r)==2 and all(k in x for x in r for k in ('width','height','ms_per_frame')), d\"")
 endif()
+
+# DDS adapter semvs-imaging, `semvs imaging` CLI and service-level tests.
+add_library(semvs_imaging_msg STATIC service/imaging_msg.cpp)
+target_include_directories(semvs_imaging_msg PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(semvs_imaging_msg PUBLIC semvs_imaging_core semvs_common_dds
+  PRIVATE nlohmann_json::nlohmann_json semvs_warnings)
+semvs_add_service_executable(imaging SOURCES service/imaging_service.cpp LIBS semvs_imaging_msg)
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_imaging_service.cpp)
+target_link_libraries(semvs PRIVATE semvs_imaging_msg semvs_common_dds)
+semvs_add_service_test(semvs_imaging_service_tests SOURCES tests/imaging_service_test.cpp
+  LIBS opencv_core DEPENDS semvs-imaging)

@@ -504,3 +504,33 @@ TEST(SimSamples, ChessboardRigIsExactlyBoxFiltered) {
 
 }  // namespace
 }  // namespace semvs::sim
+
+#include "semvs/imaging/column_control.h"
+
+namespace semvs::sim {
+namespace {
+
+TEST(ColumnControl, ValidSettingIsApplied) {
+  const ColumnState s;
+  const Result<ColumnState> r = ApplyColumnSetting(s, ColumnSetting::kWorkingDistance, 9.5);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_DOUBLE_EQ(r->working_distance_mm, 9.5);
+  EXPECT_DOUBLE_EQ(r->magnification, s.magnification);
+}
+
+TEST(ColumnControl, OutOfRangeIsRefusedWithTheReason) {
+  const ColumnState s;
+  for (auto [setting, value] : std::vector<std::pair<ColumnSetting, double>>{
+           {ColumnSetting::kWorkingDistance, 0.1}, {ColumnSetting::kWorkingDistance, 1e9},
+           {ColumnSetting::kMagnification, -5}, {ColumnSetting::kDwellTime, 0},
+           {ColumnSetting::kAveraging, 2.5}, {ColumnSetting::kAveraging, 0},
+           {ColumnSetting::kMagnification, std::nan("")}}) {
+    const Result<ColumnState> r = ApplyColumnSetting(s, setting, value);
+    ASSERT_FALSE(r.ok()) << ToString(setting) << " " << value;
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidInput);
+    EXPECT_NE(r.status().message().find(ToString(setting)), std::string::npos) << r.status().message();
+  }
+}
+
+}  // namespace
+}  // namespace semvs::sim

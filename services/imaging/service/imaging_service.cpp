@@ -1,0 +1,290 @@
+// semvs-imaging: the imaging service, a thin DDS adapter around the embedded
+// SEM simulator (backend "sim"). Everything runs on the dispatcher thread.
+//
+//  - rt/semvs/imaging/grab_request (GrabRequest) → `count` frames on
+//    rt/semvs/imaging/frame with request_id = the request's id, each taken
+//    at the stage pose current at its scan start; the grab reply is ACCEPTED
+//    at once, then OK after the last frame (REFUSED for a bad count).
+//  - rt/semvs/imaging/command_request (ColumnCommand) → validated column
+//    change; reply OK with the new state, or REFUSED with the reason and the
+//    unchanged state.
+//  - rt/semvs/imaging/state (ColumnState, transient local): on every change.
+//  - follows rt/semvs/stage/state (device `device_id`) as the sample pose.
+//  - streaming: frames with request_id 0 at the scan rate (`pacing:
+//    realtime`) or as fast as `stream_max_hz` allows (`pacing: fast`).
+#include <algorithm>
+#include <chrono>
+#include <deque>
+#include <memory>
+#include <optional>
+
+#include "imaging_msg.h"
+#include "semvs/common/log.h"
+#include "semvs/common/yaml_options.h"
+#include "semvs/dds/convert.h"
+#include "semvs/dds/request_reply.h"
+#include "semvs/dds/service.h"
+#include "semvs/dds/topics.h"
+#include "semvs/imaging/column_control.h"
+#include "semvs/imaging/sim.h"
+
+namespace semvs::imaging {
+namespace {
+
+using SteadyClock = std::chrono::steady_clock;
+
+double WallS() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+enum class Pacing { kFast, kRealtime };
+
+struct ServiceOptions {
+  std::string backend = "sim";
+  std::string scenario = "thesis-sem-1000x";
+  std::string initial_pose = "goal";  // sample pose until a stage state arrives: goal | start
+  bool follow_stage = true;
+  uint32_t device_id = 0;
+  bool streaming = false;             // start in stream mode
+  std::string pacing = "fast";        // fast | realtime
+  double stream_max_hz = 20;          // fast pacing: cap of the stream rate
+  bool publish_image_raw = false;     // mirror frames on rt/semvs/imaging/image_raw
+  uint32_t max_grab_count = 1000;
+  uint64_t seed = 0;                  // 0: the scenario's seed
+
+  bool IsValid(std::string* why) const {
+    if (backend != "sim") return (*why = "backend '" + backend + "' is not built into semvs-imaging (only 'sim')", false);
+    if (initial_pose != "goal" && initial_pose != "start") return (*why = "initial_pose must be 'goal' or 'start'", false);
+    if (pacing != "fast" && pacing != "realtime") return (*why = "pacing must be 'fast' or 'realtime'", false);
+    if (!(stream_max_hz > 0 && stream_max_hz <= 1000)) return (*why = "stream_max_hz must be in (0, 1000]", false);
+    if (max_grab_count < 1) return (*why = "max_grab_count must be >= 1", false);
+    return true;
+  }
+};
+
+ServiceOptions ReadOptions(const YAML::Node& node) {
+  ServiceOptions o;
+  RejectUnknownKeys(node, {"backend", "scenario", "initial_pose", "follow_stage", "device_id", "streaming", "pacing",
+                           "stream_max_hz", "publish_image_raw", "max_grab_count", "seed"},
+                    "imaging config");
+  ReadOpt(node, "backend", &o.backend);
+  ReadOpt(node, "scenario", &o.scenario);
+  ReadOpt(node, "initial_pose", &o.initial_pose);
+  ReadOpt(node, "follow_stage", &o.follow_stage);
+  ReadOpt(node, "device_id", &o.device_id);
+  ReadOpt(node, "streaming", &o.streaming);
+  ReadOpt(node, "pacing", &o.pacing);
+  ReadOpt(node, "stream_max_hz", &o.stream_max_hz);
+  ReadOpt(node, "publish_image_raw", &o.publish_image_raw);
+  ReadOpt(node, "max_grab_count", &o.max_grab_count);
+  ReadOpt(node, "seed", &o.seed);
+  return o;
+}
+
+class ImagingService : public dds::ManagedService {
+ public:
+  ImagingService() : ManagedService("imaging") {}
+
+  void AddCliOptions(CLI::App& app) override {
+    app.add_option("--scenario", cli_scenario_, "scenario name or .yaml path (overrides the config)");
+  }
+
+ protected:
+  Status OnConfigure(const YAML::Node& config) override {
+    try {
+      options_ = ReadOptions(config);
+      if (!cli_scenario_.empty()) options_.scenario = cli_scenario_;
+      std::string why;
+      if (!options_.IsValid(&why)) return InvalidInput(why);
+      scenario_ = sim::LoadScenario(options_.scenario);
+      scope_ = std::make_unique<sim::Microscope>(scenario_);
+    } catch (const InputError& e) {
+      return InvalidInput(e.what());
+    }
+    column_ = scenario_.column;
+    focus_ = sim::StepLensHysteresis(column_.working_distance_mm, scenario_.physics.lens_hysteresis_um, {});
+    pose_ = options_.initial_pose == "goal"
+                ? scenario_.goal_pose
+                : Pose6::FromVector(scenario_.goal_pose.AsVector() + scenario_.start_offset.AsVector());
+    streaming_ = options_.streaming;
+    pacing_ = options_.pacing == "realtime" ? Pacing::kRealtime : Pacing::kFast;
+    seed_ = options_.seed != 0 ? options_.seed : scenario_.seed;
+    t0_ = SteadyClock::now();
+
+    frames_ = participant().MakeWriter<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+    if (options_.publish_image_raw)
+      raw_ = participant().MakeWriter<sensor_msgs::msg::Image>(dds::topics::kImagingImageRaw, dds::qos::kImageStream);
+    state_ = participant().MakeWriter<msg::ColumnState>(dds::topics::kImagingState, dds::qos::kState);
+    if (options_.follow_stage) {
+      stage_ = participant().MakeReader<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
+      dispatcher().On<msg::StageState>(*stage_, [this](const msg::StageState& s, const dds::SampleInfo&) {
+        if (s.device_id() != options_.device_id) return;
+        pose_ = dds::FromMsg(s.pose());
+        stage_seen_ = true;
+      });
+    }
+    commands_ = std::make_unique<dds::Server<msg::ColumnCommand, msg::ColumnReply>>(
+        participant(), dispatcher(), dds::topics::kImagingCommand,
+        [this](const msg::ColumnCommand& req, msg::ColumnReply* rep) { OnCommand(req, rep); });
+    grabs_ = std::make_unique<dds::Server<msg::GrabRequest, msg::ColumnReply>>(
+        participant(), dispatcher(), dds::topics::kImagingGrab,
+        [this](const msg::GrabRequest& req, msg::ColumnReply* rep) { OnGrab(req, rep); });
+    dispatcher().Every(std::chrono::milliseconds(2), [this] { Tick(); }, "scan");
+    PublishState();
+    spdlog::info("imaging: backend sim, scenario {} ({}), {} pacing, {}", scenario_.name, scenario_.description,
+                 options_.pacing, streaming_ ? "streaming" : "step mode");
+    return Status::Ok();
+  }
+
+  void OnDeactivate() override {
+    streaming_ = false;
+    scan_.reset();
+    grabs_pending_.clear();
+  }
+
+  void OnShutdown() override {
+    grabs_.reset();
+    commands_.reset();
+    stage_.reset();
+    state_.reset();
+    raw_.reset();
+    frames_.reset();
+  }
+
+ private:
+  // A frame being scanned: rendered at scan start, published when due.
+  struct Scan {
+    uint64_t request_id = 0;  // 0: streamed
+    SteadyClock::time_point due;
+    sim::SimImage image;
+  };
+  struct PendingGrab {
+    msg::GrabRequest request;
+    uint32_t remaining = 0;
+  };
+
+  double SimTimeS() const { return std::chrono::duration<double>(SteadyClock::now() - t0_).count(); }
+
+  void PublishState() {
+    state_->Write(ToMsg(column_, 1.0 / scope_->PixelsPerUm(column_), streaming_, "sim", ++state_seq_));
+  }
+
+  void OnCommand(const msg::ColumnCommand& req, msg::ColumnReply* rep) {
+    // The reply always carries the state after the command (unchanged if refused).
+    rep->state(ToMsg(column_, 1.0 / scope_->PixelsPerUm(column_), streaming_, "sim", state_seq_));
+    if (req.kind() == msg::COLUMN_SET_STREAMING) {
+      SEMVS_THROW_UNLESS(req.value() == 0 || req.value() == 1, "streaming value must be 0 or 1, got " << req.value());
+      streaming_ = req.value() == 1;
+      next_stream_ = SteadyClock::now();
+    } else {
+      const Result<sim::ColumnSetting> setting = SettingOf(req.kind());
+      SEMVS_THROW_UNLESS(setting.ok(), setting.status().message());
+      const Result<sim::ColumnState> next = sim::ApplyColumnSetting(column_, *setting, req.value());
+      if (!next.ok()) {
+        dds::SetReplyStatus(rep, req.id(), msg::REPLY_REFUSED, next.status().message());
+        spdlog::info("imaging: refused command from {}: {}", req.id().requester(), next.status().message());
+        return;
+      }
+      column_ = *next;
+      if (*setting == sim::ColumnSetting::kWorkingDistance)
+        focus_ = sim::StepLensHysteresis(column_.working_distance_mm, scenario_.physics.lens_hysteresis_um, focus_);
+    }
+    PublishState();
+    rep->state(ToMsg(column_, 1.0 / scope_->PixelsPerUm(column_), streaming_, "sim", state_seq_));
+  }
+
+  void OnGrab(const msg::GrabRequest& req, msg::ColumnReply* rep) {
+    SEMVS_THROW_UNLESS(req.count() >= 1 && req.count() <= options_.max_grab_count,
+                       "grab count must be in [1, " << options_.max_grab_count << "], got " << req.count());
+    grabs_pending_.push_back(PendingGrab{req, req.count()});
+    rep->state(ToMsg(column_, 1.0 / scope_->PixelsPerUm(column_), streaming_, "sim", state_seq_));
+    dds::SetReplyStatus(rep, req.id(), msg::REPLY_ACCEPTED, std::to_string(req.count()) + " frame(s) queued");
+    dispatcher().Post([this] { Tick(); });
+  }
+
+  // Starts a scan: renders the frame at the current stage pose; due after
+  // the frame time (realtime) or at once (fast).
+  void StartScan(uint64_t request_id) {
+    sim::ColumnState col = column_;
+    col.working_distance_mm = focus_.effective_wd_mm;  // what the lens really does
+    Scan s;
+    s.request_id = request_id;
+    const double t = SimTimeS();
+    s.image = scope_->Render(pose_, col, seed_ + (++frame_seq_), t);
+    s.image.frame.working_distance_mm = column_.working_distance_mm;  // the commanded value
+    s.image.frame.seq = frame_seq_;
+    s.due = SteadyClock::now();
+    if (pacing_ == Pacing::kRealtime)
+      s.due += std::chrono::duration_cast<SteadyClock::duration>(std::chrono::duration<double>(col.FrameTimeS()));
+    scan_ = std::move(s);
+  }
+
+  void Publish(Scan& s) {
+    s.image.frame.stamp_s = WallS();
+    msg::Frame m = dds::ToMsg(s.image.frame);
+    m.request_id(s.request_id);
+    frames_->Write(m);
+    if (raw_) raw_->Write(dds::ToRosImage(m));
+  }
+
+  void Tick() {
+    const auto now = SteadyClock::now();
+    if (scan_ && now >= scan_->due) {
+      Scan done = std::move(*scan_);
+      scan_.reset();
+      Publish(done);
+      if (done.request_id != 0 && !grabs_pending_.empty() &&
+          grabs_pending_.front().request.id().request_id() == done.request_id) {
+        PendingGrab& g = grabs_pending_.front();
+        if (--g.remaining == 0) {
+          msg::ColumnReply rep;
+          rep.state(ToMsg(column_, 1.0 / scope_->PixelsPerUm(column_), streaming_, "sim", state_seq_));
+          dds::SetReplyStatus(&rep, g.request.id(), msg::REPLY_OK, "done");
+          grabs_->Reply(g.request, rep);
+          grabs_pending_.pop_front();
+        }
+      }
+    }
+    if (scan_) return;  // one beam: one scan at a time
+    if (!grabs_pending_.empty()) {
+      StartScan(grabs_pending_.front().request.id().request_id());
+    } else if (streaming_ && now >= next_stream_) {
+      if (pacing_ == Pacing::kFast)
+        next_stream_ = now + std::chrono::duration_cast<SteadyClock::duration>(
+                                 std::chrono::duration<double>(1.0 / options_.stream_max_hz));
+      StartScan(0);
+    }
+    if (scan_ && scan_->due <= SteadyClock::now()) Tick();  // fast pacing: publish at once
+  }
+
+  std::string cli_scenario_;
+  ServiceOptions options_;
+  sim::Scenario scenario_;
+  std::unique_ptr<sim::Microscope> scope_;
+  sim::ColumnState column_;
+  sim::LensHysteresisState focus_;
+  Pose6 pose_;
+  bool stage_seen_ = false;
+  bool streaming_ = false;
+  Pacing pacing_ = Pacing::kFast;
+  uint64_t seed_ = 1;
+  uint64_t frame_seq_ = 0, state_seq_ = 0;
+  SteadyClock::time_point t0_, next_stream_;
+  std::optional<Scan> scan_;
+  std::deque<PendingGrab> grabs_pending_;
+
+  std::unique_ptr<dds::Writer<msg::Frame>> frames_;
+  std::unique_ptr<dds::Writer<sensor_msgs::msg::Image>> raw_;
+  std::unique_ptr<dds::Writer<msg::ColumnState>> state_;
+  std::unique_ptr<dds::Reader<msg::StageState>> stage_;
+  std::unique_ptr<dds::Server<msg::ColumnCommand, msg::ColumnReply>> commands_;
+  std::unique_ptr<dds::Server<msg::GrabRequest, msg::ColumnReply>> grabs_;
+};
+
+}  // namespace
+}  // namespace semvs::imaging
+
+int main(int argc, char** argv) {
+  return semvs::dds::ServiceMain(argc, argv, "imaging", "SEM imaging service (embedded simulator backend)",
+                                 [] { return std::make_unique<semvs::imaging::ImagingService>(); });
+}
