@@ -8,8 +8,8 @@ target_link_libraries(semvs_imaging_core
   PRIVATE opencv_imgcodecs semvs_warnings)
 
 if(SEMVS_BUILD_TESTS)
-  add_executable(semvs_imaging_core_tests core/tests/sim_test.cpp)
-  target_link_libraries(semvs_imaging_core_tests PRIVATE semvs_imaging_core semvs_warnings GTest::gtest_main)
+  add_executable(semvs_imaging_core_tests core/tests/sim_test.cpp core/tests/rig_test.cpp)
+  target_link_libraries(semvs_imaging_core_tests PRIVATE semvs_imaging_core opencv_calib3d semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_imaging_core_tests DISCOVERY_MODE PRE_TEST)
 endif()
 
