@@ -22,3 +22,25 @@ if(SEMVS_BUILD_TESTS)
     GTest::gtest_main)
   gtest_discover_tests(semvs_autofocus_core_tests DISCOVERY_MODE PRE_TEST)
 endif()
+
+# Benchmark (needs the simulator).
+if(TARGET semvs_imaging_core)
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/bench_autofocus.cpp)
+  target_link_libraries(semvs PRIVATE semvs_autofocus_core semvs_imaging_core)
+  if(SEMVS_BUILD_TESTS)
+    add_test(NAME AutofocusBenchSmoke
+      COMMAND sh -c "$<TARGET_FILE:semvs> bench autofocus --smoke --json | python3 -c \"import json,sys; d=json.load(sys.stdin); m=d['methods']; assert len(m)>=4; [[x[k] for k in ('name','images_mean','time_s_mean','error_um_mean','error_dof_mean','success_rate')] for x in m]; print('ok', [x['name'] for x in m])\"")
+  endif()
+endif()
+
+# DDS adapter semvs-autofocus, the `semvs autofocus` CLI and the service-level
+# tests (docs/adding-a-service.md).
+if(TARGET semvs_common_dds)
+  semvs_add_service_executable(autofocus SOURCES service/autofocus_service.cpp LIBS semvs_autofocus_core)
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_autofocus.cpp)
+  target_link_libraries(semvs PRIVATE semvs_autofocus_core semvs_common_dds)
+  if(TARGET semvs_imaging_core)
+    semvs_add_service_test(semvs_autofocus_service_tests SOURCES tests/autofocus_service_test.cpp
+      LIBS semvs_imaging_core DEPENDS semvs-autofocus)
+  endif()
+endif()

@@ -188,7 +188,7 @@ StepOutput Autofocus::Start(double column_wd_mm) const {
   State s;
   s.method = options_.method;
   s.start_command_mm = s.command_mm = column_wd_mm;
-  s.lens.half_width_um = options_.hysteresis_um;
+  s.lens.half_width_um = 0.5 * options_.hysteresis_um;
   s.lens.effective_mm = column_wd_mm;  // unknown history: assume centred
   s.result_wd_mm = s.result_command_mm = column_wd_mm;
   return {Command{Command::kAcquire, {}}, std::move(s)};
@@ -218,7 +218,7 @@ StepOutput Autofocus::Finish(State s, Outcome outcome, double target_mm,
     if (s.best >= 0) want = s.samples[s.best].approach;
     const int move = target > s.lens.effective_mm ? 1 : -1;
     if (h_um > 0 && want != 0 && move != want) {
-      const double pre = target - want * (2 * h_um + options_.hysteresis_clearance_um) * 1e-3;
+      const double pre = target - want * (h_um + options_.hysteresis_clearance_um) * 1e-3;
       const double cmd = std::clamp(s.lens.CommandFor(Clamp(pre)), options_.wd_min_mm,
                                     options_.wd_max_mm);
       c.wd_mm.push_back(cmd);

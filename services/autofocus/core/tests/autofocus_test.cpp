@@ -186,7 +186,7 @@ TEST(Hysteresis, CompensatedRunsLandOnFocusUncompensatedSearchDoesNot) {
   // Closed loop and search with the lens play known to the core.
   for (Method m : {Method::kClosedLoop, Method::kSearch}) {
     Options o = BaseOptions(m);
-    o.hysteresis_um = h_um;
+    o.hysteresis_um = 2 * h_um;  // full width; the synthetic play has half-width h_um
     const Autofocus af = Autofocus::Create(o).value();
     SyntheticColumn col = ColumnAt(9.5);
     col.hysteresis_um = h_um;

@@ -31,10 +31,10 @@
 //    and jumps to the predicted peak, until the prediction settles.
 //
 // Lens hysteresis: the core keeps a play-operator estimate of the effective
-// focus (LensHysteresis, half-width Options::hysteresis_um). Methods plan in
+// focus (LensHysteresis, half-width Options::hysteresis_um / 2). Methods plan in
 // effective working distance; commands are offset by ±h so the focal plane
 // lands where planned, and the final move approaches the chosen WD from the
-// side its best frame was taken from (pre-move of 2h + clearance if needed).
+// side its best frame was taken from (pre-move of h + clearance if needed).
 // hysteresis_um = 0 reproduces an uncompensated controller.
 //
 // Refusals (before any WD command, column unchanged): texture-less or
@@ -116,7 +116,10 @@ struct Options {
   double wd_max_mm = 30.0;
   double depth_of_field_um = 0;  // D at this column setting (eq. 1.2), required > 0
   int max_images = 60;           // image budget; exhausted → best WD seen
-  double hysteresis_um = 0;      // half-width of the lens play (0: uncompensated)
+  // Lens hysteresis h: effective focus after an upward approach minus after a
+  // downward approach to the same command (full width, as the simulator's
+  // PhysicsOptions::lens_hysteresis_um). 0: uncompensated.
+  double hysteresis_um = 0;
   double hysteresis_clearance_um = 5;  // extra overshoot of the final pre-move
   cv::Rect roi;                  // empty: whole frame
   MeasureOptions measure;
