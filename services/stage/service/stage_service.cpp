@@ -222,6 +222,13 @@ class StageService : public dds::ManagedService {
       report = backend_->Poll(now);
       HandleEvents(report);
     }
+    // A backend fault is the service's health too (cleared when acknowledged).
+    if (report.status.fault != last_status_.fault) {
+      if (report.status.fault.empty())
+        ReportOk("fault acknowledged");
+      else
+        ReportError("stage fault: " + report.status.fault);
+    }
     last_status_ = report.status;
     state_->Write(ToMsg(report.status, options_.device_id, ++seq_, last_request_id_));
   }

@@ -39,6 +39,11 @@ const char* RateName(int axis) {
   return kNames[axis];
 }
 
+const char* TwistName(int axis) {
+  static const char* kNames[kNumAxes] = {"vx_um_s", "vy_um_s", "vz_um_s", "wx_rad_s", "wy_rad_s", "wz_rad_s"};
+  return kNames[axis];
+}
+
 Coords AccelVector(const Limits& limits) {
   Coords a;
   for (int i = 0; i < kNumAxes; ++i) a[i] = limits.MaxAccel(i);
@@ -393,7 +398,7 @@ Status Validate(const Command& cmd, const MotionState& state, const StageOptions
 
   // Velocity.
   for (int i = 0; i < kNumAxes; ++i)
-    if (!std::isfinite(cmd.twist[i])) return InvalidInput(std::string("twist component ") + std::to_string(i) + " is not finite");
+    if (!std::isfinite(cmd.twist[i])) return InvalidInput(std::string("twist ") + TwistName(i) + " is not finite");
   if (!std::isfinite(cmd.timeout_s) || cmd.timeout_s < L.min_velocity_timeout_s ||
       cmd.timeout_s > L.max_velocity_timeout_s) {
     char buf[160];

@@ -101,7 +101,9 @@ TEST(StageValidate, NaNAndInfAreInvalidInput) {
                 StatusCode::kInvalidInput);
       Twist6 w = Twist6::Zero();
       w[axis] = bad;
-      EXPECT_EQ(Validate(Command::Velocity(1, w, 0.1), s, o).code(), StatusCode::kInvalidInput);
+      const Status vel = Validate(Command::Velocity(1, w, 0.1), s, o);
+      EXPECT_EQ(vel.code(), StatusCode::kInvalidInput);
+      EXPECT_TRUE(Contains(vel.message(), "twist " + std::string(axis < 3 ? "v" : "w"))) << vel.message();
     }
   }
   EXPECT_EQ(Validate(Command::Velocity(1, Twist6::Zero(), kNaN), s, o).code(), StatusCode::kInvalidInput);
