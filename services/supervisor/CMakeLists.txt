@@ -8,3 +8,13 @@ if(SEMVS_BUILD_TESTS)
   target_link_libraries(semvs_supervisor_core_tests PRIVATE semvs_supervisor_core semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_supervisor_core_tests DISCOVERY_MODE PRE_TEST)
 endif()
+
+# The in-process loop (simulator + servo + dfd cores + this core): benchmarks and tools.
+if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_core)
+  add_library(semvs_supervisor_sim STATIC sim/sim_position.cpp)
+  target_include_directories(semvs_supervisor_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(semvs_supervisor_sim PUBLIC semvs_supervisor_core semvs_imaging_core semvs_servo_core
+    semvs_dfd_core PRIVATE semvs_warnings)
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_position.cpp)
+  target_link_libraries(semvs PRIVATE semvs_supervisor_sim)
+endif()

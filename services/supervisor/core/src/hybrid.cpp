@@ -80,7 +80,7 @@ Result<double> QuadraticPeak(const std::deque<ZSample>& all, int window) {
   // Never extrapolate far beyond the samples: clamp to their span (+50 %).
   double lo = samples[0].z_um, hi = samples[0].z_um;
   for (const auto& s : samples) lo = std::min(lo, s.z_um), hi = std::max(hi, s.z_um);
-  const double margin = 0.5 * (hi - lo);
+  const double margin = 0.25 * (hi - lo);
   return std::clamp(peak, lo - margin, hi + margin);
 }
 
@@ -108,8 +108,21 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
       for (auto& s : n.samples) s.g += shift;
     }
   }
-  n.samples.push_back({n.z_um, obs.g});
-  while (static_cast<int>(n.samples.size()) > 4 * o.peak_window) n.samples.pop_front();
+  {
+    auto same = std::find_if(n.samples.begin(), n.samples.end(),
+                             [&](const ZSample& s) { return std::abs(s.z_um - n.z_um) < o.z_bin_um; });
+    if (same != n.samples.end()) {
+      same->count = std::min(same->count + 1, 10);
+      same->g += (obs.g - same->g) / same->count;
+      // Keep the time order: the merged sample is the latest.
+      ZSample latest = *same;
+      n.samples.erase(same);
+      n.samples.push_back(latest);
+    } else {
+      n.samples.push_back({n.z_um, obs.g, 1});
+    }
+    while (static_cast<int>(n.samples.size()) > 32) n.samples.pop_front();
+  }
 
   // Divergence and limits are judged on the intensity error.
   if (obs.intensity_valid) {
@@ -125,7 +138,14 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
 
   switch (n.stage) {
     case Stage::kDepth: {
+      // Climb G (the current view is not the desired one yet, so G* is only
+      // a scale here: e_G sets the step size, the sign of ΔG the direction).
       const size_t k = n.samples.size();
+      auto end_depth = [&](const char* why) {
+        n.stage = Stage::kInPlane;
+        n.stage_iteration = 0;
+        cmd.event = why;
+      };
       if (n.z_side == 0 && k == 1) {
         dz = o.probe_step_um;  // probe: which way does G grow?
         cmd.event = "probe z";
@@ -136,31 +156,52 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
         dz = grew ? o.probe_step_um : -2 * o.probe_step_um;
         cmd.event = grew ? "focus is towards +z" : "focus is towards -z";
       } else {
-        const auto& a = n.samples[k - 2];
-        const auto& b = n.samples[k - 1];
-        const bool passed_peak = b.g < a.g && std::abs(b.z_um - a.z_um) > 1e-6;
-        auto peak = QuadraticPeak(n.samples, o.peak_window);
-        if (passed_peak && peak.ok()) {
-          dz = Clamp(*peak - n.z_um, o.max_z_step_um);
-          if (std::abs(dz) < 0.25 * o.depth_of_field_um || n.stage_iteration > 25) {
-            n.stage = Stage::kInPlane;
-            n.stage_iteration = 0;
-            cmd.event = "depth coarse done: G peak";
+        // Bracket the peak with the samples: the best one and its nearest
+        // neighbours below and above in z.
+        size_t m = 0;
+        for (size_t i = 1; i < k; ++i)
+          if (n.samples[i].g > n.samples[m].g) m = i;
+        const double zm = n.samples[m].z_um;
+        const ZSample* lo = nullptr;
+        const ZSample* hi = nullptr;
+        for (const auto& smp : n.samples) {
+          if (smp.z_um < zm && (!lo || smp.z_um > lo->z_um)) lo = &smp;
+          if (smp.z_um > zm && (!hi || smp.z_um < hi->z_um)) hi = &smp;
+        }
+        if (lo && hi) {
+          const double width = hi->z_um - lo->z_um;
+          // Vertex of the parabola through the three bracketing samples.
+          const double x0 = lo->z_um, x1 = zm, x2 = hi->z_um;
+          const double y0 = lo->g, y1 = n.samples[m].g, y2 = hi->g;
+          const double den = (x1 - x0) * (y1 - y2) - (x1 - x2) * (y1 - y0);
+          double vertex = zm;
+          if (std::abs(den) > 1e-12)
+            vertex = x1 - 0.5 * ((x1 - x0) * (x1 - x0) * (y1 - y2) - (x1 - x2) * (x1 - x2) * (y1 - y0)) / den;
+          vertex = std::clamp(vertex, x0, x2);
+          if (width < 0.2 * o.depth_of_field_um) {
+            dz = vertex - n.z_um;
+            end_depth("depth coarse done: G peak bracketed");
+          } else {
+            // Make progress: never re-sample the best point itself.
+            if (std::abs(vertex - zm) < 0.1 * width) {
+              const double far_end = (x2 - zm > zm - x0) ? x2 : x0;  // end of the larger side
+              vertex = zm + 0.25 * (far_end - zm);
+            }
+            dz = Clamp(vertex - n.z_um, o.max_z_step_um);
           }
         } else {
-          // Eq. 5.11: Ż = −λ_z J_G⁻¹ e_G, J_G from the secant of the last two samples.
-          const double dz_ab = b.z_um - a.z_um;
-          const double jg = std::abs(dz_ab) > 1e-6 ? (b.g - a.g) / dz_ab : 0;
-          double step = (std::abs(jg) > 1e-12) ? -z_gain * cmd.e_g / jg : n.z_side * o.probe_step_um;
-          // Only ever move towards increasing G while far from the peak.
-          if (step * n.z_side <= 0) step = n.z_side * o.probe_step_um;
-          dz = Clamp(step, o.max_z_step_um);
+          // Still climbing (the best sample is at an end): eq. 5.11 magnitude
+          // |Ż| = λ_z |e_G| / |J_G|, J_G by the secant of the last two samples.
+          n.z_side = (hi == nullptr) ? +1 : -1;
+          const auto& sa = n.samples[k - 2];
+          const auto& sb = n.samples[k - 1];
+          const double dz_ab = sb.z_um - sa.z_um;
+          const double jg = std::abs(dz_ab) > 1e-6 ? std::abs((sb.g - sa.g) / dz_ab) : 0;
+          double mag = jg > 1e-12 ? z_gain * std::abs(cmd.e_g) / jg : o.probe_step_um;
+          mag = std::clamp(mag, 0.5 * o.probe_step_um, o.max_z_step_um);
+          dz = (zm + n.z_side * mag) - n.z_um;
         }
-        if (n.stage == Stage::kDepth && n.stage_iteration > 30) {
-          n.stage = Stage::kInPlane;
-          n.stage_iteration = 0;
-          cmd.event = "depth coarse stopped after 30 steps";
-        }
+        if (n.stage == Stage::kDepth && n.stage_iteration > 30) end_depth("depth coarse stopped after 30 steps");
       }
       break;
     }

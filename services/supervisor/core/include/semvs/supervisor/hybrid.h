@@ -41,7 +41,8 @@ struct HybridOptions {
   double lambda_z = 0.8;              // eq. 5.11 gain
   double depth_done_fraction = 0.02;  // stage 1 ends when |ΔZ| step < this × depth of field ...
   double depth_of_field_um = 50;      // ... (set from the column)
-  int peak_window = 7;                // samples in the local quadratic fit
+  int peak_window = 4;                // samples (largest G) in the local quadratic fit
+  double z_bin_um = 0.5;              // samples closer than this in z are merged
   // Stage 2/3 (intensity)
   double lambda = 0.8;                // applied to the servo twist (it has its own gain)
   double inplane_done_error = 6.0;    // stage 2 → 3 when the mean |e| per pixel falls below
@@ -73,9 +74,12 @@ struct Observation {
   bool intensity_valid = true;        // servo status ok
 };
 
+// G observed at one z (bins of `z_bin_um`; repeated frames at the same z are
+// averaged, which is what beats the SEM noise near focus).
 struct ZSample {
   double z_um;                        // accumulated commanded z (stage encoder frame)
   double g;
+  int count = 1;
 };
 
 // Explicit state: no hidden memory between steps.

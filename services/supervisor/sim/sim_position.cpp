@@ -1,0 +1,118 @@
+#include "sim_position.h"
+
+#include <chrono>
+
+#include <opencv2/imgproc.hpp>
+
+#include "semvs/dfd/gradient.h"
+#include "semvs/imaging/sim.h"
+#include "semvs/servo/kinematic_stage.h"
+#include "semvs/servo/photometric.h"
+
+namespace semvs::supervisor {
+
+namespace {
+using Ms = std::chrono::duration<double, std::milli>;
+auto Now() { return std::chrono::steady_clock::now(); }
+
+Pose6 Compose(const Pose6& goal, const Pose6& offset) {
+  return Pose6::FromVector(goal.AsVector() + offset.AsVector());
+}
+}  // namespace
+
+Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
+  std::string why;
+  if (!o.hybrid.IsValid(&why)) return InvalidInput(why);
+  sim::Scenario scn = sim::LoadScenario(o.scenario);
+  const sim::Microscope mic(scn);
+  sim::ColumnState column = scn.column;
+  // Ideal autofocus at the goal (see header).
+  column.working_distance_mm = mic.InFocusWorkingDistanceMm(scn.goal_pose);
+  HybridOptions hybrid = o.hybrid;
+  hybrid.depth_of_field_um = mic.DepthOfFieldUm(column);
+
+  auto render = [&](const Pose6& q, uint64_t seed) {
+    return o.noise ? mic.Render(q, column, seed) : mic.RenderNoiseFree(q, column);
+  };
+  const sim::SimImage desired = render(scn.goal_pose, o.seed * 7919);
+  servo::FeatureOptions fo;
+  fo.projection = column.projection == sim::Projection::kParallel ? servo::ProjectionModel::kParallel
+                                                                   : servo::ProjectionModel::kPerspective;
+  fo.camera_T_stage = servo::DefaultCameraTStage(scn.physics.nominal_wd_mm);
+  auto des = servo::DesiredImage::Make(desired.frame, fo, o.use_depth ? desired.depth_um : cv::Mat());
+  if (!des.ok()) return des.status();
+  servo::ServoOptions so;
+  so.dof_mask = servo::kDof5;
+  so.coarse.enabled = o.coarse;
+  dfd::GradientOptions go;
+  dfd::GradientWorkspace gws;
+  auto gd = dfd::ComputeGradientFeature(desired.frame.image, {}, go, &gws);
+  if (!gd.ok()) return gd.status();
+  const double g_desired = gd->g_per_pixel;
+
+  SimPositionResult res;
+  Pose6 pose = Compose(scn.goal_pose, o.override_start ? o.start_offset : scn.start_offset);
+  res.start_error = servo::PoseDifference(pose, scn.goal_pose);
+  HybridState hs;
+  servo::ServoState ss;
+  servo::ServoWorkspace sws;
+  double compute_sum = 0;
+  for (int it = 0; it < hybrid.max_iterations; ++it) {
+    IterationRecord rec;
+    rec.iteration = it;
+    auto t0 = Now();
+    const sim::SimImage cur = render(pose, o.seed * 104729 + static_cast<uint64_t>(it));
+    auto t1 = Now();
+    servo::ServoOptions step_opts = so;
+    // The coarse alignment is for the in-plane stages only.
+    step_opts.coarse.enabled = so.coarse.enabled && hs.stage != Stage::kDepth;
+    const servo::ServoOutput sv = servo::ServoStep(cur.frame, *des, step_opts, ss, &sws);
+    auto t2 = Now();
+    auto g = dfd::ComputeGradientFeature(cur.frame.image, {}, go, &gws);
+    auto t3 = Now();
+    Observation obs;
+    obs.g = g.ok() ? g->g_per_pixel : 0;
+    obs.g_desired = g_desired;
+    obs.error_mean_abs = sv.diagnostics.error_mean_abs;
+    obs.intensity_valid = sv.status.ok();
+    obs.intensity_twist = sv.twist;
+    obs.period_s = so.period_s;
+    const HybridCommand cmd = HybridStep(obs, hs, hybrid);
+    auto t4 = Now();
+    if (hs.stage != Stage::kDepth) ss = sv.next_state;
+    rec.stage = ToString(hs.stage);
+    rec.error = servo::PoseDifference(pose, scn.goal_pose);
+    rec.step = cmd.step;
+    rec.error_mean_abs = obs.error_mean_abs;
+    rec.g = obs.g;
+    rec.g_desired = g_desired;
+    rec.condition_number = sv.diagnostics.condition_number;
+    rec.render_ms = Ms(t1 - t0).count();
+    rec.servo_ms = Ms(t2 - t1).count();
+    rec.dfd_ms = Ms(t3 - t2).count();
+    rec.supervisor_ms = Ms(t4 - t3).count();
+    compute_sum += rec.servo_ms + rec.dfd_ms + rec.supervisor_ms;
+    if (it == 0) {
+      res.initial = cur.frame.image.clone();
+      res.desired = desired.frame.image.clone();
+    }
+    if (o.snapshot_every > 0 && (it == 0 || it % o.snapshot_every == 0 || cmd.done)) {
+      cv::Mat diff;
+      cv::absdiff(cur.frame.image, desired.frame.image, diff);
+      res.error_images.emplace_back(it, diff);
+    }
+    res.history.push_back(rec);
+    // Step mode: the stage executes the displacement (twist held for 1 s).
+    pose = servo::ApplyTwist(pose, cmd.step, 1.0, scn.pivot_um, fo.reference_point_stage_um);
+    hs = cmd.next;
+    if (cmd.done) break;
+  }
+  res.iterations = static_cast<int>(res.history.size());
+  res.converged = hs.stage == Stage::kConverged;
+  res.final_stage = ToString(hs.stage);
+  res.final_error = servo::PoseDifference(pose, scn.goal_pose);
+  res.compute_ms_mean = res.iterations ? compute_sum / res.iterations : 0;
+  return res;
+}
+
+}  // namespace semvs::supervisor

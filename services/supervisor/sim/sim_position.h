@@ -1,0 +1,60 @@
+#pragma once
+// The hybrid positioning loop in one process, against the simulator: what
+// `semvs bench position` measures (compute per iteration, accuracy, success
+// rate) without DDS in the way. Step mode: render at the stage pose, servo
+// (5 DoF by intensity) + gradient G, hybrid step, move the (kinematic) stage.
+//
+// What it assumes, stated: autofocus is ideal here (the column is set to the
+// simulator's in-focus WD at the goal; the demo runs the real autofocus
+// service instead); the servo gets the nominal cM_F (an estimate), not the
+// simulator's truth; the simulator is never asked for the pose error except
+// to report it.
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "semvs/common/pose.h"
+#include "semvs/common/status.h"
+#include "semvs/supervisor/hybrid.h"
+
+namespace semvs::supervisor {
+
+struct SimPositionOptions {
+  std::string scenario = "thesis-sem-1000x";
+  bool override_start = false;
+  Pose6 start_offset;           // used when override_start
+  bool coarse = false;          // phase-correlation coarse alignment first
+  uint64_t seed = 1;
+  bool noise = true;
+  bool use_depth = false;       // give the servo the per-pixel depth map
+  HybridOptions hybrid;
+  int snapshot_every = 0;       // keep error images every N iterations (0: none)
+};
+
+struct IterationRecord {
+  int iteration = 0;
+  std::string stage;
+  Pose6 error;                  // stage pose − goal (truth, for the report only)
+  Twist6 step = Twist6::Zero();
+  double error_mean_abs = 0;
+  double g = 0, g_desired = 0;
+  double condition_number = 0;
+  double render_ms = 0, servo_ms = 0, dfd_ms = 0, supervisor_ms = 0;
+};
+
+struct SimPositionResult {
+  bool converged = false;
+  std::string final_stage;
+  int iterations = 0;
+  Pose6 start_error;
+  Pose6 final_error;
+  std::vector<IterationRecord> history;
+  cv::Mat initial, desired;
+  std::vector<std::pair<int, cv::Mat>> error_images;  // (iteration, |I − I*| as 8-bit)
+  double compute_ms_mean = 0;   // servo + dfd + supervisor per iteration
+};
+
+Result<SimPositionResult> RunSimPosition(const SimPositionOptions& options);
+
+}  // namespace semvs::supervisor
