@@ -7,6 +7,8 @@ add_library(semvs_dfd_core STATIC
   core/src/particle_filter.cpp
   core/src/estimator.cpp)
 target_include_directories(semvs_dfd_core PUBLIC core/include PRIVATE core/src)
+# find_package(VISP) in the root resets CMAKE_CXX_STANDARD to 17: the headers use std::span.
+target_compile_features(semvs_dfd_core PUBLIC cxx_std_20)
 target_link_libraries(semvs_dfd_core
   PUBLIC semvs_common_core opencv_core opencv_imgproc Eigen3::Eigen
   PRIVATE opencv_photo semvs_warnings)
@@ -23,8 +25,30 @@ if(SEMVS_BUILD_TESTS)
     core/tests/particle_filter_test.cpp)
   target_link_libraries(semvs_dfd_core_tests PRIVATE semvs_dfd_core semvs_warnings GTest::gtest_main)
   if(TARGET semvs_imaging_core)
+    # Jacobians against finite differences on simulator renders.
+    target_sources(semvs_dfd_core_tests PRIVATE core/tests/sim_jacobian_test.cpp)
     target_link_libraries(semvs_dfd_core_tests PRIVATE semvs_imaging_core)
-    target_compile_definitions(semvs_dfd_core_tests PRIVATE SEMVS_DFD_HAVE_SIM=1)
   endif()
   gtest_discover_tests(semvs_dfd_core_tests DISCOVERY_MODE PRE_TEST)
+endif()
+
+# CLI commands (`semvs focus-curve`, `semvs bench dfd`): they drive the simulator in-process.
+if(TARGET semvs_imaging_core)
+  target_sources(semvs PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR}/cli_dfd.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/bench_dfd.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/focus_sweep.cpp)
+  target_include_directories(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(semvs PRIVATE semvs_dfd_core semvs_imaging_core opencv_imgcodecs)
+  if(SEMVS_BUILD_TESTS)
+    add_test(NAME DfdBenchSmoke
+      COMMAND python3 -c "import json,subprocess,sys; o=json.loads(subprocess.run(sys.argv[1:],check=True,capture_output=True,text=True).stdout); d=o['depth_rmse_um']; assert all(k in o for k in ('gradient_jacobian_ms','fourier_sigma_ms','depth_rmse_um','z_servo')), o.keys(); assert all(k in d for k in ('sigma','gradient','particle_filter')); assert all(set(('law','final_error_um','iterations'))<=set(s) for s in o['z_servo']); assert [s['law'] for s in o['z_servo']]==['analytic','rational','fourier']; print('ok')"
+              $<TARGET_FILE:semvs> bench dfd --smoke --json)
+    add_test(NAME DfdFocusCurveCli
+      COMMAND python3 -c "import json,subprocess,sys; o=json.loads(subprocess.run(sys.argv[1:],check=True,capture_output=True,text=True).stdout); s=o['steps']; assert o['depth_of_field_um']>0 and len(s)==3; assert all(k in s[0] for k in ('defocus_um','G','sigma','functions')); assert len(s[0]['functions'])==10; assert s[1]['G']>s[0]['G']; print('ok')"
+              $<TARGET_FILE:semvs> focus-curve --scenario thesis-sem-1000x --z-from-um -120 --z-to-um 0 --step-um 60 --json)
+    add_test(NAME DfdFocusCurveBadInput
+      COMMAND $<TARGET_FILE:semvs> focus-curve --scenario thesis-sem-1000x --z-from-um 0 --z-to-um -10 --step-um 1)
+    set_tests_properties(DfdFocusCurveBadInput PROPERTIES WILL_FAIL TRUE)
+  endif()
 endif()

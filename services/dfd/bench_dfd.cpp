@@ -1,0 +1,286 @@
+// `semvs bench dfd`: the figures of issue #5 on the embedded simulator.
+//  - gradient_jacobian_ms: G + ∂G/∂(σ²) (analytic L_G) per 512×512 frame
+//  - fourier_sigma_ms: Fourier σ per frame against a cached reference
+//  - depth_rmse_um {sigma, gradient, particle_filter}: noisy one-sided sweep
+//  - z_servo[]: z-only servoing from 340 µm (§4.2.3) with the analytic, the
+//    rational (§4.2.4) and the Fourier (§4.3) laws
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+
+#include "semvs/cli/command.h"
+#include "semvs/common/check.h"
+#include "semvs/dfd/depth.h"
+#include "semvs/dfd/fourier_blur.h"
+#include "semvs/dfd/gradient.h"
+#include "semvs/dfd/particle_filter.h"
+#include "semvs/imaging/sim.h"
+
+namespace semvs::dfd {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? NAN : v[v.size() / 2];
+}
+
+struct Bench {
+  sim::Scenario sc;
+  sim::ColumnState col;
+  std::optional<sim::Microscope> scope;
+  GradientOptions gopt;
+  FourierBlurOptions fopt;
+  uint64_t seed = 1000;
+
+  // Stage z offset from the goal (the goal is in focus in the thesis scenarios).
+  Frame At(double dz_um) {
+    Pose6 p = sc.goal_pose;
+    p.z_um += dz_um;
+    return scope->Render(p, col, seed++).frame;
+  }
+  BlurModel Optics() const {
+    return BlurModel::FromOptics(sc.physics.aperture_radius_um, col.working_distance_mm,
+                                 col.PixelsPerUm(), sc.physics.probe_size_um, 0.0);
+  }
+};
+
+nlohmann::json Timing(Bench& b, int reps) {
+  const Frame f = b.At(-100);
+  const Frame ref = b.At(0);
+  GradientWorkspace ws;
+  GradientOptions go = b.gopt;
+  std::vector<double> tg, tgm, tf;
+  double sink = 0;
+  for (int i = 0; i < reps; ++i) {
+    auto t0 = Clock::now();
+    auto g = ComputeGradientFeature(f.image, {}, go, &ws);
+    auto t1 = Clock::now();
+    SEMVS_DEMAND(g.ok(), g.status().ToString());
+    sink += AnalyticJacobian(*g, b.Optics(), -100);
+    tg.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+  }
+  GradientOptions gm = go;
+  gm.prefilter.filter = PreFilter::kMedian3;
+  for (int i = 0; i < std::max(5, reps / 4); ++i) {
+    auto t0 = Clock::now();
+    auto g = ComputeGradientFeature(f.image, {}, gm, &ws);
+    tgm.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    sink += g.ok() ? g->g : 0;
+  }
+  auto r = FourierReference::Create(ref.image, {}, b.fopt);
+  SEMVS_DEMAND(r.ok(), r.status().ToString());
+  for (int i = 0; i < std::max(5, reps / 4); ++i) {
+    auto t0 = Clock::now();
+    auto e = EstimateBlur(*r, f.image);
+    tf.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    sink += e.ok() ? e->sigma_px : 0;
+  }
+  return {{"gradient_jacobian_ms", Median(tg)},
+          {"gradient_jacobian_median3_ms", Median(tgm)},
+          {"fourier_sigma_ms", Median(tf)},
+          {"frame", std::to_string(f.image.cols) + "x" + std::to_string(f.image.rows)},
+          {"checksum", sink != 0}};
+}
+
+double Rmse(const std::vector<double>& e) {
+  double s = 0;
+  for (double v : e) s += v * v;
+  return e.empty() ? NAN : std::sqrt(s / e.size());
+}
+
+nlohmann::json DepthRmse(Bench& b, double train_step_um, int test_frames) {
+  // Training sweep, one side of focus (stage z below the goal), noisy frames.
+  const Frame ref = b.At(0);
+  auto r = FourierReference::Create(ref.image, {}, b.fopt);
+  SEMVS_DEMAND(r.ok(), r.status().ToString());
+  std::vector<cv::Mat> same = {b.At(0).image, b.At(0).image, b.At(0).image};
+  auto bias = CalibrateNoiseBias(*r, same);
+  const double e = bias.ok() ? *bias : 0.0;
+  std::vector<TrainingSample> train;
+  for (double z = -150; z <= 10 + 1e-9; z += train_step_um) {
+    const Frame f = b.At(z);
+    auto g = ComputeGradientFeature(f.image, {}, b.gopt);
+    if (!g.ok()) continue;
+    TrainingSample t{z, g->g_per_pixel, 0, false};
+    auto s = EstimateBlurWithBias(*r, f.image, e);
+    if (s.ok()) t.sigma_px = s->sigma_px, t.sigma_valid = true;
+    train.push_back(t);
+  }
+  DepthTrainingOptions to;
+  to.sigma_exclusion_um = 0.5 * b.scope->DepthOfFieldUm(b.col);
+  auto m = TrainDepthModel(train, to);
+  SEMVS_DEMAND(m.ok(), m.status().ToString());
+  DepthTrainingOptions tq = to;
+  tq.sigma_form = SigmaForm::kQuadraticSigmaSq;
+  auto mq = TrainDepthModel(train, tq);
+  // Test trajectory (different noise): a smooth back-and-forth in [−140, −10] µm.
+  ParticleFilterOptions po;
+  po.init_z_min_um = po.z_min_um = m->z_min_um;
+  po.init_z_max_um = po.z_max_um = m->z_max_um;
+  po.tau = 1.0 / (2.0 * std::pow(std::max(m->g_residual_std, 1e-9), 2));
+  po.v_bar_um_s = 40;
+  po.beta_theta_per_s = 0.5;
+  po.seed = 7;
+  auto pf = InitParticleFilter(po);
+  SEMVS_DEMAND(pf.ok(), pf.status().ToString());
+  ParticleFilterState st = *pf;
+  const DepthModel& model = *m;
+  std::vector<double> es, eg, ep, eq;
+  const double dt = 0.1;
+  const int warmup = std::min(5, test_frames / 4);
+  for (int k = 0; k < test_frames; ++k) {
+    const double z = -75 - 65 * std::cos(2 * M_PI * k / std::max(8, test_frames / 2));
+    const Frame f = b.At(z);
+    auto g = ComputeGradientFeature(f.image, {}, b.gopt);
+    if (!g.ok()) continue;
+    auto s = EstimateBlurWithBias(*r, f.image, e);
+    auto next = ParticleFilterStep(st, g->g_per_pixel, dt, [&model](double zz) { return model.PredictG(zz); }, po);
+    if (next.ok()) st = *next;
+    if (k < warmup) continue;
+    if (s.ok()) {
+      if (auto d = DepthFromSigma(model, s->sigma_px); d.ok()) es.push_back(d->z_um - z);
+      if (mq.ok()) {
+        if (auto d = DepthFromSigma(*mq, s->sigma_px); d.ok()) eq.push_back(d->z_um - z);
+      }
+    }
+    if (auto d = DepthFromGradient(model, g->g_per_pixel); d.ok()) eg.push_back(d->z_um - z);
+    ep.push_back(EstimateState(st).z_um - z);
+  }
+  return {{"sigma", Rmse(es)},
+          {"gradient", Rmse(eg)},
+          {"particle_filter", Rmse(ep)},
+          {"sigma_beam_cone_model", Rmse(eq)},
+          {"best_focus_z_um", m->best_focus_z_um},
+          {"training_samples", static_cast<int>(train.size())},
+          {"test_frames_scored", static_cast<int>(ep.size())},
+          {"noise_bias_sigma_px", e},
+          {"g_residual_std_per_px", m->g_residual_std}};
+}
+
+// z-only servo (§4.2.3 / §4.3): stage z starts 340 µm below the goal; each
+// iteration renders a noisy frame and moves the stage by v·Δt (Δt = 1 iteration).
+nlohmann::json ZServo(Bench& b, const std::string& law, int max_iter) {
+  const double start = -340, lambda = 1.0, max_step = 80;
+  const Frame desired = b.At(0);
+  auto gd = ComputeGradientFeature(desired.image, {}, b.gopt);
+  SEMVS_DEMAND(gd.ok(), gd.status().ToString());
+  const double g_star = gd->g_per_pixel;
+  auto ref = FourierReference::Create(desired.image, {}, b.fopt);
+  SEMVS_DEMAND(ref.ok(), ref.status().ToString());
+  std::vector<cv::Mat> same = {b.At(0).image, b.At(0).image};
+  const double bias = CalibrateNoiseBias(*ref, same).ok() ? *CalibrateNoiseBias(*ref, same) : 0.0;
+  const double slope = b.Optics().slope_px_per_um;  // below focus: ∂σ/∂z = −slope
+  double z = start;
+  std::vector<ZGSample> history;
+  nlohmann::json trace = nlohmann::json::array();
+  int it = 0, still = 0;
+  for (; it < max_iter; ++it) {
+    const Frame f = b.At(z);
+    auto g = ComputeGradientFeature(f.image, {}, b.gopt);
+    if (!g.ok()) break;
+    const double gpp = g->g_per_pixel;
+    history.push_back({z, gpp});
+    double v = 0;
+    if (law == "analytic") {
+      // eq. 4.31 with L_G = k ∂G/∂σ (4.25), σ from the Fourier estimate.
+      auto s = EstimateBlurWithBias(*ref, f.image, bias);
+      const double sigma = s.ok() ? std::max(s->sigma_px, 0.3) : 0.3;
+      const double lg = AnalyticJacobianFromSigma(*g, sigma, -slope) / g->pixel_count;
+      v = lg > 0 ? -lambda * (gpp - g_star) / lg : max_step;
+    } else if (law == "rational") {
+      // §4.2.4.3: a few fixed steps, then L_app from eq. 4.40–4.42 on the history.
+      if (history.size() < 4) {
+        v = 30;
+      } else {
+        RationalFitOptions ro;
+        ro.form = RationalForm::kInverseQuadratic;
+        ro.tikhonov_lambda = 1e-6;
+        auto lg = RationalJacobian(history, z, ro);
+        v = lg.ok() && *lg > 0 ? -lambda * (gpp - g_star) / *lg : 30;
+      }
+    } else {
+      // eq. 4.50: v = −λ L_σ⁻¹ σ, L_σ = ∂σ/∂z = −slope below focus.
+      auto s = EstimateBlurWithBias(*ref, f.image, bias);
+      const double sigma = s.ok() ? s->sigma_px : 0.0;
+      v = lambda * sigma / slope;
+    }
+    v = std::clamp(v, -max_step, max_step);
+    trace.push_back({{"z_um", z}, {"G_per_pixel", gpp}, {"v_um_per_iter", v}});
+    z += v;
+    still = std::abs(v) < 0.5 ? still + 1 : 0;
+    if (still >= 3) {
+      ++it;
+      break;
+    }
+  }
+  return {{"law", law}, {"start_um", start}, {"final_error_um", std::abs(z)},
+          {"final_z_um", z}, {"iterations", it}, {"trace", trace}};
+}
+
+int RunBenchDfd(int argc, char** argv) {
+  CLI::App app{"dfd benchmark: G + Jacobian cost, Fourier sigma cost, depth RMSE, z-only servo."};
+  bool smoke = false, json = false;
+  std::string scenario = "thesis-sem-1000x";
+  app.add_flag("--smoke", smoke, "a run of a few seconds (fewer frames, smaller renders)");
+  app.add_flag("--json", json, "print JSON");
+  app.add_option("--scenario", scenario, "scenario for the depth and servo figures");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    Bench b;
+    b.sc = sim::LoadScenario(scenario);
+    b.col = b.sc.column;
+    b.scope.emplace(b.sc);
+    b.gopt.prefilter.filter = PreFilter::kNone;
+    nlohmann::json out;
+    out["scenario"] = scenario;
+    out["smoke"] = smoke;
+    const auto t0 = Clock::now();
+    nlohmann::json timing = Timing(b, smoke ? 20 : 300);
+    out["gradient_jacobian_ms"] = timing["gradient_jacobian_ms"];
+    out["fourier_sigma_ms"] = timing["fourier_sigma_ms"];
+    out["timing"] = timing;
+    // Depth and servo figures (3×3 median before G, as in §4.2.3).
+    b.gopt.prefilter.filter = PreFilter::kMedian3;
+    if (smoke) b.col.width = b.col.height = 256;
+    out["depth_of_field_um"] = b.scope->DepthOfFieldUm(b.col);
+    out["depth_rmse_um"] = DepthRmse(b, smoke ? 20 : 5, smoke ? 8 : 80);
+    out["z_servo"] = nlohmann::json::array();
+    for (const char* law : {"analytic", "rational", "fourier"}) {
+      out["z_servo"].push_back(ZServo(b, law, smoke ? 6 : 40));
+    }
+    out["wall_s"] = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (json) {
+      std::cout << out.dump(2) << "\n";
+    } else {
+      std::printf("G + analytic Jacobian: %.3f ms (median3 prefilter %.3f ms); Fourier sigma: %.3f ms\n",
+                  timing["gradient_jacobian_ms"].get<double>(),
+                  timing["gradient_jacobian_median3_ms"].get<double>(),
+                  timing["fourier_sigma_ms"].get<double>());
+      const auto& d = out["depth_rmse_um"];
+      std::printf("depth RMSE (um): sigma %.2f  gradient %.2f  particle filter %.2f  (sigma, beam-cone model %.2f)\n",
+                  d["sigma"].get<double>(), d["gradient"].get<double>(), d["particle_filter"].get<double>(),
+                  d["sigma_beam_cone_model"].get<double>());
+      for (const auto& s : out["z_servo"]) {
+        std::printf("z servo %-9s final error %.2f um after %d iterations\n",
+                    s["law"].get<std::string>().c_str(), s["final_error_um"].get<double>(),
+                    s["iterations"].get<int>());
+      }
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "semvs bench dfd: " << e.what() << "\n";
+    return 2;
+  }
+}
+
+SEMVS_CLI_COMMAND("bench dfd", "dfd figures: G/Jacobian and sigma cost, depth RMSE, z servo", RunBenchDfd);
+
+}  // namespace
+}  // namespace semvs::dfd
