@@ -160,6 +160,27 @@
       <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
     </data_reader>
 
+    <!--
+      reply: reliable, keep last 10, transient local. A server may answer
+      before its reply writer has matched a new client's reader (discovery is
+      not symmetric in time); transient local hands such a reply over when the
+      match completes. Clients keep only replies addressed to them.
+    -->
+    <data_writer profile_name="reply">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="reply">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+    </data_reader>
+
     <!-- state / config / latest result: late joiners get the latest. -->
     <data_writer profile_name="state">
       <qos>

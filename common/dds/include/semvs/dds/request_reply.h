@@ -3,7 +3,9 @@
 // 2.9 has no RPC). Every request type has `RequestId id` and every reply
 // `ReplyStatus status` whose id echoes the request's: the requester's GUID
 // prefix plus a per-client counter. Replies go to every client; each client
-// keeps those addressed to it. Both use the reliable "command" QoS class.
+// keeps those addressed to it. Requests use the "command" QoS class, replies
+// "reply" (transient local, so a reply written before the server's writer has
+// matched a new client's reader still reaches it).
 // A request may get several replies (the stage: accepted, then done).
 #include <chrono>
 #include <condition_variable>
@@ -44,7 +46,7 @@ class Server {
 
   Server(Participant& p, Dispatcher& d, const std::string& base, Handler handler)
       : requests_(p, RequestTopic(base), qos::kCommand),
-        replies_(p, ReplyTopic(base), qos::kCommand),
+        replies_(p, ReplyTopic(base), qos::kReply),
         handler_(std::move(handler)) {
     d.On<Req>(requests_, [this](const Req& req, const SampleInfo&) { Serve(req); });
   }
@@ -84,7 +86,7 @@ class Client {
   Client(Participant& p, const std::string& base)
       : base_(base), guid_(p.guid_prefix()),
         requests_(p, RequestTopic(base), qos::kCommand),
-        replies_(p, ReplyTopic(base), qos::kCommand) {}
+        replies_(p, ReplyTopic(base), qos::kReply) {}
 
   // Waits until a server is matched both ways (so its reply cannot be lost).
   bool WaitForServer(std::chrono::milliseconds timeout) {

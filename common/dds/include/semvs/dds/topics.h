@@ -42,6 +42,7 @@ namespace semvs::dds::qos {
 inline constexpr char kImageStream[] = "image_stream";
 inline constexpr char kImageReliable[] = "image_reliable";
 inline constexpr char kCommand[] = "command";
+inline constexpr char kReply[] = "reply";
 inline constexpr char kState[] = "state";
 inline constexpr char kHealth[] = "health";
 }  // namespace semvs::dds::qos
