@@ -24,3 +24,29 @@ if(SEMVS_BUILD_TESTS)
   target_link_libraries(semvs_tracker_core_tests PRIVATE semvs_tracker_core semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_tracker_core_tests DISCOVERY_MODE PRE_TEST)
 endif()
+
+# Simulated runs (imaging simulator) shared by `semvs track` and `semvs bench track`.
+if(TARGET semvs_imaging_core)
+  add_library(semvs_tracker_sim STATIC sim/sim_run.cpp)
+  target_include_directories(semvs_tracker_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(semvs_tracker_sim PUBLIC semvs_tracker_core semvs_imaging_core PRIVATE semvs_warnings)
+
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_tracker.cpp
+                               ${CMAKE_CURRENT_SOURCE_DIR}/bench_tracker.cpp)
+  target_link_libraries(semvs PRIVATE semvs_tracker_sim opencv_imgcodecs)
+  # ViSP 3.5 (GPL) only as the benchmark's peer: compiled into the bench source only.
+  if(VISP_FOUND)
+    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/bench_tracker.cpp PROPERTIES
+      COMPILE_DEFINITIONS SEMVS_HAVE_VISP INCLUDE_DIRECTORIES "${VISP_INCLUDE_DIRS}")
+    target_link_libraries(semvs PRIVATE ${VISP_LIBRARIES})
+  endif()
+
+  if(SEMVS_BUILD_TESTS)
+    # The benchmark's smoke run parses and has the required keys (not a timing test).
+    add_test(NAME tracker_bench_smoke
+      COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_bench_json.py $<TARGET_FILE:semvs>)
+    set_tests_properties(tracker_bench_smoke PROPERTIES TIMEOUT 300)
+    add_test(NAME tracker_cli_bad_input
+      COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_cli_bad_input.py $<TARGET_FILE:semvs>)
+  endif()
+endif()

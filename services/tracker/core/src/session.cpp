@@ -77,10 +77,19 @@ Status TrackingSession::SetDepthModel(const dfd::DepthModel& model) {
   return Status::Ok();
 }
 
-double TrackingSession::GradientOfPatch(const cv::Mat& patch) const {
+double TrackingSession::GradientOfZone(const cv::Mat& image, const Warp& warp) const {
+  // G on the tracked zone of the raw image (no resampling: bilinear
+  // interpolation would blur the zone and bias G, hence Z, at sub-pixel
+  // positions): the template-sized rectangle at the tracked centre.
+  const cv::Rect r = tmpl_->roi();
+  const Eigen::Vector2d c = warp.translation();
+  const cv::Rect zone(static_cast<int>(std::lround(c.x() - tmpl_->centre_px().x())),
+                      static_cast<int>(std::lround(c.y() - tmpl_->centre_px().y())), r.width, r.height);
+  const cv::Rect clipped = zone & cv::Rect(0, 0, image.cols, image.rows);
+  if (clipped.area() < 64) return 0.0;
   dfd::GradientOptions go;
   go.refuse_textureless = false;
-  auto g = dfd::ComputeGradientFeature(patch, {}, go);
+  auto g = dfd::ComputeGradientFeature(image, clipped, go);
   return g.ok() ? g->g_per_pixel : 0.0;
 }
 
@@ -90,7 +99,7 @@ Result<dfd::TrainingSample> TrackingSession::MeasureForTraining(const Frame& fra
     return Refused("training frame at z = " + std::to_string(z_um) + " um not tracked: " + r.why_lost);
   dfd::TrainingSample s;
   s.z_um = z_um;
-  s.g = GradientOfPatch(tracker_->WarpedPatch());
+  s.g = GradientOfZone(frame.image, r.state.warp);
   s.sigma_px = r.sigma_px;
   s.sigma_valid = options_.tracker.method == Method::kDefocus;
   return s;
@@ -102,6 +111,7 @@ FrameEstimate TrackingSession::Step(const Frame& frame) {
   out.frame_seq = frame.seq;
   out.track = tracker_->Step(frame.image, state_);
   state_ = out.track.state;
+  out.track_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   double dt = 0.1;
   if (have_stamp_ && frame.stamp_s > last_stamp_s_) dt = frame.stamp_s - last_stamp_s_;
   last_stamp_s_ = frame.stamp_s;
@@ -110,7 +120,7 @@ FrameEstimate TrackingSession::Step(const Frame& frame) {
     out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return out;
   }
-  out.g_per_pixel = GradientOfPatch(tracker_->WarpedPatch());
+  out.g_per_pixel = GradientOfZone(frame.image, state_.warp);
 
   // Depth (§7.4.2-7.4.3).
   double z_prior = kInf, z_std = kInf;

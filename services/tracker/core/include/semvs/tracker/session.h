@@ -43,10 +43,11 @@ struct FrameEstimate {
   bool pose_valid = false;
   Pose6 stage_pose;              // fused estimate (x, y, z, rx, ry, rz)
   Vector6d stage_std = Vector6d::Constant(std::numeric_limits<double>::infinity());
-  double g_per_pixel = 0;        // gradient G on the tracked zone (dfd, eq. 4.20)
+  double g_per_pixel = 0;        // gradient G on the tracked zone of the image (dfd, eq. 4.20)
   std::optional<double> z_sigma_um, z_gradient_um, z_particle_filter_um;
   double z_particle_filter_std_um = 0;
   double time_ms = 0;            // tracking + pose + depth
+  double track_ms = 0;           // the template tracker alone
 };
 
 class TrackingSession {
@@ -70,7 +71,7 @@ class TrackingSession {
 
  private:
   TrackingSession() = default;
-  double GradientOfPatch(const cv::Mat& patch) const;
+  double GradientOfZone(const cv::Mat& image, const Warp& warp) const;
   SessionOptions options_;
   std::shared_ptr<const Template> tmpl_;
   std::shared_ptr<Tracker> tracker_;

@@ -1,0 +1,213 @@
+// `semvs bench track`: per-frame cost (128 and 256 px templates, sRt) of the
+// three methods and of ViSP 3.5's inverse-compositional SSD/ZNCC trackers on
+// the same sequence; frames tracked until loss and the pose/depth RMSE on a
+// blurred fast-scan (noisy) sequence like the thesis's Fig. 7.5-7.7.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+
+#include "semvs/cli/command.h"
+#include "semvs/common/check.h"
+#include "sim/sim_run.h"
+
+#ifdef SEMVS_HAVE_VISP
+#include <visp3/core/vpImage.h>
+#include <visp3/tt/vpTemplateTrackerSSDInverseCompositional.h>
+#include <visp3/tt/vpTemplateTrackerWarpSRT.h>
+#include <visp3/tt/vpTemplateTrackerZNCCInverseCompositional.h>
+#endif
+
+namespace semvs::tracker {
+namespace {
+
+nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+struct MethodFigures {
+  std::string name;
+  double ms_128 = NAN, ms_256 = NAN;
+  int frames_tracked = 0, frames_total = 0;
+};
+
+#ifdef SEMVS_HAVE_VISP
+vpImage<unsigned char> ToVisp(const cv::Mat& m) {
+  vpImage<unsigned char> I(m.rows, m.cols);
+  for (int r = 0; r < m.rows; ++r) std::memcpy(I[r], m.ptr<unsigned char>(r), m.cols);
+  return I;
+}
+
+// One ViSP run: returns ms per frame and frames tracked until the centre is
+// more than loss_px from the truth (ViSP does not flag a loss itself).
+template <typename TrackerT>
+std::pair<double, int> RunVisp(const simrun::Sequence& seq, int roi_size, double loss_px) {
+  std::vector<vpImage<unsigned char>> frames;
+  for (const auto& f : seq.frames) frames.push_back(ToVisp(f.frame.image));
+  const cv::Mat& ref = seq.frames.front().frame.image;
+  const int x0 = (ref.cols - roi_size) / 2, y0 = (ref.rows - roi_size) / 2;
+  vpTemplateTrackerWarpSRT warp;
+  TrackerT tracker(&warp);
+  tracker.setSampling(1, 1);
+  tracker.setLambda(0.001);
+  tracker.setIterationMax(30);
+  tracker.setPyramidal(3, 0);
+  const double x1 = x0 + roi_size - 1, y1 = y0 + roi_size - 1;
+  std::vector<vpImagePoint> pts = {vpImagePoint(y0, x0), vpImagePoint(y0, x1), vpImagePoint(y1, x1),
+                                   vpImagePoint(y0, x0), vpImagePoint(y1, x1), vpImagePoint(y1, x0)};
+  tracker.initFromPoints(frames[0], pts, false);
+  const Eigen::Vector2d c_ref(x0 + (roi_size - 1) * 0.5, y0 + (roi_size - 1) * 0.5);
+  const Pose6 q_ref = *seq.frames.front().frame.stage_pose;
+  int tracked = 0;
+  bool lost = false;
+  double ms = 0;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      tracker.track(frames[k]);
+    } catch (const std::exception&) {
+      lost = true;
+    }
+    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    vpColVector X1(2), X2(2);
+    X1[0] = c_ref.x();
+    X1[1] = c_ref.y();
+    warp.warpX(X1, X2, tracker.getp());
+    const Eigen::Vector2d truth =
+        simrun::TruthCentre(seq, c_ref, q_ref, *seq.frames[k].frame.stage_pose);
+    const double err = std::hypot(X2[0] - truth.x(), X2[1] - truth.y());
+    if (!lost && std::isfinite(err) && err <= loss_px) ++tracked;
+    else lost = true;
+  }
+  return {ms / frames.size(), tracked};
+}
+#endif
+
+int RunBenchTrack(int argc, char** argv) {
+  CLI::App app{"Tracker benchmark: per-frame cost, frames tracked until loss, pose/depth RMSE."};
+  bool json = false, smoke = false;
+  int frames = 0;
+  double fast_dwell_us = 0.5;
+  app.add_flag("--json", json, "JSON output");
+  app.add_flag("--smoke", smoke, "a run of a few seconds");
+  app.add_option("--frames", frames, "frames per sequence (default 80, smoke 8)");
+  app.add_option("--fast-dwell-us", fast_dwell_us, "dwell of the fast-scan sequence (us)");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (frames <= 0) frames = smoke ? 8 : 80;
+    SEMVS_THROW_UNLESS(fast_dwell_us > 0, "--fast-dwell-us must be > 0");
+    // Timing sequence: medium scan, the thesis's 4-DoF motion.
+    simrun::SequenceOptions timing_opt;
+    timing_opt.scenario = "thesis-sem-1000x";
+    timing_opt.depth_sweep = false;
+    sim::Scenario sc = sim::LoadScenario(timing_opt.scenario);
+    auto motion = simrun::MotionPreset("thesis-4dof", frames, sc.column.FrameTimeS());
+    SEMVS_THROW_UNLESS(motion.ok(), motion.status().message());
+    auto timing = simrun::RenderSequence(*motion, timing_opt);
+    SEMVS_THROW_UNLESS(timing.ok(), timing.status().message());
+    // Robustness sequence: noisy scenario, fast scan, same motion (Fig. 7.5-7.7).
+    simrun::SequenceOptions fast_opt;
+    fast_opt.scenario = "thesis-sem-noisy";
+    fast_opt.dwell_us = fast_dwell_us;
+    fast_opt.seed = 2;
+    if (smoke) fast_opt.sweep_step_um = 25;
+    sim::Scenario sc_fast = sim::LoadScenario(fast_opt.scenario);
+    sc_fast.column.dwell_time_us = fast_dwell_us;
+    auto motion_fast = simrun::MotionPreset("thesis-4dof", smoke ? frames : 2 * frames, sc_fast.column.FrameTimeS());
+    SEMVS_THROW_UNLESS(motion_fast.ok(), motion_fast.status().message());
+    auto fast = simrun::RenderSequence(*motion_fast, fast_opt);
+    SEMVS_THROW_UNLESS(fast.ok(), fast.status().message());
+
+    std::vector<MethodFigures> methods;
+    nlohmann::json rmse;
+    for (Method m : {Method::kSsd, Method::kZncc, Method::kDefocus}) {
+      MethodFigures f;
+      f.name = ToString(m);
+      for (int size : {128, 256}) {
+        simrun::RunOptions ro;
+        ro.session = simrun::SessionOptionsFor(*timing, m, WarpKind::kRigid);
+        ro.session.depth_source = DepthSource::kNone;
+        ro.roi_size_px = size;
+        ro.train_depth = false;
+        auto rep = simrun::RunTracking(*timing, ro);
+        SEMVS_THROW_UNLESS(rep.ok(), rep.status().message());
+        (size == 128 ? f.ms_128 : f.ms_256) = rep->ms_per_frame_tracker;
+      }
+      simrun::RunOptions ro;
+      ro.session = simrun::SessionOptionsFor(*fast, m, WarpKind::kRigid);
+      ro.session.depth_source = DepthSource::kParticleFilter;
+      ro.roi_size_px = 128;
+      auto rep = simrun::RunTracking(*fast, ro);
+      SEMVS_THROW_UNLESS(rep.ok(), rep.status().message());
+      f.frames_tracked = rep->frames_tracked;
+      f.frames_total = rep->frames_total;
+      if (m == Method::kDefocus) {
+        rmse = {{"x_um", Num(rep->rmse_x_um)}, {"y_um", Num(rep->rmse_y_um)}, {"rz_deg", Num(rep->rmse_rz_deg)},
+                {"z_um_sigma", Num(rep->rmse_z_sigma_um)}, {"z_um_gradient", Num(rep->rmse_z_gradient_um)},
+                {"z_um_particle_filter", Num(rep->rmse_z_pf_um)}, {"frames", rep->n_rmse},
+                {"depth_model", rep->depth_message}};
+      }
+      methods.push_back(f);
+    }
+    std::vector<MethodFigures> visp;
+#ifdef SEMVS_HAVE_VISP
+    {
+      MethodFigures ssd{"vpTemplateTrackerSSDInverseCompositional"};
+      MethodFigures zncc{"vpTemplateTrackerZNCCInverseCompositional"};
+      ssd.ms_128 = RunVisp<vpTemplateTrackerSSDInverseCompositional>(*timing, 128, 3).first;
+      ssd.ms_256 = RunVisp<vpTemplateTrackerSSDInverseCompositional>(*timing, 256, 3).first;
+      zncc.ms_128 = RunVisp<vpTemplateTrackerZNCCInverseCompositional>(*timing, 128, 3).first;
+      zncc.ms_256 = RunVisp<vpTemplateTrackerZNCCInverseCompositional>(*timing, 256, 3).first;
+      ssd.frames_tracked = RunVisp<vpTemplateTrackerSSDInverseCompositional>(*fast, 128, 3).second;
+      zncc.frames_tracked = RunVisp<vpTemplateTrackerZNCCInverseCompositional>(*fast, 128, 3).second;
+      ssd.frames_total = zncc.frames_total = static_cast<int>(fast->frames.size());
+      visp = {ssd, zncc};
+    }
+#endif
+    auto to_json = [](const std::vector<MethodFigures>& v) {
+      nlohmann::json a = nlohmann::json::array();
+      for (const auto& f : v)
+        a.push_back({{"name", f.name}, {"warp", "srt"}, {"ms_per_frame_128", Num(f.ms_128)},
+                     {"ms_per_frame_256", Num(f.ms_256)}, {"frames_tracked", f.frames_tracked},
+                     {"frames_total", f.frames_total}});
+      return a;
+    };
+    nlohmann::json out{
+        {"bench", "track"},
+        {"smoke", smoke},
+        {"timing_sequence", {{"scenario", timing_opt.scenario}, {"frames", timing->frames.size()},
+                             {"dwell_us", timing->column.dwell_time_us}, {"width", timing->column.width}}},
+        {"fast_sequence", {{"scenario", fast_opt.scenario}, {"frames", fast->frames.size()},
+                           {"dwell_us", fast->column.dwell_time_us}, {"motion", "thesis-4dof"},
+                           {"loss", "flagged lost or template centre > 3 px from the truth"}}},
+        {"methods", to_json(methods)},
+        {"visp", to_json(visp)},
+#ifdef SEMVS_HAVE_VISP
+        {"visp_available", true},
+#else
+        {"visp_available", false},
+#endif
+        {"rmse", rmse}};
+    if (json) {
+      std::cout << out.dump(2) << "\n";
+    } else {
+      std::printf("%-44s %10s %10s %8s\n", "method (sRt)", "ms@128", "ms@256", "tracked");
+      for (const auto* v : {&methods, &visp})
+        for (const auto& f : *v)
+          std::printf("%-44s %10.3f %10.3f %4d/%d\n", f.name.c_str(), f.ms_128, f.ms_256, f.frames_tracked,
+                      f.frames_total);
+      std::cout << "rmse (defocus-aware, fast scan): " << rmse.dump() << "\n";
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "semvs bench track: " << e.what() << "\n";
+    return 2;
+  }
+}
+
+}  // namespace
+
+SEMVS_CLI_COMMAND("bench track", "tracker benchmark (per-frame cost, loss, RMSE; ViSP side by side)",
+                  RunBenchTrack);
+
+}  // namespace semvs::tracker
