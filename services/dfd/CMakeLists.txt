@@ -52,3 +52,10 @@ if(TARGET semvs_imaging_core)
     set_tests_properties(DfdFocusCurveBadInput PROPERTIES WILL_FAIL TRUE)
   endif()
 endif()
+
+# DDS adapter semvs-dfd and its service-level tests (docs/adding-a-service.md).
+if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
+  semvs_add_service_executable(dfd SOURCES service/dfd_service.cpp LIBS semvs_dfd_core)
+  semvs_add_service_test(semvs_dfd_service_tests SOURCES tests/dfd_service_test.cpp
+    LIBS opencv_imgproc DEPENDS semvs-dfd)
+endif()

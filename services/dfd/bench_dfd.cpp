@@ -120,12 +120,12 @@ nlohmann::json DepthRmse(Bench& b, double train_step_um, int test_frames) {
   DepthTrainingOptions tq = to;
   tq.sigma_form = SigmaForm::kQuadraticSigmaSq;
   auto mq = TrainDepthModel(train, tq);
-  // Test trajectory (different noise): a smooth back-and-forth in [−140, −10] µm.
+  // Test trajectory (different noise): a smooth back-and-forth in [−140, −10] µm, Δt = 0.1 s.
   ParticleFilterOptions po;
   po.init_z_min_um = po.z_min_um = m->z_min_um;
   po.init_z_max_um = po.z_max_um = m->z_max_um;
   po.tau = 1.0 / (2.0 * std::pow(std::max(m->g_residual_std, 1e-9), 2));
-  po.v_bar_um_s = 40;
+  po.v_bar_um_s = 60;
   po.beta_theta_per_s = 0.5;
   po.seed = 7;
   auto pf = InitParticleFilter(po);
@@ -136,7 +136,8 @@ nlohmann::json DepthRmse(Bench& b, double train_step_um, int test_frames) {
   const double dt = 0.1;
   const int warmup = std::min(5, test_frames / 4);
   for (int k = 0; k < test_frames; ++k) {
-    const double z = -75 - 65 * std::cos(2 * M_PI * k / std::max(8, test_frames / 2));
+    // One back-and-forth over the run: peak speed 65·2π/(N·Δt) µm/s (51 µm/s at N = 80).
+    const double z = -75 - 65 * std::cos(2 * M_PI * k / test_frames);
     const Frame f = b.At(z);
     auto g = ComputeGradientFeature(f.image, {}, b.gopt);
     if (!g.ok()) continue;

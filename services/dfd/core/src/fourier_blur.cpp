@@ -12,11 +12,19 @@ namespace {
 
 constexpr int kMinSide = 16;
 
-// Mean-removed, optionally windowed ROI → full complex spectrum (CV_32FC2).
-void Spectrum(const cv::Mat& f, const cv::Mat& window, cv::Mat* spectrum) {
+// Mean-removed, optionally windowed ROI → the low-frequency part of its
+// spectrum: columns u = 0..u_max of the 2-D DFT (CV_32FC2, (u_max+1) × H,
+// row u holds F(u, v) for v = 0..H−1). Only R_c is needed, so the column
+// transforms are done for u ≤ u_max only (exact, about half the cost of a
+// full 2-D DFT at the default R_c).
+void LowSpectrum(const cv::Mat& f, const cv::Mat& window, int u_max, cv::Mat* spectrum) {
   cv::Mat centred = f - cv::mean(f)[0];
   if (!window.empty()) centred = centred.mul(window);
-  cv::dft(centred, *spectrum, cv::DFT_COMPLEX_OUTPUT);
+  cv::Mat rows;
+  cv::dft(centred, rows, cv::DFT_ROWS | cv::DFT_COMPLEX_OUTPUT);
+  cv::Mat cols;
+  cv::transpose(rows.colRange(0, u_max + 1), cols);
+  cv::dft(cols, *spectrum, cv::DFT_ROWS);
 }
 
 double WindowEnergy(const cv::Mat& window, const cv::Size& size) {
@@ -61,22 +69,23 @@ Result<FourierReference> FourierReference::Create(const cv::Mat& reference, cons
   const int w = r->width, h = r->height;
   if (options.hann_window) cv::createHanningWindow(ref.window_, r->size(), CV_32F);
   ref.noise_level_ = options.noise_level >= 0 ? options.noise_level : internal::ImmerkaerNoise(*f);
-  cv::Mat spectrum;
-  Spectrum(*f, ref.window_, &spectrum);
   // Confidence region R_c on the half plane u ≥ 0 (the spectrum of a real image is Hermitian).
   const double rmin = options.min_radius_cpp > 0 ? options.min_radius_cpp
                                                  : 2.0 / std::min(w, h);
   const double rmax = options.max_radius_cpp;
-  for (int v = 0; v < h; ++v) {
-    const double fv = (v <= h / 2 ? v : v - h) / static_cast<double>(h);
-    const cv::Vec2f* row = spectrum.ptr<cv::Vec2f>(v);
-    for (int u = 0; u <= w / 2; ++u) {
-      const double fu = u / static_cast<double>(w);
+  ref.u_max_ = std::min(w / 2, static_cast<int>(std::floor(rmax * w)));
+  cv::Mat spectrum;
+  LowSpectrum(*f, ref.window_, ref.u_max_, &spectrum);
+  for (int u = 0; u <= ref.u_max_; ++u) {
+    const double fu = u / static_cast<double>(w);
+    const cv::Vec2f* row = spectrum.ptr<cv::Vec2f>(u);
+    for (int v = 0; v < h; ++v) {
+      const double fv = (v <= h / 2 ? v : v - h) / static_cast<double>(h);
       const double rho2 = fu * fu + fv * fv;
       if (rho2 < rmin * rmin || rho2 > rmax * rmax) continue;
-      ref.bin_index_.push_back(v * w + u);
+      ref.bin_index_.push_back(u * h + v);
       ref.rho_sq_.push_back(static_cast<float>(rho2));
-      ref.ref_power_.push_back(row[u][0] * row[u][0] + row[u][1] * row[u][1]);
+      ref.ref_power_.push_back(row[v][0] * row[v][0] + row[v][1] * row[v][1]);
     }
   }
   if (static_cast<int>(ref.bin_index_.size()) < options.min_bins) {
@@ -95,7 +104,7 @@ Result<BlurEstimate> EstimateBlurWithBias(const FourierReference& reference, con
   auto f = PrefilterRoi(current, reference.roi_, o.prefilter);
   if (!f.ok()) return f.status();
   cv::Mat spectrum;
-  Spectrum(*f, reference.window_, &spectrum);
+  LowSpectrum(*f, reference.window_, reference.u_max_, &spectrum);
   const double cur_noise = o.noise_level >= 0 ? o.noise_level : internal::ImmerkaerNoise(*f);
   const double energy = WindowEnergy(reference.window_, reference.roi_.size());
   const double n_ref = reference.noise_level_ * reference.noise_level_ * energy;

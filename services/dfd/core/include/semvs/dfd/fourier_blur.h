@@ -66,7 +66,8 @@ class FourierReference {
   FourierBlurOptions options_;
   double noise_level_ = 0;
   cv::Mat window_;               // CV_32F Hann window (or empty)
-  std::vector<int> bin_index_;   // indices of R_c bins in the half spectrum
+  int u_max_ = 0;                // highest horizontal frequency index in R_c
+  std::vector<int> bin_index_;   // indices of R_c bins in the low spectrum (u·H + v)
   std::vector<float> rho_sq_;    // ρ² of those bins (cycles²/px²)
   std::vector<float> ref_power_; // |I*_f|² of those bins
 };

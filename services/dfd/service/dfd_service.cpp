@@ -1,0 +1,356 @@
+// semvs-dfd: the depth-from-defocus service, a thin DDS adapter around
+// semvs::dfd::EstimateFrame (services/dfd/core). Topics and requests:
+// docs/dfd.md. Everything runs on the dispatcher thread except the training
+// sweep's worker, which talks to the stage and Post()s back.
+#include <atomic>
+#include <chrono>
+#include <future>
+#include <memory>
+#include <thread>
+
+#include "semvs/common/log.h"
+#include "semvs/common/yaml_options.h"
+#include "semvs/dds/convert.h"
+#include "semvs/dds/request_reply.h"
+#include "semvs/dds/service.h"
+#include "semvs/dds/topics.h"
+#include "semvs/dfd/estimator.h"
+
+namespace semvs::dfd {
+namespace {
+
+using StageClient = dds::Client<msg::StageCommand, msg::StageReply>;
+using DfdServer = dds::Server<msg::DfdRequest, msg::DfdReply>;
+
+struct ServiceOptions {
+  std::string function = "tenengrad";
+  std::string prefilter = "median3";   // §4.2.3 uses a 3×3 median
+  int roi_x = 0, roi_y = 0, roi_width = 0, roi_height = 0;  // 0×0: whole frame
+  double aperture_radius_um = 90;
+  std::string side = "below";          // one-sided depth (§7.4.2): below | above
+  bool particle_filter = true;
+  int particles = 200;
+  double stage_timeout_s = 30;         // per move of a training sweep
+  double frame_timeout_s = 10;         // per captured training frame
+  int max_sweep_steps = 400;
+
+  EstimatorOptions ToEstimator() const {
+    EstimatorOptions e;
+    auto f = ParseSharpnessFunction(function);
+    SEMVS_THROW_UNLESS(f.ok(), f.status().message());
+    e.function = *f;
+    auto p = ParsePreFilter(prefilter);
+    SEMVS_THROW_UNLESS(p.ok(), p.status().message());
+    e.sharpness.prefilter.filter = e.gradient.prefilter.filter = e.fourier.prefilter.filter = *p;
+    SEMVS_THROW_UNLESS(roi_x >= 0 && roi_y >= 0 && roi_width >= 0 && roi_height >= 0, "roi must be >= 0");
+    e.roi = cv::Rect(roi_x, roi_y, roi_width, roi_height);
+    e.aperture_radius_um = aperture_radius_um;
+    SEMVS_THROW_UNLESS(side == "below" || side == "above", "side must be 'below' or 'above'");
+    e.side = side == "below" ? DefocusSide::kBelowFocus : DefocusSide::kAboveFocus;
+    e.use_particle_filter = particle_filter;
+    e.particle_filter.num_particles = particles;
+    std::string why;
+    SEMVS_THROW_UNLESS(e.IsValid(&why), why);
+    SEMVS_THROW_UNLESS(stage_timeout_s > 0 && frame_timeout_s > 0, "timeouts must be > 0");
+    SEMVS_THROW_UNLESS(max_sweep_steps >= 6, "max_sweep_steps must be >= 6");
+    return e;
+  }
+};
+
+ServiceOptions ReadOptions(const YAML::Node& n) {
+  ServiceOptions o;
+  RejectUnknownKeys(n, {"function", "prefilter", "roi_x", "roi_y", "roi_width", "roi_height",
+                        "aperture_radius_um", "side", "particle_filter", "particles",
+                        "stage_timeout_s", "frame_timeout_s", "max_sweep_steps"},
+                    "dfd config");
+  ReadOpt(n, "function", &o.function);
+  ReadOpt(n, "prefilter", &o.prefilter);
+  ReadOpt(n, "roi_x", &o.roi_x);
+  ReadOpt(n, "roi_y", &o.roi_y);
+  ReadOpt(n, "roi_width", &o.roi_width);
+  ReadOpt(n, "roi_height", &o.roi_height);
+  ReadOpt(n, "aperture_radius_um", &o.aperture_radius_um);
+  ReadOpt(n, "side", &o.side);
+  ReadOpt(n, "particle_filter", &o.particle_filter);
+  ReadOpt(n, "particles", &o.particles);
+  ReadOpt(n, "stage_timeout_s", &o.stage_timeout_s);
+  ReadOpt(n, "frame_timeout_s", &o.frame_timeout_s);
+  ReadOpt(n, "max_sweep_steps", &o.max_sweep_steps);
+  return o;
+}
+
+msg::SharpnessEstimate ToMsg(const EstimatorOutput& out, const Frame& frame) {
+  msg::SharpnessEstimate m;
+  const FrameEstimate& e = out.estimate;
+  m.header().stamp(dds::NowTime());
+  m.header().frame_id("sem_camera");
+  m.header().seq(frame.seq);
+  m.frame_seq(frame.seq);
+  m.function(e.function);
+  m.value(e.sharpness.value);
+  m.value_per_pixel(e.sharpness.value_per_pixel);
+  m.roi_x(e.sharpness.roi.x);
+  m.roi_y(e.sharpness.roi.y);
+  m.roi_width(e.sharpness.roi.width);
+  m.roi_height(e.sharpness.roi.height);
+  m.gradient_g(e.gradient.g);
+  m.dg_dz_per_um(e.jacobian_valid ? e.dg_dz_per_um * e.gradient.pixel_count : 0.0);
+  m.sigma_valid(e.blur.has_value());
+  m.sigma_px(e.blur ? e.blur->sigma_px : 0.0);
+  const std::optional<double> z = e.depth_filtered ? std::optional<double>(e.depth_filtered->z_um)
+                                  : e.depth_from_gradient ? std::optional<double>(e.depth_from_gradient->z_um)
+                                                          : std::nullopt;
+  m.depth_valid(z.has_value());
+  m.depth_um(z.value_or(0.0));
+  m.depth_std_um(e.depth_filtered ? e.depth_filtered->z_std_um : 0.0);
+  m.noise_level(e.noise_level);
+  if (out.status.ok()) {
+    m.status(msg::REPLY_OK);
+  } else {
+    m.status(out.status.code() == StatusCode::kRefused ? msg::REPLY_REFUSED : msg::REPLY_ERROR);
+    m.message(out.status.message());
+  }
+  return m;
+}
+
+class DfdService : public dds::ManagedService {
+ public:
+  DfdService() : ManagedService("dfd") {}
+  ~DfdService() override { JoinWorker(); }
+
+ protected:
+  Status OnConfigure(const YAML::Node& config) override {
+    try {
+      options_ = ReadOptions(config);
+      estimator_ = options_.ToEstimator();
+    } catch (const InputError& e) {
+      return InvalidInput(e.what());
+    }
+    frames_ = participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+    estimates_ = participant().MakeWriter<msg::SharpnessEstimate>(dds::topics::kDfdEstimate,
+                                                                  dds::qos::kImageReliable);
+    model_ = participant().MakeWriter<msg::DfdModel>(dds::topics::kDfdModel, dds::qos::kState);
+    dispatcher().On<msg::Frame>(*frames_, [this](const msg::Frame& m, const dds::SampleInfo&) { OnFrame(m); });
+    server_ = std::make_unique<DfdServer>(participant(), dispatcher(), dds::topics::kDfdRequest,
+                                          [this](const msg::DfdRequest& r, msg::DfdReply* rep) { OnRequest(r, rep); });
+    PublishModel();
+    return Status::Ok();
+  }
+  void OnDeactivate() override { cancel_ = true; }
+  void OnShutdown() override {
+    cancel_ = true;
+    JoinWorker();
+    server_.reset();
+    stage_.reset();
+    model_.reset();
+    estimates_.reset();
+    frames_.reset();
+  }
+
+ private:
+  void OnFrame(const msg::Frame& m) {
+    auto f = dds::FromMsg(m);
+    if (!f.ok()) {
+      ReportError("bad frame " + std::to_string(m.header().seq()) + ": " + f.status().message());
+      return;
+    }
+    const Frame& frame = *f;
+    if (pending_reference_) {
+      const msg::DfdRequest req = *pending_reference_;
+      pending_reference_.reset();
+      auto next = SetReference(frame, state_, estimator_);
+      msg::DfdReply rep;
+      if (next.ok()) {
+        state_ = std::move(next).value();
+        rep.status().code(msg::REPLY_OK);
+        rep.status().message("reference set from frame " + std::to_string(frame.seq));
+      } else {
+        rep.status().code(next.status().code() == StatusCode::kRefused ? msg::REPLY_REFUSED : msg::REPLY_ERROR);
+        rep.status().message(next.status().message());
+      }
+      server_->Reply(req, rep);
+    }
+    EstimatorOutput out = EstimateFrame(frame, state_, estimator_);
+    state_ = std::move(out.next);
+    estimates_->Write(ToMsg(out, frame));
+    if (capture_ && frame.seq >= capture_min_seq_) {
+      capture_->set_value({frame, out.status.ok() ? std::optional<FrameEstimate>(out.estimate) : std::nullopt});
+      capture_.reset();
+    }
+    last_seq_ = frame.seq;
+  }
+
+  void OnRequest(const msg::DfdRequest& req, msg::DfdReply* rep) {
+    switch (req.kind()) {
+      case msg::DFD_SET_REFERENCE:
+        SEMVS_THROW_UNLESS(!pending_reference_, "a reference request is already waiting for a frame");
+        pending_reference_ = req;
+        rep->status().code(msg::REPLY_ACCEPTED);
+        rep->status().message("the next frame becomes the reference");
+        return;
+      case msg::DFD_SET_FUNCTION: {
+        auto f = ParseSharpnessFunction(req.function());
+        SEMVS_THROW_UNLESS(f.ok(), f.status().message());
+        estimator_.function = *f;
+        rep->status().message("function " + req.function());
+        return;
+      }
+      case msg::DFD_RESET:
+        SEMVS_THROW_UNLESS(!training_, "a training sweep is running");
+        state_ = EstimatorState{};
+        PublishModel();
+        return;
+      case msg::DFD_TRAIN_SWEEP:
+        StartSweep(req, rep);
+        return;
+    }
+    SEMVS_THROW_UNLESS(false, "unknown request kind");
+  }
+
+  // DFD_TRAIN_SWEEP: move the stage relatively to z_from, then by z_step up to
+  // z_to, take the first frame after each settled move, fit the models
+  // (TrainDepthModel), install them and move back. z is relative to the pose
+  // at the start of the sweep.
+  void StartSweep(const msg::DfdRequest& req, msg::DfdReply* rep) {
+    SEMVS_THROW_UNLESS(!training_, "a training sweep is already running");
+    SEMVS_THROW_UNLESS(std::isfinite(req.z_from_um()) && std::isfinite(req.z_to_um()) && req.z_step_um() > 0,
+                       "sweep needs finite z_from_um/z_to_um and z_step_um > 0");
+    SEMVS_THROW_UNLESS(req.z_to_um() > req.z_from_um(), "z_to_um must be > z_from_um");
+    const int steps = static_cast<int>(std::floor((req.z_to_um() - req.z_from_um()) / req.z_step_um() + 1e-9)) + 1;
+    SEMVS_THROW_UNLESS(steps >= 6 && steps <= options_.max_sweep_steps,
+                       "sweep has " << steps << " steps; allowed 6.." << options_.max_sweep_steps);
+    if (!stage_) stage_ = std::make_unique<StageClient>(participant(), dds::topics::kStageCommand);
+    JoinWorker();
+    training_ = true;
+    cancel_ = false;
+    rep->status().code(msg::REPLY_ACCEPTED);
+    rep->status().message("sweep of " + std::to_string(steps) + " steps started");
+    worker_ = std::thread([this, req, steps] { RunSweep(req, steps); });
+  }
+
+  struct Captured {
+    Frame frame;
+    std::optional<FrameEstimate> estimate;
+  };
+
+  // Worker thread: blocking calls to the stage; frames are captured on the dispatcher.
+  void RunSweep(msg::DfdRequest req, int steps) {
+    const auto stage_timeout = std::chrono::milliseconds(static_cast<int>(options_.stage_timeout_s * 1000));
+    const auto frame_timeout = std::chrono::milliseconds(static_cast<int>(options_.frame_timeout_s * 1000));
+    auto move = [&](double dz) -> Status {
+      msg::StageCommand c;
+      c.kind(msg::STAGE_MOVE_RELATIVE);
+      Pose6 d;
+      d.z_um = dz;
+      c.target(dds::ToMsg(d));
+      uint64_t id = 0;
+      auto first = stage_->Call(c, stage_timeout, &id);
+      if (!first.ok()) return first.status();
+      if (first->phase() == msg::STAGE_REPLY_REFUSED) return Refused("stage refused: " + first->status().message());
+      if (first->phase() == msg::STAGE_REPLY_DONE) return Status::Ok();
+      auto done = stage_->WaitReply(id, stage_timeout);
+      if (!done.ok()) return done.status();
+      if (done->phase() != msg::STAGE_REPLY_DONE) return Failed("stage move aborted: " + done->status().message());
+      return Status::Ok();
+    };
+    auto capture = [&]() -> Result<Captured> {
+      auto p = std::make_shared<std::promise<Captured>>();
+      std::future<Captured> fut = p->get_future();
+      dispatcher().Post([this, p] {
+        capture_ = p;
+        capture_min_seq_ = last_seq_ + 2;  // skip a frame scanned during the move
+      });
+      if (fut.wait_for(frame_timeout) != std::future_status::ready) {
+        dispatcher().Post([this] { capture_.reset(); });
+        return Timeout("no frame within " + std::to_string(options_.frame_timeout_s) + " s");
+      }
+      return fut.get();
+    };
+    std::vector<TrainingSample> samples;
+    Status status = Status::Ok();
+    double at = 0;  // current offset from the start pose
+    for (int i = 0; i < steps && status.ok() && !cancel_; ++i) {
+      const double z = req.z_from_um() + i * req.z_step_um();
+      status = move(z - at);
+      if (!status.ok()) break;
+      at = z;
+      auto c = capture();
+      if (!c.ok()) {
+        status = c.status();
+        break;
+      }
+      if (!c->estimate) continue;  // texture-less at this depth: no sample
+      TrainingSample t;
+      t.z_um = z;
+      t.g = c->estimate->gradient.g_per_pixel;
+      t.sigma_valid = c->estimate->blur.has_value();
+      if (t.sigma_valid) t.sigma_px = c->estimate->blur->sigma_px;
+      samples.push_back(t);
+    }
+    if (cancel_ && status.ok()) status = Cancelled("sweep cancelled");
+    const Status back = at != 0 ? move(-at) : Status::Ok();
+    Result<DepthModel> model = status.ok() ? TrainDepthModel(samples, DepthTrainingOptions{.side = estimator_.side})
+                                           : Result<DepthModel>(status);
+    dispatcher().Post([this, req, model, back] {
+      msg::DfdReply rep;
+      if (model.ok()) {
+        auto next = SetModel(*model, state_, estimator_);
+        if (next.ok()) {
+          state_ = std::move(next).value();
+          PublishModel();
+          rep.status().code(msg::REPLY_OK);
+          rep.status().message("trained: best focus at " + std::to_string(model->best_focus_z_um) + " um" +
+                               (back.ok() ? "" : "; returning to the start failed: " + back.message()));
+        } else {
+          rep.status().code(msg::REPLY_ERROR);
+          rep.status().message(next.status().message());
+        }
+      } else {
+        rep.status().code(model.status().code() == StatusCode::kRefused ? msg::REPLY_REFUSED : msg::REPLY_ERROR);
+        rep.status().message("training failed: " + model.status().message());
+        ReportError(rep.status().message());
+      }
+      server_->Reply(req, rep);
+      training_ = false;
+    });
+  }
+
+  void PublishModel() {
+    msg::DfdModel m;
+    m.header().stamp(dds::NowTime());
+    m.header().frame_id("sem_camera");
+    m.trained(state_.model.has_value());
+    if (state_.model) {
+      m.best_focus_z_um(state_.model->best_focus_z_um);
+      m.g_coeffs(state_.model->g_model.Serialize());
+      if (state_.model->sigma_model) m.sigma_coeffs(state_.model->sigma_model->Serialize());
+    }
+    model_->Write(m);
+  }
+
+  void JoinWorker() {
+    if (worker_.joinable()) worker_.join();
+  }
+
+  ServiceOptions options_;
+  EstimatorOptions estimator_;
+  EstimatorState state_;
+  std::optional<msg::DfdRequest> pending_reference_;
+  std::shared_ptr<std::promise<Captured>> capture_;
+  uint64_t capture_min_seq_ = 0, last_seq_ = 0;
+  std::atomic<bool> training_{false}, cancel_{false};
+  std::thread worker_;
+  std::unique_ptr<dds::Reader<msg::Frame>> frames_;
+  std::unique_ptr<dds::Writer<msg::SharpnessEstimate>> estimates_;
+  std::unique_ptr<dds::Writer<msg::DfdModel>> model_;
+  std::unique_ptr<DfdServer> server_;
+  std::unique_ptr<StageClient> stage_;
+};
+
+}  // namespace
+}  // namespace semvs::dfd
+
+int main(int argc, char** argv) {
+  return semvs::dds::ServiceMain(argc, argv, "dfd", "depth-from-defocus estimator",
+                                 [] { return std::make_unique<semvs::dfd::DfdService>(); });
+}
