@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <opencv2/core/utility.hpp>
@@ -324,27 +325,33 @@ struct SurfaceHit {
   Eigen::Vector3d dir;
 };
 
-inline SurfaceHit IntersectRay(const Sample& sample, const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+// `t_guess`: a starting ray parameter (the neighbouring pixel's depth), or
+// NaN to start from the plane z = 0.
+inline SurfaceHit IntersectRay(const Sample& sample, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                               double t_guess = std::numeric_limits<double>::quiet_NaN()) {
   SurfaceHit h;
   h.dir = d;
   if (std::abs(d.z()) < 1e-6) return h;  // grazing: no hit
-  // Plane z = 0 first, then the fixed point t = (h(x(t), y(t)) - o_z) / d_z
-  // (converges while slope * tan(tilt) < 1).
+  // Plane z = 0 first, then Newton on f(t) = o_z + t d_z - h(o_xy + t d_xy),
+  // f'(t) = d_z - grad h . d_xy (a fixed-point step where f' is small: steep
+  // walls seen at grazing angles). A beam along the plate normal converges
+  // after one evaluation, the stage's tilts after two or three.
   double t = -o.z() / d.z();
+  if (!sample.flat() && std::isfinite(t_guess)) t = t_guess;
   h.x_um = static_cast<float>(o.x() + t * d.x());
   h.y_um = static_cast<float>(o.y() + t * d.y());
   if (!sample.flat()) {
-    // Stops when the point moves less than 0.1 nm (at once for a beam along
-    // the plate normal, after 2-3 steps for the tilts of the stage).
-    for (int it = 0; it < 6; ++it) {
+    for (int it = 0; it < 8; ++it) {
       h.surface = sample.SurfaceAt(h.x_um, h.y_um);
-      t = (h.surface.height_um - o.z()) / d.z();
-      const float nx = static_cast<float>(o.x() + t * d.x());
-      const float ny = static_cast<float>(o.y() + t * d.y());
-      const bool converged = std::abs(nx - h.x_um) + std::abs(ny - h.y_um) < 1e-4f;
-      h.x_um = nx;
-      h.y_um = ny;
-      if (converged) break;
+      const Sample::Surface& sf = h.surface;
+      const double f = o.z() + t * d.z() - sf.height_um;
+      const double df = d.z() - (sf.dhdx * d.x() + sf.dhdy * d.y());
+      const double dt = std::abs(df) > 0.2 * std::abs(d.z()) ? -f / df : -f / d.z();
+      t += dt;
+      const double moved_um = std::abs(dt) * (std::abs(d.x()) + std::abs(d.y()));
+      h.x_um = static_cast<float>(o.x() + t * d.x());
+      h.y_um = static_cast<float>(o.y() + t * d.y());
+      if (moved_um < 1e-3) break;  // 1 nm: the surface sample above is still valid
     }
   }
   h.hit = t > 0;
@@ -440,6 +447,10 @@ SimImage RenderFrame(const RenderRequest& rq) {
   const float max_tilt = static_cast<float>(ph.max_tilt_factor);
   const float edge_gain = static_cast<float>(ph.edge_gain);
   const bool contrast_on = ph.edge_tilt_contrast;
+  const bool perspective = g.f_px > 0;
+  const Eigen::Vector3d beam_parallel = g.rays.d0.normalized();
+  const double p_parallel = p * g.image_scale;
+  const float footprint_parallel = static_cast<float>(1.0 / p_parallel / std::max(0.3, std::abs(beam_parallel.z())));
 
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
     for (int v = rows.start; v < rows.end; ++v) {
@@ -448,20 +459,24 @@ SimImage RenderFrame(const RenderRequest& rq) {
       float* b_row = sigma.ptr<float>(v);
       const Eigen::Vector3d o_v = g.rays.o0 + v * g.rays.ov;
       const Eigen::Vector3d d_v = g.rays.d0 + v * g.rays.dv;
+      double t_prev = std::numeric_limits<double>::quiet_NaN();  // warm start along the line
       for (int u = 0; u < W; ++u) {
         const Eigen::Vector3d o = o_v + u * g.rays.ou;
         const Eigen::Vector3d d = d_v + u * g.rays.du;
-        const SurfaceHit h = IntersectRay(sample, o, d);
+        const SurfaceHit h = IntersectRay(sample, o, d, t_prev);
+        t_prev = h.hit ? h.depth_um : std::numeric_limits<double>::quiet_NaN();
         if (!h.hit) {
           s_row[u] = 0;
           z_row[u] = 0;
           b_row[u] = 0;
           continue;
         }
-        const Eigen::Vector3d beam = d.normalized();
-        const double p_local = (g.f_px > 0 ? g.f_px / h.depth_um : p) * g.image_scale;
+        // Parallel: one beam direction and pixel scale for the whole frame.
+        const Eigen::Vector3d beam = perspective ? Eigen::Vector3d(d.normalized()) : beam_parallel;
+        const double p_local = perspective ? g.f_px / h.depth_um * g.image_scale : p_parallel;
         // Footprint of the pixel on the (mean) sample plane: anti-aliasing.
-        const float footprint = static_cast<float>(1.0 / p_local / std::max(0.3, std::abs(beam.z())));
+        const float footprint = perspective ? static_cast<float>(1.0 / p_local / std::max(0.3, std::abs(beam.z())))
+                                            : footprint_parallel;
         float signal = sample.Albedo(h.x_um, h.y_um, footprint);
         if (contrast_on) {
           // SE yield ~ 1/cos(theta), theta between the surface normal and the beam.
@@ -478,7 +493,7 @@ SimImage RenderFrame(const RenderRequest& rq) {
         z_row[u] = static_cast<float>(h.depth_um);
         // sigma_um = sqrt(probe^2 + (alpha/2 |Z_c - W|)^2)  (defocus cone)
         const double blur_um = 0.5 * alpha * std::abs(h.depth_um - w_um);
-        b_row[u] = static_cast<float>(std::sqrt(probe2 + blur_um * blur_um) * p_local);
+        b_row[u] = static_cast<float>((probe2 > 0 ? std::sqrt(probe2 + blur_um * blur_um) : blur_um) * p_local);
       }
     }
   });

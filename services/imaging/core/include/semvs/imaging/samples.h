@@ -9,6 +9,7 @@
 // rig is analytic (exact box filter of a square wave), so it stays sharp and
 // alias-free from 300x to 10000x.
 #include <cstdint>
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -72,6 +73,27 @@ class Sample {
   std::vector<RigField> rig_fields_;
   float dark_ = 0.15f, light_ = 0.85f;
 };
+
+// Bilinear lookup of the packed surface raster (inline: the renderer's hot loop).
+inline Sample::Surface Sample::SurfaceAt(float x_um, float y_um) const {
+  if (flat_) return {};
+  const cv::Mat& m = surface_;
+  const float fx = (x_um + 0.5f * static_cast<float>(size_x_um_)) / static_cast<float>(surface_texel_um_) - 0.5f;
+  const float fy = (y_um + 0.5f * static_cast<float>(size_y_um_)) / static_cast<float>(surface_texel_um_) - 0.5f;
+  const int x0 = static_cast<int>(std::floor(fx));
+  const int y0 = static_cast<int>(std::floor(fy));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= m.cols || y0 + 1 >= m.rows) return {};
+  const float ax = fx - x0, ay = fy - y0;
+  const cv::Vec4f* r0 = m.ptr<cv::Vec4f>(y0) + x0;
+  const cv::Vec4f* r1 = m.ptr<cv::Vec4f>(y0 + 1) + x0;
+  const float w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
+  Surface s;
+  s.height_um = w00 * r0[0][0] + w01 * r0[1][0] + w10 * r1[0][0] + w11 * r1[1][0];
+  s.dhdx = w00 * r0[0][1] + w01 * r0[1][1] + w10 * r1[0][1] + w11 * r1[1][1];
+  s.dhdy = w00 * r0[0][2] + w01 * r0[1][2] + w10 * r1[0][2] + w11 * r1[1][2];
+  s.laplacian_per_um = w00 * r0[0][3] + w01 * r0[1][3] + w10 * r1[0][3] + w11 * r1[1][3];
+  return s;
+}
 
 // ---- Procedural samples (seeded: the same parameters give the same sample) ----
 
