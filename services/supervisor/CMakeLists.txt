@@ -1,7 +1,7 @@
 # supervisor: composes the services into the hybrid 6-DoF pipeline (thesis ch. 5).
-add_library(semvs_supervisor_core STATIC core/src/hybrid.cpp core/src/mission.cpp)
-target_include_directories(semvs_supervisor_core PUBLIC core/include)
-target_link_libraries(semvs_supervisor_core PUBLIC semvs_common_core PRIVATE semvs_warnings)
+add_library(semvs_supervisor_core STATIC core/src/hybrid.cpp core/src/mission.cpp report/report.cpp)
+target_include_directories(semvs_supervisor_core PUBLIC core/include ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(semvs_supervisor_core PUBLIC semvs_common_core opencv_imgproc opencv_imgcodecs PRIVATE semvs_warnings)
 
 if(SEMVS_BUILD_TESTS)
   add_executable(semvs_supervisor_core_tests core/tests/hybrid_test.cpp core/tests/mission_test.cpp)
@@ -18,3 +18,5 @@ if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_co
   target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_position.cpp)
   target_link_libraries(semvs PRIVATE semvs_supervisor_sim)
 endif()
+
+semvs_add_service_executable(supervisor SOURCES service/supervisor_service.cpp LIBS semvs_supervisor_core)

@@ -87,7 +87,7 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
     rec.g = obs.g;
     rec.g_desired = g_desired;
     rec.condition_number = sv.diagnostics.condition_number;
-    rec.render_ms = Ms(t1 - t0).count();
+    rec.acquire_ms = Ms(t1 - t0).count();
     rec.servo_ms = Ms(t2 - t1).count();
     rec.dfd_ms = Ms(t3 - t2).count();
     rec.supervisor_ms = Ms(t4 - t3).count();

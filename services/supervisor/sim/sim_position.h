@@ -16,6 +16,7 @@
 
 #include "semvs/common/pose.h"
 #include "semvs/common/status.h"
+#include "report/report.h"
 #include "semvs/supervisor/hybrid.h"
 
 namespace semvs::supervisor {
@@ -30,17 +31,6 @@ struct SimPositionOptions {
   bool use_depth = false;       // give the servo the per-pixel depth map
   HybridOptions hybrid;
   int snapshot_every = 0;       // keep error images every N iterations (0: none)
-};
-
-struct IterationRecord {
-  int iteration = 0;
-  std::string stage;
-  Pose6 error;                  // stage pose − goal (truth, for the report only)
-  Twist6 step = Twist6::Zero();
-  double error_mean_abs = 0;
-  double g = 0, g_desired = 0;
-  double condition_number = 0;
-  double render_ms = 0, servo_ms = 0, dfd_ms = 0, supervisor_ms = 0;
 };
 
 struct SimPositionResult {

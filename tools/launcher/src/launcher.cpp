@@ -87,6 +87,8 @@ Status Launcher::StartOne(const ServiceSpec& spec) {
   std::vector<std::string> args{"--domain", std::to_string(options_.domain_id), "--profile", deployment_.profile};
   args.insert(args.end(), spec.args.begin(), spec.args.end());
   args.insert(args.end(), options_.extra_args.begin(), options_.extra_args.end());
+  if (auto it = options_.service_args.find(spec.name); it != options_.service_args.end())
+    args.insert(args.end(), it->second.begin(), it->second.end());
   const std::string log = options_.log_dir + "/" + spec.name + ".log";
   const auto t0 = dds::Clock::now();
   if (options_.verbose) std::fprintf(stderr, "  %-12s starting ...", spec.name.c_str());

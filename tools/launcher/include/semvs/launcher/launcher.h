@@ -4,6 +4,7 @@
 // next; watches them; stops them all (reverse order) on request. Never
 // restarts a service silently: a death is reported with its exit code and log.
 #include <chrono>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -37,6 +38,7 @@ struct LaunchOptions {
   uint32_t domain_id = 0;
   std::string log_dir;              // one <name>.log per service
   std::vector<std::string> extra_args;  // appended to every service's args
+  std::map<std::string, std::vector<std::string>> service_args;  // appended to one service's args
   bool verbose = true;              // progress lines on stderr
 };
 

@@ -1,0 +1,443 @@
+// semvs-supervisor: composes the services into the hybrid 6-DoF positioning
+// of thesis ch. 5 (the law is semvs::supervisor::HybridStep; this adapter
+// moves data between it and the other services' topics).
+//
+// Serves rt/semvs/supervisor/request (SupervisorRequest → SupervisorReply):
+//  - SUP_AUTOFOCUS, SUP_TEACH, SUP_POSITION: answered REPLY_ACCEPTED at once
+//    (or REFUSED: busy, a required service missing), then a final reply;
+//  - SUP_ABORT: stops the run in progress (stage stopped), reply OK.
+// Publishes SupervisorStatus on rt/semvs/supervisor/status every iteration.
+// Step mode: grab a frame (imaging) → the servo's twist and the dfd's G for
+// that frame → HybridStep → relative stage move, wait until settled → again.
+// A required service that disappears mid-run stops the stage; the reply names
+// it and the time to halt. Every POSITION run writes a report (report/).
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include <opencv2/imgproc.hpp>
+
+#include "report/report.h"
+#include "semvs/common/log.h"
+#include "semvs/common/yaml_options.h"
+#include "semvs/dds/convert.h"
+#include "semvs/dds/request_reply.h"
+#include "semvs/dds/service.h"
+#include "semvs/dds/topics.h"
+#include "semvs/supervisor/hybrid.h"
+#include "semvs/supervisor/mission.h"
+
+namespace semvs::supervisor {
+namespace {
+
+using namespace std::chrono_literals;
+using Ms = std::chrono::duration<double, std::milli>;
+namespace topics = dds::topics;
+
+struct Options {
+  std::vector<std::string> required{"stage", "imaging", "servo", "dfd"};
+  std::string report_dir = "semvs-reports";
+  std::string scenario;                 // a label for the report and the thesis figures
+  double aperture_radius_um = 90;       // column optics: α = R_a / W (depth of field)
+  int grab_retries = 5;                 // frames taken before the stage state reached imaging
+  double frame_timeout_s = 20;
+  double move_timeout_s = 60;
+  std::string autofocus_method = "closed-loop";
+  HybridOptions hybrid;
+};
+
+Options ReadOptions(const YAML::Node& n) {
+  Options o;
+  RejectUnknownKeys(n, {"required", "report_dir", "scenario", "aperture_radius_um", "grab_retries", "frame_timeout_s",
+                        "move_timeout_s", "autofocus_method", "max_iterations", "lambda", "lambda_z",
+                        "probe_step_um", "coupling"},
+                    "supervisor options");
+  ReadOpt(n, "required", &o.required);
+  ReadOpt(n, "report_dir", &o.report_dir);
+  ReadOpt(n, "scenario", &o.scenario);
+  ReadOpt(n, "aperture_radius_um", &o.aperture_radius_um);
+  ReadOpt(n, "grab_retries", &o.grab_retries);
+  ReadOpt(n, "frame_timeout_s", &o.frame_timeout_s);
+  ReadOpt(n, "move_timeout_s", &o.move_timeout_s);
+  ReadOpt(n, "autofocus_method", &o.autofocus_method);
+  ReadOpt(n, "max_iterations", &o.hybrid.max_iterations);
+  ReadOpt(n, "lambda", &o.hybrid.lambda);
+  ReadOpt(n, "lambda_z", &o.hybrid.lambda_z);
+  ReadOpt(n, "probe_step_um", &o.hybrid.probe_step_um);
+  ReadOpt(n, "coupling", &o.hybrid.coupling);
+  std::string why;
+  SEMVS_THROW_UNLESS(o.hybrid.IsValid(&why), why);
+  SEMVS_THROW_UNLESS(o.aperture_radius_um > 0 && o.frame_timeout_s > 0 && o.move_timeout_s > 0 && o.grab_retries >= 1,
+                     "aperture_radius_um, timeouts and grab_retries must be positive");
+  return o;
+}
+
+// What one acquisition brought back: the frame and both analyses of it.
+struct Acquired {
+  msg::Frame frame;
+  msg::ServoOutput servo;
+  msg::SharpnessEstimate dfd;
+  double acquire_ms = 0, servo_ms = 0, dfd_ms = 0;
+};
+
+class RunAborted : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class SupervisorService : public dds::ManagedService {
+ public:
+  SupervisorService() : ManagedService("supervisor") {}
+
+ protected:
+  Status OnConfigure(const YAML::Node& config) override {
+    o_ = ReadOptions(config);
+    auto& p = participant();
+    health_ = std::make_unique<dds::HealthMonitor>(p);
+    status_ = p.MakeWriter<msg::SupervisorStatus>(topics::kSupervisorStatus, dds::qos::kCommand);
+    stage_stop_ = p.MakeWriter<msg::StageStop>(topics::kStageStop, dds::qos::kCommand);
+    stage_ = std::make_unique<dds::Client<msg::StageCommand, msg::StageReply>>(p, topics::kStageCommand);
+    grab_ = std::make_unique<dds::Client<msg::GrabRequest, msg::ColumnReply>>(p, topics::kImagingGrab);
+    servo_ = std::make_unique<dds::Client<msg::ServoRequest, msg::ServoReply>>(p, topics::kServoRequest);
+    autofocus_ = std::make_unique<dds::Client<msg::AutofocusRequest, msg::AutofocusReply>>(p, topics::kAutofocusRequest);
+    frames_ = p.MakeReader<msg::Frame>(topics::kImagingFrame, dds::qos::kImageReliable);
+    servo_out_ = p.MakeReader<msg::ServoOutput>(topics::kServoOutput, dds::qos::kImageReliable);
+    dfd_out_ = p.MakeReader<msg::SharpnessEstimate>(topics::kDfdEstimate, dds::qos::kImageReliable);
+    stage_state_ = p.MakeReader<msg::StageState>(topics::kStageState, dds::qos::kState);
+    server_ = std::make_unique<dds::Server<msg::SupervisorRequest, msg::SupervisorReply>>(
+        p, dispatcher(), topics::kSupervisorRequest,
+        [this](const msg::SupervisorRequest& req, msg::SupervisorReply* rep) { OnRequest(req, rep); });
+    return Status::Ok();
+  }
+
+  void OnDeactivate() override {
+    abort_ = true;
+    if (worker_.joinable()) worker_.join();
+  }
+  void OnShutdown() override {
+    server_.reset();
+    frames_.reset();
+    servo_out_.reset();
+    dfd_out_.reset();
+    stage_state_.reset();
+    stage_.reset();
+    grab_.reset();
+    servo_.reset();
+    autofocus_.reset();
+    status_.reset();
+    stage_stop_.reset();
+    health_.reset();
+  }
+
+ private:
+  void OnRequest(const msg::SupervisorRequest& req, msg::SupervisorReply* rep) {
+    if (req.kind() == msg::SUP_ABORT) {
+      SEMVS_THROW_UNLESS(busy_, "nothing to abort: no run in progress");
+      abort_ = true;
+      rep->status().message("abort requested");
+      return;
+    }
+    SEMVS_THROW_UNLESS(req.kind() != msg::SUP_CALIBRATE,
+                       "calibration runs are served by semvs-calibration (rt/semvs/calibration/request)");
+    SEMVS_THROW_UNLESS(!busy_, "busy: a run is in progress (abort it first)");
+    if (worker_.joinable()) worker_.join();
+    for (const auto& s : o_.required)
+      SEMVS_THROW_UNLESS(health_->IsHealthy(s), "required service '" << s << "' is not running or not healthy");
+    if (req.kind() == msg::SUP_AUTOFOCUS)
+      SEMVS_THROW_UNLESS(health_->IsHealthy("autofocus"), "required service 'autofocus' is not running or not healthy");
+    if (req.kind() == msg::SUP_POSITION) SEMVS_THROW_UNLESS(taught_, "no goal taught: send SUP_TEACH first");
+    busy_ = true;
+    abort_ = false;
+    rep->status().code(msg::REPLY_ACCEPTED);
+    worker_ = std::thread([this, req] {
+      msg::SupervisorReply final = Execute(req);
+      busy_ = false;
+      dispatcher().Post([this, req, final] { server_->Reply(req, final); });
+    });
+  }
+
+  msg::SupervisorReply Execute(const msg::SupervisorRequest& req) {
+    msg::SupervisorReply rep;
+    const auto t0 = dds::Clock::now();
+    try {
+      switch (req.kind()) {
+        case msg::SUP_AUTOFOCUS: RunAutofocus(&rep); break;
+        case msg::SUP_TEACH: RunTeach(&rep); break;
+        case msg::SUP_POSITION: RunPosition(req, &rep); break;
+        default: break;
+      }
+    } catch (const RunAborted& e) {
+      const double halt_ms = StopStage(e.what());
+      rep.status().code(msg::REPLY_CANCELLED);
+      rep.status().message(std::string(e.what()) + "; stage stopped in " + std::to_string(halt_ms) + " ms");
+    } catch (const std::exception& e) {
+      const double halt_ms = StopStage(e.what());
+      rep.status().code(msg::REPLY_ERROR);
+      rep.status().message(std::string("fault: ") + e.what() + "; stage stopped in " + std::to_string(halt_ms) + " ms");
+      PublishStatus("fault", 0, {}, 0, {}, rep.status().message());
+    }
+    rep.wall_s(std::chrono::duration<double>(dds::Clock::now() - t0).count());
+    spdlog::info("{}", rep.status().message());
+    return rep;
+  }
+
+  // Fails the run if a required service is gone or an abort was asked for.
+  void Check() {
+    if (abort_) throw RunAborted("aborted by request");
+    for (const auto& s : o_.required)
+      if (!health_->IsHealthy(s)) throw std::runtime_error("required service '" + s + "' disappeared");
+  }
+
+  // Stops the stage at once; returns the time until the stage reports it is not moving (ms).
+  double StopStage(const std::string& reason) {
+    const auto t0 = dds::Clock::now();
+    msg::StageStop stop;
+    stop.device_id(0);
+    stop.header().stamp(dds::NowTime());
+    stop.reason("supervisor: " + reason);
+    stage_stop_->Write(stop);
+    msg::StageState st;
+    while (stage_state_->WaitTake(&st, 2000ms)) {
+      if (st.motion() != msg::MOTION_MOVING) break;
+    }
+    return Ms(dds::Clock::now() - t0).count();
+  }
+
+  template <typename T, typename Pred>
+  bool WaitFor(dds::Reader<T>& r, T* out, Pred pred, std::chrono::milliseconds timeout) {
+    const auto deadline = dds::Clock::now() + timeout;
+    while (dds::Clock::now() < deadline) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - dds::Clock::now());
+      if (!r.WaitTake(out, std::min<std::chrono::milliseconds>(left, 250ms))) {
+        Check();
+        continue;
+      }
+      if (pred(*out)) return true;
+    }
+    return false;
+  }
+
+  Acquired Acquire(const std::optional<Pose6>& expected_pose) {
+    const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(o_.frame_timeout_s * 1000));
+    for (int attempt = 0; attempt < o_.grab_retries; ++attempt) {
+      Check();
+      Acquired a;
+      const auto t0 = dds::Clock::now();
+      msg::GrabRequest g;
+      g.count(1);
+      uint64_t id = 0;
+      auto r = grab_->Call(g, timeout, &id);
+      if (!r.ok()) throw std::runtime_error("imaging grab: " + r.status().ToString());
+      if (!WaitFor(*frames_, &a.frame, [&](const msg::Frame& f) { return f.request_id() == id; }, timeout))
+        throw std::runtime_error("no frame from imaging within " + std::to_string(o_.frame_timeout_s) + " s");
+      const auto t1 = dds::Clock::now();
+      const uint64_t seq = a.frame.header().seq();
+      if (!WaitFor(*servo_out_, &a.servo, [&](const msg::ServoOutput& s) { return s.frame_seq() == seq; }, timeout))
+        throw std::runtime_error("no servo output for frame " + std::to_string(seq));
+      const auto t2 = dds::Clock::now();
+      if (!WaitFor(*dfd_out_, &a.dfd, [&](const msg::SharpnessEstimate& s) { return s.frame_seq() == seq; }, timeout))
+        throw std::runtime_error("no dfd estimate for frame " + std::to_string(seq));
+      const auto t3 = dds::Clock::now();
+      a.acquire_ms = Ms(t1 - t0).count();
+      a.servo_ms = Ms(t2 - t1).count();
+      a.dfd_ms = Ms(t3 - t1).count();
+      // In simulation, imaging follows the stage's published state; a frame
+      // scanned before the settled state reached it is taken again.
+      if (expected_pose && a.frame.stage_pose_known()) {
+        const Pose6 fp = dds::FromMsg(a.frame.stage_pose());
+        const Vector6d d = fp.AsVector() - expected_pose->AsVector();
+        if (d.head<3>().norm() > 2e-3 || d.tail<3>().norm() > 2e-6) continue;
+      }
+      return a;
+    }
+    throw std::runtime_error("imaging kept delivering frames at a stale stage pose");
+  }
+
+  Pose6 MoveRelative(const Pose6& delta) {
+    msg::StageCommand c;
+    c.kind(msg::STAGE_MOVE_RELATIVE);
+    c.target(dds::ToMsg(delta));
+    const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(o_.move_timeout_s * 1000));
+    uint64_t id = 0;
+    auto first = stage_->Call(c, 10s, &id);
+    if (!first.ok()) throw std::runtime_error("stage refused the move: " + first.status().message());
+    while (true) {
+      if (first->phase() == msg::STAGE_REPLY_DONE) return dds::FromMsg(first->pose());
+      if (first->phase() == msg::STAGE_REPLY_ABORTED || first->phase() == msg::STAGE_REPLY_REFUSED)
+        throw std::runtime_error("stage move ended: " + first->status().message());
+      first = stage_->WaitReply(id, timeout);
+      if (!first.ok()) throw std::runtime_error("stage move: " + first.status().ToString());
+    }
+  }
+
+  void PublishStatus(const std::string& phase, uint32_t it, const Pose6& err, double enorm,
+                     const IterationRecord& rec, const std::string& message) {
+    msg::SupervisorStatus s;
+    s.header().stamp(dds::NowTime());
+    s.header().seq(++status_seq_);
+    s.phase(phase);
+    s.iteration(it);
+    s.error(dds::ToMsg(err));
+    s.error_norm(enorm);
+    s.acquire_ms(rec.acquire_ms);
+    s.servo_ms(rec.servo_ms);
+    s.dfd_ms(rec.dfd_ms);
+    s.supervisor_ms(rec.supervisor_ms);
+    s.message(message);
+    status_->Write(s);
+  }
+
+  void RunAutofocus(msg::SupervisorReply* rep) {
+    PublishStatus("autofocus", 0, {}, 0, {}, "autofocus (" + o_.autofocus_method + ")");
+    msg::AutofocusRequest req;
+    req.method(o_.autofocus_method);
+    uint64_t id = 0;
+    auto r = autofocus_->Call(req, 10s, &id);
+    if (!r.ok()) throw std::runtime_error("autofocus: " + r.status().ToString());
+    while (r->status().code() == msg::REPLY_ACCEPTED) {
+      Check();
+      r = autofocus_->WaitReply(id, 120s);
+      if (!r.ok()) throw std::runtime_error("autofocus: " + r.status().ToString());
+    }
+    rep->status().message("autofocus: WD " + std::to_string(r->working_distance_mm()) + " mm in " +
+                          std::to_string(r->images()) + " images, confidence " + std::to_string(r->confidence()) +
+                          (r->status().message().empty() ? "" : " (" + r->status().message() + ")"));
+  }
+
+  void RunTeach(msg::SupervisorReply* rep) {
+    PublishStatus("teach", 0, {}, 0, {}, "recording the desired image");
+    // The servo still has no (or an old) desired image: its output is not used here.
+    Acquired a = Acquire(std::nullopt);
+    msg::ServoRequest sr;
+    sr.kind(msg::SERVO_SET_DESIRED);
+    sr.use_frame(true);
+    sr.desired(a.frame);
+    auto r = servo_->Call(sr, 20s);
+    if (!r.ok()) throw std::runtime_error("servo refused the desired image: " + r.status().message());
+    if (a.dfd.status() != msg::REPLY_OK && a.dfd.status() != msg::REPLY_ACCEPTED)
+      throw std::runtime_error("no gradient on the desired image: " + a.dfd.message());
+    desired_ = a.frame;
+    g_desired_ = a.dfd.gradient_g();
+    goal_truth_ = a.frame.stage_pose_known() ? std::optional<Pose6>(dds::FromMsg(a.frame.stage_pose())) : std::nullopt;
+    taught_ = true;
+    rep->status().message("taught: frame " + std::to_string(a.frame.header().seq()) + ", G* = " +
+                          std::to_string(g_desired_));
+  }
+
+  void RunPosition(const msg::SupervisorRequest& req, msg::SupervisorReply* rep) {
+    const auto t0 = dds::Clock::now();
+    HybridOptions ho = o_.hybrid;
+    if (req.max_iterations() > 0) ho.max_iterations = static_cast<int>(req.max_iterations());
+    const double wd_um = desired_.working_distance_mm() * 1000;
+    ho.depth_of_field_um = 2 * desired_.pixel_size_um() / (o_.aperture_radius_um / wd_um);  // eq. 1.2
+    std::optional<Pose6> pose;
+    if (req.move_to_start()) {
+      PublishStatus("move-to-start", 0, {}, 0, {}, "moving to the start offset");
+      pose = MoveRelative(dds::FromMsg(req.start_offset()));
+    }
+    RunReport report;
+    report.title = "semvs hybrid 6-DoF positioning";
+    report.scenario = o_.scenario;
+    report.thesis = ThesisFiguresFor(o_.scenario);
+    {
+      YAML::Emitter e;
+      e << YAML::BeginMap << YAML::Key << "scenario" << YAML::Value << o_.scenario << YAML::Key << "max_iterations"
+        << YAML::Value << ho.max_iterations << YAML::Key << "lambda" << YAML::Value << ho.lambda << YAML::Key
+        << "lambda_z" << YAML::Value << ho.lambda_z << YAML::Key << "depth_of_field_um" << YAML::Value
+        << ho.depth_of_field_um << YAML::Key << "coupling" << YAML::Value << ho.coupling << YAML::EndMap;
+      report.config_yaml = e.c_str();
+    }
+    cv::Mat desired_img(static_cast<int>(desired_.height()), static_cast<int>(desired_.width()), CV_8UC1,
+                        desired_.pixels().data());
+    report.desired = desired_img.clone();
+    HybridState hs;
+    HybridCommand cmd;
+    int it = 0;
+    for (; !cmd.done; ++it) {
+      Acquired a = Acquire(pose);
+      const auto ts = dds::Clock::now();
+      Observation obs;
+      obs.g = a.dfd.gradient_g();
+      obs.g_desired = g_desired_;
+      obs.error_mean_abs = a.servo.error_norm();
+      obs.intensity_valid = a.servo.status() == msg::REPLY_OK;
+      obs.intensity_twist = dds::FromMsg(a.servo.twist());
+      obs.period_s = 1.0;
+      const Stage stage_before = hs.stage;
+      cmd = HybridStep(obs, hs, ho);
+      hs = cmd.next;
+      IterationRecord rec;
+      rec.iteration = it;
+      rec.stage = ToString(stage_before);
+      if (goal_truth_ && a.frame.stage_pose_known())
+        rec.error = Pose6::FromVector(dds::FromMsg(a.frame.stage_pose()).AsVector() - goal_truth_->AsVector());
+      rec.step = cmd.step;
+      rec.error_mean_abs = obs.error_mean_abs;
+      rec.g = obs.g;
+      rec.g_desired = obs.g_desired;
+      rec.condition_number = a.servo.condition_number();
+      rec.acquire_ms = a.acquire_ms;
+      rec.servo_ms = a.servo_ms;
+      rec.dfd_ms = a.dfd_ms;
+      rec.supervisor_ms = Ms(dds::Clock::now() - ts).count();
+      cv::Mat cur(static_cast<int>(a.frame.height()), static_cast<int>(a.frame.width()), CV_8UC1,
+                  a.frame.pixels().data());
+      if (it == 0) report.initial = cur.clone();
+      if (it == 0 || it % 40 == 0 || cmd.done) {
+        cv::Mat diff;
+        cv::absdiff(cur, report.desired, diff);
+        report.error_images.emplace_back(it, diff);
+      }
+      report.history.push_back(rec);
+      PublishStatus(ToString(stage_before), static_cast<uint32_t>(it), rec.error, obs.error_mean_abs, rec, cmd.event);
+      if (!cmd.event.empty()) spdlog::info("iteration {}: {}", it, cmd.event);
+      if (cmd.done) break;
+      pose = MoveRelative(Pose6::FromVector(cmd.step));
+    }
+    const bool converged = hs.stage == Stage::kConverged;
+    report.converged = converged;
+    report.outcome = ToString(hs.stage);
+    report.wall_s = std::chrono::duration<double>(dds::Clock::now() - t0).count();
+    const std::string dir = o_.report_dir + "/run-" + std::to_string(++runs_);
+    auto index = WriteReport(report, dir);
+    rep->converged(converged);
+    rep->iterations(static_cast<uint32_t>(report.history.size()));
+    if (!report.history.empty()) rep->final_error(dds::ToMsg(report.history.back().error));
+    rep->status().code(converged ? msg::REPLY_OK : msg::REPLY_ERROR);
+    rep->status().message(std::string(ToString(hs.stage)) + " after " + std::to_string(report.history.size()) +
+                          " iterations; report " + (index.ok() ? *index : index.status().ToString()));
+  }
+
+  Options o_;
+  std::unique_ptr<dds::HealthMonitor> health_;
+  std::unique_ptr<dds::Writer<msg::SupervisorStatus>> status_;
+  std::unique_ptr<dds::Writer<msg::StageStop>> stage_stop_;
+  std::unique_ptr<dds::Client<msg::StageCommand, msg::StageReply>> stage_;
+  std::unique_ptr<dds::Client<msg::GrabRequest, msg::ColumnReply>> grab_;
+  std::unique_ptr<dds::Client<msg::ServoRequest, msg::ServoReply>> servo_;
+  std::unique_ptr<dds::Client<msg::AutofocusRequest, msg::AutofocusReply>> autofocus_;
+  std::unique_ptr<dds::Reader<msg::Frame>> frames_;
+  std::unique_ptr<dds::Reader<msg::ServoOutput>> servo_out_;
+  std::unique_ptr<dds::Reader<msg::SharpnessEstimate>> dfd_out_;
+  std::unique_ptr<dds::Reader<msg::StageState>> stage_state_;
+  std::unique_ptr<dds::Server<msg::SupervisorRequest, msg::SupervisorReply>> server_;
+  std::thread worker_;
+  std::atomic<bool> busy_{false}, abort_{false};
+  bool taught_ = false;
+  msg::Frame desired_;
+  double g_desired_ = 0;
+  std::optional<Pose6> goal_truth_;
+  uint64_t status_seq_ = 0;
+  int runs_ = 0;
+};
+
+}  // namespace
+}  // namespace semvs::supervisor
+
+int main(int argc, char** argv) {
+  return semvs::dds::ServiceMain(argc, argv, "supervisor", "semvs supervisor: the hybrid 6-DoF positioning pipeline",
+                                 [] { return std::make_unique<semvs::supervisor::SupervisorService>(); });
+}
