@@ -64,3 +64,14 @@ if(SEMVS_BUILD_TESTS AND TARGET semvs_calibration_sim)
     COMMAND $<TARGET_FILE:semvs> calibrate --images ${CMAKE_CURRENT_SOURCE_DIR}/core/tests/data/blank --pattern chessboard:9x7:10)
   set_tests_properties(CalibrationCliPatternNotFound PROPERTIES WILL_FAIL TRUE)
 endif()
+
+# The DDS adapter semvs-calibration and its service-level tests.
+if(TARGET semvs_common_dds AND TARGET semvs_calibration_sim)
+  semvs_add_service_executable(calibration SOURCES service/calibration_service.cpp LIBS semvs_calibration_sim)
+  semvs_add_service_test(semvs_calibration_service_tests SOURCES tests/calibration_service_test.cpp
+    DEPENDS semvs-calibration)
+  if(TARGET semvs_calibration_service_tests)
+    target_compile_definitions(semvs_calibration_service_tests PRIVATE
+      SEMVS_CALIBRATION_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/core/tests/data")
+  endif()
+endif()

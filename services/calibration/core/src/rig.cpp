@@ -40,9 +40,9 @@ Result<RigFieldSpec> ChooseRigField(const std::vector<RigFieldSpec>& fields, dou
                  " px at " + std::to_string(px_per_um) + " px/µm");
 }
 
-std::vector<Pose6> RigStagePoses(const RigFieldSpec& field, int n) {
+std::vector<Pose6> RigStagePoses(const RigFieldSpec& field, int n, double rz_span_deg) {
   std::vector<Pose6> out;
-  for (const Pose6& o : ThesisPoseSet(n)) {
+  for (const Pose6& o : ThesisPoseSet(n, rz_span_deg)) {
     // F_T_o = Trans(t) R: the field centre c maps to t + R c = 0.
     Pose6 q = o;
     const Eigen::Vector3d t = -(o.ToIsometry().linear() * Eigen::Vector3d(field.centre_x_um, field.centre_y_um, 0));

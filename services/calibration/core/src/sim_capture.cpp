@@ -12,6 +12,10 @@ bool SimCaptureOptions::IsValid(std::string* why) const {
     if (why) *why = "views must be in [1, 12]";
     return false;
   }
+  if (!(rz_span_deg > 0 && rz_span_deg <= 90)) {
+    if (why) *why = "rz_span_deg must be in (0, 90]";
+    return false;
+  }
   return detect.IsValid(why) && field.IsValid(why);
 }
 
@@ -45,7 +49,7 @@ Result<SimCapture> CaptureRigViews(const sim::Microscope& microscope, const sim:
   auto field = ChooseRigField(fields, cap.truth_px_per_um, column.width, column.height, options.field);
   if (!field.ok()) return field.status();
   cap.field = field.value();
-  cap.stage_poses = RigStagePoses(cap.field, options.views);
+  cap.stage_poses = RigStagePoses(cap.field, options.views, options.rz_span_deg);
   // Detection minimum: a quarter of the field's corners may be cut off.
   const PatternSpec full = cap.field.Pattern();
   const PatternSpec minimum{std::max(3, full.cols - 3), std::max(3, full.rows - 2), full.square_um};

@@ -9,7 +9,7 @@
 
 namespace semvs::calibration {
 
-std::vector<Pose6> ThesisPoseSet(int n) {
+std::vector<Pose6> ThesisPoseSet(int n, double rz_span_deg) {
   // (rz, rx, ry) in degrees: 0–40° about z, tilts 0–8°.
   static const double kTable[12][3] = {{0, 0, 0},   {10, 4, 0},  {20, 0, 6},  {30, -8, 0}, {40, 0, -5},
                                        {5, 6, 6},   {15, -3, 8}, {25, 8, -4}, {35, -6, -6}, {12, 2, -8},
@@ -18,7 +18,7 @@ std::vector<Pose6> ThesisPoseSet(int n) {
   std::vector<Pose6> out;
   for (int i = 0; i < n; ++i) {
     Pose6 p;
-    p.rz_rad = kTable[i][0] * kDegToRad;
+    p.rz_rad = kTable[i][0] * (rz_span_deg / 40.0) * kDegToRad;
     p.rx_rad = kTable[i][1] * kDegToRad;
     p.ry_rad = kTable[i][2] * kDegToRad;
     out.push_back(p);

@@ -33,7 +33,8 @@ Result<RigFieldSpec> ChooseRigField(const std::vector<RigFieldSpec>& fields, dou
                                     int height, const FieldChoiceOptions& options = {});
 
 // Stage poses (plate frame to stage base, R = Rz Ry Rx) that put the field's
-// centre on the beam axis (stage origin) and orient it like ThesisPoseSet(n).
-std::vector<Pose6> RigStagePoses(const RigFieldSpec& field, int n);
+// centre on the beam axis (stage origin) and orient it like
+// ThesisPoseSet(n, rz_span_deg).
+std::vector<Pose6> RigStagePoses(const RigFieldSpec& field, int n, double rz_span_deg = 40);
 
 }  // namespace semvs::calibration

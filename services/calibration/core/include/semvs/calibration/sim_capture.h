@@ -14,6 +14,7 @@ namespace semvs::calibration {
 
 struct SimCaptureOptions {
   int views = 8;
+  double rz_span_deg = 40;  // rotations about z in [0, span] (§2.6: 40°)
   uint64_t seed = 1;
   bool noise_free = false;
   // Also detect on the noise-free render of each pose: the difference is the

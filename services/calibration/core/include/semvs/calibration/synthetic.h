@@ -12,7 +12,9 @@ namespace semvs::calibration {
 
 // n stage orientations like §2.6: rotations about z from 0° to 40° and tilts
 // (about x and y, mixed signs) from 0° to 8°; translation 0. n in [1, 12].
-std::vector<Pose6> ThesisPoseSet(int n);
+// `rz_span_deg` < 40 scales the rotations about z into [0, span] (a
+// SmarPod-like hexapod has ±15° in θz, Table 5.1).
+std::vector<Pose6> ThesisPoseSet(int n, double rz_span_deg = 40);
 
 struct SyntheticSpec {
   ProjectionModel model = ProjectionModel::kParallel;
