@@ -25,8 +25,12 @@ target_link_libraries(semvs PRIVATE semvs_stage_msg semvs_common_dds)
 
 if(SEMVS_BUILD_TESTS)
   # The velocity commander these tests kill is `semvs bench stage-peer`.
+  set(_stage_test_deps semvs-stage semvs)
+  if(TARGET semvs-imaging)  # the imaging-follows-stage test needs it (skipped otherwise)
+    list(APPEND _stage_test_deps semvs-imaging)
+  endif()
   semvs_add_service_test(semvs_stage_service_tests SOURCES tests/stage_service_test.cpp
-    DEPENDS semvs-stage semvs)
+    LIBS opencv_imgproc DEPENDS ${_stage_test_deps})
   add_test(NAME StageBench.SmokeJsonHasTheFigures
     COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_bench_json.py $<TARGET_FILE:semvs>)
   set_tests_properties(StageBench.SmokeJsonHasTheFigures PROPERTIES LABELS service TIMEOUT 180)

@@ -2,8 +2,11 @@
 // waiting on samples and replies with timeouts (never on sleeps).
 #include <gtest/gtest.h>
 
+#include <opencv2/imgproc.hpp>
+
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <limits>
 
@@ -277,6 +280,68 @@ TEST(StageService, CliMovesReadsStateAndReportsRefusals) {
   EXPECT_EQ(stop.Wait(30s), 0) << stop.Log();
   Process& usage = t.StartExecutable("cli-usage", semvs, {"stage", "move", "--rel", "1,2,3"});
   EXPECT_EQ(usage.Wait(30s), 2) << usage.Log();
+  EXPECT_EQ(stage.Stop(), 0) << stage.Log();
+}
+
+// Grabs frames until one was rendered at `pose` (the imaging service follows
+// the stage state asynchronously); nullopt if none within the timeout.
+std::optional<msg::Frame> GrabAt(ServiceTest& t, dds::Reader<msg::Frame>& frames, const Pose6& pose,
+                                 std::chrono::milliseconds timeout) {
+  dds::Client<msg::GrabRequest, msg::ColumnReply> grab(t.participant(), dds::topics::kImagingGrab);
+  const auto deadline = dds::Clock::now() + timeout;
+  while (dds::Clock::now() < deadline) {
+    msg::GrabRequest req;
+    req.count(1);
+    uint64_t id = 0;
+    if (!grab.Call(req, 10s, &id).ok()) continue;
+    msg::Frame f;
+    while (frames.WaitTake(&f, 10s))
+      if (f.request_id() == id) break;
+    if (f.request_id() == id && f.stage_pose_known() && dds::FromMsg(f.stage_pose()).AsVector() == pose.AsVector())
+      return f;
+  }
+  return std::nullopt;
+}
+
+// The end-to-end check: semvs-imaging renders the sample at the pose
+// semvs-stage publishes, and a stage move shifts the image by p * dx.
+TEST(StageService, ImagingSimFollowsTheStagePose) {
+  if (!std::filesystem::exists(BinDir() + "/semvs-imaging")) GTEST_SKIP() << "semvs-imaging is not built";
+  ServiceTest t;
+  Process& stage = t.Start("stage");
+  ASSERT_TRUE(t.WaitHealthy("stage")) << stage.Log();
+  Process& imaging = t.Start("imaging", {"--scenario", "thesis-sem-1000x", "--set", "initial_pose=goal"});
+  ASSERT_TRUE(t.WaitHealthy("imaging")) << imaging.Log();
+  auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+  ASSERT_TRUE(frames->WaitForMatch(1, 10s));
+  StageClient client(t.participant(), dds::topics::kStageCommand);
+  StateWatch watch(t.participant());
+
+  auto home = watch.WaitFor([](const msg::StageState& s) { return s.motion() == msg::MOTION_SETTLED; }, 10s);
+  ASSERT_TRUE(home.has_value());
+  const auto f0 = GrabAt(t, *frames, dds::FromMsg(home->pose()), 30s);
+  ASSERT_TRUE(f0.has_value()) << "no frame at the stage's home pose\n" << imaging.Log();
+
+  const double dx_um = 5.0;
+  uint64_t id = 0;
+  ASSERT_TRUE(client.Call(Move(msg::STAGE_MOVE_RELATIVE, {dx_um, 0, 0, 0, 0, 0}), 20s, &id).ok());
+  auto done = client.WaitReply(id, 20s);
+  ASSERT_TRUE(done.ok() && done->phase() == msg::STAGE_REPLY_DONE);
+  const auto f1 = GrabAt(t, *frames, dds::FromMsg(done->pose()), 30s);
+  ASSERT_TRUE(f1.has_value()) << "no frame at the moved pose\n" << imaging.Log();
+
+  const Result<Frame> a = dds::FromMsg(*f0), b = dds::FromMsg(*f1);
+  ASSERT_TRUE(a.ok() && b.ok());
+  cv::Mat fa, fb;
+  a->image.convertTo(fa, CV_32F);
+  b->image.convertTo(fb, CV_32F);
+  const cv::Point2d shift = cv::phaseCorrelate(fa, fb);
+  const double expected_px = dx_um / f1->pixel_size_um();
+  std::printf("[stage] imaging follows stage: +%.1f um in x -> image shift (%.2f, %.2f) px, expected dx %.2f px\n",
+              dx_um, shift.x, shift.y, expected_px);
+  EXPECT_NEAR(shift.x, expected_px, 0.5);  // +x_F moves the image right (sim.h: X_c = x_F)
+  EXPECT_LT(std::abs(shift.y), 0.5);
+  EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
   EXPECT_EQ(stage.Stop(), 0) << stage.Log();
 }
 
