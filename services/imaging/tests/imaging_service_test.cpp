@@ -103,6 +103,42 @@ TEST(ImagingService, OutOfRangeColumnCommandIsRefusedAndChangesNothing) {
   EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
 }
 
+TEST(ImagingService, FramesAreTakenAtThePublishedStagePose) {
+  ServiceTest t;
+  auto& imaging = t.Start("imaging", kArgs);
+  ASSERT_TRUE(t.WaitHealthy("imaging")) << imaging.Log();
+  // Stand in for semvs-stage: publish its state (device 0) at a known pose.
+  auto stage = t.participant().MakeWriter<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
+  ASSERT_TRUE(stage->WaitForMatch(1, 10s)) << imaging.Log();
+  Pose6 pose;
+  pose.x_um = 12.5;
+  pose.z_um = 40;
+  pose.rz_rad = 0.01;
+  msg::StageState s;
+  s.device_id(0);
+  s.pose(dds::ToMsg(pose));
+  ASSERT_TRUE(stage->Write(s));
+  auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+  ASSERT_TRUE(frames->WaitForMatch(1, 10s));
+  GrabClient grab(t.participant(), dds::topics::kImagingGrab);
+  // The state sample and the grab request travel on different topics: grab
+  // until a frame reports the published pose (bounded number of tries).
+  bool seen = false;
+  for (int attempt = 0; attempt < 20 && !seen; ++attempt) {
+    msg::GrabRequest req;
+    req.count(1);
+    uint64_t id = 0;
+    ASSERT_TRUE(grab.Call(req, 10s, &id).ok());
+    const std::optional<msg::Frame> f = WaitFrame(*frames, id, 10s);
+    ASSERT_TRUE(f.has_value()) << imaging.Log();
+    ASSERT_TRUE(f->stage_pose_known());
+    const Pose6 got = dds::FromMsg(f->stage_pose());
+    seen = got.x_um == pose.x_um && got.z_um == pose.z_um && got.rz_rad == pose.rz_rad;
+  }
+  EXPECT_TRUE(seen) << "the imaging service follows rt/semvs/stage/state";
+  EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
+}
+
 TEST(ImagingService, BadGrabCountIsRefused) {
   ServiceTest t;
   auto& imaging = t.Start("imaging", kArgs);
