@@ -1,0 +1,190 @@
+// `semvs demo`: the main job. Launches stage, imaging, dfd, servo, autofocus
+// and supervisor as separate processes on the loopback profile, then, as a
+// client of the supervisor: autofocus, teach the goal, move to the scenario's
+// start offset, position; prints progress and a summary next to the thesis's
+// figures, and leaves the run report in --out.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <thread>
+#include <unistd.h>
+
+#include "report/report.h"
+#include "semvs/cli/command.h"
+#include "semvs/common/yaml_options.h"
+#include "semvs/dds/convert.h"
+#include "semvs/dds/request_reply.h"
+#include "semvs/dds/signals.h"
+#include "semvs/dds/topics.h"
+#include "semvs/imaging/sim.h"
+#include "semvs/launcher/launcher.h"
+
+namespace semvs::supervisor {
+namespace {
+
+using namespace std::chrono_literals;
+using SupClient = dds::Client<msg::SupervisorRequest, msg::SupervisorReply>;
+
+nlohmann::json PoseJson(const Pose6& p) {
+  return {{"x_um", p.x_um},
+          {"y_um", p.y_um},
+          {"z_um", p.z_um},
+          {"rx_deg", p.rx_rad * kRadToDeg},
+          {"ry_deg", p.ry_rad * kRadToDeg},
+          {"rz_deg", p.rz_rad * kRadToDeg}};
+}
+
+struct Timing {
+  double acquire = 0, servo = 0, dfd = 0, supervisor = 0;
+  int n = 0;
+};
+
+// Sends one request and waits for its final reply, printing status lines.
+Result<msg::SupervisorReply> Run(SupClient& client, dds::Reader<msg::SupervisorStatus>& status,
+                                 msg::SupervisorRequest req, const char* what, bool quiet, Timing* timing,
+                                 std::chrono::seconds timeout) {
+  uint64_t id = 0;
+  auto r = client.Call(req, 20s, &id);
+  if (!r.ok()) return r.status();
+  if (!quiet) std::fprintf(stderr, "[demo] %s ...\n", what);
+  const auto deadline = dds::Clock::now() + timeout;
+  while (r->status().code() == msg::REPLY_ACCEPTED) {
+    msg::SupervisorStatus s;
+    dds::SampleInfo info;
+    while (status.TakeNext(&s, &info)) {
+      if (!info.valid_data) continue;
+      if (timing && s.iteration() > 0 && s.acquire_ms() > 0) {
+        timing->acquire += s.acquire_ms();
+        timing->servo += s.servo_ms();
+        timing->dfd += s.dfd_ms();
+        timing->supervisor += s.supervisor_ms();
+        ++timing->n;
+      }
+      if (!quiet && (s.iteration() % 10 == 0 || !s.message().empty()))
+        std::fprintf(stderr, "  %-32s it %4u  e/px %6.2f  err x %8.3f y %8.3f z %8.2f um  rz %8.4f deg  %s\n",
+                     s.phase().c_str(), s.iteration(), s.error_norm(), s.error().x_um(), s.error().y_um(),
+                     s.error().z_um(), s.error().rz_rad() * kRadToDeg, s.message().c_str());
+    }
+    if (dds::TerminationRequested()) return Cancelled("interrupted");
+    if (dds::Clock::now() > deadline) return Timeout(std::string(what) + " took too long");
+    auto next = client.WaitReply(id, 250ms);
+    if (next.ok()) r = next;
+    else if (next.status().code() != StatusCode::kTimeout) return next.status();
+  }
+  return r;
+}
+
+int RunDemo(int argc, char** argv) {
+  CLI::App app{"the main job: simulated hybrid 6-DoF positioning, end to end, with its report", "semvs demo"};
+  std::string scenario = "thesis-sem-1000x";
+  std::string out = "semvs-demo";
+  bool json = false, quiet = false, no_autofocus = false;
+  int max_iterations = 300;
+  app.add_option("--scenario", scenario, "scenario (deploy/scenarios)")->capture_default_str();
+  app.add_option("--out", out, "output folder (report, logs)")->capture_default_str();
+  app.add_option("--max-iterations", max_iterations, "iteration limit")->capture_default_str()->check(CLI::Range(1, 5000));
+  app.add_flag("--no-autofocus", no_autofocus, "skip the autofocus phase");
+  app.add_flag("--json", json, "print the summary as JSON");
+  app.add_flag("--quiet", quiet, "no progress lines");
+  CLI11_PARSE(app, argc, argv);
+
+  const sim::Scenario scn = sim::LoadScenario(scenario);  // validates the name
+  const auto out_abs = std::filesystem::absolute(out).string();
+  std::filesystem::create_directories(out_abs);
+  dds::InstallTerminationHandlers();
+  const auto t0 = dds::Clock::now();
+
+  launcher::Deployment d = launcher::Select(
+      launcher::LoadDeployment(SourceRoot() + "/deploy/local.yaml", cli::BinaryDir()),
+      {"stage", "imaging", "dfd", "servo", "autofocus", "supervisor"});
+  launcher::LaunchOptions lo;
+  lo.domain_id = dds::DefaultDomainId() ? dds::DefaultDomainId() : static_cast<uint32_t>(100 + getpid() % 100);
+  lo.log_dir = out_abs + "/logs";
+  lo.verbose = !quiet;
+  lo.service_args["imaging"] = {"--scenario", scenario};
+  lo.service_args["supervisor"] = {"--set", "scenario=" + scenario, "--set", "report_dir=" + out_abs,
+                                   "--set", "max_iterations=" + std::to_string(max_iterations)};
+  launcher::Launcher l(d, lo);
+  if (Status s = l.StartAll(); !s.ok()) {
+    std::fprintf(stderr, "semvs demo: %s\n", s.message().c_str());
+    return 1;
+  }
+  SupClient client(l.participant(), dds::topics::kSupervisorRequest);
+  auto status = l.participant().MakeReader<msg::SupervisorStatus>(dds::topics::kSupervisorStatus, dds::qos::kCommand);
+  status->WaitForMatch(1, 10s);
+
+  msg::SupervisorRequest req;
+  if (!no_autofocus) {
+    req.kind(msg::SUP_AUTOFOCUS);
+    auto r = Run(client, *status, req, "autofocus", quiet, nullptr, 180s);
+    if (!r.ok()) {
+      std::fprintf(stderr, "semvs demo: autofocus: %s\n", r.status().ToString().c_str());
+      return 1;
+    }
+    if (!quiet) std::fprintf(stderr, "[demo] %s\n", r->status().message().c_str());
+  }
+  req.kind(msg::SUP_TEACH);
+  auto taught = Run(client, *status, req, "teach the goal", quiet, nullptr, 60s);
+  if (!taught.ok()) {
+    std::fprintf(stderr, "semvs demo: teach: %s\n", taught.status().ToString().c_str());
+    return 1;
+  }
+  if (!quiet) std::fprintf(stderr, "[demo] %s\n", taught->status().message().c_str());
+  req.kind(msg::SUP_POSITION);
+  req.move_to_start(true);
+  req.start_offset(dds::ToMsg(scn.start_offset));
+  req.max_iterations(static_cast<uint32_t>(max_iterations));
+  Timing timing;
+  auto pos = Run(client, *status, req, "position from the start offset", quiet, &timing, 600s);
+  const double wall = std::chrono::duration<double>(dds::Clock::now() - t0).count();
+  if (!pos.ok() && pos.status().code() != StatusCode::kFailed) {
+    std::fprintf(stderr, "semvs demo: position: %s\n", pos.status().ToString().c_str());
+    return 1;
+  }
+  l.StopAll();
+  const bool converged = pos.ok() && pos->converged();
+  const Pose6 fin = pos.ok() ? dds::FromMsg(pos->final_error()) : Pose6{};
+  const std::string message = pos.ok() ? pos->status().message() : pos.status().message();
+  const ThesisFigures thesis = ThesisFiguresFor(scenario);
+  const int n = std::max(1, timing.n);
+  const std::string report = out_abs + "/run-1/index.html";
+  if (json) {
+    nlohmann::json j{{"scenario", scenario},
+                     {"converged", converged},
+                     {"iterations", pos.ok() ? pos->iterations() : 0},
+                     {"final_error", PoseJson(fin)},
+                     {"wall_s", wall},
+                     {"timing_ms",
+                      {{"acquire", timing.acquire / n}, {"servo", timing.servo / n}, {"dfd", timing.dfd / n},
+                       {"supervisor", timing.supervisor / n}}},
+                     {"report", report},
+                     {"message", message}};
+    if (thesis.present) j["thesis"] = {{"source", thesis.source}, {"final_error", PoseJson(thesis.final_error)}};
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    std::printf("\nsemvs demo — %s: %s\n", scenario.c_str(), message.c_str());
+    std::printf("  %-34s %9s %9s %9s %10s %10s %10s\n", "final error", "x um", "y um", "z um", "rx deg", "ry deg",
+                "rz deg");
+    auto row = [](const std::string& name, const Pose6& p) {
+      std::printf("  %-34s %9.4f %9.4f %9.3f %10.5f %10.5f %10.5f\n", name.c_str(), p.x_um, p.y_um, p.z_um,
+                  p.rx_rad * kRadToDeg, p.ry_rad * kRadToDeg, p.rz_rad * kRadToDeg);
+    };
+    row("start offset", scn.start_offset);
+    row("semvs (simulated SEM)", fin);
+    if (thesis.present) row(thesis.source.substr(0, 34), thesis.final_error);
+    std::printf("  iterations %u, wall time %.1f s (services, autofocus, teach and positioning)\n",
+                pos.ok() ? pos->iterations() : 0, wall);
+    std::printf("  per iteration: acquire %.1f ms, servo %.1f ms, dfd %.1f ms, supervisor %.2f ms (over DDS)\n",
+                timing.acquire / n, timing.servo / n, timing.dfd / n, timing.supervisor / n);
+    std::printf("  rx, ry: tilt of a flat-looking sample is nearly unobservable with the parallel model (reported as is)\n");
+    std::printf("  report: %s\n", report.c_str());
+  }
+  return converged ? 0 : 1;
+}
+
+SEMVS_CLI_COMMAND("demo", "the main job: simulated hybrid 6-DoF positioning with its report", RunDemo);
+
+}  // namespace
+}  // namespace semvs::supervisor
