@@ -20,3 +20,13 @@ if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_co
 endif()
 
 semvs_add_service_executable(supervisor SOURCES service/supervisor_service.cpp LIBS semvs_supervisor_core)
+
+if(TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET semvs-stage)
+  semvs_add_service_test(semvs_supervisor_service_tests SOURCES tests/supervisor_service_test.cpp
+    DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
+endif()
+if(SEMVS_BUILD_TESTS AND TARGET semvs_supervisor_sim)
+  add_test(NAME Supervisor.BenchPositionSmoke
+    COMMAND sh -c "$<TARGET_FILE:semvs> bench position --smoke --json | python3 -c \"import json,sys; j=json.load(sys.stdin); assert j['scenarios'] and 'success_rate' in j and 'compute_ms_per_iteration' in j and 'final_error' in j['scenarios'][0]\"")
+  set_tests_properties(Supervisor.BenchPositionSmoke PROPERTIES TIMEOUT 300 ENVIRONMENT SEMVS_ROOT=${SEMVS_SOURCE_ROOT})
+endif()

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "semvs/cli/command.h"
+#include "report/report.h"
 #include "sim/sim_position.h"
 
 namespace semvs::supervisor {
@@ -56,6 +57,102 @@ int RunPositionSim(int argc, char** argv) {
 }
 
 SEMVS_CLI_COMMAND("position-sim", "hybrid 6-DoF positioning against the simulator, in-process", RunPositionSim);
+
+}  // namespace
+}  // namespace semvs::supervisor
+
+namespace semvs::supervisor {
+namespace {
+
+// `semvs bench position`: the figures of issue #10, in-process.
+int RunBenchPosition(int argc, char** argv) {
+  CLI::App app{"hybrid positioning figures: thesis scenarios, success rate, compute per iteration", "semvs bench position"};
+  bool json = false, smoke = false;
+  int starts = 30;
+  app.add_flag("--json", json, "JSON output");
+  app.add_flag("--smoke", smoke, "a short run for CI (one scenario, 2 starts, few iterations)");
+  app.add_option("--starts", starts, "random starts for the success rate")->capture_default_str()->check(CLI::Range(1, 500));
+  CLI11_PARSE(app, argc, argv);
+  nlohmann::json out;
+  out["method"] = "in-process step mode: simulator render -> servo core (5 DoF, LM) + dfd G -> HybridStep -> "
+                  "kinematic stage; ideal autofocus at the goal; seeded noise";
+  out["machine"] = "this 2-core machine";
+  out["scenarios"] = nlohmann::json::array();
+  std::vector<std::string> names{"thesis-sem-1000x", "thesis-sem-1000x-planar", "thesis-sem-noisy", "thesis-optical-60x"};
+  if (smoke) names = {"thesis-sem-1000x"};
+  double compute_sum = 0;
+  int compute_n = 0;
+  for (const auto& name : names) {
+    SimPositionOptions o;
+    o.scenario = name;
+    if (smoke) o.hybrid.max_iterations = 15;
+    auto r = RunSimPosition(o);
+    nlohmann::json s{{"name", name}};
+    if (!r.ok()) {
+      s["error"] = r.status().ToString();
+    } else {
+      s["converged"] = r->converged;
+      s["outcome"] = r->final_stage;
+      s["iterations"] = r->iterations;
+      s["start_error"] = PoseJson(r->start_error);
+      s["final_error"] = PoseJson(r->final_error);
+      s["compute_ms_per_iteration"] = r->compute_ms_mean;
+      const ThesisFigures t = ThesisFiguresFor(name);
+      if (t.present) s["thesis"] = {{"source", t.source}, {"final_error", PoseJson(t.final_error)}};
+      compute_sum += r->compute_ms_mean * r->iterations;
+      compute_n += r->iterations;
+      if (!json)
+        std::printf("%-26s %-16s %4d it  final %s  (%.2f ms/it)\n", name.c_str(), r->final_stage.c_str(),
+                    r->iterations, r->final_error.ToStringDegrees().c_str(), r->compute_ms_mean);
+    }
+    out["scenarios"].push_back(s);
+  }
+  // Success rate over seeded random starts, plain vs coarse: x-y up to 30 %
+  // of the field of view, θz up to ±10°, z up to ±120 µm, tilts up to ±0.5°.
+  const int n = smoke ? 2 : starts;
+  const double fov_um = 512 / 4.485;  // thesis-sem-1000x at 512 px
+  std::mt19937_64 rng(2024);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Pose6> starts_v;
+  for (int i = 0; i < n; ++i)
+    starts_v.push_back({0.3 * fov_um * u(rng), 0.3 * fov_um * u(rng), 120 * u(rng), 0.5 * kDegToRad * u(rng),
+                        0.5 * kDegToRad * u(rng), 10 * kDegToRad * u(rng)});
+  nlohmann::json rates;
+  for (bool coarse : {false, true}) {
+    int ok = 0;
+    for (int i = 0; i < n; ++i) {
+      SimPositionOptions o;
+      o.scenario = "thesis-sem-1000x";
+      o.override_start = true;
+      o.start_offset = starts_v[i];
+      o.coarse = coarse;
+      o.seed = 1000 + static_cast<uint64_t>(i);
+      o.hybrid.max_iterations = smoke ? 10 : 250;
+      auto r = RunSimPosition(o);
+      // Success: in-plane DoFs to the issue's figures (x, y 0.1 um, rz 0.005 deg), z within 2 um.
+      const bool success = r.ok() && std::abs(r->final_error.x_um) < 0.1 && std::abs(r->final_error.y_um) < 0.1 &&
+                           std::abs(r->final_error.rz_rad) < 0.005 * kDegToRad && std::abs(r->final_error.z_um) < 2;
+      ok += success;
+      if (!json)
+        std::fprintf(stderr, "  %s start %2d: %s\n", coarse ? "coarse" : "plain ", i,
+                     r.ok() ? r->final_error.ToStringDegrees().c_str() : r.status().ToString().c_str());
+    }
+    rates[coarse ? "coarse" : "plain"] = static_cast<double>(ok) / n;
+  }
+  out["success_rate"] = rates;
+  out["success_starts"] = n;
+  out["compute_ms_per_iteration"] = compute_n ? compute_sum / compute_n : 0;
+  out["compute_target_ms"] = 10;
+  out["thesis_compute_ms"] = 600;
+  if (json) std::printf("%s\n", out.dump(2).c_str());
+  else
+    std::printf("success rate over %d starts: plain %.2f, coarse %.2f; compute %.2f ms/iteration (target 10, thesis ~600)\n",
+                n, rates["plain"].get<double>(), rates["coarse"].get<double>(), out["compute_ms_per_iteration"].get<double>());
+  return 0;
+}
+
+SEMVS_CLI_COMMAND("bench position", "hybrid positioning: thesis scenarios, success rate, compute per iteration",
+                  RunBenchPosition);
 
 }  // namespace
 }  // namespace semvs::supervisor

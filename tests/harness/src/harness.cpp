@@ -51,6 +51,12 @@ Process& ServiceTest::StartExecutable(const std::string& name, const std::string
   return *processes_.back();
 }
 
+Process* ServiceTest::Find(const std::string& name) {
+  for (auto it = processes_.rbegin(); it != processes_.rend(); ++it)
+    if ((*it)->name() == name) return it->get();
+  return nullptr;
+}
+
 bool ServiceTest::WaitHealthy(const std::string& service, std::chrono::milliseconds timeout) {
   return health_->WaitHealthy(service, timeout);
 }

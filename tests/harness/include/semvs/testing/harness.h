@@ -52,6 +52,8 @@ class ServiceTest {
   Process& StartExecutable(const std::string& name, const std::string& executable,
                            const std::vector<std::string>& args = {});
   bool WaitHealthy(const std::string& service, std::chrono::milliseconds timeout = 20s);
+  // The most recently started process of that name (nullptr if none).
+  Process* Find(const std::string& name);
   const std::string& log_dir() const { return log_dir_; }
 
  private:

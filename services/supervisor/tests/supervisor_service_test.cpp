@@ -1,0 +1,109 @@
+// Service-level tests of the supervisor: every service a separate process on
+// a private domain, the simulator behind imaging.
+#include <gtest/gtest.h>
+
+#include "semvs/dds/convert.h"
+#include "semvs/dds/request_reply.h"
+#include "semvs/dds/topics.h"
+#include "semvs/testing/harness.h"
+
+namespace semvs::testing {
+namespace {
+
+using SupClient = dds::Client<msg::SupervisorRequest, msg::SupervisorReply>;
+
+// Sends a request; returns the final reply (after ACCEPTED).
+Result<msg::SupervisorReply> RunToEnd(SupClient& c, msg::SupervisorRequest req, std::chrono::seconds timeout) {
+  uint64_t id = 0;
+  auto r = c.Call(req, 20s, &id);
+  while (r.ok() && r->status().code() == msg::REPLY_ACCEPTED) r = c.WaitReply(id, timeout);
+  return r;
+}
+
+class SupervisorPipeline : public ::testing::Test {
+ protected:
+  void StartAll(const std::string& log_dir) {
+    for (const char* s : {"stage", "imaging", "dfd", "servo"}) {
+      std::vector<std::string> args;
+      if (std::string(s) == "imaging") args = {"--scenario", "thesis-sem-1000x"};
+      Process& p = t_.Start(s, args);
+      ASSERT_TRUE(t_.WaitHealthy(s, 60s)) << p.Log();
+    }
+    Process& sup = t_.Start("supervisor", {"--set", "report_dir=" + log_dir, "--set", "max_iterations=120"});
+    ASSERT_TRUE(t_.WaitHealthy("supervisor", 60s)) << sup.Log();
+  }
+  ServiceTest t_;
+};
+
+TEST_F(SupervisorPipeline, RefusesToPositionWithoutTeachAndTeachesThenConverges) {
+  StartAll(t_.log_dir());
+  SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
+  msg::SupervisorRequest req;
+  req.kind(msg::SUP_POSITION);
+  auto refused = c.Call(req, 20s);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("no goal taught"), std::string::npos) << refused.status().message();
+
+  req.kind(msg::SUP_TEACH);
+  auto taught = RunToEnd(c, req, 60s);
+  ASSERT_TRUE(taught.ok()) << taught.status().ToString();
+
+  // A small offset: 3 µm, −2 µm, 20 µm out of focus, 1° about z.
+  req.kind(msg::SUP_POSITION);
+  req.move_to_start(true);
+  req.start_offset(dds::ToMsg(Pose6{3, -2, 20, 0, 0, 1.0 * kDegToRad}));
+  auto pos = RunToEnd(c, req, 300s);
+  ASSERT_TRUE(pos.ok()) << pos.status().ToString();
+  EXPECT_TRUE(pos->converged()) << pos->status().message();
+  const Pose6 e = dds::FromMsg(pos->final_error());
+  EXPECT_LT(std::abs(e.x_um), 0.2);
+  EXPECT_LT(std::abs(e.y_um), 0.2);
+  EXPECT_LT(std::abs(e.z_um), 5.0);
+  EXPECT_LT(std::abs(e.rz_rad), 0.01 * kDegToRad);
+}
+
+TEST_F(SupervisorPipeline, ServoKilledMidRunStopsTheStageAndNamesItThenRecovers) {
+  StartAll(t_.log_dir());
+  SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
+  msg::SupervisorRequest req;
+  req.kind(msg::SUP_TEACH);
+  ASSERT_TRUE(RunToEnd(c, req, 60s).ok());
+  auto status = t_.participant().MakeReader<msg::SupervisorStatus>(dds::topics::kSupervisorStatus, dds::qos::kCommand);
+  ASSERT_TRUE(status->WaitForMatch(1, 20s));
+
+  req.kind(msg::SUP_POSITION);
+  req.move_to_start(true);
+  req.start_offset(dds::ToMsg(Pose6{8, 3, 60, 0, 0, 3.0 * kDegToRad}));
+  uint64_t id = 0;
+  auto accepted = c.Call(req, 20s, &id);
+  ASSERT_TRUE(accepted.ok()) << accepted.status().ToString();
+  // Wait until the run is iterating, then kill the servo.
+  msg::SupervisorStatus s;
+  bool iterating = false;
+  while (!iterating && status->WaitTake(&s, 60s)) iterating = s.iteration() >= 3;
+  ASSERT_TRUE(iterating);
+  t_.Find("servo")->Kill();
+  auto fin = c.WaitReply(id, 60s);
+  ASSERT_FALSE(fin.ok());
+  EXPECT_EQ(fin.status().code(), StatusCode::kFailed);
+  EXPECT_NE(fin.status().message().find("'servo' disappeared"), std::string::npos) << fin.status().message();
+  EXPECT_NE(fin.status().message().find("stage stopped in"), std::string::npos);
+  std::printf("fault reply: %s\n", fin.status().message().c_str());
+
+  // Restart the servo: a new run (teach + position) succeeds.
+  Process& again = t_.Start("servo");
+  ASSERT_TRUE(t_.WaitHealthy("servo", 60s)) << again.Log();
+  req.kind(msg::SUP_TEACH);
+  req.move_to_start(false);
+  auto taught = RunToEnd(c, req, 60s);
+  ASSERT_TRUE(taught.ok()) << taught.status().ToString();
+  req.kind(msg::SUP_POSITION);
+  req.move_to_start(true);
+  req.start_offset(dds::ToMsg(Pose6{2, 1, 10, 0, 0, 0.5 * kDegToRad}));
+  auto pos = RunToEnd(c, req, 300s);
+  ASSERT_TRUE(pos.ok()) << pos.status().ToString();
+  EXPECT_TRUE(pos->converged()) << pos->status().message();
+}
+
+}  // namespace
+}  // namespace semvs::testing
