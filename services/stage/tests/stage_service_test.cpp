@@ -209,6 +209,28 @@ TEST(StageService, StopTopicHaltsAtOnce) {
   EXPECT_EQ(stage.Stop(), 0) << stage.Log();
 }
 
+TEST(StageService, StopCommandIsAcceptedThenDoneAndAbortsTheMotion) {
+  ServiceTest t;
+  Process& stage = t.Start("stage");
+  ASSERT_TRUE(t.WaitHealthy("stage")) << stage.Log();
+  StageClient client(t.participant(), dds::topics::kStageCommand);
+  uint64_t vel_id = 0, stop_id = 0;
+  ASSERT_TRUE(client.Call(Velocity(-250, 5.0), 20s, &vel_id).ok());
+  msg::StageCommand stop;
+  stop.kind(msg::STAGE_STOP);
+  auto accepted = client.Call(stop, 20s, &stop_id);
+  ASSERT_TRUE(accepted.ok()) << accepted.status().ToString();
+  EXPECT_EQ(accepted->phase(), msg::STAGE_REPLY_ACCEPTED);
+  auto done = client.WaitReply(stop_id, 10s);
+  ASSERT_TRUE(done.ok()) << done.status().ToString();
+  EXPECT_EQ(done->phase(), msg::STAGE_REPLY_DONE);
+  auto aborted = client.WaitReply(vel_id, 10s);
+  ASSERT_TRUE(aborted.ok());
+  EXPECT_EQ(aborted->phase(), msg::STAGE_REPLY_ABORTED);
+  EXPECT_NE(aborted->status().message().find("stop command"), std::string::npos) << aborted->status().message();
+  EXPECT_EQ(stage.Stop(), 0) << stage.Log();
+}
+
 // Starts a commander process renewing a velocity command, kills it (SIGKILL),
 // and returns the time from the kill to a state at rest (seconds).
 double KillCommanderAndMeasureStop(ServiceTest& t, Process& stage, double timeout_s) {

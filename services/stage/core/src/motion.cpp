@@ -439,14 +439,14 @@ Status Validate(const Command& cmd, const MotionState& state, const StageOptions
 }
 
 Transition StopMotion(const MotionState& state, const StageOptions& options, const std::string& reason,
-                      uint64_t stop_command_id) {
+                      const ActiveCommand& stop_command) {
   Transition out{Status::Ok(), state, {}};
   MotionState& s = out.state;
   if (s.active.id != 0) out.events.push_back(MakeEvent(s.active, EventKind::kAborted, s, options, "stop: " + reason));
   s.active = {};
   s.deadline_s.reset();
   s.pending_goal.reset();
-  if (stop_command_id != 0) s.last_command_id = stop_command_id;
+  if (stop_command.id != 0) s.last_command_id = stop_command.id;
   switch (s.segment) {
     case Segment::kFault:
       s.fault.clear();
@@ -464,6 +464,13 @@ Transition StopMotion(const MotionState& state, const StageOptions& options, con
       StartRamp(&s, Coords::Zero(), BrakeVector(options.limits));
       break;
   }
+  // A stop *command* is DONE once the stage is settled (at once if it already is).
+  if (stop_command.id != 0) {
+    if (s.segment == Segment::kIdle)
+      out.events.push_back(MakeEvent(stop_command, EventKind::kDone, s, options, "settled"));
+    else
+      s.active = stop_command;
+  }
   return out;
 }
 
@@ -478,7 +485,7 @@ Transition Apply(const Command& cmd, const MotionState& state, const StageOption
   Transition out{Validate(cmd, state, options), state, {}};
   if (!out.status.ok()) return out;
   if (cmd.kind == CommandKind::kStop) {
-    out = StopMotion(state, options, "stop command " + std::to_string(cmd.id), cmd.id);
+    out = StopMotion(state, options, "stop command " + std::to_string(cmd.id), {cmd.id, cmd.requester, cmd.kind});
     return out;
   }
   MotionState& s = out.state;

@@ -243,6 +243,27 @@ TEST(StageMotion, StopDuringAMoveBrakesHardAndAbortsIt) {
   EXPECT_EQ(RunUntilSettled(a.state, o, 0.01, 1).Phase(), MotionPhase::kSettled);
 }
 
+TEST(StageMotion, StopCommandIsDoneWhenSettledAndAtOnceWhenAlreadyAtRest) {
+  const StageOptions o = Exact();
+  MotionState s = Accept(Command::Velocity(1, (Twist6() << 0, 300, 0, 0, 0, 0).finished(), 1.0), InitialState(o), o);
+  s = Advance(s, 0.1, o).state;
+  std::vector<CommandEvent> events;
+  s = Accept(Command::Stop(2), s, o, &events);
+  ASSERT_EQ(events.size(), 1u);  // the velocity command, aborted
+  EXPECT_EQ(events[0].command_id, 1u);
+  EXPECT_EQ(events[0].kind, EventKind::kAborted);
+  EXPECT_EQ(s.last_command_id, 2u);
+  events.clear();
+  s = RunUntilSettled(s, o, 1e-3, 1.0, &events);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].command_id, 2u);
+  EXPECT_EQ(events[0].kind, EventKind::kDone);
+  const Transition again = Apply(Command::Stop(3), s, o);  // settled already
+  ASSERT_EQ(again.events.size(), 1u);
+  EXPECT_EQ(again.events[0].command_id, 3u);
+  EXPECT_EQ(again.events[0].kind, EventKind::kDone);
+}
+
 TEST(StageMotion, NewMoveWhileMovingSupersedesTheOldOneAndArrives) {
   const StageOptions o = Exact();
   MotionState s = Accept(Command::MoveAbsolute(1, {3000, 0, 0, 0, 0, 0}), InitialState(o), o);

@@ -159,8 +159,10 @@ Transition Apply(const Command& cmd, const MotionState& state, const StageOption
 
 // Halts at once with the brake accelerations; the active command (if any) is
 // aborted with `reason`; a fault is acknowledged (cleared). Never refused.
-Transition StopMotion(const MotionState& state, const StageOptions& options,
-                      const std::string& reason, uint64_t stop_command_id = 0);
+// `stop_command` (id 0: none, e.g. the stop topic) is the stop command itself,
+// which becomes the active command and is DONE once the stage is settled.
+Transition StopMotion(const MotionState& state, const StageOptions& options, const std::string& reason,
+                      const ActiveCommand& stop_command = {});
 
 // Puts the stage into kFault at once (rates zero), aborting the active command.
 Transition InjectFault(const MotionState& state, const StageOptions& options, const std::string& reason);
