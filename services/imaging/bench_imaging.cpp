@@ -10,6 +10,8 @@
 #include <iostream>
 #include <thread>
 
+#include <opencv2/core/utility.hpp>
+
 #include "semvs/cli/command.h"
 #include "semvs/imaging/sim.h"
 
@@ -21,12 +23,16 @@ int RunBenchRender(int argc, char** argv) {
   bool smoke = false, json = false;
   std::string scenario_name = "thesis-sem-1000x";
   int frames = 40;
+  int threads = 0;
   app.add_flag("--smoke", smoke, "a run of a few seconds");
   app.add_flag("--json", json, "print JSON");
   app.add_option("--scenario", scenario_name, "scenario");
   app.add_option("--frames", frames, "frames per size")->check(CLI::PositiveNumber);
+  app.add_option("--threads", threads, "OpenCV worker threads (0: all cores; 1: serial, CPU time = work)")
+      ->check(CLI::Range(0, 64));
   CLI11_PARSE(app, argc, argv);
   try {
+    if (threads > 0) cv::setNumThreads(threads);
     Scenario sc = LoadScenario(scenario_name);
     // Every effect on.
     PhysicsOptions& ph = sc.physics;
@@ -70,7 +76,8 @@ int RunBenchRender(int argc, char** argv) {
     nlohmann::json out = {{"bench", "render"},
                           {"scenario", sc.name},
                           {"effects", "defocus(per-pixel), edge/tilt, noise, line correlation, drift, wander, steps, wd rotation/scale"},
-                          {"threads", std::thread::hardware_concurrency()},
+                          {"cores", std::thread::hardware_concurrency()},
+                          {"opencv_threads", cv::getNumThreads()},
                           {"smoke", smoke},
                           {"results", results}};
     if (json) {

@@ -152,7 +152,15 @@ float Sample::Albedo(float x_um, float y_um, float footprint_um) const {
 
 float Sample::RasterAlbedo(float x_um, float y_um, float footprint_um) const {
   // Trilinear mip lookup: level l has texels 2^l * texel_um_ (pyrDown).
-  const float lod = std::log2(std::max(footprint_um, 1e-9f) / static_cast<float>(texel_um_));
+  // The footprint is usually the same for a whole frame: cache its log2.
+  thread_local const Sample* last_sample = nullptr;
+  thread_local float last_footprint = -1, last_lod = 0;
+  if (footprint_um != last_footprint || last_sample != this) {
+    last_sample = this;
+    last_footprint = footprint_um;
+    last_lod = std::log2(std::max(footprint_um, 1e-9f) / static_cast<float>(texel_um_));
+  }
+  const float lod = last_lod;
   const int last = static_cast<int>(albedo_mips_.size()) - 1;
   const float l = std::clamp(lod, 0.0f, static_cast<float>(last));
   const int l0 = static_cast<int>(l);
@@ -389,7 +397,7 @@ std::shared_ptr<const Sample> MakeGoldOnCarbon(const ParticlesOptions& o) {
     const double r = r_um / o.texel_um;
     const int x0 = std::max(0, static_cast<int>(cx - r - 1)), x1 = std::min(n - 1, static_cast<int>(cx + r + 1));
     const int y0 = std::max(0, static_cast<int>(cy - r - 1)), y1 = std::min(n - 1, static_cast<int>(cy + r + 1));
-    const float gold = static_cast<float>(rng.uniform(0.65, 0.85));
+    const float gold = static_cast<float>(rng.uniform(0.45, 0.6));
     for (int y = y0; y <= y1; ++y) {
       float* a = albedo.ptr<float>(y);
       float* h = height.ptr<float>(y);

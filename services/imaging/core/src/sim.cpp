@@ -437,9 +437,8 @@ SimImage RenderFrame(const RenderRequest& rq) {
   // Scratch buffers reused between frames (no per-frame page faults).
   // (Thread-local, used through references so the parallel_for_ workers
   // see this thread's buffers.)
-  thread_local cv::Mat tl_sharp, tl_depth, tl_sigma, tl_blurred, tl_z1, tl_z2, tl_grey;
+  thread_local cv::Mat tl_sharp, tl_depth, tl_sigma, tl_blurred;
   cv::Mat &sharp = tl_sharp, &depth = tl_depth, &sigma = tl_sigma, &blurred = tl_blurred;
-  cv::Mat &z1 = tl_z1, &z2 = tl_z2, &grey_noisy = tl_grey;
   sharp.create(H, W, CV_32F);
   depth.create(H, W, CV_32F);
   sigma.create(H, W, CV_32F);
@@ -504,55 +503,50 @@ SimImage RenderFrame(const RenderRequest& rq) {
   out.depth_um = depth(roi).clone();
   out.sigma_px = sigma(roi).clone();
   // Grey level: 255 (offset + gain signal).
-  cv::Mat s = blurred(roi);
+  const cv::Mat s = blurred(roi);
   out.signal.create(col.height, col.width, CV_32F);
-  for (int y = 0; y < col.height; ++y) {
-    const float* a = s.ptr<float>(y);
-    float* o = out.signal.ptr<float>(y);
-    for (int x = 0; x < col.width; ++x) o[x] = static_cast<float>(255.0 * (offset + gain * a[x]));
-  }
-
-  cv::Mat grey;
-  if (!rq.noise) {
-    grey = out.signal;
-  } else {
-    // Shot noise: n ~ Poisson(N s), N = e/(pA us) * I * dwell * averaging
-    // counts for full-scale signal; detector noise sigma / sqrt(averaging).
-    const double n_full = ph.electrons_per_pa_us * col.probe_current_pa * col.dwell_time_us * col.frame_averaging;
-    const double det = ph.detector_noise / std::sqrt(static_cast<double>(col.frame_averaging));
-    z1.create(col.height, col.width, CV_32F);
-    z2.create(col.height, col.width, CV_32F);
-    cv::RNG rng(SplitMix64(rq.seed) | 1);
-    rng.fill(z1, cv::RNG::NORMAL, 0, 1);
-    rng.fill(z2, cv::RNG::NORMAL, 0, 1);
-    if (ph.line_correlation > 0) {
-      // AR(1) along each scan line; keeps unit variance.
-      const float rho = static_cast<float>(ph.line_correlation);
-      const float k = std::sqrt(1 - rho * rho);
-      for (cv::Mat* z : {&z1, &z2}) {
-        for (int y = 0; y < col.height; ++y) {
-          float* r = z->ptr<float>(y);
-          for (int x = 1; x < col.width; ++x) r[x] = rho * r[x - 1] + k * r[x];
+  out.frame.image.create(col.height, col.width, CV_8U);
+  // Shot noise: n ~ Poisson(N s), N = e/(pA us) * I * dwell * averaging
+  // counts for full-scale signal; detector noise sigma / sqrt(averaging).
+  const double n_full = ph.electrons_per_pa_us * col.probe_current_pa * col.dwell_time_us * col.frame_averaging;
+  const double det = ph.detector_noise / std::sqrt(static_cast<double>(col.frame_averaging));
+  const float rho = static_cast<float>(ph.line_correlation);
+  const float innov = std::sqrt(1 - rho * rho);
+  // Blocks of 16 lines, each with its own generator seeded from (seed, block):
+  // parallel, and the bytes do not depend on the number of threads.
+  constexpr int kBlock = 16;
+  const int blocks = (col.height + kBlock - 1) / kBlock;
+  cv::parallel_for_(cv::Range(0, blocks), [&](const cv::Range& range) {
+    std::vector<float> z1(col.width), z2(col.width);
+    for (int b = range.start; b < range.end; ++b) {
+      cv::RNG rng(SplitMix64(rq.seed ^ SplitMix64(static_cast<uint64_t>(b) + 1)) | 1);
+      for (int y = b * kBlock; y < std::min(col.height, (b + 1) * kBlock); ++y) {
+        const float* a = s.ptr<float>(y);
+        float* sig = out.signal.ptr<float>(y);
+        uchar* o = out.frame.image.ptr<uchar>(y);
+        for (int x = 0; x < col.width; ++x) sig[x] = static_cast<float>(255.0 * (offset + gain * a[x]));
+        if (!rq.noise) {
+          for (int x = 0; x < col.width; ++x) o[x] = cv::saturate_cast<uchar>(sig[x]);
+          continue;
+        }
+        cv::Mat r1(1, col.width, CV_32F, z1.data()), r2(1, col.width, CV_32F, z2.data());
+        rng.fill(r1, cv::RNG::NORMAL, 0, 1);
+        rng.fill(r2, cv::RNG::NORMAL, 0, 1);
+        if (rho > 0) {
+          // AR(1) along the scan line; keeps unit variance.
+          for (int x = 1; x < col.width; ++x) {
+            z1[x] = rho * z1[x - 1] + innov * z1[x];
+            z2[x] = rho * z2[x - 1] + innov * z2[x];
+          }
+        }
+        for (int x = 0; x < col.width; ++x) {
+          const double lambda = n_full * std::max(0.0f, a[x]);
+          const double counts = PoissonFromNormal(lambda, z1[x]);
+          o[x] = cv::saturate_cast<uchar>(255.0 * (offset + gain * counts / n_full) + det * z2[x]);
         }
       }
     }
-    grey_noisy.create(col.height, col.width, CV_32F);
-    grey = grey_noisy;
-    cv::parallel_for_(cv::Range(0, col.height), [&](const cv::Range& rows) {
-      for (int y = rows.start; y < rows.end; ++y) {
-        const float* a = s.ptr<float>(y);
-        const float* n1 = z1.ptr<float>(y);
-        const float* n2 = z2.ptr<float>(y);
-        float* o = grey.ptr<float>(y);
-        for (int x = 0; x < col.width; ++x) {
-          const double lambda = n_full * std::max(0.0f, a[x]);
-          const double counts = PoissonFromNormal(lambda, n1[x]);
-          o[x] = static_cast<float>(255.0 * (offset + gain * counts / n_full) + det * n2[x]);
-        }
-      }
-    });
-  }
-  grey.convertTo(out.frame.image, CV_8U);  // rounds and saturates to 0..255
+  });
 
   out.frame.stamp_s = rq.time_s;
   out.frame.pixel_size_um = 1.0 / p;
