@@ -139,6 +139,55 @@ TEST(ImagingService, FramesAreTakenAtThePublishedStagePose) {
   EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
 }
 
+TEST(ImagingService, StreamingPublishesFramesUntilSwitchedOff) {
+  ServiceTest t;
+  auto& imaging = t.Start("imaging", kArgs);
+  ASSERT_TRUE(t.WaitHealthy("imaging")) << imaging.Log();
+  auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+  ASSERT_TRUE(frames->WaitForMatch(1, 10s));
+  CommandClient column(t.participant(), dds::topics::kImagingCommand);
+  msg::ColumnCommand on;
+  on.kind(msg::COLUMN_SET_STREAMING);
+  on.value(1);
+  const Result<msg::ColumnReply> r = column.Call(on, 10s);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_TRUE(r->state().streaming());
+  for (int i = 0; i < 3; ++i) {
+    const std::optional<msg::Frame> f = WaitFrame(*frames, 0, 10s);
+    ASSERT_TRUE(f.has_value()) << "streamed frame " << i << imaging.Log();
+    EXPECT_EQ(f->request_id(), 0u);
+  }
+  msg::ColumnCommand off = on;
+  off.value(0);
+  const Result<msg::ColumnReply> r2 = column.Call(off, 10s);
+  ASSERT_TRUE(r2.ok()) << r2.status().ToString();
+  EXPECT_FALSE(r2->state().streaming());
+  EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
+}
+
+TEST(ImagingService, RealtimePacingTakesAtLeastTheScanTime) {
+  ServiceTest t;
+  auto& imaging = t.Start("imaging", {"--scenario", "thesis-sem-1000x", "--set", "pacing=realtime"});
+  ASSERT_TRUE(t.WaitHealthy("imaging")) << imaging.Log();
+  auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+  ASSERT_TRUE(frames->WaitForMatch(1, 10s));
+  GrabClient grab(t.participant(), dds::topics::kImagingGrab);
+  msg::GrabRequest req;
+  req.count(2);
+  uint64_t id = 0;
+  const auto t0 = dds::Clock::now();
+  const Result<msg::ColumnReply> accepted = grab.Call(req, 10s, &id);
+  ASSERT_TRUE(accepted.ok()) << accepted.status().ToString();
+  const double frame_s = accepted->state().frame_time_s();
+  EXPECT_NEAR(frame_s, (3.3 * 512 + 20) * 512 * 1e-6, 1e-9);
+  ASSERT_TRUE(WaitFrame(*frames, id, 20s).has_value()) << imaging.Log();
+  ASSERT_TRUE(WaitFrame(*frames, id, 20s).has_value()) << imaging.Log();
+  const double elapsed_s = std::chrono::duration<double>(dds::Clock::now() - t0).count();
+  // A lower bound only: a loaded machine can only make it slower.
+  EXPECT_GE(elapsed_s, 2 * frame_s) << "two frames at the medium scan speed";
+  EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
+}
+
 TEST(ImagingService, BadGrabCountIsRefused) {
   ServiceTest t;
   auto& imaging = t.Start("imaging", kArgs);
