@@ -26,6 +26,7 @@ enum CliExit : int { kOk = 0, kUsage = 2, kRefusedExit = 3, kNoService = 5 };
 int RunImaging(int argc, char** argv) {
   CLI::App app{"Talk to the running imaging service (semvs-imaging)."};
   app.require_subcommand(1);
+  app.fallthrough();  // --domain etc. may follow the subcommand
   uint32_t domain = dds::DefaultDomainId();
   std::string profile = "semvs_loopback";
   double connect_s = 5.0;

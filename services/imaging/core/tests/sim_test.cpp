@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "semvs/common/check.h"
@@ -60,6 +61,17 @@ TEST(SimDeterminism, SameSeedSameBytesDifferentSeedDifferentNoise) {
   const Microscope scope2(sc);
   const cv::Mat d = scope2.Render(pose, sc.column, 42).frame.image;
   EXPECT_EQ(0, std::memcmp(a.data, d.data, a.total()));
+}
+
+TEST(SimDeterminism, BytesDoNotDependOnTheThreadCount) {
+  const Scenario sc = FlatScenario();
+  const Microscope scope(sc);
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  const cv::Mat serial = scope.Render(AtZ(60), sc.column, 5).frame.image;
+  cv::setNumThreads(threads);
+  const cv::Mat parallel = scope.Render(AtZ(60), sc.column, 5).frame.image;
+  EXPECT_EQ(0, std::memcmp(serial.data, parallel.data, serial.total()));
 }
 
 TEST(SimDeterminism, ScenarioLoadsAreIdentical) {
