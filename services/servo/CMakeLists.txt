@@ -27,13 +27,16 @@ if(TARGET semvs_imaging_core AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/clo
   target_link_libraries(semvs_servo_sim PUBLIC semvs_servo_core semvs_imaging_core PRIVATE semvs_warnings)
 
   target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_servo.cpp ${CMAKE_CURRENT_SOURCE_DIR}/bench_servo.cpp)
-  target_link_libraries(semvs PRIVATE semvs_servo_sim)
+  target_link_libraries(semvs PRIVATE semvs_servo_sim opencv_imgcodecs)
   if(VISP_FOUND)
-    # ViSP is GPL: linked only into the comparison benchmark's translation unit
-    # of the `semvs` tool, never into the servo core or service.
-    target_compile_definitions(semvs PRIVATE SEMVS_HAVE_VISP=1)
-    target_include_directories(semvs SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
-    target_link_libraries(semvs PRIVATE ${VISP_LIBRARIES})
+    # ViSP is GPL: it is linked only into this separate comparison executable,
+    # which `semvs bench servo` runs as a child process; never into semvs,
+    # the servo core or the service.
+    add_executable(semvs-servo-visp-peer visp_peer.cpp)
+    target_include_directories(semvs-servo-visp-peer SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
+    target_link_libraries(semvs-servo-visp-peer PRIVATE ${VISP_LIBRARIES} opencv_imgcodecs)
+    set_target_properties(semvs-servo-visp-peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+    add_dependencies(semvs semvs-servo-visp-peer)
   endif()
 
   if(SEMVS_BUILD_TESTS)
@@ -45,6 +48,9 @@ if(TARGET semvs_imaging_core AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/clo
   endif()
 endif()
 
-if(EXISTS ${CMAKE_SOURCE_DIR}/common/dds/READY AND TARGET semvs_common_dds AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/service/CMakeLists.txt)
-  add_subdirectory(service)
+# DDS adapter semvs-servo and its service-level test (docs/adding-a-service.md).
+if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
+  semvs_add_service_executable(servo SOURCES service/servo_service.cpp LIBS semvs_servo_core)
+  semvs_add_service_test(semvs_servo_service_tests SOURCES tests/servo_service_test.cpp
+    LIBS semvs_servo_core opencv_imgproc DEPENDS semvs-servo)
 endif()

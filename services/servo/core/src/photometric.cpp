@@ -163,6 +163,8 @@ bool ServoOptions::IsValid(std::string* why) const {
   if (dof_mask & ~kDof6) return Fail(why, "dof_mask has bits beyond the 6 DoFs");
   if (!(tikhonov_relative >= 0 && tikhonov_relative < 1)) return Fail(why, "tikhonov_relative must be in [0, 1)");
   if (!(weak_dof_ratio >= 0 && weak_dof_ratio < 1)) return Fail(why, "weak_dof_ratio must be in [0, 1)");
+  if (!(hold_dof_ratio >= 0 && hold_dof_ratio <= weak_dof_ratio))
+    return Fail(why, "hold_dof_ratio must be in [0, weak_dof_ratio]");
   if (!(period_s > 0) || !std::isfinite(period_s)) return Fail(why, "period_s must be > 0");
   return coarse.IsValid(why);
 }
@@ -317,15 +319,44 @@ void SolveLaw(const Matrix6d& H, const Vector6d& b, uint8_t mask, double char_le
   for (int r = 0; r < k; ++r) diag.singular_values[r] = std::max(lambda[k - 1 - r], 0.0);
   diag.condition_number_raw = lambda[0] > 0 ? lmax / lambda[0] : std::numeric_limits<double>::infinity();
   diag.weak_dof_mask = 0;
+  diag.held_dof_mask = 0;
   for (int r = 0; r < k; ++r) {
     const double ratio = lmax > 0 ? std::sqrt(std::max(lambda[r], 0.0) / lmax) : 0.0;
     if (ratio >= o.weak_dof_ratio) continue;
     for (int c = 0; c < k; ++c)
-      if (eig.eigenvectors()(c, r) * eig.eigenvectors()(c, r) > 0.25) diag.weak_dof_mask |= uint8_t(1u << idx[c]);
+      if (eig.eigenvectors()(c, r) * eig.eigenvectors()(c, r) > 0.25) {
+        diag.weak_dof_mask |= uint8_t(1u << idx[c]);
+        if (ratio < o.hold_dof_ratio) diag.held_dof_mask |= uint8_t(1u << idx[c]);
+      }
   }
   if (!(lmax > 0)) {
     out->status = Refused("interaction matrix is zero on the controlled DoFs (no texture?)");
     return;
+  }
+  if (diag.held_dof_mask) {
+    // Solve for the others only (held DoFs keep zero velocity).
+    int keep[6], m = 0;
+    for (int r = 0; r < k; ++r)
+      if (!(diag.held_dof_mask & (1u << idx[r]))) keep[m++] = r;
+    if (m == 0) {
+      out->twist.setZero();
+      diag.condition_number = std::numeric_limits<double>::infinity();
+      return;
+    }
+    Eigen::MatrixXd Hk(m, m);
+    Eigen::VectorXd bk(m), sk(m);
+    int idx2[6];
+    for (int r = 0; r < m; ++r) {
+      bk[r] = bs[keep[r]];
+      sk[r] = scale[keep[r]];
+      idx2[r] = idx[keep[r]];
+      for (int c = 0; c < m; ++c) Hk(r, c) = Hs(keep[r], keep[c]);
+    }
+    Hs = Hk;
+    bs = bk;
+    scale = sk;
+    std::copy(idx2, idx2 + m, idx);
+    k = m;
   }
   // A = H + mu diag(H) (eq. 5.10) or H (Gauss-Newton), plus the Tikhonov floor.
   Eigen::MatrixXd A = Hs;

@@ -115,10 +115,18 @@ struct ServoOptions {
   // Tikhonov floor on the scaled Hessian, relative to its largest eigenvalue:
   // keeps an unobservable DoF (flat sample tilt) at zero velocity instead of
   // amplifying noise into it.
-  double tikhonov_relative = 1e-6;
+  // 1e-4: a DoF moving the image 100x less than a translation by the
+  // characteristic length is damped by half (measured: the "flat" membrane's
+  // tilt ran away at 1e-6; the relief membrane's tilt still converges).
+  double tikhonov_relative = 1e-4;
   // A DoF is reported weakly observable when an eigenvector it dominates has
   // sqrt(lambda / lambda_max) below this (scaled Hessian, see ServoDiagnostics).
   double weak_dof_ratio = 0.05;
+  // DoFs dominating an eigenvector below this ratio are held (zero velocity,
+  // excluded from the solve): an unobservable DoF has no restoring force and
+  // would random-walk (measured: flat-membrane tilt at ratio 0.002 drifted
+  // tens of degrees). Relief-membrane tilt (ratio 0.04) is still servoed.
+  double hold_dof_ratio = 0.01;
   double period_s = 1.0;  // loop period: coarse displacement -> velocity
   CoarseOptions coarse;
 
@@ -191,6 +199,7 @@ struct ServoDiagnostics {
   double condition_number = 0;       // of the (damped) matrix actually inverted
   double condition_number_raw = 0;   // of the undamped scaled Hessian
   uint8_t weak_dof_mask = 0;
+  uint8_t held_dof_mask = 0;          // weak DoFs given zero velocity
 };
 
 struct ServoOutput {

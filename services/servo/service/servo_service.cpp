@@ -1,0 +1,249 @@
+// semvs-servo: the DDS adapter around the photometric servo core.
+//
+//  in   rt/semvs/imaging/frame        Frame (image_reliable)
+//  out  rt/semvs/servo/output         ServoOutput per consumed frame, tagged
+//                                     with the frame's seq (image_reliable)
+//  out  rt/semvs/servo/desired        ServoDesired (state: transient local)
+//  req  rt/semvs/servo/request_*      ServoRequest / ServoReply
+//
+// A frame that cannot be served (wrong size, bad encoding, servo refusal)
+// gives a ServoOutput with status REPLY_ERROR, a zero twist and dof_mask 0 —
+// never a twist to apply — and an error on the health topic.
+#include <algorithm>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <spdlog/spdlog.h>
+
+#include "semvs/common/check.h"
+#include "semvs/common/yaml_options.h"
+#include "semvs/dds/convert.h"
+#include "semvs/dds/request_reply.h"
+#include "semvs/dds/service.h"
+#include "semvs/dds/topics.h"
+#include "semvs/servo/photometric.h"
+
+namespace semvs::servo {
+namespace {
+
+struct ServiceOptions {
+  FeatureOptions feature;
+  ServoOptions servo;
+  double nominal_wd_mm = 10.0;  // default cM_F (sim.h convention)
+};
+
+ServiceOptions ReadServiceOptions(const YAML::Node& config) {
+  ServiceOptions o;
+  if (!config) return o;
+  RejectUnknownKeys(config,
+                    {"law", "jacobian", "gain", "mu", "dof_mask", "projection", "border_px", "blur_sigma_px",
+                     "focal_px", "reference_point_stage_um", "nominal_wd_mm", "coarse", "period_s",
+                     "tikhonov_relative", "weak_dof_ratio"},
+                    "servo");
+  std::string law = ToString(o.servo.law), jac = ToString(o.servo.jacobian), proj = ToString(o.feature.projection);
+  ReadOpt(config, "law", &law);
+  ReadOpt(config, "jacobian", &jac);
+  ReadOpt(config, "projection", &proj);
+  SEMVS_THROW_UNLESS(Parse(law, &o.servo.law), "law must be gn or lm, not '" << law << "'");
+  SEMVS_THROW_UNLESS(Parse(jac, &o.servo.jacobian), "jacobian must be desired, current or mean, not '" << jac << "'");
+  SEMVS_THROW_UNLESS(Parse(proj, &o.feature.projection), "projection must be parallel or perspective");
+  ReadOpt(config, "gain", &o.servo.gain);
+  ReadOpt(config, "mu", &o.servo.mu);
+  int mask = o.servo.dof_mask;
+  ReadOpt(config, "dof_mask", &mask);
+  SEMVS_THROW_UNLESS(mask >= 0 && mask <= 63, "dof_mask must be in [0, 63]");
+  o.servo.dof_mask = uint8_t(mask);
+  ReadOpt(config, "border_px", &o.feature.border_px);
+  ReadOpt(config, "blur_sigma_px", &o.feature.blur_sigma_px);
+  ReadOpt(config, "focal_px", &o.feature.focal_px);
+  ReadOpt(config, "nominal_wd_mm", &o.nominal_wd_mm);
+  ReadOpt(config, "coarse", &o.servo.coarse.enabled);
+  ReadOpt(config, "period_s", &o.servo.period_s);
+  ReadOpt(config, "tikhonov_relative", &o.servo.tikhonov_relative);
+  ReadOpt(config, "weak_dof_ratio", &o.servo.weak_dof_ratio);
+  std::vector<double> ref;
+  ReadOpt(config, "reference_point_stage_um", &ref);
+  if (!ref.empty()) {
+    SEMVS_THROW_UNLESS(ref.size() == 3, "reference_point_stage_um is [x, y, z]");
+    o.feature.reference_point_stage_um = Eigen::Vector3d(ref[0], ref[1], ref[2]);
+  }
+  SEMVS_THROW_UNLESS(o.nominal_wd_mm > 0, "nominal_wd_mm must be > 0");
+  o.feature.camera_T_stage = DefaultCameraTStage(o.nominal_wd_mm);
+  return o;
+}
+
+class ServoService : public dds::ManagedService {
+ public:
+  ServoService() : ManagedService("servo") {}
+
+ protected:
+  Status OnConfigure(const YAML::Node& config) override {
+    try {
+      options_ = ReadServiceOptions(config);
+    } catch (const InputError& e) {
+      return InvalidInput(e.what());
+    }
+    std::string why;
+    if (!options_.feature.IsValid(&why)) return InvalidInput("feature: " + why);
+    if (!options_.servo.IsValid(&why)) return InvalidInput("servo: " + why);
+
+    output_ = participant().MakeWriter<msg::ServoOutput>(dds::topics::kServoOutput, dds::qos::kImageReliable);
+    desired_topic_ = participant().MakeWriter<msg::ServoDesired>(dds::topics::kServoDesired, dds::qos::kState);
+    frames_ = participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+    dispatcher().On<msg::Frame>(*frames_, [this](const msg::Frame& m, const dds::SampleInfo&) { OnFrame(m); });
+    server_ = std::make_unique<dds::Server<msg::ServoRequest, msg::ServoReply>>(
+        participant(), dispatcher(), dds::topics::kServoRequest,
+        [this](const msg::ServoRequest& req, msg::ServoReply* rep) { OnRequest(req, rep); });
+    PublishDesired();  // is_set = false, for late joiners
+    spdlog::info("servo: {} model, law {} (L at {}), gain {}, mu {}", ToString(options_.feature.projection),
+                 ToString(options_.servo.law), ToString(options_.servo.jacobian), options_.servo.gain,
+                 options_.servo.mu);
+    return Status::Ok();
+  }
+
+  void OnShutdown() override {
+    server_.reset();
+    frames_.reset();
+    desired_topic_.reset();
+    output_.reset();
+  }
+
+ private:
+  void OnRequest(const msg::ServoRequest& req, msg::ServoReply* rep) {
+    switch (req.kind()) {
+      case msg::SERVO_SET_DESIRED:
+        if (req.use_frame()) {
+          auto frame = dds::FromMsg(req.desired());
+          SEMVS_THROW_UNLESS(frame.ok(), "desired frame: " << frame.status().message());
+          SetDesired(*frame);
+          rep->status().message("desired image set from the request (" + std::to_string(frame->image.cols) + "x" +
+                                std::to_string(frame->image.rows) + ")");
+        } else {
+          take_next_ = true;
+          rep->status().message("the next frame becomes the desired image");
+        }
+        return;
+      case msg::SERVO_SET_GAINS: {
+        ServoOptions o = options_.servo;
+        o.gain = req.gain();
+        o.mu = req.mu();
+        std::string why;
+        SEMVS_THROW_UNLESS(o.IsValid(&why), why);
+        options_.servo = o;
+        return;
+      }
+      case msg::SERVO_SET_LAW: {
+        ServoOptions o = options_.servo;
+        SEMVS_THROW_UNLESS(Parse(req.law(), &o.law), "law must be gn or lm, not '" << req.law() << "'");
+        if (!req.jacobian().empty())
+          SEMVS_THROW_UNLESS(Parse(req.jacobian(), &o.jacobian),
+                             "jacobian must be desired, current or mean, not '" << req.jacobian() << "'");
+        o.dof_mask = req.dof_mask();
+        std::string why;
+        SEMVS_THROW_UNLESS(o.IsValid(&why), why);
+        options_.servo = o;
+        state_ = ServoState{};
+        return;
+      }
+      case msg::SERVO_CLEAR:
+        desired_.reset();
+        take_next_ = false;
+        state_ = ServoState{};
+        PublishDesired();
+        return;
+    }
+    SEMVS_THROW_UNLESS(false, "unknown request kind " << int(req.kind()));
+  }
+
+  void SetDesired(const Frame& frame) {
+    auto d = DesiredImage::Make(frame, options_.feature);
+    SEMVS_THROW_UNLESS(d.ok(), d.status().message());
+    desired_ = std::make_unique<DesiredImage>(*d);
+    state_ = ServoState{};
+    PublishDesired();
+    ReportOk("desired image set");
+  }
+
+  void PublishDesired() {
+    msg::ServoDesired m;
+    m.header().stamp(dds::NowTime());
+    m.header().frame_id("sem_camera");
+    m.is_set(desired_ != nullptr);
+    if (desired_) {
+      m.frame_seq(desired_->frame_seq());
+      m.width(uint32_t(desired_->width()));
+      m.height(uint32_t(desired_->height()));
+    }
+    desired_topic_->Write(m);
+  }
+
+  void OnFrame(const msg::Frame& m) {
+    auto frame = dds::FromMsg(m);
+    if (take_next_ && frame.ok()) {
+      take_next_ = false;
+      try {
+        SetDesired(*frame);
+      } catch (const InputError& e) {
+        ReportError(std::string("desired image refused: ") + e.what());
+      }
+      return;
+    }
+    if (!desired_) return;  // nothing to servo to: no output
+    msg::ServoOutput out;
+    out.header().stamp(dds::NowTime());
+    out.header().frame_id(m.header().frame_id());
+    out.header().seq(++seq_);
+    out.frame_seq(m.header().seq());
+    if (!frame.ok()) {
+      Publish(&out, frame.status());
+      return;
+    }
+    const ServoOutput r = ServoStep(*frame, *desired_, options_.servo, state_, &workspace_);
+    if (!r.status.ok()) {
+      Publish(&out, r.status);
+      return;
+    }
+    state_ = r.next_state;
+    out.twist(dds::ToMsgTwist(r.twist));
+    out.dof_mask(r.dof_mask);
+    const auto& d = r.diagnostics;
+    out.error_norm(d.error_mean_abs);
+    out.error_sq_sum(d.error_sq_sum);
+    out.condition_number(d.condition_number);
+    out.singular_values(std::vector<double>(d.singular_values.begin(), d.singular_values.begin() + d.singular_value_count));
+    out.weak_dof_mask(d.weak_dof_mask);
+    out.status(msg::REPLY_OK);
+    out.message(r.phase == ServoPhase::kCoarse ? "coarse" : "");
+    output_->Write(out);
+  }
+
+  // An error output: zero twist, no DoF controlled, the reason.
+  void Publish(msg::ServoOutput* out, const Status& status) {
+    out->twist(dds::ToMsgTwist(Twist6::Zero()));
+    out->dof_mask(0);
+    out->status(msg::REPLY_ERROR);
+    out->message(status.ToString());
+    output_->Write(*out);
+    ReportError("frame " + std::to_string(out->frame_seq()) + ": " + status.ToString());
+  }
+
+  ServiceOptions options_;
+  std::unique_ptr<DesiredImage> desired_;
+  bool take_next_ = false;
+  ServoState state_;
+  ServoWorkspace workspace_;
+  uint64_t seq_ = 0;
+  std::unique_ptr<dds::Writer<msg::ServoOutput>> output_;
+  std::unique_ptr<dds::Writer<msg::ServoDesired>> desired_topic_;
+  std::unique_ptr<dds::Reader<msg::Frame>> frames_;
+  std::unique_ptr<dds::Server<msg::ServoRequest, msg::ServoReply>> server_;
+};
+
+}  // namespace
+}  // namespace semvs::servo
+
+int main(int argc, char** argv) {
+  return semvs::dds::ServiceMain(argc, argv, "servo", "photometric visual servoing service",
+                                 [] { return std::make_unique<semvs::servo::ServoService>(); });
+}
