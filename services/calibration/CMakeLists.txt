@@ -22,6 +22,11 @@ target_link_libraries(semvs_calibration_core
 if(TARGET semvs_imaging_core)
   add_library(semvs_calibration_sim STATIC core/src/sim_capture.cpp)
   target_link_libraries(semvs_calibration_sim PUBLIC semvs_calibration_core semvs_imaging_core PRIVATE semvs_warnings)
+  if(SEMVS_BUILD_TESTS)
+    add_executable(semvs_calibration_sim_tests core/tests/sim_calibration_test.cpp)
+    target_link_libraries(semvs_calibration_sim_tests PRIVATE semvs_calibration_sim semvs_warnings GTest::gtest_main)
+    gtest_discover_tests(semvs_calibration_sim_tests DISCOVERY_MODE PRE_TEST)
+  endif()
 endif()
 
 if(SEMVS_BUILD_TESTS)
@@ -29,7 +34,8 @@ if(SEMVS_BUILD_TESTS)
     core/tests/model_test.cpp
     core/tests/calibrate_test.cpp
     core/tests/detect_test.cpp
-    core/tests/sweep_test.cpp)
+    core/tests/sweep_test.cpp
+    core/tests/rig_test.cpp)
   target_link_libraries(semvs_calibration_core_tests PRIVATE semvs_calibration_core semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_calibration_core_tests DISCOVERY_MODE PRE_TEST)
 endif()
@@ -58,7 +64,7 @@ if(SEMVS_BUILD_TESTS AND TARGET semvs_calibration_sim)
     COMMAND $<TARGET_FILE:semvs> calibrate --images /nonexistent --pattern chessboard:9x7 --model parallel)
   set_tests_properties(CalibrationCliBadPattern PROPERTIES WILL_FAIL TRUE)
   add_test(NAME CalibrationCliNoRig
-    COMMAND $<TARGET_FILE:semvs> calibrate --scenario thesis-sem-1000x --model parallel)
+    COMMAND $<TARGET_FILE:semvs> calibrate --scenario textureless --model parallel)
   set_tests_properties(CalibrationCliNoRig PROPERTIES WILL_FAIL TRUE)
   add_test(NAME CalibrationCliPatternNotFound
     COMMAND $<TARGET_FILE:semvs> calibrate --images ${CMAKE_CURRENT_SOURCE_DIR}/core/tests/data/blank --pattern chessboard:9x7:10)

@@ -325,7 +325,16 @@ class CalibrationService : public dds::ManagedService {
         if (done->phase() != msg::STAGE_REPLY_DONE)
           return Failed("stage did not reach pose " + pose.ToStringDegrees() + ": " + done->status().message());
       }
-      auto frame = Grab(grab_timeout);
+      // Imaging follows the stage state asynchronously: grab until the frame
+      // was scanned at this pose (stage quantisation: 1 nm, 1 µrad).
+      Result<Frame> frame = Timeout("no frame");
+      for (int attempt = 0; attempt < 20 && !cancel_; ++attempt) {
+        frame = Grab(grab_timeout);
+        if (!frame.ok()) return frame.status();
+        if (!frame->stage_pose) break;  // a bridge without pose feedback: trust DONE
+        const Vector6d d = frame->stage_pose->AsVector() - pose.AsVector();
+        if (d.head<3>().cwiseAbs().maxCoeff() < 0.01 && d.tail<3>().cwiseAbs().maxCoeff() < 1e-5) break;
+      }
       if (!frame.ok()) return frame.status();
       auto v = DetectChessboard(frame->image, {minimum}, DetectOptions{}, 0, "pose " + std::to_string(i++));
       if (v.ok()) {

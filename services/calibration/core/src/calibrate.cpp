@@ -156,12 +156,27 @@ Result<CalibrationResult> Calibrate(const std::vector<ViewObservation>& views, c
   if (parallel || !(t_scale > 0)) t_scale = r_max;
   std::array<double, kNumIntrinsics> xi = init->xi.AsArray();
   for (int k = 0; k < kNumIntrinsics; ++k) xi[k] /= xi_scale[k];
-  std::vector<std::array<double, 6>> pose(views.size());  // (θu, t / t_scale) per view
-  for (size_t i = 0; i < views.size(); ++i)
+  std::vector<std::array<double, 6>> pose(views.size());  // (δ, t / t_scale) per view
+  std::vector<Eigen::Matrix3d> R0(views.size());
+  for (size_t i = 0; i < views.size(); ++i) {
+    const Eigen::Vector3d aa = init->poses[i].angle_axis;
+    R0[i] = aa.norm() > 0 ? Eigen::AngleAxisd(aa.norm(), aa.normalized()).toRotationMatrix()
+                          : Eigen::Matrix3d::Identity();
     for (int k = 0; k < 3; ++k) {
-      pose[i][k] = init->poses[i].angle_axis[k];
+      pose[i][k] = 0.0;
       pose[i][3 + k] = init->poses[i].t_um[k] / t_scale;
     }
+  }
+  auto rotation = [&](size_t i) -> Eigen::Matrix3d {
+    const Eigen::Vector3d d(pose[i].data());
+    const Eigen::Matrix3d dR =
+        d.norm() > 0 ? Eigen::AngleAxisd(d.norm(), d.normalized()).toRotationMatrix() : Eigen::Matrix3d::Identity();
+    return dR * R0[i];
+  };
+  auto angle_axis = [&](size_t i) -> Eigen::Vector3d {
+    const Eigen::AngleAxisd aa(rotation(i));
+    return aa.angle() * aa.axis();
+  };
   auto unscaled_xi = [&] {
     std::array<double, kNumIntrinsics> a;
     for (int k = 0; k < kNumIntrinsics; ++k) a[k] = xi[k] * xi_scale[k];
@@ -174,7 +189,8 @@ Result<CalibrationResult> Calibrate(const std::vector<ViewObservation>& views, c
   for (size_t i = 0; i < views.size(); ++i) {
     for (size_t k = 0; k < views[i].image_px.size(); ++k) {
       auto* cost = new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, kNumIntrinsics, 6>(
-          new ReprojectionResidual(options.model, views[i].object_um[k], views[i].image_px[k], xi_scale, t_scale));
+          new ReprojectionResidual(options.model, views[i].object_um[k], views[i].image_px[k], xi_scale, t_scale,
+                                   R0[i]));
       ceres::LossFunction* loss = nullptr;
       if (options.loss == RobustLoss::kHuber) loss = new ceres::HuberLoss(options.loss_scale_px);
       if (options.loss == RobustLoss::kCauchy) loss = new ceres::CauchyLoss(options.loss_scale_px);
@@ -226,8 +242,7 @@ Result<CalibrationResult> Calibrate(const std::vector<ViewObservation>& views, c
     ViewResult vr;
     vr.name = views[i].name;
     vr.points = static_cast<int>(views[i].image_px.size());
-    const auto proj = ProjectPoints(options.model, res.intrinsics, Eigen::Vector3d(pose[i].data()),
-                                    translation(i), views[i].object_um);
+    const auto proj = ProjectPoints(options.model, res.intrinsics, angle_axis(i), translation(i), views[i].object_um);
     double ss = 0;
     for (size_t k = 0; k < proj.size(); ++k) {
       const double e2 = (proj[k] - views[i].image_px[k]).squaredNorm();
@@ -237,9 +252,8 @@ Result<CalibrationResult> Calibrate(const std::vector<ViewObservation>& views, c
     if (!std::isfinite(ss)) return Failed("calibration: view " + vr.name + " projects behind the camera");
     ss_all += ss;
     vr.rms_px = std::sqrt(ss / std::max(vr.points, 1));
-    const Eigen::Vector3d aa(pose[i].data());
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    if (aa.norm() > 0) T.linear() = Eigen::AngleAxisd(aa.norm(), aa.normalized()).toRotationMatrix();
+    T.linear() = rotation(i);
     T.translation() = translation(i);
     vr.camera_T_pattern = Pose6::FromIsometry(T);
     vr.depth_estimated = !parallel;

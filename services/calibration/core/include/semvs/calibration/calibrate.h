@@ -5,6 +5,7 @@
 // the intrinsics ξ and one pose per view minimising eq. 2.26,
 //   E = Σ_views Σ_points ‖x_p(r_i, ξ) − x_p*‖².
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <ceres/rotation.h>
 #include <string>
@@ -27,8 +28,8 @@ struct CalibrationOptions {
   RobustLoss loss = RobustLoss::kNone;
   double loss_scale_px = 1.0;        // where the robust loss bends
   int max_iterations = 200;
-  double function_tolerance = 1e-12;
-  double parameter_tolerance = 1e-12;
+  double function_tolerance = 1e-10;
+  double parameter_tolerance = 1e-10;
   double gradient_tolerance = 1e-14;
   bool compute_covariance = true;
   // Perspective initialisation falls back to this pattern depth when the
@@ -88,16 +89,23 @@ Result<CalibrationResult> Calibrate(const std::vector<ViewObservation>& views, c
 
 // The reprojection residual of one corner, the autodiff functor behind the
 // solver (exposed for the Jacobian tests). Parameter blocks: ξ (8, layout
-// IntrinsicIndex) and the view's pose r = (θu, c_t_w) (6: angle-axis in rad,
-// then translation in µm; the minimal representation of §2.5.1).
+// IntrinsicIndex) and the view's pose r = (δ, c_t_w) (6: a rotation
+// correction as angle-axis in rad, then translation; the minimal
+// representation of §2.5.1).
 struct ReprojectionResidual {
   // The solver works on scaled parameters (ξ_k = xi_scale_k · ξ'_k, t = t_scale · t')
   // so that every Jacobian column has a comparable size: LM steps and the
   // covariance's rank test then see the geometry, not the units (k1 in µm⁻²
   // next to p in px/µm). Scales of 1 give the plain model.
+  // The rotation is a correction δ (angle-axis) of a fixed reference R0 (the
+  // view's initial rotation): c_R_w = exp(δ)·R0. δ stays near 0, away from
+  // the angle-axis chart's bad region (the camera looks down the stage's −z,
+  // so poses sit near a 180° rotation, where LM on a raw angle-axis stalled).
   ReprojectionResidual(ProjectionModel model, const Eigen::Vector3d& X_w, const Eigen::Vector2d& observed_px,
-                       const std::array<double, kNumIntrinsics>& xi_scale = UnitScale(), double t_scale = 1.0)
-      : model_(model), X_w_(X_w), observed_px_(observed_px), xi_scale_(xi_scale), t_scale_(t_scale) {}
+                       const std::array<double, kNumIntrinsics>& xi_scale = UnitScale(), double t_scale = 1.0,
+                       const Eigen::Matrix3d& R0 = Eigen::Matrix3d::Identity())
+      : model_(model), X_w_(X_w), R0_X_w_(R0 * X_w), observed_px_(observed_px), xi_scale_(xi_scale),
+        t_scale_(t_scale) {}
   static std::array<double, kNumIntrinsics> UnitScale() {
     std::array<double, kNumIntrinsics> s;
     s.fill(1.0);
@@ -110,6 +118,7 @@ struct ReprojectionResidual {
   static constexpr int kResiduals = 2;
   ProjectionModel model_;
   Eigen::Vector3d X_w_;
+  Eigen::Vector3d R0_X_w_;
   Eigen::Vector2d observed_px_;
   std::array<double, kNumIntrinsics> xi_scale_;
   double t_scale_;
@@ -123,9 +132,9 @@ std::vector<Eigen::Vector2d> ProjectPoints(ProjectionModel model, const Intrinsi
 
 template <typename T>
 bool ReprojectionResidual::operator()(const T* xi, const T* pose, T* residual) const {
-  const T X_w[3] = {T(X_w_.x()), T(X_w_.y()), T(X_w_.z())};
+  const T R0_X_w[3] = {T(R0_X_w_.x()), T(R0_X_w_.y()), T(R0_X_w_.z())};
   T X_c[3];
-  ceres::AngleAxisRotatePoint(pose, X_w, X_c);  // c_R_w X_w
+  ceres::AngleAxisRotatePoint(pose, R0_X_w, X_c);  // c_R_w X_w = exp(δ) R0 X_w
   for (int k = 0; k < 3; ++k) X_c[k] += t_scale_ * pose[3 + k];
   T x, y;
   if (!Normalize(model_, X_c, &x, &y)) return false;  // behind the projection centre
