@@ -35,10 +35,15 @@ if(TARGET semvs_imaging_core)
                                ${CMAKE_CURRENT_SOURCE_DIR}/bench_tracker.cpp)
   target_link_libraries(semvs PRIVATE semvs_tracker_sim opencv_imgcodecs)
   # ViSP 3.5 (GPL) only as the benchmark's peer: compiled into the bench source only.
+  # ViSP's headers are not C++20: the peer is a C++17 library with a ViSP-free interface.
   if(VISP_FOUND)
-    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/bench_tracker.cpp PROPERTIES
-      COMPILE_DEFINITIONS SEMVS_HAVE_VISP INCLUDE_DIRECTORIES "${VISP_INCLUDE_DIRS}")
-    target_link_libraries(semvs PRIVATE ${VISP_LIBRARIES})
+    add_library(semvs_tracker_visp_peer STATIC bench/visp_peer.cpp)
+    set_target_properties(semvs_tracker_visp_peer PROPERTIES CXX_STANDARD 17)
+    target_include_directories(semvs_tracker_visp_peer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+    target_link_libraries(semvs_tracker_visp_peer PUBLIC opencv_core PRIVATE ${VISP_LIBRARIES})
+    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/bench_tracker.cpp TARGET_DIRECTORY semvs PROPERTIES
+      COMPILE_DEFINITIONS SEMVS_HAVE_VISP)
+    target_link_libraries(semvs PRIVATE semvs_tracker_visp_peer)
   endif()
 
   if(SEMVS_BUILD_TESTS)

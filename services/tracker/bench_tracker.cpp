@@ -14,10 +14,7 @@
 #include "sim/sim_run.h"
 
 #ifdef SEMVS_HAVE_VISP
-#include <visp3/core/vpImage.h>
-#include <visp3/tt/vpTemplateTrackerSSDInverseCompositional.h>
-#include <visp3/tt/vpTemplateTrackerWarpSRT.h>
-#include <visp3/tt/vpTemplateTrackerZNCCInverseCompositional.h>
+#include "bench/visp_peer.h"
 #endif
 
 namespace semvs::tracker {
@@ -32,54 +29,21 @@ struct MethodFigures {
 };
 
 #ifdef SEMVS_HAVE_VISP
-vpImage<unsigned char> ToVisp(const cv::Mat& m) {
-  vpImage<unsigned char> I(m.rows, m.cols);
-  for (int r = 0; r < m.rows; ++r) std::memcpy(I[r], m.ptr<unsigned char>(r), m.cols);
-  return I;
-}
-
-// One ViSP run: returns ms per frame and frames tracked until the centre is
-// more than loss_px from the truth (ViSP does not flag a loss itself).
-template <typename TrackerT>
-std::pair<double, int> RunVisp(const simrun::Sequence& seq, int roi_size, double loss_px) {
-  std::vector<vpImage<unsigned char>> frames;
-  for (const auto& f : seq.frames) frames.push_back(ToVisp(f.frame.image));
-  const cv::Mat& ref = seq.frames.front().frame.image;
-  const int x0 = (ref.cols - roi_size) / 2, y0 = (ref.rows - roi_size) / 2;
-  vpTemplateTrackerWarpSRT warp;
-  TrackerT tracker(&warp);
-  tracker.setSampling(1, 1);
-  tracker.setLambda(0.001);
-  tracker.setIterationMax(30);
-  tracker.setPyramidal(3, 0);
-  const double x1 = x0 + roi_size - 1, y1 = y0 + roi_size - 1;
-  std::vector<vpImagePoint> pts = {vpImagePoint(y0, x0), vpImagePoint(y0, x1), vpImagePoint(y1, x1),
-                                   vpImagePoint(y0, x0), vpImagePoint(y1, x1), vpImagePoint(y1, x0)};
-  tracker.initFromPoints(frames[0], pts, false);
-  const Eigen::Vector2d c_ref(x0 + (roi_size - 1) * 0.5, y0 + (roi_size - 1) * 0.5);
+visp_peer::Run RunVisp(visp_peer::Tracker which, const simrun::Sequence& seq, int roi_size, double loss_px) {
+  std::vector<cv::Mat> frames;
+  for (const auto& f : seq.frames) frames.push_back(f.frame.image);
+  const cv::Mat& ref = frames.front();
+  const cv::Rect roi((ref.cols - roi_size) / 2, (ref.rows - roi_size) / 2, roi_size, roi_size);
+  const Eigen::Vector2d c_ref(roi.x + (roi_size - 1) * 0.5, roi.y + (roi_size - 1) * 0.5);
   const Pose6 q_ref = *seq.frames.front().frame.stage_pose;
-  int tracked = 0;
-  bool lost = false;
-  double ms = 0;
-  for (size_t k = 0; k < frames.size(); ++k) {
-    const auto t0 = std::chrono::steady_clock::now();
-    try {
-      tracker.track(frames[k]);
-    } catch (const std::exception&) {
-      lost = true;
-    }
-    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    vpColVector X1(2), X2(2);
-    X1[0] = c_ref.x();
-    X1[1] = c_ref.y();
-    warp.warpX(X1, X2, tracker.getp());
-    const Eigen::Vector2d truth =
-        simrun::TruthCentre(seq, c_ref, q_ref, *seq.frames[k].frame.stage_pose);
-    const double err = std::hypot(X2[0] - truth.x(), X2[1] - truth.y());
-    if (!lost && std::isfinite(err) && err <= loss_px) ++tracked;
-    else lost = true;
-  }
-  return {ms / frames.size(), tracked};
+  return visp_peer::TrackSequence(
+      which, frames, roi,
+      [&](int k, double* u, double* v) {
+        const Eigen::Vector2d t = simrun::TruthCentre(seq, c_ref, q_ref, *seq.frames[k].frame.stage_pose);
+        *u = t.x();
+        *v = t.y();
+      },
+      loss_px);
 }
 #endif
 
@@ -152,16 +116,15 @@ int RunBenchTrack(int argc, char** argv) {
     std::vector<MethodFigures> visp;
 #ifdef SEMVS_HAVE_VISP
     {
-      MethodFigures ssd{"vpTemplateTrackerSSDInverseCompositional"};
-      MethodFigures zncc{"vpTemplateTrackerZNCCInverseCompositional"};
-      ssd.ms_128 = RunVisp<vpTemplateTrackerSSDInverseCompositional>(*timing, 128, 3).first;
-      ssd.ms_256 = RunVisp<vpTemplateTrackerSSDInverseCompositional>(*timing, 256, 3).first;
-      zncc.ms_128 = RunVisp<vpTemplateTrackerZNCCInverseCompositional>(*timing, 128, 3).first;
-      zncc.ms_256 = RunVisp<vpTemplateTrackerZNCCInverseCompositional>(*timing, 256, 3).first;
-      ssd.frames_tracked = RunVisp<vpTemplateTrackerSSDInverseCompositional>(*fast, 128, 3).second;
-      zncc.frames_tracked = RunVisp<vpTemplateTrackerZNCCInverseCompositional>(*fast, 128, 3).second;
-      ssd.frames_total = zncc.frames_total = static_cast<int>(fast->frames.size());
-      visp = {ssd, zncc};
+      for (auto which : {visp_peer::Tracker::kSsdInverseCompositional, visp_peer::Tracker::kZnccInverseCompositional}) {
+        MethodFigures f;
+        f.name = visp_peer::Name(which);
+        f.ms_128 = RunVisp(which, *timing, 128, 3).ms_per_frame;
+        f.ms_256 = RunVisp(which, *timing, 256, 3).ms_per_frame;
+        f.frames_tracked = RunVisp(which, *fast, 128, 3).frames_tracked;
+        f.frames_total = static_cast<int>(fast->frames.size());
+        visp.push_back(f);
+      }
     }
 #endif
     auto to_json = [](const std::vector<MethodFigures>& v) {
