@@ -546,3 +546,36 @@ TEST(ColumnControl, OutOfRangeIsRefusedWithTheReason) {
 
 }  // namespace
 }  // namespace semvs::sim
+
+#include <filesystem>
+
+namespace semvs::sim {
+namespace {
+
+TEST(SimSamples, ImageFileGetsItsPhysicalSize) {
+  const std::string path = "/usr/share/doc/opencv-doc/examples/data/baboon.jpg";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "opencv-doc images not installed";
+  const auto s = MakeFromImageFile(path, 200.0);
+  EXPECT_DOUBLE_EQ(s->size_x_um(), 200.0);
+  EXPECT_NEAR(s->texel_um(), 200.0 / 512, 1e-12);  // baboon.jpg is 512 x 512
+  EXPECT_TRUE(s->flat());
+  // Texture in [0, 1], background outside the image.
+  const float a = s->Albedo(0, 0, 0.1f);
+  EXPECT_GE(a, 0.0f);
+  EXPECT_LE(a, 1.0f);
+  EXPECT_FLOAT_EQ(s->Albedo(500, 500, 0.1f), 0.2f);
+}
+
+TEST(SimSamples, MissingImageFileIsAnInputError) {
+  EXPECT_THROW(MakeFromImageFile("/nonexistent/file.png", 100), InputError);
+  EXPECT_THROW(MakeFromImageFile("/usr/share/doc/opencv-doc/examples/data/baboon.jpg", -1), InputError);
+}
+
+TEST(SimSamples, UnknownSampleKindOrKeyIsRefused) {
+  EXPECT_THROW(MakeSampleFromYaml(YAML::Load("{kind: plasma}")), InputError);
+  EXPECT_THROW(MakeSampleFromYaml(YAML::Load("{kind: membrane, sizee_um: 10}")), InputError);
+  EXPECT_THROW(MakeSampleFromYaml(YAML::Load("{kind: membrane, size_um: -10}")), InputError);
+}
+
+}  // namespace
+}  // namespace semvs::sim
