@@ -107,6 +107,8 @@ struct Scenario {
   PhysicsOptions physics;
   Pose6 goal_pose;          // stage pose at the desired image
   Pose6 start_offset;       // start = goal + offset (per component)
+  // LoadScenario sets DefaultCameraTStage(W0) (times camera_T_stage_error);
+  // a Scenario built by hand must set it (Identity would put the sample at Z_c = 0).
   Eigen::Isometry3d camera_T_stage = Eigen::Isometry3d::Identity();  // truth cM_F
   Eigen::Vector3d pivot_um = Eigen::Vector3d::Zero();               // in the plate frame
   uint64_t seed = 1;
