@@ -55,3 +55,10 @@ if(TARGET semvs_imaging_core)
       COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_cli_bad_input.py $<TARGET_FILE:semvs>)
   endif()
 endif()
+
+# DDS adapter semvs-tracker and its service-level tests (docs/adding-a-service.md).
+if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
+  semvs_add_service_executable(tracker SOURCES service/tracker_service.cpp LIBS semvs_tracker_core)
+  semvs_add_service_test(semvs_tracker_service_tests SOURCES tests/tracker_service_test.cpp
+    LIBS opencv_imgproc DEPENDS semvs-tracker)
+endif()

@@ -105,7 +105,8 @@ Result<dfd::TrainingSample> TrackingSession::MeasureForTraining(const Frame& fra
   return s;
 }
 
-FrameEstimate TrackingSession::Step(const Frame& frame) {
+FrameEstimate TrackingSession::Step(const Frame& frame,
+                                    const std::optional<std::pair<double, double>>& external_depth) {
   const auto t0 = std::chrono::steady_clock::now();
   FrameEstimate out;
   out.frame_seq = frame.seq;
@@ -168,6 +169,10 @@ FrameEstimate TrackingSession::Step(const Frame& frame) {
     }
   }
 
+  if (external_depth && std::isfinite(external_depth->first) && external_depth->second > 0) {
+    z_prior = external_depth->first;
+    z_std = external_depth->second;
+  }
   // Pose by registration (§7.4.1) with the depth as the z prior (fusion).
   std::vector<Eigen::Vector2d> image_points;
   image_points.reserve(grid_.size());

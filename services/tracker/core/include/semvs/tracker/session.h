@@ -62,7 +62,10 @@ class TrackingSession {
   // a copy of the state; does not advance the track).
   Result<dfd::TrainingSample> MeasureForTraining(const Frame& frame, double z_um);
 
-  FrameEstimate Step(const Frame& frame);
+  // external_depth: (stage z, std) in um measured elsewhere (e.g. the dfd
+  // service) for this frame; it replaces the session's own depth as the z prior.
+  FrameEstimate Step(const Frame& frame,
+                     const std::optional<std::pair<double, double>>& external_depth = std::nullopt);
 
   const TrackState& state() const { return state_; }
   const Template& tmpl() const { return *tmpl_; }

@@ -1,0 +1,209 @@
+// semvs-tracker: the template tracking service, a thin DDS adapter around
+// semvs::tracker::TrackingSession (services/tracker/core). A request sets
+// the template (ROI of the latest frame, method, warp); every following
+// frame gives one TrackerState with the frame id, warp, sigma, pose with
+// uncertainty, quality and ok/lost. Intrinsics come from the latest
+// calibration result (transient local); depth from the dfd estimates of the
+// same frame, when the dfd service runs. Topics: docs/tracker.md.
+#include <cmath>
+#include <map>
+#include <memory>
+#include <optional>
+
+#include "semvs/common/log.h"
+#include "semvs/common/yaml_options.h"
+#include "semvs/dds/convert.h"
+#include "semvs/dds/request_reply.h"
+#include "semvs/dds/service.h"
+#include "semvs/dds/topics.h"
+#include "semvs/tracker/session.h"
+
+namespace semvs::tracker {
+namespace {
+
+using TrackerServer = dds::Server<msg::TrackerRequest, msg::TrackerReply>;
+
+struct ServiceOptions {
+  int pyramid_levels = 3;
+  double min_quality = 0.35;
+  double tilt_prior_std_deg = 3.0;
+  double nominal_wd_mm = 10.0;        // reference depth of the template plane
+  bool use_dfd_depth = true;          // fuse the dfd service's depth of the same frame
+};
+
+ServiceOptions ReadOptions(const YAML::Node& n) {
+  ServiceOptions o;
+  RejectUnknownKeys(n, {"pyramid_levels", "min_quality", "tilt_prior_std_deg", "nominal_wd_mm", "use_dfd_depth"},
+                    "tracker config");
+  ReadOpt(n, "pyramid_levels", &o.pyramid_levels);
+  ReadOpt(n, "min_quality", &o.min_quality);
+  ReadOpt(n, "tilt_prior_std_deg", &o.tilt_prior_std_deg);
+  ReadOpt(n, "nominal_wd_mm", &o.nominal_wd_mm);
+  ReadOpt(n, "use_dfd_depth", &o.use_dfd_depth);
+  SEMVS_THROW_UNLESS(o.pyramid_levels >= 1 && o.pyramid_levels <= 5, "pyramid_levels must be in 1..5");
+  SEMVS_THROW_UNLESS(o.min_quality >= -1 && o.min_quality < 1, "min_quality must be in [-1, 1)");
+  SEMVS_THROW_UNLESS(o.tilt_prior_std_deg > 0, "tilt_prior_std_deg must be > 0");
+  SEMVS_THROW_UNLESS(o.nominal_wd_mm > 0, "nominal_wd_mm must be > 0");
+  return o;
+}
+
+class TrackerService : public dds::ManagedService {
+ public:
+  TrackerService() : ManagedService("tracker") {}
+
+ protected:
+  Status OnConfigure(const YAML::Node& config) override {
+    try {
+      options_ = ReadOptions(config);
+    } catch (const InputError& e) {
+      return InvalidInput(e.what());
+    }
+    frames_ = participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+    calibration_ = participant().MakeReader<msg::CalibrationResult>(dds::topics::kCalibrationResult,
+                                                                    dds::qos::kState);
+    dfd_ = participant().MakeReader<msg::SharpnessEstimate>(dds::topics::kDfdEstimate, dds::qos::kImageReliable);
+    states_ = participant().MakeWriter<msg::TrackerState>(dds::topics::kTrackerState, dds::qos::kImageReliable);
+    dispatcher().On<msg::Frame>(*frames_, [this](const msg::Frame& m, const dds::SampleInfo&) { OnFrame(m); });
+    dispatcher().On<msg::CalibrationResult>(
+        *calibration_, [this](const msg::CalibrationResult& m, const dds::SampleInfo&) { OnCalibration(m); });
+    dispatcher().On<msg::SharpnessEstimate>(
+        *dfd_, [this](const msg::SharpnessEstimate& m, const dds::SampleInfo&) { OnDepth(m); });
+    server_ = std::make_unique<TrackerServer>(
+        participant(), dispatcher(), dds::topics::kTrackerRequest,
+        [this](const msg::TrackerRequest& r, msg::TrackerReply* rep) { OnRequest(r, rep); });
+    return Status::Ok();
+  }
+  void OnDeactivate() override { session_.reset(); }
+  void OnShutdown() override {
+    server_.reset();
+    states_.reset();
+    dfd_.reset();
+    calibration_.reset();
+    frames_.reset();
+  }
+
+ private:
+  void OnCalibration(const msg::CalibrationResult& m) {
+    if (!m.valid()) return;
+    CameraIntrinsics k;
+    k.model = m.model() == "perspective" ? ProjectionModel::kPerspective : ProjectionModel::kParallel;
+    k.px = m.px();
+    k.py = m.py();
+    k.u0 = m.u0();
+    k.v0 = m.v0();
+    std::string why;
+    if (!k.IsValid(&why)) {
+      ReportError("ignored calibration result: " + why);
+      return;
+    }
+    calibration_intrinsics_ = k;
+    spdlog::info("calibration: {} px={} py={} u0={} v0={}", m.model(), k.px, k.py, k.u0, k.v0);
+  }
+
+  void OnDepth(const msg::SharpnessEstimate& m) {
+    if (!m.depth_valid()) return;
+    depth_by_seq_[m.frame_seq()] = {m.depth_um(), m.depth_std_um() > 0 ? m.depth_std_um() : 5.0};
+    while (depth_by_seq_.size() > 64) depth_by_seq_.erase(depth_by_seq_.begin());
+  }
+
+  CameraIntrinsics IntrinsicsFor(const Frame& f) const {
+    if (calibration_intrinsics_) return *calibration_intrinsics_;
+    // No calibration yet: the frame's own pixel size, centre principal point.
+    const double p = f.pixel_size_um > 0 ? 1.0 / f.pixel_size_um : 1.0;
+    return {ProjectionModel::kParallel, p, p, (f.image.cols - 1) * 0.5, (f.image.rows - 1) * 0.5};
+  }
+
+  void OnRequest(const msg::TrackerRequest& r, msg::TrackerReply* rep) {
+    SEMVS_THROW_UNLESS(last_frame_.has_value(), "no frame received yet: cannot cut a template");
+    auto method = ParseMethod(r.method().empty() ? "defocus" : r.method());
+    SEMVS_THROW_UNLESS(method.ok(), method.status().message());
+    auto warp = ParseWarpKind(r.warp().empty() ? "srt" : r.warp());
+    SEMVS_THROW_UNLESS(warp.ok(), warp.status().message());
+    SessionOptions so;
+    so.tracker.method = *method;
+    so.tracker.warp = *warp;
+    so.tracker.pyramid_levels = options_.pyramid_levels;
+    so.tracker.min_quality = options_.min_quality;
+    so.tilt_prior_std_rad = options_.tilt_prior_std_deg * kDegToRad;
+    so.intrinsics = IntrinsicsFor(*last_frame_);
+    so.reference_depth_um = options_.nominal_wd_mm * 1000;
+    so.camera_T_stage = SessionOptions::DefaultCameraTStage(so.reference_depth_um);
+    so.depth_source = DepthSource::kNone;  // depth arrives from the dfd service
+    const cv::Rect roi(static_cast<int>(r.roi_x()), static_cast<int>(r.roi_y()), static_cast<int>(r.roi_width()),
+                       static_cast<int>(r.roi_height()));
+    auto s = TrackingSession::Create(*last_frame_, roi, so);
+    SEMVS_THROW_UNLESS(s.ok(), s.status().message());
+    session_ = std::make_unique<TrackingSession>(std::move(s).value());
+    warp_kind_ = ToString(*warp);
+    rep->status().code(msg::REPLY_OK);
+    rep->status().message("template " + std::to_string(roi.width) + "x" + std::to_string(roi.height) +
+                          " cut from frame " + std::to_string(last_frame_->seq));
+    spdlog::info("template set: {} {} roi {},{} {}x{} on frame {}", r.method(), warp_kind_, roi.x, roi.y, roi.width,
+                 roi.height, last_frame_->seq);
+  }
+
+  void OnFrame(const msg::Frame& m) {
+    auto f = dds::FromMsg(m);
+    if (!f.ok()) {
+      ReportError("bad frame: " + f.status().message());
+      return;
+    }
+    if (!session_) {
+      last_frame_ = std::move(f).value();
+      return;
+    }
+    std::optional<std::pair<double, double>> depth;
+    if (options_.use_dfd_depth) {
+      auto it = depth_by_seq_.find(f->seq);
+      if (it != depth_by_seq_.end()) depth = it->second;
+    }
+    FrameEstimate e;
+    try {
+      e = session_->Step(*f, depth);
+    } catch (const InputError& err) {
+      ReportError(std::string("frame refused: ") + err.what());
+      last_frame_ = std::move(f).value();
+      return;
+    }
+    msg::TrackerState s;
+    s.header().stamp(dds::NowTime());
+    s.header().frame_id("sem_camera");
+    s.header().seq(++published_);
+    s.frame_seq(f->seq);
+    const bool ok = e.track.state.status == TrackStatus::kOk;
+    s.status(ok ? msg::TRACK_OK : msg::TRACK_LOST);
+    const WarpParams& u = e.track.state.warp.params();
+    s.warp(std::vector<double>(u.data(), u.data() + u.size()));
+    s.warp_kind(warp_kind_);
+    s.sigma_px(e.track.sigma_px);
+    s.quality(e.track.quality);
+    s.pose(dds::ToMsg(e.stage_pose));
+    std::vector<double> sd(6);
+    for (int i = 0; i < 6; ++i) sd[i] = e.pose_valid ? e.stage_std(i) : std::numeric_limits<double>::infinity();
+    s.pose_std(sd);
+    s.time_ms(e.time_ms);
+    states_->Write(s);
+    last_frame_ = std::move(f).value();
+  }
+
+  ServiceOptions options_;
+  std::unique_ptr<dds::Reader<msg::Frame>> frames_;
+  std::unique_ptr<dds::Reader<msg::CalibrationResult>> calibration_;
+  std::unique_ptr<dds::Reader<msg::SharpnessEstimate>> dfd_;
+  std::unique_ptr<dds::Writer<msg::TrackerState>> states_;
+  std::unique_ptr<TrackerServer> server_;
+  std::unique_ptr<TrackingSession> session_;
+  std::optional<Frame> last_frame_;
+  std::optional<CameraIntrinsics> calibration_intrinsics_;
+  std::map<uint64_t, std::pair<double, double>> depth_by_seq_;
+  std::string warp_kind_;
+  uint64_t published_ = 0;
+};
+
+}  // namespace
+}  // namespace semvs::tracker
+
+int main(int argc, char** argv) {
+  return semvs::dds::ServiceMain(argc, argv, "tracker", "template tracking and pose service",
+                                 [] { return std::make_unique<semvs::tracker::TrackerService>(); });
+}
