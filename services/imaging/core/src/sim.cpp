@@ -222,6 +222,16 @@ Microscope::Microscope(const Scenario& scenario) : scenario_(scenario) {
   SEMVS_THROW_UNLESS(scenario_.sample != nullptr, "scenario '" << scenario_.name << "' has no sample");
   SEMVS_THROW_UNLESS(scenario_.column.IsValid(&why), "scenario column: " << why);
   SEMVS_THROW_UNLESS(scenario_.physics.IsValid(&why), "scenario physics: " << why);
+  // The optical axis must meet the sample in front of the pole piece at the
+  // goal pose (catches a hand-built Scenario left with camera_T_stage = Identity).
+  bool in_front = false;
+  try {
+    in_front = InFocusWorkingDistanceMm(scenario_.goal_pose) > 0;
+  } catch (const InputError&) {
+  }
+  SEMVS_THROW_UNLESS(in_front, "scenario '" << scenario_.name
+                                            << "': the beam does not meet the sample in front of the column at the "
+                                               "goal pose (camera_T_stage: use DefaultCameraTStage(W0))");
 }
 
 double Microscope::PixelsPerUm(const ColumnState& column) const {

@@ -444,6 +444,14 @@ TEST(SimInputs, InvalidColumnIsRefusedWithAReason) {
   EXPECT_THROW(scope.RenderNoiseFree(bad, sc.column), InputError);
 }
 
+TEST(SimInputs, ScenarioWithTheSampleBehindTheColumnIsRefused) {
+  Scenario sc = FlatScenario();
+  sc.camera_T_stage = Eigen::Isometry3d::Identity();  // forgot DefaultCameraTStage
+  EXPECT_THROW(Microscope{sc}, InputError);
+  sc.sample = nullptr;
+  EXPECT_THROW(Microscope{sc}, InputError);
+}
+
 TEST(SimInputs, UnknownScenarioNamesTheKnownOnes) {
   try {
     LoadScenario("no-such-scenario");
