@@ -57,5 +57,5 @@ endif()
 if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
   semvs_add_service_executable(dfd SOURCES service/dfd_service.cpp LIBS semvs_dfd_core)
   semvs_add_service_test(semvs_dfd_service_tests SOURCES tests/dfd_service_test.cpp
-    LIBS opencv_imgproc DEPENDS semvs-dfd)
+    LIBS opencv_imgproc DEPENDS semvs-dfd semvs-stage semvs-imaging)
 endif()

@@ -11,6 +11,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
+
+#include <opencv2/core/utility.hpp>
 #include <iostream>
 
 #include "semvs/cli/command.h"
@@ -25,6 +28,14 @@ namespace semvs::dfd {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// CPU time of the calling thread (ms): robust to a loaded machine descheduling
+// the process, and meaningful because the timed code runs on one thread.
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -54,38 +65,45 @@ struct Bench {
 nlohmann::json Timing(Bench& b, int reps) {
   const Frame f = b.At(-100);
   const Frame ref = b.At(0);
+  // Per-frame cost on one thread (the service analyses frames on its
+  // dispatcher thread): OpenCV's own thread pool is switched off here.
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
   GradientWorkspace ws;
-  GradientOptions go = b.gopt;
-  std::vector<double> tg, tgm, tf;
+  GradientOptions gm = b.gopt;
+  gm.prefilter.filter = PreFilter::kMedian3;
+  auto r = FourierReference::Create(ref.image, {}, b.fopt);
+  SEMVS_DEMAND(r.ok(), r.status().ToString());
+  std::vector<double> tg, tg_cpu, tgm, tf, tf_cpu;
   double sink = 0;
   for (int i = 0; i < reps; ++i) {
     auto t0 = Clock::now();
-    auto g = ComputeGradientFeature(f.image, {}, go, &ws);
-    auto t1 = Clock::now();
+    const double c0 = ThreadCpuMs();
+    auto g = ComputeGradientFeature(f.image, {}, b.gopt, &ws);
     SEMVS_DEMAND(g.ok(), g.status().ToString());
     sink += AnalyticJacobian(*g, b.Optics(), -100);
-    tg.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-  }
-  GradientOptions gm = go;
-  gm.prefilter.filter = PreFilter::kMedian3;
-  for (int i = 0; i < std::max(5, reps / 4); ++i) {
-    auto t0 = Clock::now();
-    auto g = ComputeGradientFeature(f.image, {}, gm, &ws);
+    tg_cpu.push_back(ThreadCpuMs() - c0);
+    tg.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    t0 = Clock::now();
+    auto gmed = ComputeGradientFeature(f.image, {}, gm, &ws);
     tgm.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-    sink += g.ok() ? g->g : 0;
-  }
-  auto r = FourierReference::Create(ref.image, {}, b.fopt);
-  SEMVS_DEMAND(r.ok(), r.status().ToString());
-  for (int i = 0; i < std::max(5, reps / 4); ++i) {
-    auto t0 = Clock::now();
+    sink += gmed.ok() ? gmed->g : 0;
+    t0 = Clock::now();
+    const double c1 = ThreadCpuMs();
     auto e = EstimateBlur(*r, f.image);
+    tf_cpu.push_back(ThreadCpuMs() - c1);
     tf.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
     sink += e.ok() ? e->sigma_px : 0;
   }
+  cv::setNumThreads(threads);
   return {{"gradient_jacobian_ms", Median(tg)},
+          {"gradient_jacobian_cpu_ms", Median(tg_cpu)},
           {"gradient_jacobian_median3_ms", Median(tgm)},
           {"fourier_sigma_ms", Median(tf)},
+          {"fourier_sigma_cpu_ms", Median(tf_cpu)},
+          {"reps", reps},
           {"frame", std::to_string(f.image.cols) + "x" + std::to_string(f.image.rows)},
+          {"method", "median over reps of wall (steady_clock) and thread CPU time, one thread"},
           {"checksum", sink != 0}};
 }
 
@@ -125,8 +143,10 @@ nlohmann::json DepthRmse(Bench& b, double train_step_um, int test_frames) {
   po.init_z_min_um = po.z_min_um = m->z_min_um;
   po.init_z_max_um = po.z_max_um = m->z_max_um;
   po.tau = 1.0 / (2.0 * std::pow(std::max(m->g_residual_std, 1e-9), 2));
-  po.v_bar_um_s = 60;
-  po.beta_theta_per_s = 0.5;
+  // Langevin parameters matched to a smooth stage motion of ≤ ~50 µm/s:
+  // velocity noise per frame v̄·sqrt(1 − α²) ≈ 4 µm/s at Δt = 0.1 s.
+  po.v_bar_um_s = 30;
+  po.beta_theta_per_s = 0.1;
   po.seed = 7;
   auto pf = InitParticleFilter(po);
   SEMVS_DEMAND(pf.ok(), pf.status().ToString());
@@ -243,7 +263,7 @@ int RunBenchDfd(int argc, char** argv) {
     out["scenario"] = scenario;
     out["smoke"] = smoke;
     const auto t0 = Clock::now();
-    nlohmann::json timing = Timing(b, smoke ? 20 : 300);
+    nlohmann::json timing = Timing(b, smoke ? 20 : 200);
     out["gradient_jacobian_ms"] = timing["gradient_jacobian_ms"];
     out["fourier_sigma_ms"] = timing["fourier_sigma_ms"];
     out["timing"] = timing;

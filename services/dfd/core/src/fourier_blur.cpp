@@ -18,11 +18,30 @@ constexpr int kMinSide = 16;
 // transforms are done for u ≤ u_max only (exact, about half the cost of a
 // full 2-D DFT at the default R_c).
 void LowSpectrum(const cv::Mat& f, const cv::Mat& window, int u_max, cv::Mat* spectrum) {
-  cv::Mat centred = f - cv::mean(f)[0];
-  if (!window.empty()) centred = centred.mul(window);
-  cv::Mat rows;
+  const int w = f.cols, h = f.rows;
+  double sum = 0;
+  for (int y = 0; y < h; ++y) {
+    const float* r = f.ptr<float>(y);
+    double acc = 0;
+    for (int x = 0; x < w; ++x) acc += r[x];
+    sum += acc;
+  }
+  const float mean = static_cast<float>(sum / (static_cast<double>(w) * h));
+  cv::Mat centred(h, w, CV_32F);
+  for (int y = 0; y < h; ++y) {
+    const float* r = f.ptr<float>(y);
+    float* o = centred.ptr<float>(y);
+    if (window.empty()) {
+      for (int x = 0; x < w; ++x) o[x] = r[x] - mean;
+    } else {
+      const float* wr = window.ptr<float>(y);
+      for (int x = 0; x < w; ++x) o[x] = (r[x] - mean) * wr[x];
+    }
+  }
+  // Row transforms of every row, then column transforms of the u ≤ u_max
+  // columns only (one plan per call, not per row).
+  cv::Mat rows, cols;
   cv::dft(centred, rows, cv::DFT_ROWS | cv::DFT_COMPLEX_OUTPUT);
-  cv::Mat cols;
   cv::transpose(rows.colRange(0, u_max + 1), cols);
   cv::dft(cols, *spectrum, cv::DFT_ROWS);
 }

@@ -138,21 +138,41 @@ Result<GradientFeature> ComputeGradientFeature(const cv::Mat& image, const cv::R
                                   : (out.g_per_pixel > 0 ? std::numeric_limits<double>::infinity() : 0.0);
 
   if (options.refuse_textureless) {
-    cv::Scalar mean, stddev;
-    cv::meanStdDev(f, mean, stddev);
-    if (stddev[0] < options.min_contrast_std) {
+    // Contrast and saturation in one single-threaded pass (no thread-pool latency).
+    double sum = 0, sum2 = 0;
+    for (int y = 0; y < f.rows; ++y) {
+      const float* row = f.ptr<float>(y);
+      double a = 0, a2 = 0;
+      for (int x = 0; x < f.cols; ++x) {
+        a += row[x];
+        a2 += static_cast<double>(row[x]) * row[x];
+      }
+      sum += a;
+      sum2 += a2;
+    }
+    const double n = static_cast<double>(f.total());
+    const double stddev = std::sqrt(std::max(0.0, sum2 / n - (sum / n) * (sum / n)));
+    if (stddev < options.min_contrast_std) {
       std::ostringstream oss;
-      oss << "no focus information: ROI contrast (std " << stddev[0] << " grey levels) is below "
+      oss << "no focus information: ROI contrast (std " << stddev << " grey levels) is below "
           << options.min_contrast_std;
       return Refused(oss.str());
     }
-    double lo = 0, hi = 255;
-    if (image.depth() == CV_16U) hi = 65535;
     if (image.depth() == CV_8U || image.depth() == CV_16U) {
       const cv::Mat src = image(*r);
-      const double saturated =
-          static_cast<double>(cv::countNonZero(src <= lo) + cv::countNonZero(src >= hi)) /
-          static_cast<double>(src.total());
+      const bool is8 = image.depth() == CV_8U;
+      const int hi = is8 ? 255 : 65535;
+      long count = 0;
+      for (int y = 0; y < src.rows; ++y) {
+        if (is8) {
+          const uint8_t* row = src.ptr<uint8_t>(y);
+          for (int x = 0; x < src.cols; ++x) count += (row[x] == 0) | (row[x] == hi);
+        } else {
+          const uint16_t* row = src.ptr<uint16_t>(y);
+          for (int x = 0; x < src.cols; ++x) count += (row[x] == 0) | (row[x] == hi);
+        }
+      }
+      const double saturated = static_cast<double>(count) / static_cast<double>(src.total());
       if (saturated > options.max_saturated_fraction) {
         std::ostringstream oss;
         oss << "no focus information: " << 100.0 * saturated << "% of the ROI is saturated";

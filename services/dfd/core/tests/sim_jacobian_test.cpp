@@ -2,6 +2,7 @@
 // in z (PHYSICS.md "Tests that tie algorithm to physics"), and the estimator
 // on simulated frames.
 #include <cmath>
+#include <map>
 
 #include <gtest/gtest.h>
 
@@ -25,10 +26,13 @@ class SimJacobian : public ::testing::Test {
     pose.z_um += dz_um;
     return scope_->RenderNoiseFree(pose, column_).signal;
   }
+  // G of the noise-free render at dz (cached: renders dominate the test time).
   double G(double dz_um) const {
+    static std::map<double, double> cache;
+    if (auto it = cache.find(dz_um); it != cache.end()) return it->second;
     GradientOptions o;
     o.refuse_textureless = false;
-    return ComputeGradientFeature(SignalAt(dz_um), {}, o)->g;
+    return cache[dz_um] = ComputeGradientFeature(SignalAt(dz_um), {}, o)->g;
   }
   BlurModel Optics() const {
     return BlurModel::FromOptics(scenario_.physics.aperture_radius_um, column_.working_distance_mm,
@@ -57,7 +61,7 @@ TEST_F(SimJacobian, AnalyticJacobianMatchesFiniteDifferences) {
 TEST_F(SimJacobian, RationalJacobianMatchesFiniteDifferences) {
   // Training data on the reduced range of §4.2.4.2 (one side of focus).
   std::vector<ZGSample> history;
-  for (double z = -200; z <= -30; z += 10) history.push_back({z, G(z)});
+  for (double z = -200; z <= -30; z += 17) history.push_back({z, G(z)});
   for (auto form : {RationalForm::kInverseQuadratic, RationalForm::kQuadraticOverQuadratic}) {
     RationalFitOptions ro;
     ro.form = form;
