@@ -27,7 +27,10 @@ void LowSpectrum(const cv::Mat& f, const cv::Mat& window, int u_max, cv::Mat* sp
     sum += acc;
   }
   const float mean = static_cast<float>(sum / (static_cast<double>(w) * h));
-  cv::Mat centred(h, w, CV_32F);
+  // Scratch buffers reused across calls on a thread (they carry no state into
+  // the result): large per-frame allocations page-fault on every frame.
+  thread_local cv::Mat centred, rows, cols;
+  centred.create(h, w, CV_32F);
   for (int y = 0; y < h; ++y) {
     const float* r = f.ptr<float>(y);
     float* o = centred.ptr<float>(y);
@@ -40,7 +43,6 @@ void LowSpectrum(const cv::Mat& f, const cv::Mat& window, int u_max, cv::Mat* sp
   }
   // Row transforms of every row, then column transforms of the u ≤ u_max
   // columns only (one plan per call, not per row).
-  cv::Mat rows, cols;
   cv::dft(centred, rows, cv::DFT_ROWS | cv::DFT_COMPLEX_OUTPUT);
   cv::transpose(rows.colRange(0, u_max + 1), cols);
   cv::dft(cols, *spectrum, cv::DFT_ROWS);
@@ -120,11 +122,16 @@ Result<BlurEstimate> EstimateBlurWithBias(const FourierReference& reference, con
   if (current.empty()) return InvalidInput("empty image");
   auto r = internal::CheckImageAndRoi(current, reference.roi_, kMinSide);
   if (!r.ok()) return r.status();
-  auto f = PrefilterRoi(current, reference.roi_, o.prefilter);
-  if (!f.ok()) return f.status();
-  cv::Mat spectrum;
-  LowSpectrum(*f, reference.window_, reference.u_max_, &spectrum);
-  const double cur_noise = o.noise_level >= 0 ? o.noise_level : internal::ImmerkaerNoise(*f);
+  thread_local cv::Mat f32, spectrum;
+  if (o.prefilter.filter == PreFilter::kNone) {
+    current(reference.roi_).convertTo(f32, CV_32F);
+  } else {
+    auto f = PrefilterRoi(current, reference.roi_, o.prefilter);
+    if (!f.ok()) return f.status();
+    f32 = *f;
+  }
+  LowSpectrum(f32, reference.window_, reference.u_max_, &spectrum);
+  const double cur_noise = o.noise_level >= 0 ? o.noise_level : internal::ImmerkaerNoise(f32);
   const double energy = WindowEnergy(reference.window_, reference.roi_.size());
   const double n_ref = reference.noise_level_ * reference.noise_level_ * energy;
   const double n_cur = cur_noise * cur_noise * energy;
