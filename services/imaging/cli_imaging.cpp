@@ -57,6 +57,11 @@ int RunRender(int argc, char** argv) {
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     SEMVS_THROW_UNLESS(cv::imwrite(out_path, img.frame.image), "cannot write '" << out_path << "'");
     double zmin = 0, zmax = 0, smin = 0, smax = 0;
+    nlohmann::json in_focus = nullptr;  // none when the optical axis misses the sample
+    try {
+      in_focus = scope.InFocusWorkingDistanceMm(pose);
+    } catch (const InputError&) {
+    }
     cv::minMaxLoc(img.depth_um, &zmin, &zmax);
     cv::minMaxLoc(img.sigma_px, &smin, &smax);
     nlohmann::json j = {
@@ -74,7 +79,7 @@ int RunRender(int argc, char** argv) {
         {"pixel_size_um", img.frame.pixel_size_um},
         {"frame_time_s", col.FrameTimeS()},
         {"depth_of_field_um", scope.DepthOfFieldUm(col)},
-        {"in_focus_wd_mm", scope.InFocusWorkingDistanceMm(pose)},
+        {"in_focus_wd_mm", in_focus},
         {"depth_um", {zmin, zmax}},
         {"sigma_px", {smin, smax}},
         {"seed", seed},
