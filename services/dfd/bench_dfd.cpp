@@ -76,24 +76,29 @@ nlohmann::json Timing(Bench& b, int reps) {
   SEMVS_DEMAND(r.ok(), r.status().ToString());
   std::vector<double> tg, tg_cpu, tgm, tf, tf_cpu;
   double sink = 0;
+  // One loop per operation (steady state of each, as a frame pipeline runs it).
   for (int i = 0; i < reps; ++i) {
-    auto t0 = Clock::now();
+    const auto t0 = Clock::now();
     const double c0 = ThreadCpuMs();
     auto g = ComputeGradientFeature(f.image, {}, b.gopt, &ws);
     SEMVS_DEMAND(g.ok(), g.status().ToString());
     sink += AnalyticJacobian(*g, b.Optics(), -100);
     tg_cpu.push_back(ThreadCpuMs() - c0);
     tg.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-    t0 = Clock::now();
+  }
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = Clock::now();
+    const double c0 = ThreadCpuMs();
+    auto e = EstimateBlur(*r, f.image);
+    tf_cpu.push_back(ThreadCpuMs() - c0);
+    tf.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    sink += e.ok() ? e->sigma_px : 0;
+  }
+  for (int i = 0; i < std::max(5, reps / 4); ++i) {
+    const auto t0 = Clock::now();
     auto gmed = ComputeGradientFeature(f.image, {}, gm, &ws);
     tgm.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
     sink += gmed.ok() ? gmed->g : 0;
-    t0 = Clock::now();
-    const double c1 = ThreadCpuMs();
-    auto e = EstimateBlur(*r, f.image);
-    tf_cpu.push_back(ThreadCpuMs() - c1);
-    tf.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-    sink += e.ok() ? e->sigma_px : 0;
   }
   cv::setNumThreads(threads);
   return {{"gradient_jacobian_ms", Median(tg)},
