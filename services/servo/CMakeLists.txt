@@ -45,6 +45,7 @@ if(TARGET semvs_imaging_core AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/clo
     gtest_discover_tests(semvs_servo_sim_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "Servo.")
     add_test(NAME Servo.BenchSmoke
       COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/core/tests/check_bench_json.py $<TARGET_FILE:semvs>)
+    set_tests_properties(Servo.BenchSmoke PROPERTIES TIMEOUT 300)
   endif()
 endif()
 

@@ -99,13 +99,12 @@ Result<ClosedLoopResult> RunClosedLoop(const sim::Microscope& microscope, const 
     if (out.phase == ServoPhase::kCoarse) ++r.coarse_steps;
     q = ApplyTwist(q, out.twist, servo.period_s, sc.pivot_um, ref_o);
     state = out.next_state;
-    // Motion of the well-observed DoFs only: a weak DoF (flat-sample tilt)
-    // keeps being nudged by noise and says nothing about convergence.
-    Twist6 moving = out.twist;
-    for (int j = 0; j < 6; ++j)
-      if (out.diagnostics.weak_dof_mask & (1u << j)) moving[j] = 0;
+    // Held DoFs do not move; the others must all have come to rest, after
+    // the staged schedule has released the weak ones.
+    const Twist6 moving = out.twist;
     const double move_px = std::max(moving.head<3>().norm(), moving.tail<3>().norm() * L) * servo.period_s * p;
-    quiet = (out.phase == ServoPhase::kFine && move_px < loop.stop_step_px) ? quiet + 1 : 0;
+    const bool staged_done = !servo.staged_weak_dofs || state.weak_released;
+    quiet = (out.phase == ServoPhase::kFine && staged_done && move_px < loop.stop_step_px) ? quiet + 1 : 0;
     if (quiet >= loop.patience) {
       r.converged = true;
       break;

@@ -166,6 +166,7 @@ bool ServoOptions::IsValid(std::string* why) const {
   if (!(hold_dof_ratio >= 0 && hold_dof_ratio <= weak_dof_ratio))
     return Fail(why, "hold_dof_ratio must be in [0, weak_dof_ratio]");
   if (!(period_s > 0) || !std::isfinite(period_s)) return Fail(why, "period_s must be > 0");
+  if (!(release_step_px >= 0)) return Fail(why, "release_step_px must be >= 0");
   return coarse.IsValid(why);
 }
 
@@ -296,8 +297,8 @@ Eigen::MatrixXd InteractionMatrixOf(const cv::Mat& image, const DesiredImage& ge
 namespace {
 
 // Control law on the selected DoFs (eq. 5.8 / 5.10) plus diagnostics.
-void SolveLaw(const Matrix6d& H, const Vector6d& b, uint8_t mask, double char_length_um, const ServoOptions& o,
-              ServoOutput* out) {
+void SolveLaw(const Matrix6d& H, const Vector6d& b, uint8_t mask, double char_length_um, bool hold_weak,
+              const ServoOptions& o, ServoOutput* out) {
   int idx[6];
   int k = 0;
   for (int j = 0; j < 6; ++j)
@@ -326,7 +327,7 @@ void SolveLaw(const Matrix6d& H, const Vector6d& b, uint8_t mask, double char_le
     for (int c = 0; c < k; ++c)
       if (eig.eigenvectors()(c, r) * eig.eigenvectors()(c, r) > 0.25) {
         diag.weak_dof_mask |= uint8_t(1u << idx[c]);
-        if (ratio < o.hold_dof_ratio) diag.held_dof_mask |= uint8_t(1u << idx[c]);
+        if (ratio < o.hold_dof_ratio || hold_weak) diag.held_dof_mask |= uint8_t(1u << idx[c]);
       }
   }
   if (!(lmax > 0)) {
@@ -509,7 +510,13 @@ ServoOutput ServoStep(const Frame& current, const DesiredImage& desired, const S
     }
     flush();
   }
-  SolveLaw(H, b, mask, g.char_length_um, options, &out);
+  const bool hold_weak = options.staged_weak_dofs && !state.weak_released;
+  SolveLaw(H, b, mask, g.char_length_um, hold_weak, options, &out);
+  if (hold_weak && out.status.ok()) {
+    const double move_px = std::max(out.twist.head<3>().norm(), out.twist.tail<3>().norm() * g.char_length_um) *
+                           options.period_s * g.pixels_per_um;
+    if (move_px < options.release_step_px) out.next_state.weak_released = true;
+  }
   return out;
 }
 

@@ -54,7 +54,9 @@ const Pose6 kThesisOffset{10, 3, 120, -0.2 * kDegToRad, 0.5 * kDegToRad, -3 * kD
 TEST(ServoClosedLoop, ThesisFiveDofOnReliefMembraneReachesSubPixel) {
   ServoOptions servo;
   servo.gain = 0.6;
-  const ClosedLoopResult r = RunLoop(Thesis1000x(true), kThesisOffset, servo);
+  // Tilt is released once x, y, theta_z are near (staged schedule) and then
+  // converges slowly (observability ratio ~0.04): allow 150 iterations.
+  const ClosedLoopResult r = RunLoop(Thesis1000x(true), kThesisOffset, servo, 5, 150);
   EXPECT_TRUE(r.converged);
   EXPECT_TRUE(r.success);
   const double px = 1.0 / (0.00897 * 256 / 1024 * 1000);

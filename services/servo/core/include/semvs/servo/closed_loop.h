@@ -19,8 +19,8 @@ struct ClosedLoopOptions {
   bool use_depth = true;       // give the servo the desired pose's depth map
   uint64_t seed = 0;           // 0: the scenario's seed
   // Converged: the commanded motion of the sample over one period stays below
-  // this (px, translation of P_ref and rotation at the characteristic length,
-  // DoFs reported weakly observable excluded) for `patience` fine steps.
+  // this (px, translation of P_ref and rotation at the characteristic length)
+  // for `patience` fine steps, after the staged weak DoFs were released.
   double stop_step_px = 0.05;
   int patience = 3;
   // Success (judged on the truth): |x|, |y| and |rz| * half width below this (px).

@@ -127,6 +127,13 @@ struct ServoOptions {
   // would random-walk (measured: flat-membrane tilt at ratio 0.002 drifted
   // tens of degrees). Relief-membrane tilt (ratio 0.04) is still servoed.
   double hold_dof_ratio = 0.01;
+  // Staged schedule (cf. §5.3.3's coarse-then-precise steps): weakly
+  // observable DoFs are held until the others' commanded motion falls below
+  // release_step_px per period; far from the goal their columns soak up the
+  // in-plane mismatch (measured: relief-membrane tilt ran to -20 deg from the
+  // §5.3.3 start at 512 px without it).
+  bool staged_weak_dofs = true;
+  double release_step_px = 0.3;
   double period_s = 1.0;  // loop period: coarse displacement -> velocity
   CoarseOptions coarse;
 
@@ -176,6 +183,7 @@ struct ServoState {
   int iteration = 0;
   int coarse_steps = 0;
   bool coarse_done = false;
+  bool weak_released = false;  // staged_weak_dofs: weak DoFs now servoed too
 };
 
 // Result of the coarse global alignment: current ~ desired rotated by
