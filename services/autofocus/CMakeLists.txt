@@ -3,6 +3,8 @@ add_library(semvs_autofocus_core STATIC
   core/src/focus_measures.cpp core/src/device_model.cpp core/src/autofocus.cpp
   core/src/sharpness.cpp)
 target_include_directories(semvs_autofocus_core PUBLIC core/include)
+# find_package(VISP) resets CMAKE_CXX_STANDARD to 17 in the root scope: ask for C++20.
+target_compile_features(semvs_autofocus_core PUBLIC cxx_std_20)
 target_link_libraries(semvs_autofocus_core
   PUBLIC semvs_common_core opencv_core opencv_imgproc Eigen3::Eigen
   PRIVATE semvs_warnings)
@@ -42,5 +44,9 @@ if(TARGET semvs_common_dds)
   if(TARGET semvs_imaging_core)
     semvs_add_service_test(semvs_autofocus_service_tests SOURCES tests/autofocus_service_test.cpp
       LIBS semvs_imaging_core DEPENDS semvs-autofocus)
+  endif()
+  if(TARGET semvs-imaging)
+    semvs_add_service_test(semvs_autofocus_imaging_tests SOURCES tests/autofocus_imaging_test.cpp
+      DEPENDS semvs-autofocus semvs-imaging)
   endif()
 endif()

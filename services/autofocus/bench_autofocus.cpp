@@ -20,6 +20,7 @@
 #include <map>
 #include <mutex>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "semvs/autofocus/autofocus.h"
@@ -49,6 +50,7 @@ struct RunResult {
   double error_dof = 0;
   double confidence = 0;
   Outcome outcome = Outcome::kRunning;
+  std::string stop;  // first two words of the core's final message
 };
 
 struct Config {
@@ -119,6 +121,10 @@ RunResult RunOne(const sim::Microscope& scope, const Condition& c, const MethodS
   r.error_dof = r.error_um / dof_um;
   r.confidence = out.state.confidence;
   r.outcome = out.state.outcome;
+  std::istringstream words(out.state.message);
+  std::string w1, w2;
+  words >> w1 >> w2;
+  r.stop = w1 + " " + w2;
   return r;
 }
 
@@ -126,6 +132,7 @@ struct Stats {
   double images = 0, time_s = 0, error_um = 0, error_dof = 0, confidence = 0, success = 0;
   double images_max = 0, error_dof_max = 0;
   int n = 0;
+  std::map<std::string, int> stops;
   void Add(const RunResult& r, double success_dof) {
     images += r.images;
     time_s += r.time_s;
@@ -135,6 +142,7 @@ struct Stats {
     success += (r.outcome == Outcome::kConverged && r.error_dof <= success_dof) ? 1 : 0;
     images_max = std::max<double>(images_max, r.images);
     error_dof_max = std::max(error_dof_max, r.error_dof);
+    ++stops[r.stop];
     ++n;
   }
   nlohmann::json Json(const std::string& name) const {
@@ -143,7 +151,8 @@ struct Stats {
             {"images_mean", images * k}, {"images_max", images_max},
             {"time_s_mean", time_s * k},  {"error_um_mean", error_um * k},
             {"error_dof_mean", error_dof * k}, {"error_dof_max", error_dof_max},
-            {"confidence_mean", confidence * k}, {"success_rate", success * k}};
+            {"confidence_mean", confidence * k}, {"success_rate", success * k},
+            {"stop_reasons", stops}};
   }
 };
 

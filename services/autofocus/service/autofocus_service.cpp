@@ -87,6 +87,7 @@ class AutofocusService : public dds::ManagedService {
     progress_ = participant().MakeWriter<msg::AutofocusProgress>(dds::topics::kAutofocusProgress,
                                                                  dds::qos::kCommand);
     frames_ = participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+    column_state_ = participant().MakeReader<msg::ColumnState>(dds::topics::kImagingState, dds::qos::kState);
     column_ = std::make_unique<dds::Client<msg::ColumnCommand, msg::ColumnReply>>(
         participant(), dds::topics::kImagingCommand);
     grab_ = std::make_unique<dds::Client<msg::GrabRequest, msg::ColumnReply>>(
@@ -109,6 +110,7 @@ class AutofocusService : public dds::ManagedService {
     grab_.reset();
     column_.reset();
     frames_.reset();
+    column_state_.reset();
     progress_.reset();
   }
 
@@ -221,6 +223,18 @@ class AutofocusService : public dds::ManagedService {
     Result<Frame> first = Grab();
     if (!first.ok()) return finish(msg::REPLY_ERROR, first.status().message(), nullptr);
     const Frame& f0 = first.value();
+    // The commanded WD from the column state (transient local): a frame's
+    // metadata may report the effective focus, which differs by the lens
+    // hysteresis. Falls back to the frame's WD when no state is published.
+    {
+      msg::ColumnState cs;
+      bool have = column_state_->WaitTake(&cs, Ms(last_column_wd_mm_ > 0 ? 0 : 200));
+      while (have) {
+        last_column_wd_mm_ = cs.working_distance_mm();
+        have = column_state_->WaitTake(&cs, Ms(0));
+      }
+    }
+    const double column_wd_mm = last_column_wd_mm_ > 0 ? last_column_wd_mm_ : f0.working_distance_mm;
     Options o;
     o.method = method;
     o.max_images = opt_.max_images;
@@ -229,19 +243,19 @@ class AutofocusService : public dds::ManagedService {
       o.wd_min_mm = req.wd_min_mm();
       o.wd_max_mm = req.wd_max_mm();
     } else {
-      o.wd_min_mm = std::max(0.1, f0.working_distance_mm - opt_.default_range_mm);
-      o.wd_max_mm = f0.working_distance_mm + opt_.default_range_mm;
+      o.wd_min_mm = std::max(0.1, column_wd_mm - opt_.default_range_mm);
+      o.wd_max_mm = column_wd_mm + opt_.default_range_mm;
     }
     // Depth of field, eq. 1.2: D = 2 s / α, α = R_a / W.
     o.depth_of_field_um = opt_.depth_of_field_um > 0
                               ? opt_.depth_of_field_um
-                              : 2.0 * f0.pixel_size_um * f0.working_distance_mm * 1e3 / opt_.aperture_radius_um;
+                              : 2.0 * f0.pixel_size_um * column_wd_mm * 1e3 / opt_.aperture_radius_um;
     o.roi = cv::Rect(static_cast<int>(req.roi_x()), static_cast<int>(req.roi_y()),
                      static_cast<int>(req.roi_width()), static_cast<int>(req.roi_height()));
     auto af = Autofocus::Create(o, sharpness);
     if (!af.ok()) return finish(msg::REPLY_REFUSED, af.status().message(), nullptr);
 
-    StepOutput out = af->Start(f0.working_distance_mm);
+    StepOutput out = af->Start(column_wd_mm);
     out = af->Step(f0, out.state);
     PublishProgress(req.id().request_id(), out.state);
     std::string why;
@@ -277,6 +291,7 @@ class AutofocusService : public dds::ManagedService {
   ServiceOptions opt_;
   std::unique_ptr<dds::Writer<msg::AutofocusProgress>> progress_;
   std::unique_ptr<dds::Reader<msg::Frame>> frames_;
+  std::unique_ptr<dds::Reader<msg::ColumnState>> column_state_;
   std::unique_ptr<dds::Client<msg::ColumnCommand, msg::ColumnReply>> column_;
   std::unique_ptr<dds::Client<msg::GrabRequest, msg::ColumnReply>> grab_;
   std::unique_ptr<AfServer> server_;
@@ -285,6 +300,7 @@ class AutofocusService : public dds::ManagedService {
   std::atomic<bool> cancel_{false};
   std::atomic<uint64_t> run_id_{0};
   uint64_t progress_seq_ = 0;
+  double last_column_wd_mm_ = 0;  // worker thread only
 };
 
 }  // namespace
