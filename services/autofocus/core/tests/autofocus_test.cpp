@@ -233,3 +233,30 @@ TEST(Frames, BadFrameEndsTheRunWithAnErrorAtBestWd) {
 
 }  // namespace
 }  // namespace semvs::autofocus
+
+namespace semvs::autofocus {
+namespace {
+
+TEST(Sharpness, EveryAdvertisedFunctionEvaluatesOnAFrame) {
+  testing::SyntheticColumn col;
+  col.Build();
+  col.effective_mm = col.focus_mm;
+  const Frame sharp = col.Grab(1);
+  col.effective_mm = col.focus_mm + 0.2;  // 5 DoF out
+  const Frame blurred = col.Grab(2);
+  const std::vector<std::string> names = SharpnessNames();
+  ASSERT_FALSE(names.empty());
+  EXPECT_EQ(names.front(), "gradient");
+  for (const std::string& n : names) {
+    auto fn = MakeSharpness(n);
+    ASSERT_TRUE(fn.ok()) << n << ": " << fn.status().message();
+    auto a = (*fn)(sharp.image, {});
+    auto b = (*fn)(blurred.image, {});
+    ASSERT_TRUE(a.ok() && b.ok()) << n;
+    EXPECT_TRUE(std::isfinite(a.value()) && std::isfinite(b.value())) << n;
+    if (n == "gradient") EXPECT_GT(a.value(), 3 * b.value());
+  }
+}
+
+}  // namespace
+}  // namespace semvs::autofocus
