@@ -336,7 +336,9 @@ class CalibrationService : public dds::ManagedService {
         if (d.head<3>().cwiseAbs().maxCoeff() < 0.01 && d.tail<3>().cwiseAbs().maxCoeff() < 1e-5) break;
       }
       if (!frame.ok()) return frame.status();
-      auto v = DetectChessboard(frame->image, {minimum}, DetectOptions{}, 0, "pose " + std::to_string(i++));
+      const std::string name = "pose " + std::to_string(i++);
+      auto v = DetectChessboard(frame->image, {full}, DetectOptions{}, nominal_px_per_um, name);
+      if (!v.ok()) v = DetectChessboard(frame->image, {minimum}, DetectOptions{}, nominal_px_per_um, name);
       if (v.ok()) {
         ViewObservation obs = std::move(v).value();
         obs.pattern.square_um = full.square_um;

@@ -133,6 +133,15 @@ Result<ViewObservation> DetectChessboard(const cv::Mat& image, const std::vector
       }
     }
   }
+  // The visible squares must have the size the nominal scale predicts (a
+  // factor 1.5 either way): otherwise this is another field of a rig.
+  if (nominal_px_per_um > 0) {
+    const double expected_px = chosen.square_um * nominal_px_per_um;
+    if (std::abs(std::log(q.square_px / expected_px)) > std::log(1.5))
+      return Refused(who + ": squares of " + std::to_string(q.square_px) + " px, expected about " +
+                     std::to_string(expected_px) + " px for " + std::to_string(chosen.square_um) +
+                     " µm squares (another pattern in view?)");
+  }
   chosen.cols = grid.cols;
   chosen.rows = grid.rows;
 

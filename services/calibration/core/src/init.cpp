@@ -92,9 +92,12 @@ Result<LinearInit> InitParallel(const std::vector<ViewObservation>& views) {
   for (const auto& f : fits) {
     const Eigen::Vector2d m1 = f.A.row(0).transpose() / px;
     const Eigen::Vector2d m2 = f.A.row(1).transpose() / py;
+    // Out-of-plane components from the row norms; r1 · r2 = 0 gives only the
+    // relative sign (r13 r23 = −m1 · m2). Dividing by a small r13 instead
+    // would blow up the noise of nearly untilted views.
     const double r13 = std::sqrt(std::max(0.0, 1.0 - m1.squaredNorm()));
     double r23 = std::sqrt(std::max(0.0, 1.0 - m2.squaredNorm()));
-    if (r13 > 1e-6) r23 = -m1.dot(m2) / r13;  // r1 · r2 = 0 fixes the relative sign
+    if (m1.dot(m2) > 0) r23 = -r23;
     Eigen::Vector3d r1(m1.x(), m1.y(), r13), r2(m2.x(), m2.y(), r23);
     Eigen::Matrix3d R;
     R.row(0) = r1.normalized();

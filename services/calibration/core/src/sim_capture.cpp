@@ -63,7 +63,9 @@ Result<SimCapture> CaptureRigViews(const sim::Microscope& microscope, const sim:
     cap.render_ms += Ms(t0);
     t0 = std::chrono::steady_clock::now();
     const std::string name = "pose " + std::to_string(i) + " (" + cap.stage_poses[i].ToStringDegrees() + ")";
-    auto obs = DetectChessboard(img.frame.image, {minimum}, options.detect, 0, name);
+    // The whole field first, then whatever part of it is visible.
+    auto obs = DetectChessboard(img.frame.image, {full}, options.detect, cap.truth_px_per_um, name);
+    if (!obs.ok()) obs = DetectChessboard(img.frame.image, {minimum}, options.detect, cap.truth_px_per_um, name);
     cap.detect_ms += Ms(t0);
     if (!obs.ok()) {
       cap.rejected.push_back(obs.status().message());
@@ -73,7 +75,8 @@ Result<SimCapture> CaptureRigViews(const sim::Microscope& microscope, const sim:
     v.pattern.square_um = full.square_um;
     if (options.measure_corner_noise && !options.noise_free) {
       const sim::SimImage clean = microscope.RenderNoiseFree(cap.stage_poses[i], column);
-      auto ref = DetectChessboard(clean.frame.image, {minimum}, options.detect, 0, name);
+      auto ref = DetectChessboard(clean.frame.image, {full}, options.detect, cap.truth_px_per_um, name);
+      if (!ref.ok()) ref = DetectChessboard(clean.frame.image, {minimum}, options.detect, cap.truth_px_per_um, name);
       if (ref.ok() && ref->image_px.size() == v.image_px.size()) {
         for (size_t k = 0; k < v.image_px.size(); ++k) {
           // Same grid, possibly listed from another corner: match by nearest.

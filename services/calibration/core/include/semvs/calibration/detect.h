@@ -35,6 +35,8 @@ struct DetectOptions {
 // the one whose square, at the nominal `nominal_px_per_um` (> 0: e.g. from the
 // microscope's magnification setting), is closest to the measured spacing.
 // With several candidates and no nominal scale the choice is ambiguous: error.
+// With a nominal scale, squares more than 1.5x off the prediction are refused
+// (another field of the rig, or a foreign pattern).
 Result<ViewObservation> DetectChessboard(const cv::Mat& image, const std::vector<PatternSpec>& candidates,
                                          const DetectOptions& options, double nominal_px_per_um = 0,
                                          const std::string& name = "");
