@@ -155,5 +155,55 @@ TEST_F(DfdServiceTest, ModelStateIsTransientLocalAndSweepsAreValidated) {
   EXPECT_EQ(bad.status().code(), StatusCode::kRefused);
 }
 
+// The whole chain: semvs-stage moves, semvs-imaging renders the sample where
+// the stage is, semvs-dfd sweeps, trains and then publishes depth estimates.
+TEST(DfdServiceChain, TrainingSweepThroughTheStageGivesDepth) {
+  ServiceTest t;
+  auto& stage = t.Start("stage");
+  auto& imaging = t.Start("imaging", {"--set", "streaming=true", "--set", "pacing=fast"});
+  auto& dfd = t.Start("dfd");
+  ASSERT_TRUE(t.WaitHealthy("stage")) << stage.Log();
+  ASSERT_TRUE(t.WaitHealthy("imaging")) << imaging.Log();
+  ASSERT_TRUE(t.WaitHealthy("dfd")) << dfd.Log();
+  auto estimates = t.participant().MakeReader<msg::SharpnessEstimate>(dds::topics::kDfdEstimate,
+                                                                      dds::qos::kImageReliable);
+  auto model = t.participant().MakeReader<msg::DfdModel>(dds::topics::kDfdModel, dds::qos::kState);
+  DfdClient client(t.participant(), dds::topics::kDfdRequest);
+  msg::DfdRequest ref;
+  ref.kind(msg::DFD_SET_REFERENCE);
+  uint64_t ref_id = 0;
+  ASSERT_TRUE(client.Call(ref, 10s, &ref_id).ok());
+  auto ref_done = client.WaitReply(ref_id, 30s);
+  ASSERT_TRUE(ref_done.ok()) << ref_done.status().ToString() << dfd.Log();
+  msg::DfdRequest sweep;
+  sweep.kind(msg::DFD_TRAIN_SWEEP);
+  sweep.z_from_um(-150);
+  sweep.z_to_um(0);
+  sweep.z_step_um(25);
+  uint64_t id = 0;
+  auto accepted = client.Call(sweep, 10s, &id);
+  ASSERT_TRUE(accepted.ok()) << accepted.status().ToString();
+  EXPECT_EQ(accepted->status().code(), msg::REPLY_ACCEPTED);
+  auto done = client.WaitReply(id, 150s);
+  ASSERT_TRUE(done.ok()) << done.status().ToString() << "\n" << dfd.Log();
+  EXPECT_EQ(done->status().code(), msg::REPLY_OK) << done->status().message();
+  // The trained model is published (transient local: the latest is kept).
+  msg::DfdModel m;
+  bool trained = false;
+  while (!trained && model->WaitTake(&m, 10s)) trained = m.trained();
+  ASSERT_TRUE(trained);
+  EXPECT_NEAR(m.best_focus_z_um(), 0.0, 25.0);
+  // Back at the start pose (in focus): estimates now carry a depth.
+  msg::SharpnessEstimate e;
+  bool depth = false;
+  const auto deadline = dds::Clock::now() + 30s;
+  while (!depth && dds::Clock::now() < deadline && estimates->WaitTake(&e, 10s)) depth = e.depth_valid();
+  ASSERT_TRUE(depth) << dfd.Log();
+  EXPECT_NEAR(e.depth_um(), 0.0, 30.0);
+  EXPECT_EQ(dfd.Stop(), 0) << dfd.Log();
+  EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
+  EXPECT_EQ(stage.Stop(), 0) << stage.Log();
+}
+
 }  // namespace
 }  // namespace semvs::testing
