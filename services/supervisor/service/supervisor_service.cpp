@@ -144,10 +144,12 @@ class SupervisorService : public dds::ManagedService {
                        "calibration runs are served by semvs-calibration (rt/semvs/calibration/request)");
     SEMVS_THROW_UNLESS(!busy_, "busy: a run is in progress (abort it first)");
     if (worker_.joinable()) worker_.join();
-    for (const auto& s : o_.required)
-      SEMVS_THROW_UNLESS(health_->IsHealthy(s), "required service '" << s << "' is not running or not healthy");
-    if (req.kind() == msg::SUP_AUTOFOCUS)
-      SEMVS_THROW_UNLESS(health_->IsHealthy("autofocus"), "required service 'autofocus' is not running or not healthy");
+    // Bring-up check, in the declared order. A service that just started may
+    // not have been discovered yet: allow it a short discovery window.
+    std::vector<std::string> need = o_.required;
+    if (req.kind() == msg::SUP_AUTOFOCUS) need.push_back("autofocus");
+    for (const auto& s : need)
+      SEMVS_THROW_UNLESS(health_->WaitHealthy(s, 5s), "required service '" << s << "' is not running or not healthy");
     if (req.kind() == msg::SUP_POSITION) SEMVS_THROW_UNLESS(taught_, "no goal taught: send SUP_TEACH first");
     busy_ = true;
     abort_ = false;
@@ -220,7 +222,8 @@ class SupervisorService : public dds::ManagedService {
     return false;
   }
 
-  Acquired Acquire(const std::optional<Pose6>& expected_pose) {
+  // `with_servo`: wait for the servo's output too (it publishes none before a desired image is set).
+  Acquired Acquire(const std::optional<Pose6>& expected_pose, bool with_servo = true) {
     const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(o_.frame_timeout_s * 1000));
     for (int attempt = 0; attempt < o_.grab_retries; ++attempt) {
       Check();
@@ -235,7 +238,8 @@ class SupervisorService : public dds::ManagedService {
         throw std::runtime_error("no frame from imaging within " + std::to_string(o_.frame_timeout_s) + " s");
       const auto t1 = dds::Clock::now();
       const uint64_t seq = a.frame.header().seq();
-      if (!WaitFor(*servo_out_, &a.servo, [&](const msg::ServoOutput& s) { return s.frame_seq() == seq; }, timeout))
+      if (with_servo &&
+          !WaitFor(*servo_out_, &a.servo, [&](const msg::ServoOutput& s) { return s.frame_seq() == seq; }, timeout))
         throw std::runtime_error("no servo output for frame " + std::to_string(seq));
       const auto t2 = dds::Clock::now();
       if (!WaitFor(*dfd_out_, &a.dfd, [&](const msg::SharpnessEstimate& s) { return s.frame_seq() == seq; }, timeout))
@@ -310,7 +314,7 @@ class SupervisorService : public dds::ManagedService {
   void RunTeach(msg::SupervisorReply* rep) {
     PublishStatus("teach", 0, {}, 0, {}, "recording the desired image");
     // The servo still has no (or an old) desired image: its output is not used here.
-    Acquired a = Acquire(std::nullopt);
+    Acquired a = Acquire(std::nullopt, /*with_servo=*/false);
     msg::ServoRequest sr;
     sr.kind(msg::SERVO_SET_DESIRED);
     sr.use_frame(true);
