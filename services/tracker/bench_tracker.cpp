@@ -113,6 +113,27 @@ int RunBenchTrack(int argc, char** argv) {
       }
       methods.push_back(f);
     }
+    // The thesis's setting (§7.3): plain KLT-style trackers, no pyramid, no
+    // motion prediction, no re-acquisition, on the same fast-scan sequence.
+    nlohmann::json plain = nlohmann::json::array();
+    for (Method m : {Method::kSsd, Method::kZncc, Method::kDefocus}) {
+      simrun::RunOptions ro;
+      ro.session = simrun::SessionOptionsFor(*fast, m, WarpKind::kRigid);
+      ro.session.depth_source = DepthSource::kNone;
+      ro.session.tracker.pyramid_levels = 1;
+      ro.session.tracker.predict_motion = false;
+      ro.session.tracker.reacquire = false;
+      ro.train_depth = false;
+      auto rep = simrun::RunTracking(*fast, ro);
+      SEMVS_THROW_UNLESS(rep.ok(), rep.status().message());
+      double qsum = 0;
+      int qn = 0;
+      for (const auto& r : rep->frames)
+        if (r.est.track.state.status == TrackStatus::kOk) qsum += r.est.track.quality, ++qn;
+      plain.push_back({{"name", ToString(m)}, {"frames_tracked", rep->frames_tracked},
+                       {"frames_total", rep->frames_total}, {"lost_flagged", rep->lost_frames.size()},
+                       {"mean_quality", qn ? qsum / qn : 0.0}});
+    }
     std::vector<MethodFigures> visp;
 #ifdef SEMVS_HAVE_VISP
     {
@@ -150,7 +171,8 @@ int RunBenchTrack(int argc, char** argv) {
 #else
         {"visp_available", false},
 #endif
-        {"rmse", rmse}};
+        {"rmse", rmse},
+        {"plain_no_pyramid_no_reacquire", plain}};
     if (json) {
       std::cout << out.dump(2) << "\n";
     } else {
@@ -160,6 +182,7 @@ int RunBenchTrack(int argc, char** argv) {
           std::printf("%-44s %10.3f %10.3f %4d/%d\n", f.name.c_str(), f.ms_128, f.ms_256, f.frames_tracked,
                       f.frames_total);
       std::cout << "rmse (defocus-aware, fast scan): " << rmse.dump() << "\n";
+      std::cout << "plain (no pyramid, no re-acquisition): " << plain.dump() << "\n";
     }
     return 0;
   } catch (const std::exception& e) {

@@ -77,7 +77,7 @@ Status TrackingSession::SetDepthModel(const dfd::DepthModel& model) {
   return Status::Ok();
 }
 
-double TrackingSession::GradientOfZone(const cv::Mat& image, const Warp& warp) const {
+double TrackingSession::GradientOfZone(const cv::Mat& image, const Warp& warp) {
   // G on the tracked zone of the raw image (no resampling: bilinear
   // interpolation would blur the zone and bias G, hence Z, at sub-pixel
   // positions): the template-sized rectangle at the tracked centre.
@@ -89,7 +89,7 @@ double TrackingSession::GradientOfZone(const cv::Mat& image, const Warp& warp) c
   if (clipped.area() < 64) return 0.0;
   dfd::GradientOptions go;
   go.refuse_textureless = false;
-  auto g = dfd::ComputeGradientFeature(image, clipped, go);
+  auto g = dfd::ComputeGradientFeature(image, clipped, go, gradient_ws_.get());
   return g.ok() ? g->g_per_pixel : 0.0;
 }
 

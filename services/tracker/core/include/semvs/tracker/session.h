@@ -9,6 +9,7 @@
 
 #include "semvs/common/frame.h"
 #include "semvs/dfd/depth.h"
+#include "semvs/dfd/gradient.h"
 #include "semvs/dfd/particle_filter.h"
 #include "semvs/tracker/pose.h"
 #include "semvs/tracker/template_tracker.h"
@@ -74,10 +75,11 @@ class TrackingSession {
 
  private:
   TrackingSession() = default;
-  double GradientOfZone(const cv::Mat& image, const Warp& warp) const;
+  double GradientOfZone(const cv::Mat& image, const Warp& warp);
   SessionOptions options_;
   std::shared_ptr<const Template> tmpl_;
   std::shared_ptr<Tracker> tracker_;
+  std::shared_ptr<dfd::GradientWorkspace> gradient_ws_ = std::make_shared<dfd::GradientWorkspace>();
   TrackState state_;
   Pose6 stage_ref_;
   Eigen::Isometry3d object_ref_ = Eigen::Isometry3d::Identity();
