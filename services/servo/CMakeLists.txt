@@ -40,9 +40,13 @@ if(TARGET semvs_imaging_core AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/clo
   endif()
 
   if(SEMVS_BUILD_TESTS)
-    add_executable(semvs_servo_sim_tests core/tests/sim_jacobian_test.cpp core/tests/closed_loop_test.cpp)
+    # Two binaries of ~20-30 s each: finite differences, closed loops.
+    add_executable(semvs_servo_sim_tests core/tests/sim_jacobian_test.cpp)
     target_link_libraries(semvs_servo_sim_tests PRIVATE semvs_servo_sim semvs_warnings GTest::gtest_main)
     gtest_discover_tests(semvs_servo_sim_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "Servo.")
+    add_executable(semvs_servo_loop_tests core/tests/closed_loop_test.cpp)
+    target_link_libraries(semvs_servo_loop_tests PRIVATE semvs_servo_sim semvs_warnings GTest::gtest_main)
+    gtest_discover_tests(semvs_servo_loop_tests DISCOVERY_MODE PRE_TEST TEST_PREFIX "Servo.")
     add_test(NAME Servo.BenchSmoke
       COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/core/tests/check_bench_json.py $<TARGET_FILE:semvs>)
     set_tests_properties(Servo.BenchSmoke PROPERTIES TIMEOUT 300)
