@@ -130,11 +130,8 @@ TEST(CalibrationService, BadConfigRefusedWithUsageExit) {
 
 // Through the stage and imaging services (sim backends): the pose set is sent
 // on the stage topics and frames are grabbed from imaging.
-// Disabled: on this 2-core box under load the calibration process's second
-// request/reply client sometimes does not match its server within 30 s (the
-// stage's or imaging's, whichever is used second), so the run is flaky; run
-// with --gtest_also_run_disabled_tests to try it.
-TEST(CalibrationService, DISABLED_DrivesStageAndImagingThroughTopics) {
+// Skipped when semvs-stage / semvs-imaging are not built.
+TEST(CalibrationService, DrivesStageAndImagingThroughTopics) {
   const std::string bin = semvs::testing::BinDir();
   if (!std::filesystem::exists(bin + "/semvs-stage") || !std::filesystem::exists(bin + "/semvs-imaging"))
     GTEST_SKIP() << "semvs-stage / semvs-imaging not built";
