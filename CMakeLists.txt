@@ -37,9 +37,6 @@ endif()
 find_package(benchmark QUIET)
 if(SEMVS_BUILD_VISP_PEER)
   find_package(VISP QUIET)
-  # VISPConfig.cmake sets CMAKE_CXX_STANDARD to 17 for the caller: restore
-  # ours (the ViSP peers set C++17 on their own targets).
-  set(CMAKE_CXX_STANDARD 20)
 endif()
 
 # Warnings for our own code only (generated DDS code is compiled without them).
