@@ -29,6 +29,10 @@ struct DesiredImage::Data {
   // the parallel model) and d = X - X_r (camera frame, um).
   std::vector<float> s, xn, yn, dx, dy, dz;
   RowMajorJ j_stage;             // J* (n_roi x 6), zero rows where masked
+  // J is linear in the gradient: J_i = g_u A_i + g_v B_i (6 floats each per
+  // roi pixel, mask applied), and the desired gradient, for the current and
+  // mean interaction matrices without per-pixel geometry work.
+  std::vector<float> jac_a, jac_b, des_gu, des_gv;
   Matrix6d hessian = Matrix6d::Zero();
   Eigen::Matrix3d c_R_F = Eigen::Matrix3d::Identity();
   double pixels_per_um = 0;      // at the reference depth
@@ -218,6 +222,10 @@ Result<DesiredImage> DesiredImage::Make(const Frame& desired, const FeatureOptio
   }
   if (!mask.empty()) d->weight.assign(n, 1.f);
   d->j_stage.resize(n, 6);
+  d->jac_a.resize(size_t(n) * 6);
+  d->jac_b.resize(size_t(n) * 6);
+  d->des_gu.resize(n);
+  d->des_gv.resize(n);
   int i = 0;
   int used = 0;
   double grad_sq = 0;
@@ -249,6 +257,15 @@ Result<DesiredImage> DesiredImage::Make(const Frame& desired, const FeatureOptio
       const bool on = mask.empty() || mask.at<uint8_t>(y, x) != 0;
       if (!on) d->weight[i] = 0.f;
       for (int k = 0; k < 6; ++k) d->j_stage(i, k) = on ? tmp[k] : 0.f;
+      float ra[6], rb[6];
+      JacobianRow(*d, i, 1.f, 0.f, ra);
+      JacobianRow(*d, i, 0.f, 1.f, rb);
+      for (int k = 0; k < 6; ++k) {
+        d->jac_a[size_t(i) * 6 + k] = on ? ra[k] : 0.f;
+        d->jac_b[size_t(i) * 6 + k] = on ? rb[k] : 0.f;
+      }
+      d->des_gu[i] = gu;
+      d->des_gv[i] = gv;
       if (on) {
         ++used;
         grad_sq += double(gu) * gu + double(gv) * gv;
@@ -494,17 +511,23 @@ ServoOutput ServoStep(const Frame& current, const DesiredImage& desired, const S
       start += fill;
       fill = 0;
     };
+    constexpr float k1 = 8.f / 12.f, k2 = 1.f / 12.f;
     int i = 0;
     for (int y = g.roi.y; y < g.roi.y + g.roi.height; ++y) {
+      const float* r = ws.filtered.ptr<float>(y);
+      const float *rm1 = ws.filtered.ptr<float>(y - 1), *rp1 = ws.filtered.ptr<float>(y + 1);
+      const float *rm2 = ws.filtered.ptr<float>(y - 2), *rp2 = ws.filtered.ptr<float>(y + 2);
       for (int x = g.roi.x; x < g.roi.x + g.roi.width; ++x, ++i) {
-        float gu, gv, row[6];
-        Gradient(ws.filtered, x, y, &gu, &gv);
-        JacobianRow(g, i, gu, gv, row);
-        const float wt = g.weight.empty() ? 1.f : g.weight[i];
-        for (int k = 0; k < 6; ++k) {
-          const float v = mean ? 0.5f * (row[k] * wt + g.j_stage(i, k)) : row[k] * wt;
-          ws.block(fill, k) = v;
+        // Same 5-tap derivative as Gradient().
+        float gu = k1 * (r[x + 1] - r[x - 1]) - k2 * (r[x + 2] - r[x - 2]);
+        float gv = k1 * (rp1[x] - rm1[x]) - k2 * (rp2[x] - rm2[x]);
+        if (mean) {
+          gu = 0.5f * (gu + g.des_gu[i]);  // J is linear in the gradient
+          gv = 0.5f * (gv + g.des_gv[i]);
         }
+        const float* A = g.jac_a.data() + size_t(i) * 6;
+        const float* B = g.jac_b.data() + size_t(i) * 6;
+        for (int k = 0; k < 6; ++k) ws.block(fill, k) = gu * A[k] + gv * B[k];
         if (++fill == kBlock) flush();
       }
     }
