@@ -37,6 +37,7 @@ class SupervisorPipeline : public ::testing::Test {
 
 TEST_F(SupervisorPipeline, RefusesToPositionWithoutTeachAndTeachesThenConverges) {
   StartAll(t_.log_dir());
+  if (HasFatalFailure()) return;
   SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest req;
   req.kind(msg::SUP_POSITION);
@@ -64,6 +65,7 @@ TEST_F(SupervisorPipeline, RefusesToPositionWithoutTeachAndTeachesThenConverges)
 
 TEST_F(SupervisorPipeline, ServoKilledMidRunStopsTheStageAndNamesItThenRecovers) {
   StartAll(t_.log_dir());
+  if (HasFatalFailure()) return;
   SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest req;
   req.kind(msg::SUP_TEACH);
