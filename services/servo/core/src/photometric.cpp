@@ -171,6 +171,8 @@ bool ServoOptions::IsValid(std::string* why) const {
     return Fail(why, "hold_dof_ratio must be in [0, weak_dof_ratio]");
   if (!(period_s > 0) || !std::isfinite(period_s)) return Fail(why, "period_s must be > 0");
   if (!(release_step_px >= 0)) return Fail(why, "release_step_px must be >= 0");
+  if (!(release_error_fraction >= 0 && release_error_fraction <= 1))
+    return Fail(why, "release_error_fraction must be in [0, 1]");
   return coarse.IsValid(why);
 }
 
@@ -535,10 +537,13 @@ ServoOutput ServoStep(const Frame& current, const DesiredImage& desired, const S
   }
   const bool hold_weak = options.staged_weak_dofs && !state.weak_released;
   SolveLaw(H, b, mask, g.char_length_um, hold_weak, options, &out);
+  if (state.first_fine_error == 0) out.next_state.first_fine_error = diag.error_mean_abs;
   if (hold_weak && out.status.ok()) {
     const double move_px = std::max(out.twist.head<3>().norm(), out.twist.tail<3>().norm() * g.char_length_um) *
                            options.period_s * g.pixels_per_um;
-    if (move_px < options.release_step_px) out.next_state.weak_released = true;
+    const double first = out.next_state.first_fine_error;
+    if (move_px < options.release_step_px && diag.error_mean_abs < options.release_error_fraction * first)
+      out.next_state.weak_released = true;
   }
   return out;
 }

@@ -132,8 +132,12 @@ struct ServoOptions {
   // release_step_px per period; far from the goal their columns soak up the
   // in-plane mismatch (measured: relief-membrane tilt ran to -20 deg from the
   // §5.3.3 start at 512 px without it).
+  // Released only once the error per pixel has also fallen below
+  // release_error_fraction of the first fine step's: far outside the basin
+  // the GN steps are small too, and releasing there let the tilt run away.
   bool staged_weak_dofs = true;
   double release_step_px = 0.3;
+  double release_error_fraction = 0.5;
   double period_s = 1.0;  // loop period: coarse displacement -> velocity
   CoarseOptions coarse;
 
@@ -184,6 +188,7 @@ struct ServoState {
   int coarse_steps = 0;
   bool coarse_done = false;
   bool weak_released = false;  // staged_weak_dofs: weak DoFs now servoed too
+  double first_fine_error = 0; // error_mean_abs at the first fine step (0: none yet)
 };
 
 // Result of the coarse global alignment: current ~ desired rotated by
