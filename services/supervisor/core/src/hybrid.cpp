@@ -207,7 +207,8 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
     }
     case Stage::kInPlane: {
       if (obs.intensity_valid) inplane = o.lambda * obs.intensity_twist * obs.period_s;
-      if ((obs.error_mean_abs < o.inplane_done_error && n.stage_iteration >= o.inplane_min_iterations) ||
+      if ((obs.intensity_valid && obs.error_mean_abs < o.inplane_done_error &&
+           n.stage_iteration >= o.inplane_min_iterations) ||
           n.stage_iteration > 80) {
         n.stage = Stage::kAll;
         n.stage_iteration = 0;
@@ -224,7 +225,8 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
       }
       const bool small = inplane.head<2>().norm() < o.converge_translation_um &&
                          inplane.tail<3>().norm() < o.converge_rotation_rad && std::abs(dz) < o.converge_z_um;
-      n.settled = small ? n.settled + 1 : 0;
+      // A zero step from an invalid servo output is not convergence.
+      n.settled = (small && obs.intensity_valid) ? n.settled + 1 : 0;
       if (n.settled >= o.settle_iterations) {
         n.stage = Stage::kConverged;
         cmd.done = true;

@@ -82,6 +82,17 @@ TEST(Hybrid, ZeroErrorAtGoalConvergesWithZeroSteps) {
   EXPECT_EQ(s.stage, Stage::kConverged);
 }
 
+TEST(Hybrid, InvalidServoOutputIsNeverConvergence) {
+  HybridOptions o;
+  HybridState s;
+  s.stage = Stage::kAll;
+  Observation obs;
+  obs.g = obs.g_desired = 100;
+  obs.intensity_valid = false;  // zero twist, zero error: a refusal, not a result
+  for (int i = 0; i < 3 * o.settle_iterations; ++i) s = HybridStep(obs, s, o).next;
+  EXPECT_NE(s.stage, Stage::kConverged);
+}
+
 TEST(Hybrid, GrowingErrorIsDivergence) {
   HybridOptions o;
   HybridState s;
