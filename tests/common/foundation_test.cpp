@@ -28,7 +28,8 @@ void ExchangeFrames(const std::string& profile, int bad) {
 
 TEST(FrameExchange, Shm1024x768EveryByteAndHeader) { ExchangeFrames("semvs_shm_only", 0); }
 TEST(FrameExchange, UdpLoopback1024x768EveryByteAndHeader) { ExchangeFrames("semvs_udp_only", 0); }
-TEST(FrameExchange, BufferDisagreeingWithHeaderIsRejectedNotFatal) { ExchangeFrames("semvs_loopback", 2); }
+// One bad + three good frames fit the image_reliable history (keep last 4), so none is overwritten.
+TEST(FrameExchange, BufferDisagreeingWithHeaderIsRejectedNotFatal) { ExchangeFrames("semvs_loopback", 1); }
 
 using EchoClient = dds::Client<msg::ColumnCommand, msg::ColumnReply>;
 

@@ -149,7 +149,7 @@ class SupervisorService : public dds::ManagedService {
     std::vector<std::string> need = o_.required;
     if (req.kind() == msg::SUP_AUTOFOCUS) need.push_back("autofocus");
     for (const auto& s : need)
-      SEMVS_THROW_UNLESS(health_->WaitHealthy(s, 5s), "required service '" << s << "' is not running or not healthy");
+      SEMVS_THROW_UNLESS(health_->WaitHealthy(s, 15s), "required service '" << s << "' is not running or not healthy");
     if (req.kind() == msg::SUP_POSITION) SEMVS_THROW_UNLESS(taught_, "no goal taught: send SUP_TEACH first");
     busy_ = true;
     abort_ = false;

@@ -58,6 +58,7 @@ class ServiceTest {
 
  private:
   uint32_t domain_;
+  int domain_lock_fd_ = -1;  // held while the test runs (see ClaimDomain)
   std::string log_dir_;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::HealthMonitor> health_;
