@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "report/report.h"
+#include "pose_json.h"
 #include "semvs/cli/command.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/convert.h"
@@ -26,15 +27,6 @@ namespace {
 
 using namespace std::chrono_literals;
 using SupClient = dds::Client<msg::SupervisorRequest, msg::SupervisorReply>;
-
-nlohmann::json PoseJson(const Pose6& p) {
-  return {{"x_um", p.x_um},
-          {"y_um", p.y_um},
-          {"z_um", p.z_um},
-          {"rx_deg", p.rx_rad * kRadToDeg},
-          {"ry_deg", p.ry_rad * kRadToDeg},
-          {"rz_deg", p.rz_rad * kRadToDeg}};
-}
 
 struct Timing {
   double acquire = 0, servo = 0, dfd = 0, supervisor = 0;

@@ -5,21 +5,13 @@
 #include <cstdio>
 #include <random>
 
+#include "pose_json.h"
 #include "semvs/cli/command.h"
 #include "report/report.h"
 #include "sim/sim_position.h"
 
 namespace semvs::supervisor {
 namespace {
-
-nlohmann::json PoseJson(const Pose6& p) {
-  return {{"x_um", p.x_um},
-          {"y_um", p.y_um},
-          {"z_um", p.z_um},
-          {"rx_deg", p.rx_rad * kRadToDeg},
-          {"ry_deg", p.ry_rad * kRadToDeg},
-          {"rz_deg", p.rz_rad * kRadToDeg}};
-}
 
 int RunPositionSim(int argc, char** argv) {
   CLI::App app{"hybrid 6-DoF positioning against the simulator, in-process (no DDS)", "semvs position-sim"};

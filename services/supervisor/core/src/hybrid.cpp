@@ -44,6 +44,7 @@ bool HybridOptions::IsValid(std::string* why) const {
   if (!(probe_step_um > 0) || !(max_z_step_um >= probe_step_um)) return fail("need 0 < probe_step_um <= max_z_step_um");
   if (!(lambda_z > 0 && lambda_z <= 1) || !(lambda > 0 && lambda <= 1)) return fail("gains must be in (0, 1]");
   if (!(depth_of_field_um > 0)) return fail("depth_of_field_um must be > 0");
+  if (!(depth_bracket_fraction > 0 && depth_bracket_fraction < 1)) return fail("depth_bracket_fraction must be in (0, 1)");
   if (peak_window < 3) return fail("peak_window must be >= 3");
   if (!(schedule_factor > 0 && schedule_factor <= 1)) return fail("schedule_factor must be in (0, 1]");
   if (max_iterations < 1 || settle_iterations < 1 || diverge_iterations < 1) return fail("iteration counts must be >= 1");
@@ -178,7 +179,7 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
           if (std::abs(den) > 1e-12)
             vertex = x1 - 0.5 * ((x1 - x0) * (x1 - x0) * (y1 - y2) - (x1 - x2) * (x1 - x2) * (y1 - y0)) / den;
           vertex = std::clamp(vertex, x0, x2);
-          if (width < 0.2 * o.depth_of_field_um) {
+          if (width < o.depth_bracket_fraction * o.depth_of_field_um) {
             dz = vertex - n.z_um;
             end_depth("depth coarse done: G peak bracketed");
           } else {

@@ -39,8 +39,8 @@ struct HybridOptions {
   double probe_step_um = 15;          // first z step, its sign found by G
   double max_z_step_um = 60;          // clamp of one z step
   double lambda_z = 0.8;              // eq. 5.11 gain
-  double depth_done_fraction = 0.02;  // stage 1 ends when |ΔZ| step < this × depth of field ...
-  double depth_of_field_um = 50;      // ... (set from the column)
+  double depth_bracket_fraction = 0.2; // stage 1 ends when the G peak is bracketed within this × depth of field
+  double depth_of_field_um = 50;      // (set from the column)
   int peak_window = 4;                // samples (largest G) in the local quadratic fit
   double z_bin_um = 0.5;              // samples closer than this in z are merged
   // Stage 2/3 (intensity)
