@@ -225,6 +225,12 @@ class SupervisorService : public dds::ManagedService {
   // `with_servo`: wait for the servo's output too (it publishes none before a desired image is set).
   Acquired Acquire(const std::optional<Pose6>& expected_pose, bool with_servo = true) {
     const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(o_.frame_timeout_s * 1000));
+    // A restarted service's output is volatile: wait until our readers match
+    // its writers, or the first outputs it writes are lost to us.
+    if (!frames_->WaitForMatch(1, timeout) || !dfd_out_->WaitForMatch(1, timeout) ||
+        (with_servo && !servo_out_->WaitForMatch(1, timeout)))
+      throw std::runtime_error("imaging, dfd or servo output not matched within " +
+                               std::to_string(o_.frame_timeout_s) + " s");
     for (int attempt = 0; attempt < o_.grab_retries; ++attempt) {
       Check();
       Acquired a;
