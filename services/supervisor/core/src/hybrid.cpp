@@ -41,7 +41,9 @@ bool HybridOptions::IsValid(std::string* why) const {
     if (why) *why = m;
     return false;
   };
-  if (!(probe_step_um > 0) || !(max_z_step_um >= probe_step_um)) return fail("need 0 < probe_step_um <= max_z_step_um");
+  if (!(probe_step_um >= 0) || !(max_z_step_um >= 0)) return fail("probe_step_um and max_z_step_um must be >= 0 (0: from the depth of field)");
+  if (!(depth_of_field_um > 0)) return fail("depth_of_field_um must be > 0");
+  if (!(MaxZStepUm() >= ProbeStepUm())) return fail("need probe_step_um <= max_z_step_um");
   if (!(lambda_z > 0 && lambda_z <= 1) || !(lambda > 0 && lambda <= 1)) return fail("gains must be in (0, 1]");
   if (!(depth_of_field_um > 0)) return fail("depth_of_field_um must be > 0");
   if (!(depth_bracket_fraction > 0 && depth_bracket_fraction < 1)) return fail("depth_bracket_fraction must be in (0, 1)");
@@ -92,6 +94,7 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
   ++n.iteration;
   ++n.stage_iteration;
   cmd.e_g = obs.g - obs.g_desired;
+  if (std::isfinite(obs.z_measured_um)) n.z_um = obs.z_measured_um;
 
   // Eq. 5.12: the in-plane step just taken changed G by J_g·Δq; refine J_g
   // (Broyden) from what z alone does not explain, then express the older
@@ -148,13 +151,13 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
         cmd.event = why;
       };
       if (n.z_side == 0 && k == 1) {
-        dz = o.probe_step_um;  // probe: which way does G grow?
+        dz = o.ProbeStepUm();  // probe: which way does G grow?
         cmd.event = "probe z";
       } else if (n.z_side == 0) {
         const bool grew = n.samples[k - 1].g > n.samples[k - 2].g;
         n.z_side = grew ? +1 : -1;
         // Keep going if G grew, else go back past the start.
-        dz = grew ? o.probe_step_um : -2 * o.probe_step_um;
+        dz = grew ? o.ProbeStepUm() : -2 * o.ProbeStepUm();
         cmd.event = grew ? "focus is towards +z" : "focus is towards -z";
       } else {
         // Bracket the peak with the samples: the best one and its nearest
@@ -188,7 +191,7 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
               const double far_end = (x2 - zm > zm - x0) ? x2 : x0;  // end of the larger side
               vertex = zm + 0.25 * (far_end - zm);
             }
-            dz = Clamp(vertex - n.z_um, o.max_z_step_um);
+            dz = Clamp(vertex - n.z_um, o.MaxZStepUm());
           }
         } else {
           // Still climbing (the best sample is at an end): eq. 5.11 magnitude
@@ -198,8 +201,8 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
           const auto& sb = n.samples[k - 1];
           const double dz_ab = sb.z_um - sa.z_um;
           const double jg = std::abs(dz_ab) > 1e-6 ? std::abs((sb.g - sa.g) / dz_ab) : 0;
-          double mag = jg > 1e-12 ? z_gain * std::abs(cmd.e_g) / jg : o.probe_step_um;
-          mag = std::clamp(mag, 0.5 * o.probe_step_um, o.max_z_step_um);
+          double mag = jg > 1e-12 ? z_gain * std::abs(cmd.e_g) / jg : o.ProbeStepUm();
+          mag = std::clamp(mag, 0.5 * o.ProbeStepUm(), o.MaxZStepUm());
           dz = (zm + n.z_side * mag) - n.z_um;
         }
         if (n.stage == Stage::kDepth && n.stage_iteration > 30) end_depth("depth coarse stopped after 30 steps");

@@ -24,6 +24,7 @@
 // frame (twist × period).
 #include <array>
 #include <deque>
+#include <limits>
 #include <string>
 
 #include "semvs/common/pose.h"
@@ -36,8 +37,12 @@ const char* ToString(Stage s);
 
 struct HybridOptions {
   // Stage 1 (z by gradient)
-  double probe_step_um = 15;          // first z step, its sign found by G
-  double max_z_step_um = 60;          // clamp of one z step
+  // Step sizes scale with the depth of field (a 60x optical column has 4x
+  // the SEM's at 1000x): 0 means "this fraction of depth_of_field_um".
+  double probe_step_um = 0;           // first z step, its sign found by G (0: 0.3 DoF)
+  double max_z_step_um = 0;           // clamp of one z step (0: 1.2 DoF)
+  double ProbeStepUm() const { return probe_step_um > 0 ? probe_step_um : 0.3 * depth_of_field_um; }
+  double MaxZStepUm() const { return max_z_step_um > 0 ? max_z_step_um : 1.2 * depth_of_field_um; }
   double lambda_z = 0.8;              // eq. 5.11 gain
   double depth_bracket_fraction = 0.2; // stage 1 ends when the G peak is bracketed within this × depth of field
   double depth_of_field_um = 50;      // (set from the column)
@@ -72,6 +77,10 @@ struct Observation {
   Twist6 intensity_twist = Twist6::Zero();  // servo output (5 DoF, vz = 0), per second
   double period_s = 1.0;              // the servo's period: twist × period = step
   bool intensity_valid = true;        // servo status ok
+  // The stage z at this frame's scan start relative to the run's start (µm),
+  // when known: continuous mode, where the stage does not stop exactly where
+  // the previous step asked. NaN: the accumulated commanded z is used.
+  double z_measured_um = std::numeric_limits<double>::quiet_NaN();
 };
 
 // G observed at one z (bins of `z_bin_um`; repeated frames at the same z are
