@@ -134,16 +134,24 @@ class ServoService : public dds::ManagedService {
         return;
       }
       case msg::SERVO_SET_LAW: {
+        // `coarse` always applies. An empty `law` keeps the law, the Jacobian
+        // and the DoF mask: a client that only switches the coarse alignment
+        // (the supervisor, per run) need not know how the servo is configured.
         ServoOptions o = options_.servo;
-        SEMVS_THROW_UNLESS(Parse(req.law(), &o.law), "law must be gn or lm, not '" << req.law() << "'");
-        if (!req.jacobian().empty())
-          SEMVS_THROW_UNLESS(Parse(req.jacobian(), &o.jacobian),
-                             "jacobian must be desired, current or mean, not '" << req.jacobian() << "'");
-        o.dof_mask = req.dof_mask();
+        o.coarse.enabled = req.coarse();
+        if (!req.law().empty()) {
+          SEMVS_THROW_UNLESS(Parse(req.law(), &o.law), "law must be gn or lm, not '" << req.law() << "'");
+          if (!req.jacobian().empty())
+            SEMVS_THROW_UNLESS(Parse(req.jacobian(), &o.jacobian),
+                               "jacobian must be desired, current or mean, not '" << req.jacobian() << "'");
+          o.dof_mask = req.dof_mask();
+        }
         std::string why;
         SEMVS_THROW_UNLESS(o.IsValid(&why), why);
         options_.servo = o;
         state_ = ServoState{};
+        rep->status().message(std::string("law ") + ToString(o.law) + " (L at " + ToString(o.jacobian) +
+                              "), coarse " + (o.coarse.enabled ? "on" : "off"));
         return;
       }
       case msg::SERVO_CLEAR:

@@ -3,18 +3,28 @@
 // moves data between it and the other services' topics).
 //
 // Serves rt/semvs/supervisor/request (SupervisorRequest → SupervisorReply):
-//  - SUP_AUTOFOCUS, SUP_TEACH, SUP_POSITION: answered REPLY_ACCEPTED at once
-//    (or REFUSED: busy, a required service missing), then a final reply;
+//  - SUP_AUTOFOCUS, SUP_TEACH, SUP_POSITION, SUP_CALIBRATE: answered
+//    REPLY_ACCEPTED at once (or REFUSED: busy, a required service missing),
+//    then a final reply; AUTOFOCUS and CALIBRATE are forwarded to
+//    semvs-autofocus and semvs-calibration;
 //  - SUP_ABORT: stops the run in progress (stage stopped), reply OK.
 // Publishes SupervisorStatus on rt/semvs/supervisor/status every iteration.
 // Step mode: grab a frame (imaging) → the servo's twist and the dfd's G for
 // that frame → HybridStep → relative stage move, wait until settled → again.
+// Continuous mode: the same per frame, but the step becomes a stage velocity
+// (step / loop period, watchdog a few periods) and nothing waits for the
+// stage; z is the frame's measured stage z. On every exit the stage gets a
+// zero velocity and a stop.
+// The servo's coarse alignment (request `coarse`) is switched on only once
+// the law has left the depth stage (SERVO_SET_LAW then).
 // A required service that disappears mid-run stops the stage; the reply names
 // it and the time to halt. Every POSITION run writes a report (report/).
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <mutex>
 #include <thread>
 
@@ -37,8 +47,19 @@ using namespace std::chrono_literals;
 using Ms = std::chrono::duration<double, std::milli>;
 namespace topics = dds::topics;
 
+enum class Mode { kStep, kContinuous };
+
+bool ParseMode(const std::string& text, Mode* mode) {
+  if (text == "step") *mode = Mode::kStep;
+  else if (text == "continuous") *mode = Mode::kContinuous;
+  else return false;
+  return true;
+}
+const char* ToString(Mode m) { return m == Mode::kStep ? "step" : "continuous"; }
+
 struct Options {
   std::vector<std::string> required{"stage", "imaging", "servo", "dfd"};
+  Mode mode = Mode::kStep;
   std::string report_dir = "semvs-reports";
   std::string scenario;                 // a label for the report and the thesis figures
   double aperture_radius_um = 90;       // column optics: α = R_a / W (depth of field)
@@ -46,16 +67,26 @@ struct Options {
   double frame_timeout_s = 20;
   double move_timeout_s = 60;
   std::string autofocus_method = "closed-loop";
+  double calibration_timeout_s = 300;   // a calibration run, all views
+  // Continuous mode: the velocity watchdog is this many loop periods; the
+  // commanded velocity is scaled down (direction kept) to these rates.
+  double velocity_timeout_periods = 3;
+  double max_speed_um_s = 1000;
+  double max_rate_deg_s = 5;
   HybridOptions hybrid;
 };
 
 Options ReadOptions(const YAML::Node& n) {
   Options o;
-  RejectUnknownKeys(n, {"required", "report_dir", "scenario", "aperture_radius_um", "grab_retries", "frame_timeout_s",
-                        "move_timeout_s", "autofocus_method", "max_iterations", "lambda", "lambda_z",
-                        "probe_step_um", "coupling"},
+  RejectUnknownKeys(n, {"required", "mode", "report_dir", "scenario", "aperture_radius_um", "grab_retries",
+                        "frame_timeout_s", "move_timeout_s", "autofocus_method", "calibration_timeout_s",
+                        "velocity_timeout_periods", "max_speed_um_s", "max_rate_deg_s", "max_iterations", "lambda",
+                        "lambda_z", "probe_step_um", "max_z_step_um", "coupling"},
                     "supervisor options");
   ReadOpt(n, "required", &o.required);
+  std::string mode = ToString(o.mode);
+  ReadOpt(n, "mode", &mode);
+  SEMVS_THROW_UNLESS(ParseMode(mode, &o.mode), "mode must be step or continuous, not '" << mode << "'");
   ReadOpt(n, "report_dir", &o.report_dir);
   ReadOpt(n, "scenario", &o.scenario);
   ReadOpt(n, "aperture_radius_um", &o.aperture_radius_um);
@@ -63,16 +94,42 @@ Options ReadOptions(const YAML::Node& n) {
   ReadOpt(n, "frame_timeout_s", &o.frame_timeout_s);
   ReadOpt(n, "move_timeout_s", &o.move_timeout_s);
   ReadOpt(n, "autofocus_method", &o.autofocus_method);
+  ReadOpt(n, "calibration_timeout_s", &o.calibration_timeout_s);
+  ReadOpt(n, "velocity_timeout_periods", &o.velocity_timeout_periods);
+  ReadOpt(n, "max_speed_um_s", &o.max_speed_um_s);
+  ReadOpt(n, "max_rate_deg_s", &o.max_rate_deg_s);
   ReadOpt(n, "max_iterations", &o.hybrid.max_iterations);
   ReadOpt(n, "lambda", &o.hybrid.lambda);
   ReadOpt(n, "lambda_z", &o.hybrid.lambda_z);
   ReadOpt(n, "probe_step_um", &o.hybrid.probe_step_um);
+  ReadOpt(n, "max_z_step_um", &o.hybrid.max_z_step_um);
   ReadOpt(n, "coupling", &o.hybrid.coupling);
   std::string why;
   SEMVS_THROW_UNLESS(o.hybrid.IsValid(&why), why);
-  SEMVS_THROW_UNLESS(o.aperture_radius_um > 0 && o.frame_timeout_s > 0 && o.move_timeout_s > 0 && o.grab_retries >= 1,
+  SEMVS_THROW_UNLESS(o.aperture_radius_um > 0 && o.frame_timeout_s > 0 && o.move_timeout_s > 0 &&
+                         o.calibration_timeout_s > 0 && o.grab_retries >= 1,
                      "aperture_radius_um, timeouts and grab_retries must be positive");
+  SEMVS_THROW_UNLESS(o.velocity_timeout_periods >= 1.5 && o.velocity_timeout_periods <= 20,
+                     "velocity_timeout_periods must lie in [1.5, 20] (the watchdog must outlive one period)");
+  SEMVS_THROW_UNLESS(o.max_speed_um_s > 0 && o.max_rate_deg_s > 0, "max_speed_um_s and max_rate_deg_s must be > 0");
   return o;
+}
+
+// The stage twist (docs/stage.md: the pivot's velocity and the plate's angular
+// velocity, base frame) whose coordinate rates are `qdot` at pose `q`:
+// ω = E(rx, ry, rz)·(ṙx, ṙy, ṙz) for R = Rz·Ry·Rx, with
+// E = [[cos rz cos ry, −sin rz, 0], [sin rz cos ry, cos rz, 0], [−sin ry, 0, 1]].
+// The law's step is a coordinate increment (step mode sends it as a relative
+// move), so its rate goes through E to become the stage's twist.
+Twist6 TwistFromCoordinateRates(const Vector6d& qdot, const Pose6& q) {
+  const double cz = std::cos(q.rz_rad), sz = std::sin(q.rz_rad);
+  const double cy = std::cos(q.ry_rad), sy = std::sin(q.ry_rad);
+  Eigen::Matrix3d e;
+  e << cz * cy, -sz, 0, sz * cy, cz, 0, -sy, 0, 1;
+  Twist6 t;
+  t.head<3>() = qdot.head<3>();
+  t.tail<3>() = e * qdot.tail<3>();
+  return t;
 }
 
 // What one acquisition brought back: the frame and both analyses of it.
@@ -103,6 +160,9 @@ class SupervisorService : public dds::ManagedService {
     grab_ = std::make_unique<dds::Client<msg::GrabRequest, msg::ColumnReply>>(p, topics::kImagingGrab);
     servo_ = std::make_unique<dds::Client<msg::ServoRequest, msg::ServoReply>>(p, topics::kServoRequest);
     autofocus_ = std::make_unique<dds::Client<msg::AutofocusRequest, msg::AutofocusReply>>(p, topics::kAutofocusRequest);
+    calibration_ =
+        std::make_unique<dds::Client<msg::CalibrationRequest, msg::CalibrationReply>>(p, topics::kCalibrationRequest);
+    column_state_ = p.MakeReader<msg::ColumnState>(topics::kImagingState, dds::qos::kState);
     frames_ = p.MakeReader<msg::Frame>(topics::kImagingFrame, dds::qos::kImageReliable);
     servo_out_ = p.MakeReader<msg::ServoOutput>(topics::kServoOutput, dds::qos::kImageReliable);
     dfd_out_ = p.MakeReader<msg::SharpnessEstimate>(topics::kDfdEstimate, dds::qos::kImageReliable);
@@ -123,10 +183,12 @@ class SupervisorService : public dds::ManagedService {
     servo_out_.reset();
     dfd_out_.reset();
     stage_state_.reset();
+    column_state_.reset();
     stage_.reset();
     grab_.reset();
     servo_.reset();
     autofocus_.reset();
+    calibration_.reset();
     status_.reset();
     stage_stop_.reset();
     health_.reset();
@@ -140,17 +202,21 @@ class SupervisorService : public dds::ManagedService {
       rep->status().message("abort requested");
       return;
     }
-    SEMVS_THROW_UNLESS(req.kind() != msg::SUP_CALIBRATE,
-                       "calibration runs are served by semvs-calibration (rt/semvs/calibration/request)");
     SEMVS_THROW_UNLESS(!busy_, "busy: a run is in progress (abort it first)");
+    if (req.kind() == msg::SUP_POSITION && !req.mode().empty()) {
+      Mode m;
+      SEMVS_THROW_UNLESS(ParseMode(req.mode(), &m), "mode must be step, continuous or empty, not '" << req.mode() << "'");
+    }
     if (worker_.joinable()) worker_.join();
     // Bring-up check, in the declared order. A service that just started may
     // not have been discovered yet: allow it a short discovery window.
     std::vector<std::string> need = o_.required;
     if (req.kind() == msg::SUP_AUTOFOCUS) need.push_back("autofocus");
+    if (req.kind() == msg::SUP_CALIBRATE) need.push_back("calibration");
     for (const auto& s : need)
       SEMVS_THROW_UNLESS(health_->WaitHealthy(s, 15s), "required service '" << s << "' is not running or not healthy");
     if (req.kind() == msg::SUP_POSITION) SEMVS_THROW_UNLESS(taught_, "no goal taught: send SUP_TEACH first");
+    watched_ = need;  // the worker is joined: no run reads it now
     busy_ = true;
     abort_ = false;
     rep->status().code(msg::REPLY_ACCEPTED);
@@ -169,6 +235,7 @@ class SupervisorService : public dds::ManagedService {
         case msg::SUP_AUTOFOCUS: RunAutofocus(&rep); break;
         case msg::SUP_TEACH: RunTeach(&rep); break;
         case msg::SUP_POSITION: RunPosition(req, &rep); break;
+        case msg::SUP_CALIBRATE: RunCalibrate(&rep); break;
         default: break;
       }
     } catch (const RunAborted& e) {
@@ -186,16 +253,29 @@ class SupervisorService : public dds::ManagedService {
     return rep;
   }
 
-  // Fails the run if a required service is gone or an abort was asked for.
+  // Fails the run if a service it needs is gone or an abort was asked for.
   void Check() {
     if (abort_) throw RunAborted("aborted by request");
-    for (const auto& s : o_.required)
+    for (const auto& s : watched_)
       if (!health_->IsHealthy(s)) throw std::runtime_error("required service '" + s + "' disappeared");
   }
 
-  // Stops the stage at once; returns the time until the stage reports it is not moving (ms).
-  double StopStage(const std::string& reason) {
+  // Stops the stage at once: a zero velocity first when a continuous run was
+  // streaming velocities (the stage ramps down and the watchdog is cleared),
+  // then the stop topic (hard brake, whatever the stage is doing). Returns
+  // the time until the stage reports it is not moving (ms); `rest` gets the
+  // pose it reported then.
+  double StopStage(const std::string& reason, std::optional<Pose6>* rest = nullptr) {
     const auto t0 = dds::Clock::now();
+    if (velocity_active_) {
+      velocity_active_ = false;
+      msg::StageCommand zero;
+      zero.kind(msg::STAGE_VELOCITY);
+      zero.twist(dds::ToMsgTwist(Twist6::Zero()));
+      zero.timeout_s(1.0);
+      auto r = stage_->Call(zero, 1000ms);  // best effort: the stop below does not depend on it
+      if (!r.ok()) spdlog::warn("zero velocity not accepted: {}", r.status().ToString());
+    }
     msg::StageStop stop;
     stop.device_id(0);
     stop.header().stamp(dds::NowTime());
@@ -203,9 +283,19 @@ class SupervisorService : public dds::ManagedService {
     stage_stop_->Write(stop);
     msg::StageState st;
     while (stage_state_->WaitTake(&st, 2000ms)) {
-      if (st.motion() != msg::MOTION_MOVING) break;
+      if (st.motion() != msg::MOTION_MOVING) {
+        if (rest) *rest = dds::FromMsg(st.pose());
+        break;
+      }
     }
     return Ms(dds::Clock::now() - t0).count();
+  }
+
+  // The stage's pose now (its state topic: 100 Hz, keep last 1).
+  Pose6 CurrentStagePose() {
+    msg::StageState st;
+    if (!stage_state_->WaitTake(&st, 2000ms)) throw std::runtime_error("no stage state within 2 s");
+    return dds::FromMsg(st.pose());
   }
 
   template <typename T, typename Pred>
@@ -266,10 +356,14 @@ class SupervisorService : public dds::ManagedService {
     throw std::runtime_error("imaging kept delivering frames at a stale stage pose");
   }
 
-  Pose6 MoveRelative(const Pose6& delta) {
+  Pose6 MoveRelative(const Pose6& delta) { return Move(msg::STAGE_MOVE_RELATIVE, delta); }
+  Pose6 MoveAbsolute(const Pose6& target) { return Move(msg::STAGE_MOVE_ABSOLUTE, target); }
+
+  // A point-to-point move; returns once the stage reports it settled (DONE).
+  Pose6 Move(msg::StageCommandKind kind, const Pose6& target) {
     msg::StageCommand c;
-    c.kind(msg::STAGE_MOVE_RELATIVE);
-    c.target(dds::ToMsg(delta));
+    c.kind(kind);
+    c.target(dds::ToMsg(target));
     const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(o_.move_timeout_s * 1000));
     uint64_t id = 0;
     auto first = stage_->Call(c, 10s, &id);
@@ -337,27 +431,110 @@ class SupervisorService : public dds::ManagedService {
                           std::to_string(g_desired_));
   }
 
+  // SERVO_SET_LAW with an empty law: switches only the coarse alignment (and
+  // restarts the servo's state, as a run's in-plane stages start afresh).
+  void SetServoCoarse(bool on) {
+    msg::ServoRequest sr;
+    sr.kind(msg::SERVO_SET_LAW);
+    sr.coarse(on);
+    auto r = servo_->Call(sr, 10s);
+    if (!r.ok()) throw std::runtime_error("servo refused the coarse setting: " + r.status().ToString());
+  }
+
+  // Continuous mode: one velocity command (renews the previous one).
+  void SendVelocity(const Twist6& twist, double timeout_s) {
+    msg::StageCommand c;
+    c.kind(msg::STAGE_VELOCITY);
+    c.twist(dds::ToMsgTwist(twist));
+    c.timeout_s(timeout_s);
+    velocity_active_ = true;  // from the send on: a refusal may still follow a motion in force
+    auto r = stage_->Call(c, 2s);
+    if (!r.ok()) throw std::runtime_error("stage refused the velocity: " + r.status().ToString());
+    if (r->phase() == msg::STAGE_REPLY_REFUSED || r->phase() == msg::STAGE_REPLY_ABORTED)
+      throw std::runtime_error("stage refused the velocity: " + r->status().message());
+  }
+
+  // The projection model of the running imaging scenario (its column state),
+  // "" when imaging has published none (the calibration service's default).
+  std::string ImagingModel() {
+    msg::ColumnState st;
+    dds::SampleInfo info;
+    if (!column_) {
+      if (column_state_->WaitTake(&st, 2000ms)) column_ = st;
+    }
+    while (column_state_->TakeNext(&st, &info))
+      if (info.valid_data) column_ = st;
+    if (!column_) return "";
+    return column_->projection() == msg::PROJECTION_PERSPECTIVE ? "perspective" : "parallel";
+  }
+
+  // Forwards to semvs-calibration: it drives the stage through its rig pose
+  // set (docs/calibration.md) and grabs from imaging. The model is the
+  // running scenario's; the chessboard field is chosen by the calibration
+  // service from its rig and the frames' pixel size. The stage is brought
+  // back to where it was, so a taught goal and a following POSITION hold.
+  void RunCalibrate(msg::SupervisorReply* rep) {
+    const std::string model = ImagingModel();
+    PublishStatus("calibrate", 0, {}, 0, {}, "calibrating (" + (model.empty() ? "default" : model) + " model)");
+    const Pose6 start = CurrentStagePose();
+    msg::CalibrationRequest cr;
+    cr.model(model);
+    uint64_t id = 0;
+    Result<msg::CalibrationReply> r = calibration_->Call(cr, 20s, &id);
+    const auto deadline = dds::Clock::now() + std::chrono::milliseconds(static_cast<int64_t>(o_.calibration_timeout_s * 1000));
+    while (r.ok() && r->status().code() == msg::REPLY_ACCEPTED) {
+      do {
+        Check();
+        if (dds::Clock::now() > deadline)
+          throw std::runtime_error("calibration: no result within " + std::to_string(o_.calibration_timeout_s) + " s");
+        r = calibration_->WaitReply(id, 1000ms);
+      } while (!r.ok() && r.status().code() == StatusCode::kTimeout);
+    }
+    const Pose6 back = MoveAbsolute(start);
+    if (!r.ok()) throw std::runtime_error("calibration: " + r.status().ToString() + " (stage back at the start pose)");
+    const msg::CalibrationResult& c = r->result();
+    const bool parallel = c.model() == "parallel";
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "calibrated (%s model): p = %.6g x %.6g %s, rms %.3f px over %zu views, M %.6g; stage back at "
+                  "z %.3f um",
+                  c.model().c_str(), c.px(), c.py(), parallel ? "px/um" : "px (focal)", c.rms_px(),
+                  c.view_rms_px().size(), c.magnification(), back.z_um);
+    rep->status().message(buf);
+  }
+
   void RunPosition(const msg::SupervisorRequest& req, msg::SupervisorReply* rep) {
     const auto t0 = dds::Clock::now();
+    Mode mode = o_.mode;
+    if (!req.mode().empty()) ParseMode(req.mode(), &mode);  // checked when the request came in
+    const bool continuous = mode == Mode::kContinuous;
     HybridOptions ho = o_.hybrid;
     if (req.max_iterations() > 0) ho.max_iterations = static_cast<int>(req.max_iterations());
     const double wd_um = desired_.working_distance_mm() * 1000;
     ho.depth_of_field_um = 2 * desired_.pixel_size_um() / (o_.aperture_radius_um / wd_um);  // eq. 1.2
+    if (std::string why; !ho.IsValid(&why))
+      throw std::runtime_error("law options at this column (depth of field " + std::to_string(ho.depth_of_field_um) +
+                               " um): " + why);
+    // No coarse alignment while z is searched: the blurred image would mislead it.
+    SetServoCoarse(false);
     std::optional<Pose6> pose;
     if (req.move_to_start()) {
       PublishStatus("move-to-start", 0, {}, 0, {}, "moving to the start offset");
       pose = MoveRelative(dds::FromMsg(req.start_offset()));
     }
     RunReport report;
-    report.title = "semvs hybrid 6-DoF positioning";
+    report.title = std::string("semvs hybrid 6-DoF positioning (") + ToString(mode) + " mode)";
     report.scenario = o_.scenario;
     report.thesis = ThesisFiguresFor(o_.scenario);
     {
       YAML::Emitter e;
-      e << YAML::BeginMap << YAML::Key << "scenario" << YAML::Value << o_.scenario << YAML::Key << "max_iterations"
-        << YAML::Value << ho.max_iterations << YAML::Key << "lambda" << YAML::Value << ho.lambda << YAML::Key
-        << "lambda_z" << YAML::Value << ho.lambda_z << YAML::Key << "depth_of_field_um" << YAML::Value
-        << ho.depth_of_field_um << YAML::Key << "coupling" << YAML::Value << ho.coupling << YAML::EndMap;
+      e << YAML::BeginMap << YAML::Key << "scenario" << YAML::Value << o_.scenario << YAML::Key << "mode"
+        << YAML::Value << ToString(mode) << YAML::Key << "coarse" << YAML::Value << req.coarse() << YAML::Key
+        << "max_iterations" << YAML::Value << ho.max_iterations << YAML::Key << "lambda" << YAML::Value << ho.lambda
+        << YAML::Key << "lambda_z" << YAML::Value << ho.lambda_z << YAML::Key << "depth_of_field_um" << YAML::Value
+        << ho.depth_of_field_um << YAML::Key << "probe_step_um" << YAML::Value << ho.ProbeStepUm() << YAML::Key
+        << "max_z_step_um" << YAML::Value << ho.MaxZStepUm() << YAML::Key << "coupling" << YAML::Value
+        << ho.coupling << YAML::EndMap;
       report.config_yaml = e.c_str();
     }
     cv::Mat desired_img(static_cast<int>(desired_.height()), static_cast<int>(desired_.width()), CV_8UC1,
@@ -365,9 +542,18 @@ class SupervisorService : public dds::ManagedService {
     report.desired = desired_img.clone();
     HybridState hs;
     HybridCommand cmd;
+    // Continuous mode: z at the run's first frame, and the loop period
+    // (frame to frame, exponentially smoothed; the first iteration's own
+    // duration until a second frame gives a measurement).
+    double z_start_um = 0;
+    double period_s = 0;
+    std::optional<dds::Clock::time_point> last_frame_start;
     int it = 0;
     for (; !cmd.done; ++it) {
-      Acquired a = Acquire(pose);
+      const auto frame_start = dds::Clock::now();
+      // Continuous: the stage moves under the beam; the frame's own pose is
+      // what the law and the report use, so no stale-pose re-grab.
+      Acquired a = Acquire(continuous ? std::nullopt : pose);
       const auto ts = dds::Clock::now();
       Observation obs;
       obs.g = a.dfd.gradient_g();
@@ -375,15 +561,28 @@ class SupervisorService : public dds::ManagedService {
       obs.error_mean_abs = a.servo.error_norm();
       obs.intensity_valid = a.servo.status() == msg::REPLY_OK;
       obs.intensity_twist = dds::FromMsg(a.servo.twist());
-      obs.period_s = 1.0;
+      obs.period_s = 1.0;  // the servo's twist × 1 s is the step the law expects
+      std::optional<Pose6> frame_pose;
+      if (a.frame.stage_pose_known()) frame_pose = dds::FromMsg(a.frame.stage_pose());
+      if (continuous) {
+        if (!frame_pose) throw std::runtime_error("continuous mode needs frames that carry the stage pose");
+        if (it == 0) z_start_um = frame_pose->z_um;
+        obs.z_measured_um = frame_pose->z_um - z_start_um;
+        if (last_frame_start) {
+          const double measured = std::chrono::duration<double>(frame_start - *last_frame_start).count();
+          period_s += 0.3 * (measured - period_s);
+        }
+        last_frame_start = frame_start;
+      }
       const Stage stage_before = hs.stage;
       cmd = HybridStep(obs, hs, ho);
       hs = cmd.next;
+      // The in-plane stages begin: the coarse alignment may run from now on.
+      if (stage_before == Stage::kDepth && hs.stage != Stage::kDepth && !cmd.done) SetServoCoarse(req.coarse());
       IterationRecord rec;
       rec.iteration = it;
       rec.stage = ToString(stage_before);
-      if (goal_truth_ && a.frame.stage_pose_known())
-        rec.error = Pose6::FromVector(dds::FromMsg(a.frame.stage_pose()).AsVector() - goal_truth_->AsVector());
+      if (goal_truth_ && frame_pose) rec.error = Pose6::FromVector(frame_pose->AsVector() - goal_truth_->AsVector());
       rec.step = cmd.step;
       rec.error_mean_abs = obs.error_mean_abs;
       rec.g = obs.g;
@@ -405,9 +604,38 @@ class SupervisorService : public dds::ManagedService {
       PublishStatus(ToString(stage_before), static_cast<uint32_t>(it), rec.error, obs.error_mean_abs, rec, cmd.event);
       if (!cmd.event.empty()) spdlog::info("iteration {}: {}", it, cmd.event);
       if (cmd.done) break;
-      pose = MoveRelative(Pose6::FromVector(cmd.step));
+      if (!continuous) {
+        pose = MoveRelative(Pose6::FromVector(cmd.step));
+        continue;
+      }
+      // Velocity = step / T. The command acts from about the next frame on
+      // (the frame is scanned right after it is sent), so the plant has one
+      // period of delay: e_{k+1} = e_k − λ e_{k−1}, stable for an effective
+      // gain λ < 1 (the in-plane λ·servo gain is 0.4 by default).
+      if (period_s <= 0) period_s = std::chrono::duration<double>(dds::Clock::now() - frame_start).count();
+      Vector6d qdot = cmd.step / period_s;
+      const double lin = qdot.head<3>().cwiseAbs().maxCoeff();
+      const double ang = qdot.tail<3>().cwiseAbs().maxCoeff();
+      const double scale =
+          std::min({1.0, o_.max_speed_um_s / std::max(lin, 1e-12), o_.max_rate_deg_s * kDegToRad / std::max(ang, 1e-12)});
+      qdot *= scale;
+      SendVelocity(TwistFromCoordinateRates(qdot, *frame_pose),
+                   std::clamp(o_.velocity_timeout_periods * period_s, 0.05, 5.0));
     }
     const bool converged = hs.stage == Stage::kConverged;
+    std::string rest_note;
+    Pose6 final_error = report.history.empty() ? Pose6{} : report.history.back().error;
+    if (continuous) {
+      // Done: the stage was still moving at the last velocity; bring it to
+      // rest and report where it rests, not where the last frame saw it.
+      std::optional<Pose6> rest;
+      const double halt_ms = StopStage("continuous run ended", &rest);
+      if (rest && goal_truth_) final_error = Pose6::FromVector(rest->AsVector() - goal_truth_->AsVector());
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "; loop period %.0f ms, stage at rest %.0f ms after the last frame", period_s * 1e3,
+                    halt_ms);
+      rest_note = buf;
+    }
     report.converged = converged;
     report.outcome = ToString(hs.stage);
     report.wall_s = std::chrono::duration<double>(dds::Clock::now() - t0).count();
@@ -415,10 +643,11 @@ class SupervisorService : public dds::ManagedService {
     auto index = WriteReport(report, dir);
     rep->converged(converged);
     rep->iterations(static_cast<uint32_t>(report.history.size()));
-    if (!report.history.empty()) rep->final_error(dds::ToMsg(report.history.back().error));
+    if (!report.history.empty()) rep->final_error(dds::ToMsg(final_error));
     rep->status().code(converged ? msg::REPLY_OK : msg::REPLY_ERROR);
     rep->status().message(std::string(ToString(hs.stage)) + " after " + std::to_string(report.history.size()) +
-                          " iterations; report " + (index.ok() ? *index : index.status().ToString()));
+                          " iterations (" + ToString(mode) + " mode" + rest_note + "); report " +
+                          (index.ok() ? *index : index.status().ToString()));
   }
 
   Options o_;
@@ -429,13 +658,18 @@ class SupervisorService : public dds::ManagedService {
   std::unique_ptr<dds::Client<msg::GrabRequest, msg::ColumnReply>> grab_;
   std::unique_ptr<dds::Client<msg::ServoRequest, msg::ServoReply>> servo_;
   std::unique_ptr<dds::Client<msg::AutofocusRequest, msg::AutofocusReply>> autofocus_;
+  std::unique_ptr<dds::Client<msg::CalibrationRequest, msg::CalibrationReply>> calibration_;
   std::unique_ptr<dds::Reader<msg::Frame>> frames_;
   std::unique_ptr<dds::Reader<msg::ServoOutput>> servo_out_;
   std::unique_ptr<dds::Reader<msg::SharpnessEstimate>> dfd_out_;
   std::unique_ptr<dds::Reader<msg::StageState>> stage_state_;
+  std::unique_ptr<dds::Reader<msg::ColumnState>> column_state_;
+  std::optional<msg::ColumnState> column_;  // the latest imaging column state seen
   std::unique_ptr<dds::Server<msg::SupervisorRequest, msg::SupervisorReply>> server_;
   std::thread worker_;
   std::atomic<bool> busy_{false}, abort_{false};
+  std::vector<std::string> watched_;  // services the run in progress needs (set before it starts)
+  bool velocity_active_ = false;      // a velocity command may be in force (worker thread only)
   bool taught_ = false;
   msg::Frame desired_;
   double g_desired_ = 0;
