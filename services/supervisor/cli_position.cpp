@@ -36,14 +36,16 @@ int RunPositionSim(int argc, char** argv) {
   }
   if (json) {
     nlohmann::json j{{"converged", r->converged}, {"stage", r->final_stage}, {"iterations", r->iterations},
-                     {"final_error", PoseJson(r->final_error)}, {"compute_ms_per_iteration", r->compute_ms_mean}};
+                     {"final_error", PoseJson(r->final_error)}, {"compute_ms_per_iteration", r->compute_ms_mean},
+                     {"g_peak_offset_um", r->g_peak_offset_um}};
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     for (const auto& h : r->history)
       std::printf("%3d %-30s e/px %6.2f G %8.1f/%8.1f  err %s\n", h.iteration, h.stage.c_str(), h.error_mean_abs, h.g,
                   h.g_desired, h.error.ToStringDegrees().c_str());
-    std::printf("%s after %d iterations; final error %s; compute %.2f ms/iteration\n", r->final_stage.c_str(),
-                r->iterations, r->final_error.ToStringDegrees().c_str(), r->compute_ms_mean);
+    std::printf("%s after %d iterations; final error %s; compute %.2f ms/iteration; G peaks %.2f um from the goal (teach)\n",
+                r->final_stage.c_str(), r->iterations, r->final_error.ToStringDegrees().c_str(), r->compute_ms_mean,
+                r->g_peak_offset_um);
   }
   return r->converged ? 0 : 1;
 }

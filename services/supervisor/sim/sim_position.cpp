@@ -45,12 +45,39 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   so.dof_mask = servo::kDof5;
   so.coarse.enabled = o.coarse;
   dfd::GradientOptions go;
+  // Climbing G needs its direction, not a depth estimate: far out of focus
+  // (2 mm at 60x) G is within 2x of what the noise alone gives, still
+  // monotonic in z. Refuse only what is indistinguishable from noise.
+  go.min_texture_ratio = 1.2;
   dfd::GradientWorkspace gws;
   auto gd = dfd::ComputeGradientFeature(desired.frame.image, {}, go, &gws);
   if (!gd.ok()) return gd.status();
   const double g_desired = gd->g_per_pixel;
+  // Teach: G about the goal (±0.15, ±0.3 DoF, two frames each) → where G peaks.
+  if (o.teach_g_peak) {
+    std::deque<ZSample> about;
+    const double h = 0.15 * hybrid.depth_of_field_um;
+    uint64_t k = 0;
+    for (int i = -2; i <= 2; ++i) {
+      ZSample smp{i * h, 0, 0};
+      for (int rep = 0; rep < 2; ++rep) {
+        Pose6 q = scn.goal_pose;
+        q.z_um += i * h;
+        auto gi = dfd::ComputeGradientFeature(render(q, o.seed * 31337 + ++k).frame.image, {}, go, &gws);
+        if (!gi.ok()) return gi.status();
+        smp.g += gi->g_per_pixel;
+        ++smp.count;
+      }
+      smp.g /= smp.count;
+      about.push_back(smp);
+    }
+    auto off = TeachGPeak(about);
+    if (!off.ok()) return off.status();
+    hybrid.g_peak_offset_um = *off;
+  }
 
   SimPositionResult res;
+  res.g_peak_offset_um = hybrid.g_peak_offset_um;
   Pose6 pose = Compose(scn.goal_pose, o.override_start ? o.start_offset : scn.start_offset);
   res.start_error = servo::PoseDifference(pose, scn.goal_pose);
   HybridState hs;

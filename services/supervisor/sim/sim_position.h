@@ -29,6 +29,7 @@ struct SimPositionOptions {
   uint64_t seed = 1;
   bool noise = true;
   bool use_depth = false;       // give the servo the per-pixel depth map
+  bool teach_g_peak = true;     // measure where G peaks about the goal at teach
   HybridOptions hybrid;
   int snapshot_every = 0;       // keep error images every N iterations (0: none)
 };
@@ -42,6 +43,7 @@ struct SimPositionResult {
   std::vector<IterationRecord> history;
   cv::Mat initial, desired;
   std::vector<std::pair<int, cv::Mat>> error_images;  // (iteration, |I − I*| as 8-bit)
+  double g_peak_offset_um = 0;  // measured at teach
   double compute_ms_mean = 0;   // servo + dfd + supervisor per iteration
 };
 

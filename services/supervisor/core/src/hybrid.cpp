@@ -49,6 +49,8 @@ bool HybridOptions::IsValid(std::string* why) const {
   if (!(depth_bracket_fraction > 0 && depth_bracket_fraction < 1)) return fail("depth_bracket_fraction must be in (0, 1)");
   if (peak_window < 3) return fail("peak_window must be >= 3");
   if (!(schedule_factor > 0 && schedule_factor <= 1)) return fail("schedule_factor must be in (0, 1]");
+  if (z_refine_frames < 0 || !(z_refine_fraction > 0 && z_refine_fraction < 1))
+    return fail("z_refine_frames must be >= 0 and z_refine_fraction in (0, 1)");
   if (max_iterations < 1 || settle_iterations < 1 || diverge_iterations < 1) return fail("iteration counts must be >= 1");
   if (!(diverge_factor > 1)) return fail("diverge_factor must be > 1");
   return true;
@@ -85,6 +87,13 @@ Result<double> QuadraticPeak(const std::deque<ZSample>& all, int window) {
   for (const auto& s : samples) lo = std::min(lo, s.z_um), hi = std::max(hi, s.z_um);
   const double margin = 0.25 * (hi - lo);
   return std::clamp(peak, lo - margin, hi + margin);
+}
+
+Result<double> TeachGPeak(const std::deque<ZSample>& samples) {
+  if (samples.size() < 3) return Refused("teach G peak: need G at 3 or more z offsets");
+  auto p = QuadraticPeak(samples, static_cast<int>(samples.size()));
+  if (!p.ok()) return Refused("teach G peak: " + p.status().message());
+  return *p;
 }
 
 HybridCommand HybridStep(const Observation& obs, const HybridState& state, const HybridOptions& o) {
@@ -183,7 +192,7 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
             vertex = x1 - 0.5 * ((x1 - x0) * (x1 - x0) * (y1 - y2) - (x1 - x2) * (x1 - x2) * (y1 - y0)) / den;
           vertex = std::clamp(vertex, x0, x2);
           if (width < o.depth_bracket_fraction * o.depth_of_field_um) {
-            dz = vertex - n.z_um;
+            dz = vertex - o.g_peak_offset_um - n.z_um;
             end_depth("depth coarse done: G peak bracketed");
           } else {
             // Make progress: never re-sample the best point itself.
@@ -225,16 +234,60 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
       if (obs.intensity_valid) inplane = o.lambda * obs.intensity_twist * obs.period_s;
       // Near the goal: Newton on dG/dZ = 0 with the local fit (see header).
       if (auto peak = QuadraticPeak(n.samples, o.peak_window); peak.ok()) {
-        dz = Clamp(z_gain * (*peak - n.z_um), 0.25 * o.depth_of_field_um);
+        dz = Clamp(z_gain * (*peak - o.g_peak_offset_um - n.z_um), 0.25 * o.depth_of_field_um);
       }
-      const bool small = inplane.head<2>().norm() < o.converge_translation_um &&
-                         inplane.tail<3>().norm() < o.converge_rotation_rad && std::abs(dz) < o.converge_z_um;
+      const bool small_inplane = inplane.head<2>().norm() < o.converge_translation_um &&
+                                 inplane.tail<3>().norm() < o.converge_rotation_rad;
+      if (n.refine_frame > 0) {
+        // Refining: this frame was taken at slot (refine_frame − 1) / N.
+        const int N = o.z_refine_frames;
+        const double h = o.z_refine_fraction * o.depth_of_field_um;
+        const double slot_z[3] = {-h, +h, 0};
+        n.refine_g[(n.refine_frame - 1) / N] += obs.g;
+        if (n.refine_frame < 3 * N) {
+          ++n.refine_frame;
+          dz = n.refine_center_um + slot_z[(n.refine_frame - 1) / N] - n.z_um;
+        } else {
+          const double gm = n.refine_g[0] / N, gp = n.refine_g[1] / N, g0 = n.refine_g[2] / N;
+          const double curv = gm + gp - 2 * g0;
+          // Vertex of the parabola through (−h, gm), (0, g0), (+h, gp); a
+          // non-concave triple (noise on a flat top) keeps the centre.
+          double v = curv < 0 ? 0.5 * h * (gm - gp) / curv : 0;
+          v = std::clamp(v, -2 * h, 2 * h);
+          const double target = n.refine_center_um + v - o.g_peak_offset_um;
+          if (std::abs(v) > h && n.refine_rounds < 2) {
+            ++n.refine_rounds;
+            n.refine_center_um += v;
+            n.refine_g = {};
+            n.refine_frame = 1;
+            dz = n.refine_center_um - h - n.z_um;
+            cmd.event = "z refinement: re-centred";
+          } else {
+            n.refine_frame = -1;
+            dz = target - n.z_um;
+            cmd.event = "z refinement done";
+          }
+        }
+        n.settled = 0;
+        break;
+      }
+      if (n.refine_frame < 0) dz = 0;  // z is final: only the in-plane DoFs still move
+      const bool small = small_inplane && std::abs(dz) < o.converge_z_um;
       // A zero step from an invalid servo output is not convergence.
       n.settled = (small && obs.intensity_valid) ? n.settled + 1 : 0;
       if (n.settled >= o.settle_iterations) {
-        n.stage = Stage::kConverged;
-        cmd.done = true;
-        cmd.event = "converged";
+        if (o.z_refine_frames > 0 && n.refine_frame == 0) {
+          n.refine_frame = 1;
+          n.refine_center_um = n.z_um + dz;
+          n.refine_g = {};
+          dz = n.refine_center_um - o.z_refine_fraction * o.depth_of_field_um - n.z_um;
+          n.settled = 0;
+          cmd.event = "in-plane settled: z refinement";
+        } else {
+          n.stage = Stage::kConverged;
+          cmd.done = true;
+          cmd.event = "converged";
+        }
       }
       break;
     }

@@ -64,22 +64,54 @@ TEST(Hybrid, InPlaneStageAppliesTheIntensityTwistOnly) {
   EXPECT_EQ(c.step[2], 0);
 }
 
-TEST(Hybrid, ZeroErrorAtGoalConvergesWithZeroSteps) {
+TEST(Hybrid, ZeroErrorAtGoalConvergesWithZeroInPlaneSteps) {
   HybridOptions o;
   HybridState s;
   s.stage = Stage::kAll;
   Observation obs;
-  obs.g = obs.g_desired = 100;
+  obs.g = obs.g_desired = 100;  // a flat G: the z refinement keeps its centre
   obs.error_mean_abs = 0.5;
   bool done = false;
-  for (int i = 0; i < o.settle_iterations && !done; ++i) {
+  double z = 0;
+  int i = 0;
+  for (; i < 40 && !done; ++i) {
     auto c = HybridStep(obs, s, o);
-    EXPECT_EQ(c.step.norm(), 0);
+    EXPECT_EQ(c.step.head<2>().norm() + c.step.tail<3>().norm(), 0);
+    z += c.step[2];
     done = c.done;
     s = c.next;
   }
   EXPECT_TRUE(done);
   EXPECT_EQ(s.stage, Stage::kConverged);
+  EXPECT_NEAR(z, 0, 1e-9) << "the refinement returns to the centre on a flat G";
+  EXPECT_EQ(i, o.settle_iterations + 3 * o.z_refine_frames + o.settle_iterations);
+}
+
+// Stage 3's final z refinement lands on the G peak minus the taught offset,
+// from a start a few µm off where the run's own samples are one-sided.
+TEST(Hybrid, ZRefinementFindsThePeakMinusTheTaughtOffset) {
+  for (double offset : {0.0, -1.5, 6.0}) {
+    HybridOptions o;
+    o.g_peak_offset_um = offset;
+    HybridState s;
+    s.stage = Stage::kAll;
+    const double z_goal = 4.0;                 // accumulated z of the goal
+    const double z_peak = z_goal + offset;     // where G peaks
+    double z = 0;
+    bool done = false;
+    for (int i = 0; i < 80 && !done; ++i) {
+      Observation obs;
+      obs.g = G(z, z_peak, 100, 60);
+      obs.g_desired = G(z_goal, z_peak, 100, 60);
+      obs.error_mean_abs = 0.5;
+      auto c = HybridStep(obs, s, o);
+      z += c.step[2];
+      done = c.done;
+      s = c.next;
+    }
+    EXPECT_EQ(s.stage, Stage::kConverged) << offset;
+    EXPECT_NEAR(z, z_goal, 0.3) << "offset " << offset;
+  }
 }
 
 TEST(Hybrid, InvalidServoOutputIsNeverConvergence) {
@@ -130,6 +162,9 @@ TEST(Hybrid, OptionsValidation) {
   std::string why;
   EXPECT_TRUE(o.IsValid(&why));
   o.lambda_z = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+  o = HybridOptions{};
+  o.z_refine_fraction = 0;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_FALSE(why.empty());
 }

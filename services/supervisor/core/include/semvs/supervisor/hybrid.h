@@ -47,6 +47,19 @@ struct HybridOptions {
   double depth_bracket_fraction = 0.2; // stage 1 ends when the G peak is bracketed within this × depth of field
   double depth_of_field_um = 50;      // (set from the column)
   int peak_window = 4;                // samples (largest G) in the local quadratic fit
+  // Where G peaks relative to the goal (µm, measured at teach by TeachGPeak):
+  // the desired image is taken at the goal, but with relief, a perspective
+  // column or an autofocus that maximises another sharpness function, G
+  // need not peak there (2 µm at 1000x, 12 µm at 60x in the simulator).
+  double g_peak_offset_um = 0;
+  // Final z refinement (stage 3, once the in-plane DoFs have settled): G is
+  // flat at its peak, so the samples the run happened to take leave the
+  // vertex uncertain by a few µm. Visit z_c − h, z_c + h, z_c (h =
+  // z_refine_fraction × depth of field), `z_refine_frames` frames each,
+  // and move to the vertex of the parabola through the three means
+  // (re-centred up to twice when the vertex lies beyond ±h). 0 frames: off.
+  int z_refine_frames = 2;
+  double z_refine_fraction = 0.2;
   double z_bin_um = 0.5;              // samples closer than this in z are merged
   // Stage 2/3 (intensity)
   double lambda = 0.8;                // applied to the servo twist (it has its own gain)
@@ -105,6 +118,11 @@ struct HybridState {
   double last_z_step = 0;
   bool have_last = false;
   int settled = 0;
+  // Final z refinement (see HybridOptions::z_refine_frames).
+  int refine_frame = 0;               // 0: not started; 1..3N: frames taken; -1: done
+  int refine_rounds = 0;
+  double refine_center_um = 0;
+  std::array<double, 3> refine_g{};   // G summed per slot: z_c − h, z_c + h, z_c
   double best_error = 1e300;
   int worse = 0;
 };
@@ -119,6 +137,11 @@ struct HybridCommand {
 };
 
 HybridCommand HybridStep(const Observation& obs, const HybridState& state, const HybridOptions& options);
+
+// Teach-time measurement of g_peak_offset_um: G observed at known z offsets
+// from the goal (e.g. ±0.15 and ±0.3 depth of field, frames averaged);
+// returns the z of the fitted G peak relative to the goal.
+Result<double> TeachGPeak(const std::deque<ZSample>& samples_about_goal);
 
 // The peak of a least-squares parabola through `samples` (z of max G), if
 // the fit is concave; for tests and the report.
