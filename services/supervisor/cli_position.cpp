@@ -21,6 +21,7 @@ int RunPositionSim(int argc, char** argv) {
   app.add_option("--scenario", o.scenario, "scenario name")->capture_default_str();
   app.add_option("--start", start, "start offset from the goal: x_um,y_um,z_um,rx_deg,ry_deg,rz_deg");
   app.add_flag("--coarse", o.coarse, "coarse alignment before the fine servo");
+  app.add_flag("--use-depth", o.use_depth, "give the servo the sample's height map (relief: tilt becomes observable)");
   app.add_option("--seed", o.seed, "noise seed")->capture_default_str();
   app.add_option("--max-iterations", o.hybrid.max_iterations)->capture_default_str();
   app.add_flag("--json", json, "JSON output");

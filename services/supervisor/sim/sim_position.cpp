@@ -103,6 +103,7 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
     obs.error_mean_abs = sv.diagnostics.error_mean_abs;
     obs.intensity_valid = sv.status.ok();
     obs.intensity_twist = sv.twist;
+    obs.dofs_pending = so.staged_weak_dofs && !sv.next_state.weak_released && sv.diagnostics.held_dof_mask != 0;
     obs.period_s = so.period_s;
     const HybridCommand cmd = HybridStep(obs, hs, hybrid);
     auto t4 = Now();

@@ -542,7 +542,11 @@ ServoOutput ServoStep(const Frame& current, const DesiredImage& desired, const S
     const double move_px = std::max(out.twist.head<3>().norm(), out.twist.tail<3>().norm() * g.char_length_um) *
                            options.period_s * g.pixels_per_um;
     const double first = out.next_state.first_fine_error;
-    if (move_px < options.release_step_px && diag.error_mean_abs < options.release_error_fraction * first)
+    // After a coarse alignment the first fine step is already inside the
+    // basin (its error is the noise floor, which never halves): release on
+    // small steps alone.
+    const bool in_basin = state.coarse_done || diag.error_mean_abs < options.release_error_fraction * first;
+    if (move_px < options.release_step_px && in_basin)
       out.next_state.weak_released = true;
   }
   return out;

@@ -231,13 +231,26 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
       break;
     }
     case Stage::kAll: {
-      if (obs.intensity_valid) inplane = o.lambda * obs.intensity_twist * obs.period_s;
+      if (obs.intensity_valid) {
+        if (obs.error_mean_abs < n.plateau_ref * (1 - o.plateau_tolerance)) {
+          n.plateau_ref = obs.error_mean_abs;
+          n.plateau = 0;
+        } else if (obs.dofs_pending && n.pending_waited < 4 * o.plateau_iterations) {
+          ++n.pending_waited;  // wait for the servo's release (bounded: it may never come)
+        } else {
+          ++n.plateau;
+        }
+      }
+      const bool plateau = n.plateau >= o.plateau_iterations;
+      if (obs.intensity_valid)
+        inplane = o.lambda * (plateau ? o.schedule_factor : 1.0) * obs.intensity_twist * obs.period_s;
       // Near the goal: Newton on dG/dZ = 0 with the local fit (see header).
       if (auto peak = QuadraticPeak(n.samples, o.peak_window); peak.ok()) {
         dz = Clamp(z_gain * (*peak - o.g_peak_offset_um - n.z_um), 0.25 * o.depth_of_field_um);
       }
       const bool small_inplane = inplane.head<2>().norm() < o.converge_translation_um &&
-                                 inplane.tail<3>().norm() < o.converge_rotation_rad;
+                                 std::abs(inplane[5]) < o.converge_rotation_rad &&
+                                 (plateau || inplane.segment<2>(3).norm() < o.converge_rotation_rad);
       if (n.refine_frame > 0) {
         // Refining: this frame was taken at slot (refine_frame − 1) / N.
         const int N = o.z_refine_frames;
@@ -276,7 +289,9 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
       // A zero step from an invalid servo output is not convergence.
       n.settled = (small && obs.intensity_valid) ? n.settled + 1 : 0;
       if (n.settled >= o.settle_iterations) {
-        if (o.z_refine_frames > 0 && n.refine_frame == 0) {
+        if (o.z_refine_frames > 0 && n.refine_frame == 0 && !plateau) {
+          n.settled = 0;  // settled but still improving: wait for the plateau
+        } else if (o.z_refine_frames > 0 && n.refine_frame == 0) {
           n.refine_frame = 1;
           n.refine_center_um = n.z_um + dz;
           n.refine_g = {};

@@ -84,7 +84,8 @@ TEST(Hybrid, ZeroErrorAtGoalConvergesWithZeroInPlaneSteps) {
   EXPECT_TRUE(done);
   EXPECT_EQ(s.stage, Stage::kConverged);
   EXPECT_NEAR(z, 0, 1e-9) << "the refinement returns to the centre on a flat G";
-  EXPECT_EQ(i, o.settle_iterations + 3 * o.z_refine_frames + o.settle_iterations);
+  // Plateau first (the error stopped improving), then 3N refinement frames, then settle.
+  EXPECT_EQ(i, (o.plateau_iterations + 1) + 3 * o.z_refine_frames + o.settle_iterations + 2);
 }
 
 // Stage 3's final z refinement lands on the G peak minus the taught offset,

@@ -73,6 +73,15 @@ struct HybridOptions {
   double converge_rotation_rad = 2e-5;
   double converge_z_um = 0.5;
   int settle_iterations = 3;
+  // Plateau (stage 3): the intensity error has not improved by
+  // `plateau_tolerance` (relative) for `plateau_iterations`. Tilts on a
+  // relief are weakly observable: at the noise floor their steps wander
+  // (±0.005° at 1000x) and never fall below converge_rotation_rad. On a
+  // plateau the intensity gain is scheduled down (× schedule_factor) and the
+  // tilt steps no longer hold convergence back; the final z refinement waits
+  // for it, so that it runs once every DoF has settled.
+  double plateau_tolerance = 0.01;
+  int plateau_iterations = 6;
   // Divergence: error per pixel above `diverge_factor` × its best for this many iterations.
   double diverge_factor = 3.0;
   int diverge_iterations = 8;
@@ -94,6 +103,9 @@ struct Observation {
   // when known: continuous mode, where the stage does not stop exactly where
   // the previous step asked. NaN: the accumulated commanded z is used.
   double z_measured_um = std::numeric_limits<double>::quiet_NaN();
+  // The servo still holds weakly observable DoFs it will release once the
+  // others settle (its staged schedule): a flat error then is not a plateau.
+  bool dofs_pending = false;
 };
 
 // G observed at one z (bins of `z_bin_um`; repeated frames at the same z are
@@ -119,6 +131,9 @@ struct HybridState {
   bool have_last = false;
   int settled = 0;
   // Final z refinement (see HybridOptions::z_refine_frames).
+  double plateau_ref = 1e300;         // stage 3 error the plateau is judged against
+  int plateau = 0;                    // iterations without improvement on it
+  int pending_waited = 0;             // stage 3 iterations the servo held DoFs back
   int refine_frame = 0;               // 0: not started; 1..3N: frames taken; -1: done
   int refine_rounds = 0;
   double refine_center_um = 0;
