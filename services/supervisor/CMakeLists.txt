@@ -24,6 +24,12 @@ semvs_add_service_executable(supervisor SOURCES service/supervisor_service.cpp L
 if(TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET semvs-stage)
   semvs_add_service_test(semvs_supervisor_service_tests SOURCES tests/supervisor_service_test.cpp
     DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
+  semvs_add_service_test(semvs_supervisor_modes_tests SOURCES tests/supervisor_modes_test.cpp
+    DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
+endif()
+if(TARGET semvs-calibration AND TARGET semvs-imaging AND TARGET semvs-stage)
+  semvs_add_service_test(semvs_supervisor_calibrate_tests SOURCES tests/supervisor_calibrate_test.cpp
+    DEPENDS semvs-supervisor semvs-calibration semvs-imaging semvs-stage)
 endif()
 if(SEMVS_BUILD_TESTS AND TARGET semvs_supervisor_sim)
   add_test(NAME Supervisor.BenchPositionSmoke

@@ -71,6 +71,9 @@ struct Options {
   // Continuous mode: the velocity watchdog is this many loop periods; the
   // commanded velocity is scaled down (direction kept) to these rates.
   double velocity_timeout_periods = 3;
+  // Aim each velocity at (frame pose + step) from where the stage is when it
+  // is sent, not at the step from the frame (see RunPosition).
+  bool latency_compensation = true;
   double max_speed_um_s = 1000;
   double max_rate_deg_s = 5;
   HybridOptions hybrid;
@@ -80,7 +83,7 @@ Options ReadOptions(const YAML::Node& n) {
   Options o;
   RejectUnknownKeys(n, {"required", "mode", "report_dir", "scenario", "aperture_radius_um", "grab_retries",
                         "frame_timeout_s", "move_timeout_s", "autofocus_method", "calibration_timeout_s",
-                        "velocity_timeout_periods", "max_speed_um_s", "max_rate_deg_s", "max_iterations", "lambda",
+                        "velocity_timeout_periods", "latency_compensation", "max_speed_um_s", "max_rate_deg_s", "max_iterations", "lambda",
                         "lambda_z", "probe_step_um", "max_z_step_um", "coupling"},
                     "supervisor options");
   ReadOpt(n, "required", &o.required);
@@ -96,6 +99,7 @@ Options ReadOptions(const YAML::Node& n) {
   ReadOpt(n, "autofocus_method", &o.autofocus_method);
   ReadOpt(n, "calibration_timeout_s", &o.calibration_timeout_s);
   ReadOpt(n, "velocity_timeout_periods", &o.velocity_timeout_periods);
+  ReadOpt(n, "latency_compensation", &o.latency_compensation);
   ReadOpt(n, "max_speed_um_s", &o.max_speed_um_s);
   ReadOpt(n, "max_rate_deg_s", &o.max_rate_deg_s);
   ReadOpt(n, "max_iterations", &o.hybrid.max_iterations);
@@ -296,6 +300,17 @@ class SupervisorService : public dds::ManagedService {
     msg::StageState st;
     if (!stage_state_->WaitTake(&st, 2000ms)) throw std::runtime_error("no stage state within 2 s");
     return dds::FromMsg(st.pose());
+  }
+
+  // The latest stage pose without waiting for a new sample (at most one
+  // state period, 10 ms, old), for the continuous loop.
+  Pose6 LatestStagePose() {
+    msg::StageState st;
+    dds::SampleInfo info;
+    while (stage_state_->TakeNext(&st, &info))
+      if (info.valid_data) latest_stage_pose_ = dds::FromMsg(st.pose());
+    if (!latest_stage_pose_) latest_stage_pose_ = CurrentStagePose();
+    return *latest_stage_pose_;
   }
 
   template <typename T, typename Pred>
@@ -608,18 +623,30 @@ class SupervisorService : public dds::ManagedService {
         pose = MoveRelative(Pose6::FromVector(cmd.step));
         continue;
       }
-      // Velocity = step / T. The command acts from about the next frame on
-      // (the frame is scanned right after it is sent), so the plant has one
-      // period of delay: e_{k+1} = e_k − λ e_{k−1}, stable for an effective
-      // gain λ < 1 (the in-plane λ·servo gain is 0.4 by default).
+      // Velocity = displacement / T. The velocity acts from about the next
+      // frame on (that frame is scanned right after it is sent, and imaging
+      // sees the stage through its 100 Hz state), so between frame k and
+      // k+1 the stage still runs the velocity of frame k−1. With the plain
+      // step / T that is one period of delay, e_{k+1} = e_k − λ e_{k−1}: the
+      // depth stage's "go to z" steps (λ = 1) then oscillate undamped
+      // (measured). Compensated: the displacement is aimed at frame pose +
+      // step from where the stage is now, so the stage reaches each target
+      // one frame later (a proportional law converges as (1 − λ) per two
+      // frames).
       if (period_s <= 0) period_s = std::chrono::duration<double>(dds::Clock::now() - frame_start).count();
-      Vector6d qdot = cmd.step / period_s;
+      Pose6 at = *frame_pose;
+      Vector6d move = cmd.step;
+      if (o_.latency_compensation) {
+        at = LatestStagePose();
+        move = frame_pose->AsVector() + cmd.step - at.AsVector();
+      }
+      Vector6d qdot = move / period_s;
       const double lin = qdot.head<3>().cwiseAbs().maxCoeff();
       const double ang = qdot.tail<3>().cwiseAbs().maxCoeff();
       const double scale =
           std::min({1.0, o_.max_speed_um_s / std::max(lin, 1e-12), o_.max_rate_deg_s * kDegToRad / std::max(ang, 1e-12)});
       qdot *= scale;
-      SendVelocity(TwistFromCoordinateRates(qdot, *frame_pose),
+      SendVelocity(TwistFromCoordinateRates(qdot, at),
                    std::clamp(o_.velocity_timeout_periods * period_s, 0.05, 5.0));
     }
     const bool converged = hs.stage == Stage::kConverged;
@@ -670,6 +697,7 @@ class SupervisorService : public dds::ManagedService {
   std::atomic<bool> busy_{false}, abort_{false};
   std::vector<std::string> watched_;  // services the run in progress needs (set before it starts)
   bool velocity_active_ = false;      // a velocity command may be in force (worker thread only)
+  std::optional<Pose6> latest_stage_pose_;  // continuous loop (worker thread only)
   bool taught_ = false;
   msg::Frame desired_;
   double g_desired_ = 0;

@@ -1,42 +1,17 @@
 // Service-level tests of the supervisor: every service a separate process on
 // a private domain, the simulator behind imaging.
-#include <gtest/gtest.h>
-
-#include "semvs/dds/convert.h"
-#include "semvs/dds/request_reply.h"
-#include "semvs/dds/topics.h"
-#include "semvs/testing/harness.h"
+#include "supervisor_test_util.h"
 
 namespace semvs::testing {
 namespace {
 
-using SupClient = dds::Client<msg::SupervisorRequest, msg::SupervisorReply>;
-
-// Sends a request; returns the final reply (after ACCEPTED).
-Result<msg::SupervisorReply> RunToEnd(SupClient& c, msg::SupervisorRequest req, std::chrono::seconds timeout) {
-  uint64_t id = 0;
-  auto r = c.Call(req, 20s, &id);
-  while (r.ok() && r->status().code() == msg::REPLY_ACCEPTED) r = c.WaitReply(id, timeout);
-  return r;
-}
-
 class SupervisorPipeline : public ::testing::Test {
  protected:
-  void StartAll(const std::string& log_dir) {
-    for (const char* s : {"stage", "imaging", "dfd", "servo"}) {
-      std::vector<std::string> args;
-      if (std::string(s) == "imaging") args = {"--scenario", "thesis-sem-1000x"};
-      Process& p = t_.Start(s, args);
-      ASSERT_TRUE(t_.WaitHealthy(s, 60s)) << p.Log();
-    }
-    Process& sup = t_.Start("supervisor", {"--set", "report_dir=" + log_dir, "--set", "max_iterations=120"});
-    ASSERT_TRUE(t_.WaitHealthy("supervisor", 60s)) << sup.Log();
-  }
   ServiceTest t_;
 };
 
 TEST_F(SupervisorPipeline, RefusesToPositionWithoutTeachAndTeachesThenConverges) {
-  StartAll(t_.log_dir());
+  StartPipeline(t_);
   if (HasFatalFailure()) return;
   SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest req;
@@ -64,7 +39,7 @@ TEST_F(SupervisorPipeline, RefusesToPositionWithoutTeachAndTeachesThenConverges)
 }
 
 TEST_F(SupervisorPipeline, ServoKilledMidRunStopsTheStageAndNamesItThenRecovers) {
-  StartAll(t_.log_dir());
+  StartPipeline(t_);
   if (HasFatalFailure()) return;
   SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest req;
