@@ -73,31 +73,50 @@ int RunBenchPosition(int argc, char** argv) {
                   "kinematic stage; ideal autofocus at the goal; seeded noise";
   out["machine"] = "this 2-core machine";
   out["scenarios"] = nlohmann::json::array();
-  std::vector<std::string> names{"thesis-sem-1000x", "thesis-sem-1000x-planar", "thesis-sem-noisy", "thesis-optical-60x"};
-  if (smoke) names = {"thesis-sem-1000x"};
+  // The thesis experiments. Relief samples get the servo the sample's height
+  // map at the goal (here the simulator's; in a lab a DFD/stereo/AFM scan or
+  // the CAD model): without it the parallel model cannot see θx, θy (shown by
+  // the "-no-height-map" variant, where the servo holds them).
+  struct Variant {
+    std::string label, scenario;
+    bool use_depth, coarse;
+  };
+  std::vector<Variant> variants{
+      {"thesis-sem-1000x", "thesis-sem-1000x", true, true},
+      {"thesis-sem-1000x-plain", "thesis-sem-1000x", true, false},
+      {"thesis-sem-1000x-no-height-map", "thesis-sem-1000x", false, true},
+      {"thesis-sem-1000x-planar", "thesis-sem-1000x-planar", false, true},
+      {"thesis-sem-noisy", "thesis-sem-noisy", true, true},
+      {"thesis-optical-60x", "thesis-optical-60x", false, true},
+  };
+  if (smoke) variants.resize(1);
   double compute_sum = 0;
   int compute_n = 0;
-  for (const auto& name : names) {
+  for (const auto& v : variants) {
     SimPositionOptions o;
-    o.scenario = name;
+    o.scenario = v.scenario;
+    o.use_depth = v.use_depth;
+    o.coarse = v.coarse;
     if (smoke) o.hybrid.max_iterations = 15;
     auto r = RunSimPosition(o);
-    nlohmann::json s{{"name", name}};
+    nlohmann::json s{{"name", v.label}, {"scenario", v.scenario}, {"height_map", v.use_depth}, {"coarse", v.coarse}};
     if (!r.ok()) {
       s["error"] = r.status().ToString();
+      s["converged"] = false;
     } else {
       s["converged"] = r->converged;
       s["outcome"] = r->final_stage;
       s["iterations"] = r->iterations;
       s["start_error"] = PoseJson(r->start_error);
       s["final_error"] = PoseJson(r->final_error);
+      s["g_peak_offset_um"] = r->g_peak_offset_um;
       s["compute_ms_per_iteration"] = r->compute_ms_mean;
-      const ThesisFigures t = ThesisFiguresFor(name);
+      const ThesisFigures t = ThesisFiguresFor(v.scenario);
       if (t.present) s["thesis"] = {{"source", t.source}, {"final_error", PoseJson(t.final_error)}};
       compute_sum += r->compute_ms_mean * r->iterations;
       compute_n += r->iterations;
       if (!json)
-        std::printf("%-26s %-16s %4d it  final %s  (%.2f ms/it)\n", name.c_str(), r->final_stage.c_str(),
+        std::printf("%-32s %-16s %4d it  final %s  (%.2f ms/it)\n", v.label.c_str(), r->final_stage.c_str(),
                     r->iterations, r->final_error.ToStringDegrees().c_str(), r->compute_ms_mean);
     }
     out["scenarios"].push_back(s);
@@ -118,6 +137,7 @@ int RunBenchPosition(int argc, char** argv) {
     for (int i = 0; i < n; ++i) {
       SimPositionOptions o;
       o.scenario = "thesis-sem-1000x";
+      o.use_depth = true;
       o.override_start = true;
       o.start_offset = starts_v[i];
       o.coarse = coarse;
@@ -125,7 +145,7 @@ int RunBenchPosition(int argc, char** argv) {
       o.hybrid.max_iterations = smoke ? 10 : 250;
       auto r = RunSimPosition(o);
       // Success: in-plane DoFs to the figures (x, y 0.1 um, rz 0.005 deg), z within 2 um.
-      const bool success = r.ok() && std::abs(r->final_error.x_um) < 0.1 && std::abs(r->final_error.y_um) < 0.1 &&
+      const bool success = r.ok() && r->converged && std::abs(r->final_error.x_um) < 0.1 && std::abs(r->final_error.y_um) < 0.1 &&
                            std::abs(r->final_error.rz_rad) < 0.005 * kDegToRad && std::abs(r->final_error.z_um) < 2;
       ok += success;
       if (!json)
@@ -136,6 +156,7 @@ int RunBenchPosition(int argc, char** argv) {
   }
   out["success_rate"] = rates;
   out["success_starts"] = n;
+  out["success_criterion"] = "converged and |x|, |y| < 0.1 um, |z| < 2 um, |rz| < 0.005 deg (thesis-sem-1000x, height map given)";
   out["compute_ms_per_iteration"] = compute_n ? compute_sum / compute_n : 0;
   out["compute_target_ms"] = 10;
   out["thesis_compute_ms"] = 600;

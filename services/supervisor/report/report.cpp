@@ -15,7 +15,7 @@ namespace fs = std::filesystem;
 
 ThesisFigures ThesisFiguresFor(const std::string& scenario) {
   ThesisFigures t;
-  if (scenario == "thesis-sem-1000x") {
+  if (scenario == "thesis-sem-1000x" || scenario == "thesis-sem-1000x-planar") {
     t.present = true;
     t.source = "thesis §5.3.3, first experiment (real SEM, 1000x)";
     t.final_error = {0.56, 0.02, 3.3, 0.002 * kDegToRad, 0.01 * kDegToRad, 0.01 * kDegToRad};
