@@ -512,9 +512,9 @@ class SupervisorService : public dds::ManagedService {
     char buf[256];
     std::snprintf(buf, sizeof buf,
                   "calibrated (%s model): p = %.6g x %.6g %s, rms %.3f px over %zu views, M %.6g; stage back at "
-                  "z %.3f um",
+                  "the start pose (%s)",
                   c.model().c_str(), c.px(), c.py(), parallel ? "px/um" : "px (focal)", c.rms_px(),
-                  c.view_rms_px().size(), c.magnification(), back.z_um);
+                  c.view_rms_px().size(), c.magnification(), back.ToStringDegrees().c_str());
     rep->status().message(buf);
   }
 
