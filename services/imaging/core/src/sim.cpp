@@ -578,4 +578,28 @@ SimImage Microscope::RenderNoiseFree(const Pose6& stage_pose, const ColumnState&
   return RenderFrame({&scenario_, PixelsPerUm(column), stage_pose, column, false, 0, 0});
 }
 
+SimImage Microscope::RenderDuringMotion(const std::function<Pose6(double)>& pose_at, const ColumnState& column,
+                                        uint64_t seed, double time_s, int bands) const {
+  SEMVS_THROW_UNLESS(bands >= 1 && bands <= column.height, "bands must be in [1, frame height], got " << bands);
+  const double frame_s = column.FrameTimeS();
+  const int h = column.height;
+  SimImage out;
+  for (int b = 0; b < bands; ++b) {
+    const int y0 = b * h / bands, y1 = (b + 1) * h / bands;
+    const double t = frame_s * (0.5 * (y0 + y1)) / h;  // the band's middle line
+    SimImage band = Render(pose_at(t), column, seed, time_s + t);
+    if (b == 0) {
+      out = std::move(band);
+      continue;
+    }
+    const cv::Rect rows(0, y0, column.width, y1 - y0);
+    band.frame.image(rows).copyTo(out.frame.image(rows));
+    for (auto [src, dst] : {std::pair{&band.depth_um, &out.depth_um}, std::pair{&band.sigma_px, &out.sigma_px},
+                            std::pair{&band.signal, &out.signal}})
+      if (!src->empty() && !dst->empty()) (*src)(rows).copyTo((*dst)(rows));
+  }
+  out.frame.stage_pose = pose_at(0);  // the stamp: stage state at scan start
+  return out;
+}
+
 }  // namespace semvs::sim

@@ -63,6 +63,37 @@ TEST(SimDeterminism, SameSeedSameBytesDifferentSeedDifferentNoise) {
   EXPECT_EQ(0, std::memcmp(a.data, d.data, a.total()));
 }
 
+// A frame scanned while the stage moves: each band is at the stage pose of
+// its own scan time (continuous servoing sees a sheared frame); at rest the
+// bytes are Render's.
+TEST(SimMotion, BandsFollowTheStageDuringTheScan) {
+  const Scenario sc = FlatScenario();
+  const Microscope scope(sc);
+  const auto still = [](double) { return AtZ(0); };
+  const cv::Mat a = scope.Render(AtZ(0), sc.column, 7).frame.image;
+  const cv::Mat b = scope.RenderDuringMotion(still, sc.column, 7).frame.image;
+  EXPECT_EQ(0, std::memcmp(a.data, b.data, a.total())) << "at rest: Render's bytes";
+  const double frame_s = sc.column.FrameTimeS();
+  const double vx = 20 / frame_s;  // 20 um over one frame
+  const auto moving = [&](double t) {
+    Pose6 p;
+    p.x_um = vx * t;
+    return p;
+  };
+  const SimImage m = scope.RenderDuringMotion(moving, sc.column, 7, 0, 8);
+  EXPECT_DOUBLE_EQ(m.frame.stage_pose->x_um, 0) << "stamped with the pose at scan start";
+  const int h = sc.column.height, w = sc.column.width;
+  const cv::Rect last(0, 7 * h / 8, w, h - 7 * h / 8);
+  const double t_last = frame_s * 0.5 * (7 * h / 8 + h) / h;
+  const cv::Mat at_last = scope.Render(moving(t_last), sc.column, 7).signal;
+  const cv::Mat at_start = scope.Render(moving(0), sc.column, 7).signal;
+  EXPECT_LT(cv::norm(m.signal(last), at_last(last), cv::NORM_L1), 1e-6 * last.area())
+      << "the last band shows the stage where it was when those lines were scanned";
+  EXPECT_GT(cv::norm(m.signal(last), at_start(last), cv::NORM_L1), 1.0 * last.area())
+      << "and not where it was at scan start";
+  EXPECT_THROW(scope.RenderDuringMotion(moving, sc.column, 7, 0, 0), InputError);
+}
+
 TEST(SimDeterminism, BytesDoNotDependOnTheThreadCount) {
   const Scenario sc = FlatScenario();
   const Microscope scope(sc);

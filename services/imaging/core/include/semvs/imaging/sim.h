@@ -25,6 +25,7 @@
 //    half-angle = aperture_radius / W; depth of field D = 2 s / alpha (eq. 1.2)
 //    with s = 1/p the pixel size on the sample.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -157,6 +158,14 @@ class Microscope {
                 double time_s = 0) const;
   // Same geometry and blur, no noise and no time effects.
   SimImage RenderNoiseFree(const Pose6& stage_pose, const ColumnState& column) const;
+  // A frame scanned while the stage moves (continuous servoing): the raster
+  // takes FrameTimeS(), line y is written at time_s + (y + ½)/height × that,
+  // when the stage is at pose_at(t − time_s). Rendered in `bands` horizontal
+  // bands, each at the pose of its middle line, with the same noise seed (so
+  // a stage at rest gives Render's bytes). frame.stage_pose is the pose at
+  // scan start; depth_um/sigma_px/signal are stitched the same way.
+  SimImage RenderDuringMotion(const std::function<Pose6(double)>& pose_at, const ColumnState& column, uint64_t seed,
+                              double time_s = 0, int bands = 8) const;
 
   // Working distance (mm) that brings the sample surface point on the optical
   // axis into focus at this stage pose.
