@@ -527,6 +527,11 @@ class SupervisorService : public dds::ManagedService {
     if (req.max_iterations() > 0) ho.max_iterations = static_cast<int>(req.max_iterations());
     const double wd_um = desired_.working_distance_mm() * 1000;
     ho.depth_of_field_um = 2 * desired_.pixel_size_um() / (o_.aperture_radius_um / wd_um);  // eq. 1.2
+    // The final z refinement takes its G samples at commanded z slots, one
+    // frame each: a step-mode protocol. Frames in continuous mode are taken
+    // on the way (the stage reaches a target one frame later), so there the
+    // quadratic fit of the measured (z, G) samples gives z alone.
+    if (continuous) ho.z_refine_frames = 0;
     if (std::string why; !ho.IsValid(&why))
       throw std::runtime_error("law options at this column (depth of field " + std::to_string(ho.depth_of_field_um) +
                                " um): " + why);
@@ -547,7 +552,8 @@ class SupervisorService : public dds::ManagedService {
         << YAML::Value << ToString(mode) << YAML::Key << "coarse" << YAML::Value << req.coarse() << YAML::Key
         << "max_iterations" << YAML::Value << ho.max_iterations << YAML::Key << "lambda" << YAML::Value << ho.lambda
         << YAML::Key << "lambda_z" << YAML::Value << ho.lambda_z << YAML::Key << "depth_of_field_um" << YAML::Value
-        << ho.depth_of_field_um << YAML::Key << "probe_step_um" << YAML::Value << ho.ProbeStepUm() << YAML::Key
+        << ho.depth_of_field_um << YAML::Key << "z_refine_frames" << YAML::Value << ho.z_refine_frames << YAML::Key
+        << "probe_step_um" << YAML::Value << ho.ProbeStepUm() << YAML::Key
         << "max_z_step_um" << YAML::Value << ho.MaxZStepUm() << YAML::Key << "coupling" << YAML::Value
         << ho.coupling << YAML::EndMap;
       report.config_yaml = e.c_str();
