@@ -18,5 +18,6 @@ services:
     args: []
   - name: tracker               # template tracking and pose (docs/tracker.md)
     args: []
-  - name: supervisor            # the hybrid 6-DoF pipeline (docs/supervisor.md)
+  - name: supervisor            # the hybrid 6-DoF pipeline (docs/supervisor.md); step mode unless
+                                # args: [--set, mode=continuous] (velocity streaming)
     args: []
