@@ -12,9 +12,10 @@
 // Step mode: grab a frame (imaging) → the servo's twist and the dfd's G for
 // that frame → HybridStep → relative stage move, wait until settled → again.
 // Continuous mode: the same per frame, but the step becomes a stage velocity
-// (step / loop period, watchdog a few periods) and nothing waits for the
-// stage; z is the frame's measured stage z. On every exit the stage gets a
-// zero velocity and a stop.
+// (aimed at frame pose + step from the stage's current pose, over one loop
+// period; watchdog a few periods) and nothing waits for the stage; z is the
+// frame's measured stage z. On every exit the stage gets a zero velocity and
+// a stop.
 // The servo's coarse alignment (request `coarse`) is switched on only once
 // the law has left the depth stage (SERVO_SET_LAW then).
 // A required service that disappears mid-run stops the stage; the reply names
