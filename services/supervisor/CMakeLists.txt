@@ -14,7 +14,7 @@ if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_co
   add_library(semvs_supervisor_sim STATIC sim/sim_position.cpp)
   target_include_directories(semvs_supervisor_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(semvs_supervisor_sim PUBLIC semvs_supervisor_core semvs_imaging_core semvs_servo_core
-    semvs_dfd_core PRIVATE semvs_warnings)
+    semvs_dfd_core semvs_stage_core PRIVATE semvs_warnings)
   target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_position.cpp ${CMAKE_CURRENT_SOURCE_DIR}/cli_demo.cpp)
   target_link_libraries(semvs PRIVATE semvs_supervisor_sim)
 endif()

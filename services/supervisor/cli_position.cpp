@@ -21,6 +21,7 @@ int RunPositionSim(int argc, char** argv) {
   app.add_option("--scenario", o.scenario, "scenario name")->capture_default_str();
   app.add_option("--start", start, "start offset from the goal: x_um,y_um,z_um,rx_deg,ry_deg,rz_deg");
   app.add_flag("--coarse", o.coarse, "coarse alignment before the fine servo");
+  app.add_flag("--continuous", o.continuous, "continuous mode: velocity streaming, frames scanned while moving");
   app.add_flag("--use-depth", o.use_depth, "give the servo the sample's height map (relief: tilt becomes observable)");
   app.add_option("--seed", o.seed, "noise seed")->capture_default_str();
   app.add_option("--max-iterations", o.hybrid.max_iterations)->capture_default_str();
@@ -38,15 +39,16 @@ int RunPositionSim(int argc, char** argv) {
   if (json) {
     nlohmann::json j{{"converged", r->converged}, {"stage", r->final_stage}, {"iterations", r->iterations},
                      {"final_error", PoseJson(r->final_error)}, {"compute_ms_per_iteration", r->compute_ms_mean},
-                     {"g_peak_offset_um", r->g_peak_offset_um}};
+                     {"g_peak_offset_um", r->g_peak_offset_um}, {"sim_time_s", r->sim_time_s}};
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     for (const auto& h : r->history)
       std::printf("%3d %-30s e/px %6.2f G %8.1f/%8.1f  err %s\n", h.iteration, h.stage.c_str(), h.error_mean_abs, h.g,
                   h.g_desired, h.error.ToStringDegrees().c_str());
-    std::printf("%s after %d iterations; final error %s; compute %.2f ms/iteration; G peaks %.2f um from the goal (teach)\n",
-                r->final_stage.c_str(), r->iterations, r->final_error.ToStringDegrees().c_str(), r->compute_ms_mean,
-                r->g_peak_offset_um);
+    std::printf("%s after %d iterations (%.1f s of simulated lab time); final error %s; compute %.2f ms/iteration; "
+                "G peaks %.2f um from the goal (teach)\n",
+                r->final_stage.c_str(), r->iterations, r->sim_time_s, r->final_error.ToStringDegrees().c_str(),
+                r->compute_ms_mean, r->g_peak_offset_um);
   }
   return r->converged ? 0 : 1;
 }
@@ -80,10 +82,12 @@ int RunBenchPosition(int argc, char** argv) {
   struct Variant {
     std::string label, scenario;
     bool use_depth, coarse;
+    bool continuous = false;
   };
   std::vector<Variant> variants{
       {"thesis-sem-1000x", "thesis-sem-1000x", true, true},
       {"thesis-sem-1000x-plain", "thesis-sem-1000x", true, false},
+      {"thesis-sem-1000x-continuous", "thesis-sem-1000x", true, true, true},
       {"thesis-sem-1000x-no-height-map", "thesis-sem-1000x", false, true},
       {"thesis-sem-1000x-planar", "thesis-sem-1000x-planar", false, true},
       {"thesis-sem-noisy", "thesis-sem-noisy", true, true},
@@ -97,9 +101,11 @@ int RunBenchPosition(int argc, char** argv) {
     o.scenario = v.scenario;
     o.use_depth = v.use_depth;
     o.coarse = v.coarse;
+    o.continuous = v.continuous;
     if (smoke) o.hybrid.max_iterations = 15;
     auto r = RunSimPosition(o);
-    nlohmann::json s{{"name", v.label}, {"scenario", v.scenario}, {"height_map", v.use_depth}, {"coarse", v.coarse}};
+    nlohmann::json s{{"name", v.label}, {"scenario", v.scenario}, {"height_map", v.use_depth}, {"coarse", v.coarse},
+                     {"mode", v.continuous ? "continuous" : "step"}};
     if (!r.ok()) {
       s["error"] = r.status().ToString();
       s["converged"] = false;
@@ -110,14 +116,15 @@ int RunBenchPosition(int argc, char** argv) {
       s["start_error"] = PoseJson(r->start_error);
       s["final_error"] = PoseJson(r->final_error);
       s["g_peak_offset_um"] = r->g_peak_offset_um;
+      s["sim_time_s"] = r->sim_time_s;
       s["compute_ms_per_iteration"] = r->compute_ms_mean;
       const ThesisFigures t = ThesisFiguresFor(v.scenario);
       if (t.present) s["thesis"] = {{"source", t.source}, {"final_error", PoseJson(t.final_error)}};
       compute_sum += r->compute_ms_mean * r->iterations;
       compute_n += r->iterations;
       if (!json)
-        std::printf("%-32s %-16s %4d it  final %s  (%.2f ms/it)\n", v.label.c_str(), r->final_stage.c_str(),
-                    r->iterations, r->final_error.ToStringDegrees().c_str(), r->compute_ms_mean);
+        std::printf("%-32s %-16s %4d it %6.1f s  final %s  (%.2f ms/it)\n", v.label.c_str(), r->final_stage.c_str(),
+                    r->iterations, r->sim_time_s, r->final_error.ToStringDegrees().c_str(), r->compute_ms_mean);
     }
     out["scenarios"].push_back(s);
   }

@@ -1,5 +1,6 @@
 #include "sim_position.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include <opencv2/imgproc.hpp>
@@ -8,6 +9,7 @@
 #include "semvs/imaging/sim.h"
 #include "semvs/servo/kinematic_stage.h"
 #include "semvs/servo/photometric.h"
+#include "semvs/stage/motion.h"
 
 namespace semvs::supervisor {
 
@@ -80,6 +82,12 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   res.g_peak_offset_um = hybrid.g_peak_offset_um;
   Pose6 pose = Compose(scn.goal_pose, o.override_start ? o.start_offset : scn.start_offset);
   res.start_error = servo::PoseDifference(pose, scn.goal_pose);
+  const Pose6 start_pose = pose;
+  const stage::Limits limits;                 // the stage's defaults (speeds, accelerations)
+  const double settle_s = stage::StageOptions{}.settle_time_s;
+  const double frame_s = column.FrameTimeS();
+  double sim_time_s = 0;                      // simulated lab time: scans, compute, moves
+  Twist6 velocity = Twist6::Zero();           // continuous mode: the stage's current velocity
   HybridState hs;
   servo::ServoState ss;
   servo::ServoWorkspace sws;
@@ -88,7 +96,14 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
     IterationRecord rec;
     rec.iteration = it;
     auto t0 = Now();
-    const sim::SimImage cur = render(pose, o.seed * 104729 + static_cast<uint64_t>(it));
+    const Pose6 p0 = pose;  // the stage at scan start: the frame's stamp
+    const uint64_t seed_it = o.seed * 104729 + static_cast<uint64_t>(it);
+    const sim::SimImage cur =
+        o.continuous ? mic.RenderDuringMotion(
+                           [&](double dt) { return servo::ApplyTwist(p0, velocity, dt, scn.pivot_um,
+                                                                     fo.reference_point_stage_um); },
+                           column, seed_it, sim_time_s, o.motion_bands)
+                     : render(pose, seed_it);
     auto t1 = Now();
     servo::ServoOptions step_opts = so;
     // The coarse alignment is for the in-plane stages only.
@@ -105,6 +120,10 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
     obs.intensity_twist = sv.twist;
     obs.dofs_pending = so.staged_weak_dofs && !sv.next_state.weak_released && sv.diagnostics.held_dof_mask != 0;
     obs.period_s = so.period_s;
+    // The stage state at scan start plus its velocity: the frame as a whole
+    // shows the stage where it was at mid-scan.
+    const Pose6 mid = servo::ApplyTwist(p0, velocity, 0.5 * frame_s, scn.pivot_um, fo.reference_point_stage_um);
+    if (o.continuous) obs.z_measured_um = mid.z_um - start_pose.z_um;
     const HybridCommand cmd = HybridStep(obs, hs, hybrid);
     auto t4 = Now();
     if (hs.stage != Stage::kDepth) ss = sv.next_state;
@@ -130,9 +149,29 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
       res.error_images.emplace_back(it, diff);
     }
     res.history.push_back(rec);
-    // Step mode: the stage executes the displacement (twist held for 1 s).
-    pose = servo::ApplyTwist(pose, cmd.step, 1.0, scn.pivot_um, fo.reference_point_stage_um);
     hs = cmd.next;
+    const double compute_s = 1e-3 * (rec.servo_ms + rec.dfd_ms + rec.supervisor_ms);
+    if (!o.continuous) {
+      // Step mode: move (synchronised trapezoid), settle, then scan again.
+      const Pose6 next = servo::ApplyTwist(pose, cmd.step, 1.0, scn.pivot_um, fo.reference_point_stage_um);
+      const double move_s =
+          cmd.step.norm() > 0 ? stage::PlanLine(stage::ToCoords(pose), stage::ToCoords(next), limits).duration_s : 0;
+      sim_time_s += frame_s + compute_s + move_s + (move_s > 0 ? settle_s : 0);
+      pose = next;
+    } else {
+      // Continuous: the stage kept its velocity during the scan and the
+      // compute; the new velocity aims at p0 + step from where it is now,
+      // to be reached over the next period (the displacement already in
+      // flight is not commanded twice).
+      const double period_s = frame_s + compute_s;
+      const Pose6 p1 = servo::ApplyTwist(p0, velocity, period_s, scn.pivot_um, fo.reference_point_stage_um);
+      sim_time_s += period_s;
+      Twist6 remaining = cmd.step - velocity * (period_s - 0.5 * frame_s);  // from mid-scan to now
+      velocity = cmd.done ? Twist6::Zero() : Twist6(remaining / period_s);
+      for (int k = 0; k < 6; ++k)
+        velocity[k] = std::clamp(velocity[k], -limits.MaxSpeed(k), limits.MaxSpeed(k));
+      pose = p1;
+    }
     if (cmd.done) break;
   }
   res.iterations = static_cast<int>(res.history.size());
@@ -140,6 +179,7 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   res.final_stage = ToString(hs.stage);
   res.final_error = servo::PoseDifference(pose, scn.goal_pose);
   res.compute_ms_mean = res.iterations ? compute_sum / res.iterations : 0;
+  res.sim_time_s = sim_time_s;
   return res;
 }
 

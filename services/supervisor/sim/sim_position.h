@@ -29,7 +29,13 @@ struct SimPositionOptions {
   uint64_t seed = 1;
   bool noise = true;
   bool use_depth = false;       // give the servo the per-pixel depth map
-  bool teach_g_peak = true;     // measure where G peaks about the goal at teach
+  bool teach_g_peak = true;
+  // Continuous mode: velocity streaming; each frame is scanned while the
+  // stage moves (rendered in `motion_bands` bands at their own scan time)
+  // and stamped with the stage pose at scan start. Step mode (default):
+  // move, settle, scan.
+  bool continuous = false;
+  int motion_bands = 8;     // measure where G peaks about the goal at teach
   HybridOptions hybrid;
   int snapshot_every = 0;       // keep error images every N iterations (0: none)
 };
@@ -44,6 +50,7 @@ struct SimPositionResult {
   cv::Mat initial, desired;
   std::vector<std::pair<int, cv::Mat>> error_images;  // (iteration, |I − I*| as 8-bit)
   double g_peak_offset_um = 0;  // measured at teach
+  double sim_time_s = 0;        // simulated lab time: scans + compute (+ moves and settling in step mode)
   double compute_ms_mean = 0;   // servo + dfd + supervisor per iteration
 };
 
