@@ -17,6 +17,11 @@ if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_co
     semvs_dfd_core semvs_stage_core PRIVATE semvs_warnings)
   target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_position.cpp ${CMAKE_CURRENT_SOURCE_DIR}/cli_demo.cpp)
   target_link_libraries(semvs PRIVATE semvs_supervisor_sim)
+  if(SEMVS_BUILD_TESTS)
+    add_executable(semvs_supervisor_sim_tests sim/tests/sim_position_test.cpp)
+    target_link_libraries(semvs_supervisor_sim_tests PRIVATE semvs_supervisor_sim semvs_warnings GTest::gtest_main)
+    gtest_discover_tests(semvs_supervisor_sim_tests DISCOVERY_MODE PRE_TEST)
+  endif()
 endif()
 
 semvs_add_service_executable(supervisor SOURCES service/supervisor_service.cpp LIBS semvs_supervisor_core)

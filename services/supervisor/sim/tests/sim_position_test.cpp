@@ -1,0 +1,57 @@
+// The in-process hybrid loop against the simulator: both modes reach the
+// issue's figures from a small offset on the relief sample (height map
+// given), and the z refinement lands on the goal, not on the G peak.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sim/sim_position.h"
+
+namespace semvs::supervisor {
+namespace {
+
+SimPositionOptions Small(bool continuous) {
+  SimPositionOptions o;
+  o.scenario = "thesis-sem-1000x";
+  o.override_start = true;
+  o.start_offset = Pose6::ParseCliDegrees("2,-1,30,0.1,-0.1,0.5");
+  o.use_depth = true;
+  o.continuous = continuous;
+  o.seed = 3;
+  o.hybrid.max_iterations = 120;
+  return o;
+}
+
+void ExpectAtGoal(const SimPositionResult& r) {
+  EXPECT_TRUE(r.converged) << r.final_stage;
+  EXPECT_LT(std::abs(r.final_error.x_um), 0.1);
+  EXPECT_LT(std::abs(r.final_error.y_um), 0.1);
+  EXPECT_LT(std::abs(r.final_error.z_um), 2.0);
+  EXPECT_LT(std::abs(r.final_error.rz_rad), 0.005 * kDegToRad);
+  EXPECT_LT(std::abs(r.final_error.rx_rad), 0.05 * kDegToRad) << "relief + height map: tilt is corrected";
+  EXPECT_LT(std::abs(r.final_error.ry_rad), 0.05 * kDegToRad);
+}
+
+TEST(SimPosition, StepModeReachesTheGoal) {
+  auto r = RunSimPosition(Small(false));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ExpectAtGoal(*r);
+  // The simulator's G peaks off the goal (relief): teach measured it.
+  EXPECT_GT(std::abs(r->g_peak_offset_um), 0.3);
+}
+
+TEST(SimPosition, ContinuousModeReachesTheGoal) {
+  auto r = RunSimPosition(Small(true));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ExpectAtGoal(*r);
+  EXPECT_GT(r->sim_time_s, 0);
+}
+
+TEST(SimPosition, BadOptionsAreRefused) {
+  SimPositionOptions o = Small(false);
+  o.hybrid.lambda = 0;
+  EXPECT_FALSE(RunSimPosition(o).ok());
+}
+
+}  // namespace
+}  // namespace semvs::supervisor
