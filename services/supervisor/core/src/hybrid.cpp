@@ -251,51 +251,64 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
       const bool small_inplane = inplane.head<2>().norm() < o.converge_translation_um &&
                                  std::abs(inplane[5]) < o.converge_rotation_rad &&
                                  (plateau || inplane.segment<2>(3).norm() < o.converge_rotation_rad);
-      if (n.refine_frame > 0) {
-        // Refining: this frame was taken at slot (refine_frame − 1) / N.
+      const double h = o.z_refine_fraction * o.depth_of_field_um;
+      const double slot_z[3] = {-h, +h, 0};
+      if (n.refine_slot >= 0 && n.refine_slot < 3) {
         const int N = o.z_refine_frames;
-        const double h = o.z_refine_fraction * o.depth_of_field_um;
-        const double slot_z[3] = {-h, +h, 0};
-        n.refine_g[(n.refine_frame - 1) / N] += obs.g;
-        if (n.refine_frame < 3 * N) {
-          ++n.refine_frame;
-          dz = n.refine_center_um + slot_z[(n.refine_frame - 1) / N] - n.z_um;
-        } else {
+        const double want = n.refine_center_um + slot_z[n.refine_slot];
+        // A frame off the slot (the stage still moving there) is not counted;
+        // after 10 such frames it counts anyway (a stage that cannot get closer).
+        if (std::abs(n.z_um - want) < 0.25 * h || ++n.refine_waited > 10) {
+          n.refine_g[n.refine_slot] += obs.g;
+          ++n.refine_count;
+        }
+        if (n.refine_count >= N && n.refine_slot < 2) {
+          ++n.refine_slot;
+          n.refine_count = 0;
+          n.refine_waited = 0;
+        } else if (n.refine_count >= N) {
           const double gm = n.refine_g[0] / N, gp = n.refine_g[1] / N, g0 = n.refine_g[2] / N;
           const double curv = gm + gp - 2 * g0;
           // Vertex of the parabola through (−h, gm), (0, g0), (+h, gp); a
           // non-concave triple (noise on a flat top) keeps the centre.
           double v = curv < 0 ? 0.5 * h * (gm - gp) / curv : 0;
           v = std::clamp(v, -2 * h, 2 * h);
-          const double target = n.refine_center_um + v - o.g_peak_offset_um;
           if (std::abs(v) > h && n.refine_rounds < 2) {
             ++n.refine_rounds;
             n.refine_center_um += v;
             n.refine_g = {};
-            n.refine_frame = 1;
-            dz = n.refine_center_um - h - n.z_um;
+            n.refine_slot = 0;
+            n.refine_count = 0;
+            n.refine_waited = 0;
             cmd.event = "z refinement: re-centred";
           } else {
-            n.refine_frame = -1;
-            dz = target - n.z_um;
+            n.refine_slot = 3;
+            n.refine_target_um = n.refine_center_um + v - o.g_peak_offset_um;
             cmd.event = "z refinement done";
           }
         }
+        dz = (n.refine_slot < 3 ? n.refine_center_um + slot_z[n.refine_slot] : n.refine_target_um) - n.z_um;
         n.settled = 0;
         break;
       }
-      if (n.refine_frame < 0) dz = 0;  // z is final: only the in-plane DoFs still move
+      // z is final: only the in-plane DoFs still move (z held at its target).
+      if (n.refine_slot == 3) {
+        dz = n.refine_target_um - n.z_um;
+        if (std::abs(dz) < o.converge_z_um) dz = 0;
+      }
       const bool small = small_inplane && std::abs(dz) < o.converge_z_um;
       // A zero step from an invalid servo output is not convergence.
       n.settled = (small && obs.intensity_valid) ? n.settled + 1 : 0;
       if (n.settled >= o.settle_iterations) {
-        if (o.z_refine_frames > 0 && n.refine_frame == 0 && !plateau) {
+        if (o.z_refine_frames > 0 && n.refine_slot < 0 && !plateau) {
           n.settled = 0;  // settled but still improving: wait for the plateau
-        } else if (o.z_refine_frames > 0 && n.refine_frame == 0) {
-          n.refine_frame = 1;
+        } else if (o.z_refine_frames > 0 && n.refine_slot < 0) {
+          n.refine_slot = 0;
+          n.refine_count = 0;
+          n.refine_waited = 0;
           n.refine_center_um = n.z_um + dz;
           n.refine_g = {};
-          dz = n.refine_center_um - o.z_refine_fraction * o.depth_of_field_um - n.z_um;
+          dz = n.refine_center_um + slot_z[0] - n.z_um;
           n.settled = 0;
           cmd.event = "in-plane settled: z refinement";
         } else {

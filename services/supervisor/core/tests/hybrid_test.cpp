@@ -115,6 +115,33 @@ TEST(Hybrid, ZRefinementFindsThePeakMinusTheTaughtOffset) {
   }
 }
 
+// Continuous mode: the stage reaches each z target one frame late and the
+// law sees the measured z; frames taken on the way are not counted.
+TEST(Hybrid, ZRefinementWithALaggingStageUsesTheMeasuredZ) {
+  HybridOptions o;
+  o.g_peak_offset_um = -1.5;
+  HybridState s;
+  s.stage = Stage::kAll;
+  const double z_goal = 3.0, z_peak = z_goal + o.g_peak_offset_um;
+  double z = 0, target = 0;  // the stage is at z; it reaches `target` next frame
+  bool done = false;
+  for (int i = 0; i < 120 && !done; ++i) {
+    Observation obs;
+    obs.g = G(z, z_peak, 100, 60);
+    obs.g_desired = G(z_goal, z_peak, 100, 60);
+    obs.error_mean_abs = 0.5;
+    obs.z_measured_um = z;
+    auto c = HybridStep(obs, s, o);
+    const double z_frame = z;
+    z = target;                    // the last command's target is reached now
+    target = z_frame + c.step[2];  // this one: the frame's z + the step (latency compensated)
+    done = c.done;
+    s = c.next;
+  }
+  EXPECT_EQ(s.stage, Stage::kConverged);
+  EXPECT_NEAR(target, z_goal, 0.3);
+}
+
 TEST(Hybrid, InvalidServoOutputIsNeverConvergence) {
   HybridOptions o;
   HybridState s;

@@ -134,10 +134,16 @@ struct HybridState {
   double plateau_ref = 1e300;         // stage 3 error the plateau is judged against
   int plateau = 0;                    // iterations without improvement on it
   int pending_waited = 0;             // stage 3 iterations the servo held DoFs back
-  int refine_frame = 0;               // 0: not started; 1..3N: frames taken; -1: done
+  // Slots visited in order z_c − h, z_c + h, z_c; a frame counts for the
+  // current slot only when its (measured) z is within a quarter of h of it,
+  // so a stage still on its way (continuous mode) is not sampled early.
+  int refine_slot = -1;               // -1: not started; 0..2: sampling; 3: done
+  int refine_count = 0;               // frames taken in the current slot
   int refine_rounds = 0;
+  int refine_waited = 0;              // frames spent off the slot's z (bounded)
   double refine_center_um = 0;
-  std::array<double, 3> refine_g{};   // G summed per slot: z_c − h, z_c + h, z_c
+  double refine_target_um = 0;        // the final z once done: held there
+  std::array<double, 3> refine_g{};   // G summed per slot
   double best_error = 1e300;
   int worse = 0;
 };
