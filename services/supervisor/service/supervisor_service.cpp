@@ -23,6 +23,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <deque>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -77,6 +78,10 @@ struct Options {
   bool latency_compensation = true;
   double max_speed_um_s = 1000;
   double max_rate_deg_s = 5;
+  // Teach: sample G at ±0.15 and ±0.3 depth of field about the goal (two
+  // frames each, the stage returns to the goal) and fit where G peaks; the
+  // law's z then aims at that peak minus the offset, not at the peak.
+  bool teach_g_peak = true;
   HybridOptions hybrid;
 };
 
@@ -85,7 +90,7 @@ Options ReadOptions(const YAML::Node& n) {
   RejectUnknownKeys(n, {"required", "mode", "report_dir", "scenario", "aperture_radius_um", "grab_retries",
                         "frame_timeout_s", "move_timeout_s", "autofocus_method", "calibration_timeout_s",
                         "velocity_timeout_periods", "latency_compensation", "max_speed_um_s", "max_rate_deg_s", "max_iterations", "lambda",
-                        "lambda_z", "probe_step_um", "max_z_step_um", "coupling"},
+                        "lambda_z", "probe_step_um", "max_z_step_um", "coupling", "teach_g_peak", "z_refine_frames"},
                     "supervisor options");
   ReadOpt(n, "required", &o.required);
   std::string mode = ToString(o.mode);
@@ -109,6 +114,8 @@ Options ReadOptions(const YAML::Node& n) {
   ReadOpt(n, "probe_step_um", &o.hybrid.probe_step_um);
   ReadOpt(n, "max_z_step_um", &o.hybrid.max_z_step_um);
   ReadOpt(n, "coupling", &o.hybrid.coupling);
+  ReadOpt(n, "teach_g_peak", &o.teach_g_peak);
+  ReadOpt(n, "z_refine_frames", &o.hybrid.z_refine_frames);
   std::string why;
   SEMVS_THROW_UNLESS(o.hybrid.IsValid(&why), why);
   SEMVS_THROW_UNLESS(o.aperture_radius_um > 0 && o.frame_timeout_s > 0 && o.move_timeout_s > 0 &&
@@ -442,9 +449,64 @@ class SupervisorService : public dds::ManagedService {
     desired_ = a.frame;
     g_desired_ = a.dfd.gradient_g();
     goal_truth_ = a.frame.stage_pose_known() ? std::optional<Pose6>(dds::FromMsg(a.frame.stage_pose())) : std::nullopt;
+    g_peak_offset_um_ = 0;
+    std::string peak_note;
+    if (o_.teach_g_peak) {
+      auto off = MeasureGPeak(DepthOfFieldUm(a.frame));
+      if (off.ok()) {
+        g_peak_offset_um_ = *off;
+        peak_note = "; G peaks " + std::to_string(*off) + " um from the goal";
+      } else {
+        peak_note = "; G peak not measured (" + off.status().message() + "): z aims at the peak";
+      }
+    }
     taught_ = true;
     rep->status().message("taught: frame " + std::to_string(a.frame.header().seq()) + ", G* = " +
-                          std::to_string(g_desired_));
+                          std::to_string(g_desired_) + peak_note);
+  }
+
+  // Eq. 1.2 with this frame's pixel size and working distance.
+  double DepthOfFieldUm(const msg::Frame& f) const {
+    return 2 * f.pixel_size_um() / (o_.aperture_radius_um / (f.working_distance_mm() * 1000));
+  }
+
+  // Teach-time G about the goal: z offsets −2h..2h (h = 0.15 DoF), two
+  // frames each, then back to the goal; returns where G peaks relative to it.
+  Result<double> MeasureGPeak(double dof_um) {
+    PublishStatus("teach", 0, {}, 0, {}, "measuring G about the goal");
+    const double h = 0.15 * dof_um;
+    std::deque<ZSample> samples;
+    double at = 0;  // z offset the stage is at, relative to the goal
+    try {
+      for (int i = -2; i <= 2; ++i) {
+        Pose6 d;
+        d.z_um = i * h - at;
+        const Pose6 pose = MoveRelative(d);
+        at = i * h;
+        ZSample smp{at, 0, 0};
+        for (int k = 0; k < 2; ++k) {
+          Acquired a = Acquire(pose, /*with_servo=*/false);
+          if (a.dfd.status() != msg::REPLY_OK) throw std::runtime_error("dfd: " + a.dfd.message());
+          smp.g += a.dfd.gradient_g();
+          ++smp.count;
+        }
+        smp.g /= smp.count;
+        samples.push_back(smp);
+      }
+    } catch (const RunAborted&) {
+      throw;
+    } catch (const std::exception& e) {
+      if (at != 0) {
+        Pose6 back;
+        back.z_um = -at;
+        MoveRelative(back);
+      }
+      return Failed(e.what());
+    }
+    Pose6 back;
+    back.z_um = -at;
+    MoveRelative(back);
+    return TeachGPeak(samples);
   }
 
   // SERVO_SET_LAW with an empty law: switches only the coarse alignment (and
@@ -526,13 +588,8 @@ class SupervisorService : public dds::ManagedService {
     const bool continuous = mode == Mode::kContinuous;
     HybridOptions ho = o_.hybrid;
     if (req.max_iterations() > 0) ho.max_iterations = static_cast<int>(req.max_iterations());
-    const double wd_um = desired_.working_distance_mm() * 1000;
-    ho.depth_of_field_um = 2 * desired_.pixel_size_um() / (o_.aperture_radius_um / wd_um);  // eq. 1.2
-    // The final z refinement takes its G samples at commanded z slots, one
-    // frame each: a step-mode protocol. Frames in continuous mode are taken
-    // on the way (the stage reaches a target one frame later), so there the
-    // quadratic fit of the measured (z, G) samples gives z alone.
-    if (continuous) ho.z_refine_frames = 0;
+    ho.depth_of_field_um = DepthOfFieldUm(desired_);
+    ho.g_peak_offset_um = g_peak_offset_um_;
     if (std::string why; !ho.IsValid(&why))
       throw std::runtime_error("law options at this column (depth of field " + std::to_string(ho.depth_of_field_um) +
                                " um): " + why);
@@ -708,6 +765,7 @@ class SupervisorService : public dds::ManagedService {
   bool taught_ = false;
   msg::Frame desired_;
   double g_desired_ = 0;
+  double g_peak_offset_um_ = 0;       // measured at teach (MeasureGPeak)
   std::optional<Pose6> goal_truth_;
   uint64_t status_seq_ = 0;
   int runs_ = 0;
