@@ -22,6 +22,8 @@
 #include "semvs/imaging/sim.h"
 #include "semvs/launcher/launcher.h"
 
+#include <opencv2/imgcodecs.hpp>
+
 namespace semvs::supervisor {
 namespace {
 
@@ -72,12 +74,21 @@ int RunDemo(int argc, char** argv) {
   CLI::App app{"the main job: simulated hybrid 6-DoF positioning, end to end, with its report", "semvs demo"};
   std::string scenario = "thesis-sem-1000x";
   std::string out = "semvs-demo";
-  bool json = false, quiet = false, no_autofocus = false;
+  bool json = false, quiet = false, no_autofocus = false, no_coarse = false;
   int max_iterations = 300;
+  std::string mode = "step", height_map = "auto";
   app.add_option("--scenario", scenario, "scenario (deploy/scenarios)")->capture_default_str();
   app.add_option("--out", out, "output folder (report, logs)")->capture_default_str();
   app.add_option("--max-iterations", max_iterations, "iteration limit")->capture_default_str()->check(CLI::Range(1, 5000));
   app.add_flag("--no-autofocus", no_autofocus, "skip the autofocus phase");
+  app.add_flag("--no-coarse", no_coarse, "no coarse alignment before the fine servo (the thesis's plain law)");
+  app.add_option("--mode", mode, "step (move, settle, scan) or continuous (velocity streaming)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"step", "continuous"}));
+  app.add_option("--height-map", height_map,
+                 "sample height map for the servo: auto (the simulator's at the goal, for a parallel-projection "
+                 "relief sample), off, or a 32-bit float TIFF of Z_c in um")
+      ->capture_default_str();
   app.add_flag("--json", json, "print the summary as JSON");
   app.add_flag("--quiet", quiet, "no progress lines");
   CLI11_PARSE(app, argc, argv);
@@ -98,6 +109,30 @@ int RunDemo(int argc, char** argv) {
   lo.service_args["imaging"] = {"--scenario", scenario};
   lo.service_args["supervisor"] = {"--set", "scenario=" + scenario, "--set", "report_dir=" + out_abs,
                                    "--set", "max_iterations=" + std::to_string(max_iterations)};
+  // The sample's height map: what makes θx, θy observable under the parallel
+  // model. In a lab it comes from a DFD/AFM scan or the CAD model; here the
+  // simulator provides the one at the goal (stated in the summary).
+  std::string height_map_file, height_map_note = "none: rx, ry unobservable with the parallel model, held";
+  if (height_map == "auto") {
+    if (scn.column.projection == sim::Projection::kParallel) {
+      const sim::Microscope mic(scn);
+      const cv::Mat depth = mic.RenderNoiseFree(scn.goal_pose, scn.column).depth_um;
+      double lo = 0, hi = 0;
+      cv::minMaxLoc(depth, &lo, &hi);
+      if (hi - lo > 0.5) {
+        height_map_file = out_abs + "/height_map.tiff";
+        if (!cv::imwrite(height_map_file, depth)) {
+          std::fprintf(stderr, "semvs demo: cannot write %s\n", height_map_file.c_str());
+          return 1;
+        }
+        height_map_note = "the simulator's at the goal (relief " + std::to_string(hi - lo) + " um)";
+      }
+    }
+  } else if (height_map != "off") {
+    height_map_file = std::filesystem::absolute(height_map).string();
+    height_map_note = height_map_file;
+  }
+  if (!height_map_file.empty()) lo.service_args["servo"] = {"--set", "height_map=" + height_map_file};
   launcher::Launcher l(d, lo);
   if (Status s = l.StartAll(); !s.ok()) {
     std::fprintf(stderr, "semvs demo: %s\n", s.message().c_str());
@@ -128,6 +163,8 @@ int RunDemo(int argc, char** argv) {
   req.move_to_start(true);
   req.start_offset(dds::ToMsg(scn.start_offset));
   req.max_iterations(static_cast<uint32_t>(max_iterations));
+  req.coarse(!no_coarse);
+  req.mode(mode);
   Timing timing;
   auto pos = Run(client, *status, req, "position from the start offset", quiet, &timing, 600s);
   const double wall = std::chrono::duration<double>(dds::Clock::now() - t0).count();
@@ -152,6 +189,9 @@ int RunDemo(int argc, char** argv) {
                       {{"acquire", timing.acquire / n}, {"servo", timing.servo / n}, {"dfd", timing.dfd / n},
                        {"supervisor", timing.supervisor / n}}},
                      {"report", report},
+                     {"mode", mode},
+                     {"coarse", !no_coarse},
+                     {"height_map", height_map_note},
                      {"message", message}};
     if (thesis.present) j["thesis"] = {{"source", thesis.source}, {"final_error", PoseJson(thesis.final_error)}};
     std::printf("%s\n", j.dump(2).c_str());
@@ -170,7 +210,8 @@ int RunDemo(int argc, char** argv) {
                 pos.ok() ? pos->iterations() : 0, wall);
     std::printf("  per iteration: acquire %.1f ms, servo %.1f ms, dfd %.1f ms, supervisor %.2f ms (over DDS)\n",
                 timing.acquire / n, timing.servo / n, timing.dfd / n, timing.supervisor / n);
-    std::printf("  rx, ry: tilt of a flat-looking sample is nearly unobservable with the parallel model (reported as is)\n");
+    std::printf("  mode %s, coarse alignment %s; servo height map: %s\n", mode.c_str(), no_coarse ? "off" : "on",
+                height_map_note.c_str());
     std::printf("  report: %s\n", report.c_str());
   }
   return converged ? 0 : 1;

@@ -24,6 +24,10 @@
 #include "semvs/dds/topics.h"
 #include "semvs/servo/photometric.h"
 
+#include <cmath>
+
+#include <opencv2/imgcodecs.hpp>
+
 namespace semvs::servo {
 namespace {
 
@@ -31,6 +35,12 @@ struct ServiceOptions {
   FeatureOptions feature;
   ServoOptions servo;
   double nominal_wd_mm = 10.0;  // default cM_F (sim.h convention)
+  // The sample's height map at the goal: Z_c per pixel of the desired view
+  // (µm, 32-bit float TIFF), from a DFD/AFM scan, a CAD model or the
+  // simulator. With it, relief makes θx, θy observable under the parallel
+  // model; without it every pixel gets the nominal depth.
+  cv::Mat height_map_um;
+  std::string height_map_path;
 };
 
 ServiceOptions ReadServiceOptions(const YAML::Node& config) {
@@ -39,7 +49,7 @@ ServiceOptions ReadServiceOptions(const YAML::Node& config) {
   RejectUnknownKeys(config,
                     {"law", "jacobian", "gain", "mu", "dof_mask", "projection", "border_px", "blur_sigma_px",
                      "focal_px", "reference_point_stage_um", "nominal_wd_mm", "coarse", "period_s",
-                     "tikhonov_relative", "weak_dof_ratio"},
+                     "tikhonov_relative", "weak_dof_ratio", "height_map"},
                     "servo");
   std::string law = ToString(o.servo.law), jac = ToString(o.servo.jacobian), proj = ToString(o.feature.projection);
   ReadOpt(config, "law", &law);
@@ -69,6 +79,17 @@ ServiceOptions ReadServiceOptions(const YAML::Node& config) {
     o.feature.reference_point_stage_um = Eigen::Vector3d(ref[0], ref[1], ref[2]);
   }
   SEMVS_THROW_UNLESS(o.nominal_wd_mm > 0, "nominal_wd_mm must be > 0");
+  ReadOpt(config, "height_map", &o.height_map_path);
+  if (!o.height_map_path.empty()) {
+    o.height_map_um = cv::imread(o.height_map_path, cv::IMREAD_UNCHANGED);
+    SEMVS_THROW_UNLESS(!o.height_map_um.empty(), "height_map: cannot read '" << o.height_map_path << "'");
+    SEMVS_THROW_UNLESS(o.height_map_um.type() == CV_32FC1,
+                       "height_map: '" << o.height_map_path << "' must be a one-channel 32-bit float image (um)");
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(o.height_map_um, &lo, &hi);
+    SEMVS_THROW_UNLESS(std::isfinite(lo) && std::isfinite(hi) && lo > 0,
+                       "height_map: depths must be finite and > 0 um (Z_c of each pixel), got [" << lo << ", " << hi << "]");
+  }
   o.feature.camera_T_stage = DefaultCameraTStage(o.nominal_wd_mm);
   return o;
 }
@@ -165,7 +186,15 @@ class ServoService : public dds::ManagedService {
   }
 
   void SetDesired(const Frame& frame) {
-    auto d = DesiredImage::Make(frame, options_.feature);
+    cv::Mat depth;
+    if (!options_.height_map_um.empty()) {
+      SEMVS_THROW_UNLESS(options_.height_map_um.cols == frame.image.cols && options_.height_map_um.rows == frame.image.rows,
+                         "height_map '" << options_.height_map_path << "' is " << options_.height_map_um.cols << "x"
+                                        << options_.height_map_um.rows << ", the desired frame " << frame.image.cols
+                                        << "x" << frame.image.rows);
+      depth = options_.height_map_um;
+    }
+    auto d = DesiredImage::Make(frame, options_.feature, depth);
     SEMVS_THROW_UNLESS(d.ok(), d.status().message());
     desired_ = std::make_unique<DesiredImage>(*d);
     state_ = ServoState{};

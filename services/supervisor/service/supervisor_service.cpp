@@ -683,7 +683,13 @@ class SupervisorService : public dds::ManagedService {
       PublishStatus(ToString(stage_before), static_cast<uint32_t>(it), rec.error, obs.error_mean_abs, rec, cmd.event);
       if (!cmd.event.empty()) spdlog::info("iteration {}: {}", it, cmd.event);
       if (cmd.done) break;
-      if (!continuous) {
+      // A coarse-alignment step is a one-shot relocation (often degrees and
+      // tens of µm): executed as a point-to-point move in both modes. In
+      // continuous mode a rate-limited velocity would not reach it before the
+      // next frame's fine step replaced the target.
+      const bool coarse_step = a.servo.message() == "coarse" && hs.stage != Stage::kDepth;
+      if (!continuous || coarse_step) {
+        if (continuous) StopStage("coarse step: point-to-point move");
         pose = MoveRelative(Pose6::FromVector(cmd.step));
         continue;
       }

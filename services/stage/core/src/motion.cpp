@@ -416,18 +416,25 @@ Status Validate(const Command& cmd, const MotionState& state, const StageOptions
       return Refused(std::string(RateName(i)) + " " + FormatRate(i, qdot1[i]) + " exceeds the max speed " +
                      FormatRate(i, vmax));
   }
-  // Envelope: until the watchdog has braked it to rest, each rate stays between
-  // 0, its current value and its commanded value (linear ramps and brakes), and
-  // rest comes at most H = timeout + max_j max(|v0_j|, |v1_j|) / brake_j after now.
+  // Envelope, until the watchdog has braked the stage to rest: the rates ramp
+  // from v0 to v1 (synchronised, tA = RampDuration), v1 holds until the
+  // timeout, then the brake. Each coordinate moves at most
+  //   max(v0, v1, 0) · (tA + max(|v0|, |v1|) / brake)   (the ramp, or a brake
+  //                                                      from inside it)
+  // + max(v1, 0) · (timeout + |v1| / brake)             (v1 held, its brake)
+  // on the high side (mirrored on the low side). A zero command thus only
+  // needs room to ramp down: it is never refused for the speed it stops.
   const Coords& qdot0 = state.qdot;
-  double brake_s = 0;
-  for (int j = 0; j < kNumAxes; ++j)
-    brake_s = std::max(brake_s, std::max(std::abs(qdot0[j]), std::abs(qdot1[j])) / L.BrakeAccel(j));
-  const double H = cmd.timeout_s + brake_s;
+  Coords accel;
+  for (int j = 0; j < kNumAxes; ++j) accel[j] = L.MaxAccel(j);
+  const double tA = RampDuration(qdot0, qdot1, accel);
   for (int i = 0; i < kNumAxes; ++i) {
     const Range& r = L.travel[i];
-    const double hi = state.q[i] + std::max({qdot0[i], qdot1[i], 0.0}) * H;
-    const double lo = state.q[i] + std::min({qdot0[i], qdot1[i], 0.0}) * H;
+    const double vmax01 = std::max(std::abs(qdot0[i]), std::abs(qdot1[i]));
+    const double ramp_s = tA + vmax01 / L.BrakeAccel(i);
+    const double hold_s = cmd.timeout_s + std::abs(qdot1[i]) / L.BrakeAccel(i);
+    const double hi = state.q[i] + std::max({qdot0[i], qdot1[i], 0.0}) * ramp_s + std::max(qdot1[i], 0.0) * hold_s;
+    const double lo = state.q[i] + std::min({qdot0[i], qdot1[i], 0.0}) * ramp_s + std::min(qdot1[i], 0.0) * hold_s;
     if (hi > r.max || lo < r.min) {
       const double reach = hi > r.max ? hi : lo;
       return Refused("velocity would leave travel: " + std::string(AxisName(i)) + " could reach " +

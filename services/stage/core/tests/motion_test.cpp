@@ -369,7 +369,29 @@ TEST(StageMotion, AcceptedVelocityCommandsNeverLeaveTravel) {
     for (int i = 0; i < kNumAxes; ++i) ASSERT_TRUE(o.limits.travel[i].Contains(s.q[i])) << i;
   }
   EXPECT_GT(accepted, 100);
-  EXPECT_GT(refused, 100);
+  EXPECT_GT(refused, 50);  // both branches exercised (94 refusals with the ramp-aware envelope)
+}
+
+TEST(StageMotion, ZeroVelocityIsAcceptedAtSpeedNearTravel) {
+  // Stopping must never be refused for the speed it stops: the envelope of a
+  // zero command is the ramp-down only (the old bound held v0 for the whole
+  // watchdog and refused it).
+  const StageOptions o = Exact();
+  MotionState s = InitialState(o);
+  s.q = C(0, 0, 0, -7.5 * kDegToRad, 0, 0);
+  s.setpoint = s.q;
+  const Twist6 w = (Twist6() << 0, 0, 0, -4 * kDegToRad, 0, 0).finished();
+  Transition t = Apply(Command::Velocity(1, w, 0.05), s, o);
+  ASSERT_TRUE(t.status.ok()) << t.status.ToString();
+  s = Advance(t.state, 0.1, o).state;  // ramped up, moving towards the limit
+  EXPECT_FALSE(Apply(Command::Velocity(2, w, 1.0), s, o).status.ok()) << "a long watchdog at -4 deg/s would leave travel";
+  const Transition stop = Apply(Command::Velocity(3, Twist6::Zero(), 1.0), s, o);
+  EXPECT_TRUE(stop.status.ok()) << stop.status.ToString();
+  s = stop.state;
+  for (int k = 0; k < 100; ++k) {
+    s = Advance(s, 0.01, o).state;
+    ASSERT_TRUE(o.limits.travel[3].Contains(s.q[3]));
+  }
 }
 
 TEST(StageMotion, ModelThatLeavesTravelFaults) {
