@@ -107,8 +107,12 @@ int RunDemo(int argc, char** argv) {
   lo.log_dir = out_abs + "/logs";
   lo.verbose = !quiet;
   lo.service_args["imaging"] = {"--scenario", scenario};
+  // The column's aperture sets the depth of field (eq. 1.2) that the
+  // autofocus range and the law's z steps scale with: the scenario's optics.
+  const std::string aperture = "aperture_radius_um=" + std::to_string(scn.physics.aperture_radius_um);
   lo.service_args["supervisor"] = {"--set", "scenario=" + scenario, "--set", "report_dir=" + out_abs,
-                                   "--set", "max_iterations=" + std::to_string(max_iterations)};
+                                   "--set", "max_iterations=" + std::to_string(max_iterations), "--set", aperture};
+  lo.service_args["autofocus"] = {"--set", aperture};
   // The sample's height map: what makes θx, θy observable under the parallel
   // model. In a lab it comes from a DFD/AFM scan or the CAD model; here the
   // simulator provides the one at the goal (stated in the summary).
@@ -132,7 +136,14 @@ int RunDemo(int argc, char** argv) {
     height_map_file = std::filesystem::absolute(height_map).string();
     height_map_note = height_map_file;
   }
-  if (!height_map_file.empty()) lo.service_args["servo"] = {"--set", "height_map=" + height_map_file};
+  // The servo's projection model and cM_F follow the scenario's column.
+  lo.service_args["servo"] = {
+      "--set", std::string("projection=") + (scn.column.projection == sim::Projection::kParallel ? "parallel" : "perspective"),
+      "--set", "nominal_wd_mm=" + std::to_string(scn.physics.nominal_wd_mm)};
+  if (!height_map_file.empty()) {
+    lo.service_args["servo"].push_back("--set");
+    lo.service_args["servo"].push_back("height_map=" + height_map_file);
+  }
   launcher::Launcher l(d, lo);
   if (Status s = l.StartAll(); !s.ok()) {
     std::fprintf(stderr, "semvs demo: %s\n", s.message().c_str());
