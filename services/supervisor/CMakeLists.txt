@@ -15,6 +15,10 @@ if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_co
   target_include_directories(semvs_supervisor_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(semvs_supervisor_sim PUBLIC semvs_supervisor_core semvs_imaging_core semvs_servo_core
     semvs_dfd_core semvs_stage_core PRIVATE semvs_warnings)
+  if(TARGET semvs_tracker_core)
+    target_link_libraries(semvs_supervisor_sim PUBLIC semvs_tracker_core)
+    target_compile_definitions(semvs_supervisor_sim PRIVATE SEMVS_HAVE_TRACKER)
+  endif()
   target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_position.cpp ${CMAKE_CURRENT_SOURCE_DIR}/cli_demo.cpp)
   target_link_libraries(semvs PRIVATE semvs_supervisor_sim)
   if(SEMVS_BUILD_TESTS)

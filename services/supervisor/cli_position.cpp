@@ -21,6 +21,7 @@ int RunPositionSim(int argc, char** argv) {
   app.add_option("--scenario", o.scenario, "scenario name")->capture_default_str();
   app.add_option("--start", start, "start offset from the goal: x_um,y_um,z_um,rx_deg,ry_deg,rz_deg");
   app.add_flag("--coarse", o.coarse, "coarse alignment before the fine servo");
+  app.add_flag("--pose-based", o.pose_based, "x, y, rz from the tracker's pose (ZNCC template tracking), z by gradient");
   app.add_flag("--continuous", o.continuous, "continuous mode: velocity streaming, frames scanned while moving");
   app.add_flag("--use-depth", o.use_depth, "give the servo the sample's height map (relief: tilt becomes observable)");
   app.add_option("--seed", o.seed, "noise seed")->capture_default_str();
@@ -83,11 +84,13 @@ int RunBenchPosition(int argc, char** argv) {
     std::string label, scenario;
     bool use_depth, coarse;
     bool continuous = false;
+    bool pose_based = false;
   };
   std::vector<Variant> variants{
       {"thesis-sem-1000x", "thesis-sem-1000x", true, true},
       {"thesis-sem-1000x-plain", "thesis-sem-1000x", true, false},
       {"thesis-sem-1000x-continuous", "thesis-sem-1000x", true, true, true},
+      {"thesis-sem-1000x-pose-tracker", "thesis-sem-1000x", false, true, false, true},
       {"thesis-sem-1000x-no-height-map", "thesis-sem-1000x", false, true},
       {"thesis-sem-1000x-planar", "thesis-sem-1000x-planar", false, true},
       {"thesis-sem-noisy", "thesis-sem-noisy", true, true},
@@ -102,10 +105,12 @@ int RunBenchPosition(int argc, char** argv) {
     o.use_depth = v.use_depth;
     o.coarse = v.coarse;
     o.continuous = v.continuous;
+    o.pose_based = v.pose_based;
     if (smoke) o.hybrid.max_iterations = 15;
     auto r = RunSimPosition(o);
     nlohmann::json s{{"name", v.label}, {"scenario", v.scenario}, {"height_map", v.use_depth}, {"coarse", v.coarse},
-                     {"mode", v.continuous ? "continuous" : "step"}};
+                     {"mode", v.continuous ? "continuous" : "step"},
+                     {"law", v.pose_based ? "pose-based (tracker x, y, rz; z by gradient)" : "hybrid (intensity + gradient)"}};
     if (!r.ok()) {
       s["error"] = r.status().ToString();
       s["converged"] = false;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 
 #include <opencv2/imgproc.hpp>
 
@@ -10,6 +11,9 @@
 #include "semvs/servo/kinematic_stage.h"
 #include "semvs/servo/photometric.h"
 #include "semvs/stage/motion.h"
+#ifdef SEMVS_HAVE_TRACKER
+#include "semvs/tracker/session.h"
+#endif
 
 namespace semvs::supervisor {
 
@@ -78,6 +82,26 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
     hybrid.g_peak_offset_um = *off;
   }
 
+#ifdef SEMVS_HAVE_TRACKER
+  // Pose-based mode: a tracking session on the desired image (template: the
+  // central half of the frame), pose in stage coordinates relative to the
+  // taught goal (the stage's encoders at teach).
+  std::optional<tracker::TrackingSession> session;
+  tracker::SessionOptions tso;
+  if (o.pose_based) {
+    const double ppu = mic.PixelsPerUm(column);
+    tso.tracker.method = tracker::Method::kZncc;
+    tso.intrinsics = {tracker::ProjectionModel::kParallel, ppu, ppu, (column.width - 1) * 0.5,
+                      (column.height - 1) * 0.5};
+    tso.reference_depth_um = scn.physics.nominal_wd_mm * 1000;
+    tso.camera_T_stage = tracker::SessionOptions::DefaultCameraTStage(scn.physics.nominal_wd_mm * 1000);
+    tso.pivot_um = scn.pivot_um;
+    tso.depth_source = tracker::DepthSource::kNone;
+    if (std::string w; !tso.IsValid(&w)) return InvalidInput("tracker options: " + w);
+  }
+#else
+  if (o.pose_based) return InvalidInput("pose-based mode needs the tracker (built without it)");
+#endif
   SimPositionResult res;
   res.g_peak_offset_um = hybrid.g_peak_offset_um;
   Pose6 pose = Compose(scn.goal_pose, o.override_start ? o.start_offset : scn.start_offset);
@@ -118,6 +142,31 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
     obs.error_mean_abs = sv.diagnostics.error_mean_abs;
     obs.intensity_valid = sv.status.ok();
     obs.intensity_twist = sv.twist;
+#ifdef SEMVS_HAVE_TRACKER
+    // A coarse-alignment step (servo phase correlation) is taken as is; the
+    // track starts after it, inside the tracker's basin.
+    if (o.pose_based && !(sv.phase == servo::ServoPhase::kCoarse && sv.status.ok())) {
+      obs.intensity_valid = false;
+      obs.intensity_twist.setZero();
+      if (hs.stage != Stage::kDepth) {
+        // The track starts once z is coarse-focused (a 120 um blur hides the template).
+        if (!session) {
+          auto created = tracker::TrackingSession::Create(desired.frame, cv::Rect(column.width / 4, column.height / 4,
+                                                                                  column.width / 2, column.height / 2),
+                                                          tso);
+          if (!created.ok()) return created.status();
+          session.emplace(std::move(created).value());
+        }
+        const tracker::FrameEstimate est = session->Step(cur.frame);
+        if (est.pose_valid && est.track.state.status == tracker::TrackStatus::kOk) {
+          const Pose6 err = servo::PoseDifference(est.stage_pose, scn.goal_pose);
+          // A proportional pose law on the observed DoFs, as a step per second.
+          obs.intensity_twist << -o.pose_gain * err.x_um, -o.pose_gain * err.y_um, 0, 0, 0, -o.pose_gain * err.rz_rad;
+          obs.intensity_valid = true;
+        }
+      }
+    }
+#endif
     obs.dofs_pending = so.staged_weak_dofs && !sv.next_state.weak_released && sv.diagnostics.held_dof_mask != 0;
     obs.period_s = so.period_s;
     // The stage state at scan start plus its velocity: the frame as a whole

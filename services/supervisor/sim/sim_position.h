@@ -35,7 +35,13 @@ struct SimPositionOptions {
   // and stamped with the stage pose at scan start. Step mode (default):
   // move, settle, scan.
   bool continuous = false;
-  int motion_bands = 8;     // measure where G peaks about the goal at teach
+  int motion_bands = 8;
+  // Pose-based mode (second mode of issue #10): x, y, θz from the tracker's
+  // pose estimate (ZNCC template tracking + registration, thesis ch. 7)
+  // instead of the photometric twist; z by gradient as in the hybrid law;
+  // tilt is not observed by the tracker (parallel model) and held.
+  bool pose_based = false;
+  double pose_gain = 0.8;     // measure where G peaks about the goal at teach
   HybridOptions hybrid;
   int snapshot_every = 0;       // keep error images every N iterations (0: none)
 };

@@ -47,6 +47,23 @@ TEST(SimPosition, ContinuousModeReachesTheGoal) {
   EXPECT_GT(r->sim_time_s, 0);
 }
 
+// The second mode: x, y, θz from the tracker's pose (after the coarse step),
+// z by gradient; tilt is not observed by the tracker and stays where it was.
+TEST(SimPosition, PoseBasedModeFromTheTrackerReachesXYAndRz) {
+  SimPositionOptions o = Small(false);
+  o.use_depth = false;
+  o.coarse = true;
+  o.pose_based = true;
+  auto r = RunSimPosition(o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_TRUE(r->converged) << r->final_stage;
+  EXPECT_LT(std::abs(r->final_error.x_um), 0.1);
+  EXPECT_LT(std::abs(r->final_error.y_um), 0.1);
+  EXPECT_LT(std::abs(r->final_error.z_um), 2.0);
+  EXPECT_LT(std::abs(r->final_error.rz_rad), 0.02 * kDegToRad);
+  EXPECT_NEAR(r->final_error.rx_rad, r->start_error.rx_rad, 1e-9) << "tilt is held in this mode";
+}
+
 TEST(SimPosition, BadOptionsAreRefused) {
   SimPositionOptions o = Small(false);
   o.hybrid.lambda = 0;
