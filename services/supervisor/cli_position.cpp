@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <chrono>
 #include <cstdio>
 #include <random>
 
@@ -18,7 +19,9 @@ int RunPositionSim(int argc, char** argv) {
   SimPositionOptions o;
   std::string start;
   bool json = false;
+  std::string out_dir;
   app.add_option("--scenario", o.scenario, "scenario name")->capture_default_str();
+  app.add_option("--out", out_dir, "write the run report (HTML, plots, CSV, images) into this folder");
   app.add_option("--start", start, "start offset from the goal: x_um,y_um,z_um,rx_deg,ry_deg,rz_deg");
   app.add_flag("--coarse", o.coarse, "coarse alignment before the fine servo");
   app.add_flag("--pose-based", o.pose_based, "x, y, rz from the tracker's pose (ZNCC template tracking), z by gradient");
@@ -32,15 +35,46 @@ int RunPositionSim(int argc, char** argv) {
     o.override_start = true;
     o.start_offset = Pose6::ParseCliDegrees(start);
   }
+  if (!out_dir.empty()) o.snapshot_every = -1;
+  const auto t0 = std::chrono::steady_clock::now();
   auto r = RunSimPosition(o);
   if (!r.ok()) {
     std::fprintf(stderr, "semvs position-sim: %s\n", r.status().ToString().c_str());
     return 1;
   }
+  std::string report_path;
+  if (!out_dir.empty()) {
+    RunReport rep;
+    rep.title = "semvs hybrid 6-DoF positioning (in-process)";
+    rep.scenario = o.scenario;
+    rep.converged = r->converged;
+    rep.outcome = r->final_stage;
+    rep.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rep.history = r->history;
+    rep.initial = r->initial;
+    rep.desired = r->desired;
+    rep.error_images = r->error_images;
+    rep.thesis = ThesisFiguresFor(o.scenario);
+    char cfg[512];
+    std::snprintf(cfg, sizeof cfg,
+                  "scenario: %s\nmode: %s\nlaw: %s\ncoarse: %s\nheight_map: %s\nseed: %llu\nmax_iterations: %d\n"
+                  "g_peak_offset_um: %.4f\nsim_time_s: %.2f\n",
+                  o.scenario.c_str(), o.continuous ? "continuous" : "step", o.pose_based ? "pose-based" : "hybrid",
+                  o.coarse ? "true" : "false", o.use_depth ? "true" : "false",
+                  static_cast<unsigned long long>(o.seed), o.hybrid.max_iterations, r->g_peak_offset_um, r->sim_time_s);
+    rep.config_yaml = cfg;
+    auto index = WriteReport(rep, out_dir);
+    if (!index.ok()) {
+      std::fprintf(stderr, "semvs position-sim: report: %s\n", index.status().ToString().c_str());
+      return 1;
+    }
+    report_path = *index;
+  }
   if (json) {
     nlohmann::json j{{"converged", r->converged}, {"stage", r->final_stage}, {"iterations", r->iterations},
                      {"final_error", PoseJson(r->final_error)}, {"compute_ms_per_iteration", r->compute_ms_mean},
-                     {"g_peak_offset_um", r->g_peak_offset_um}, {"sim_time_s", r->sim_time_s}};
+                     {"g_peak_offset_um", r->g_peak_offset_um}, {"sim_time_s", r->sim_time_s},
+                     {"report", report_path}};
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     for (const auto& h : r->history)
@@ -50,6 +84,7 @@ int RunPositionSim(int argc, char** argv) {
                 "G peaks %.2f um from the goal (teach)\n",
                 r->final_stage.c_str(), r->iterations, r->sim_time_s, r->final_error.ToStringDegrees().c_str(),
                 r->compute_ms_mean, r->g_peak_offset_um);
+    if (!report_path.empty()) std::printf("report: %s\n", report_path.c_str());
   }
   return r->converged ? 0 : 1;
 }

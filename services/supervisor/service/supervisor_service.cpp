@@ -674,7 +674,7 @@ class SupervisorService : public dds::ManagedService {
       cv::Mat cur(static_cast<int>(a.frame.height()), static_cast<int>(a.frame.width()), CV_8UC1,
                   a.frame.pixels().data());
       if (it == 0) report.initial = cur.clone();
-      if (it == 0 || it % 40 == 0 || cmd.done) {
+      if (it == 0 || (it & (it - 1)) == 0 || cmd.done) {  // log-spaced: 0, 1, 2, 4, 8, ... and the last
         cv::Mat diff;
         cv::absdiff(cur, report.desired, diff);
         report.error_images.emplace_back(it, diff);

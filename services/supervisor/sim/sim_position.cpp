@@ -192,7 +192,9 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
       res.initial = cur.frame.image.clone();
       res.desired = desired.frame.image.clone();
     }
-    if (o.snapshot_every > 0 && (it == 0 || it % o.snapshot_every == 0 || cmd.done)) {
+    const bool snap = o.snapshot_every > 0 ? (it % o.snapshot_every == 0)
+                                           : (o.snapshot_every < 0 && (it & (it - 1)) == 0);
+    if (o.snapshot_every != 0 && (it == 0 || snap || cmd.done)) {
       cv::Mat diff;
       cv::absdiff(cur.frame.image, desired.frame.image, diff);
       res.error_images.emplace_back(it, diff);

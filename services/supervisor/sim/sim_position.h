@@ -43,7 +43,7 @@ struct SimPositionOptions {
   bool pose_based = false;
   double pose_gain = 0.8;     // measure where G peaks about the goal at teach
   HybridOptions hybrid;
-  int snapshot_every = 0;       // keep error images every N iterations (0: none)
+  int snapshot_every = 0;       // keep error images every N iterations (0: none; -1: 0, 1, 2, 4, 8, ... and the last)
 };
 
 struct SimPositionResult {
