@@ -35,6 +35,10 @@ if(TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET s
     DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
   semvs_add_service_test(semvs_supervisor_modes_tests SOURCES tests/supervisor_modes_test.cpp
     DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
+  if(TARGET semvs-tracker)
+    semvs_add_service_test(semvs_supervisor_pose_tests SOURCES tests/supervisor_pose_test.cpp
+      DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage semvs-tracker)
+  endif()
 endif()
 if(TARGET semvs-calibration AND TARGET semvs-imaging AND TARGET semvs-stage)
   semvs_add_service_test(semvs_supervisor_calibrate_tests SOURCES tests/supervisor_calibrate_test.cpp

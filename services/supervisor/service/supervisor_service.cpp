@@ -82,6 +82,7 @@ struct Options {
   // frames each, the stage returns to the goal) and fit where G peaks; the
   // law's z then aims at that peak minus the offset, not at the peak.
   bool teach_g_peak = true;
+  double pose_gain = 0.8;               // pose law: step = −gain × pose error (x, y, θz)
   HybridOptions hybrid;
 };
 
@@ -90,7 +91,7 @@ Options ReadOptions(const YAML::Node& n) {
   RejectUnknownKeys(n, {"required", "mode", "report_dir", "scenario", "aperture_radius_um", "grab_retries",
                         "frame_timeout_s", "move_timeout_s", "autofocus_method", "calibration_timeout_s",
                         "velocity_timeout_periods", "latency_compensation", "max_speed_um_s", "max_rate_deg_s", "max_iterations", "lambda",
-                        "lambda_z", "probe_step_um", "max_z_step_um", "coupling", "teach_g_peak", "z_refine_frames"},
+                        "lambda_z", "probe_step_um", "max_z_step_um", "coupling", "teach_g_peak", "z_refine_frames", "pose_gain"},
                     "supervisor options");
   ReadOpt(n, "required", &o.required);
   std::string mode = ToString(o.mode);
@@ -115,6 +116,8 @@ Options ReadOptions(const YAML::Node& n) {
   ReadOpt(n, "max_z_step_um", &o.hybrid.max_z_step_um);
   ReadOpt(n, "coupling", &o.hybrid.coupling);
   ReadOpt(n, "teach_g_peak", &o.teach_g_peak);
+  ReadOpt(n, "pose_gain", &o.pose_gain);
+  SEMVS_THROW_UNLESS(o.pose_gain > 0 && o.pose_gain <= 1, "pose_gain must be in (0, 1]");
   ReadOpt(n, "z_refine_frames", &o.hybrid.z_refine_frames);
   std::string why;
   SEMVS_THROW_UNLESS(o.hybrid.IsValid(&why), why);
@@ -149,6 +152,7 @@ struct Acquired {
   msg::Frame frame;
   msg::ServoOutput servo;
   msg::SharpnessEstimate dfd;
+  msg::TrackerState tracker;          // pose law only
   double acquire_ms = 0, servo_ms = 0, dfd_ms = 0;
 };
 
@@ -172,6 +176,8 @@ class SupervisorService : public dds::ManagedService {
     grab_ = std::make_unique<dds::Client<msg::GrabRequest, msg::ColumnReply>>(p, topics::kImagingGrab);
     servo_ = std::make_unique<dds::Client<msg::ServoRequest, msg::ServoReply>>(p, topics::kServoRequest);
     autofocus_ = std::make_unique<dds::Client<msg::AutofocusRequest, msg::AutofocusReply>>(p, topics::kAutofocusRequest);
+    tracker_ = std::make_unique<dds::Client<msg::TrackerRequest, msg::TrackerReply>>(p, topics::kTrackerRequest);
+    tracker_state_ = p.MakeReader<msg::TrackerState>(topics::kTrackerState, dds::qos::kImageReliable);
     calibration_ =
         std::make_unique<dds::Client<msg::CalibrationRequest, msg::CalibrationReply>>(p, topics::kCalibrationRequest);
     column_state_ = p.MakeReader<msg::ColumnState>(topics::kImagingState, dds::qos::kState);
@@ -200,6 +206,8 @@ class SupervisorService : public dds::ManagedService {
     grab_.reset();
     servo_.reset();
     autofocus_.reset();
+    tracker_.reset();
+    tracker_state_.reset();
     calibration_.reset();
     status_.reset();
     stage_stop_.reset();
@@ -219,12 +227,16 @@ class SupervisorService : public dds::ManagedService {
       Mode m;
       SEMVS_THROW_UNLESS(ParseMode(req.mode(), &m), "mode must be step, continuous or empty, not '" << req.mode() << "'");
     }
+    SEMVS_THROW_UNLESS(req.kind() != msg::SUP_POSITION || req.law().empty() || req.law() == "hybrid" ||
+                           req.law() == "pose",
+                       "law must be hybrid, pose or empty, not '" << req.law() << "'");
     if (worker_.joinable()) worker_.join();
     // Bring-up check, in the declared order. A service that just started may
     // not have been discovered yet: allow it a short discovery window.
     std::vector<std::string> need = o_.required;
     if (req.kind() == msg::SUP_AUTOFOCUS) need.push_back("autofocus");
     if (req.kind() == msg::SUP_CALIBRATE) need.push_back("calibration");
+    if (req.kind() == msg::SUP_POSITION && req.law() == "pose") need.push_back("tracker");
     for (const auto& s : need)
       SEMVS_THROW_UNLESS(health_->WaitHealthy(s, 15s), "required service '" << s << "' is not running or not healthy");
     if (req.kind() == msg::SUP_POSITION) SEMVS_THROW_UNLESS(taught_, "no goal taught: send SUP_TEACH first");
@@ -336,7 +348,8 @@ class SupervisorService : public dds::ManagedService {
   }
 
   // `with_servo`: wait for the servo's output too (it publishes none before a desired image is set).
-  Acquired Acquire(const std::optional<Pose6>& expected_pose, bool with_servo = true) {
+  // `with_tracker`: wait for the tracker's state of the frame too (pose law, template set).
+  Acquired Acquire(const std::optional<Pose6>& expected_pose, bool with_servo = true, bool with_tracker = false) {
     const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(o_.frame_timeout_s * 1000));
     // A restarted service's output is volatile: wait until our readers match
     // its writers, or the first outputs it writes are lost to us.
@@ -363,6 +376,10 @@ class SupervisorService : public dds::ManagedService {
       const auto t2 = dds::Clock::now();
       if (!WaitFor(*dfd_out_, &a.dfd, [&](const msg::SharpnessEstimate& s) { return s.frame_seq() == seq; }, timeout))
         throw std::runtime_error("no dfd estimate for frame " + std::to_string(seq));
+      if (with_tracker &&
+          !WaitFor(*tracker_state_, &a.tracker, [&](const msg::TrackerState& s) { return s.frame_seq() == seq; },
+                   timeout))
+        throw std::runtime_error("no tracker state for frame " + std::to_string(seq));
       const auto t3 = dds::Clock::now();
       a.acquire_ms = Ms(t1 - t0).count();
       a.servo_ms = Ms(t2 - t1).count();
@@ -509,6 +526,24 @@ class SupervisorService : public dds::ManagedService {
     return TeachGPeak(samples);
   }
 
+  // The tracker's template: the central half of the taught goal view (ZNCC,
+  // rotation + translation warp); its pose estimates are relative to that
+  // frame's stage pose.
+  void SetTrackerTemplate() {
+    msg::TrackerRequest tr;
+    tr.method("zncc");
+    tr.warp("srt");
+    tr.roi_x(desired_.width() / 4);
+    tr.roi_y(desired_.height() / 4);
+    tr.roi_width(desired_.width() / 2);
+    tr.roi_height(desired_.height() / 2);
+    tr.use_frame(true);
+    tr.reference(desired_);
+    if (!tracker_state_->WaitForMatch(1, 10s)) throw std::runtime_error("tracker state not matched within 10 s");
+    auto r = tracker_->Call(tr, 20s);
+    if (!r.ok()) throw std::runtime_error("tracker refused the template: " + r.status().ToString());
+  }
+
   // SERVO_SET_LAW with an empty law: switches only the coarse alignment (and
   // restarts the servo's state, as a run's in-plane stages start afresh).
   void SetServoCoarse(bool on) {
@@ -627,12 +662,23 @@ class SupervisorService : public dds::ManagedService {
     double z_start_um = 0;
     double period_s = 0;
     std::optional<dds::Clock::time_point> last_frame_start;
+    // Pose law (the second mode): x, y, θz from the tracker's pose estimate
+    // instead of the photometric twist; the track starts on the taught goal
+    // view once z is found and the coarse step (if any) is done, inside the
+    // tracker's basin. z by gradient as in the hybrid law; tilt held.
+    const bool pose_law = req.law() == "pose";
+    if (pose_law && !goal_truth_) throw std::runtime_error("pose law: the taught frame carries no stage pose");
+    bool tracking = false, coarse_passed = !req.coarse();
     int it = 0;
     for (; !cmd.done; ++it) {
       const auto frame_start = dds::Clock::now();
+      if (pose_law && !tracking && hs.stage != Stage::kDepth && coarse_passed) {
+        SetTrackerTemplate();
+        tracking = true;
+      }
       // Continuous: the stage moves under the beam; the frame's own pose is
       // what the law and the report use, so no stale-pose re-grab.
-      Acquired a = Acquire(continuous ? std::nullopt : pose);
+      Acquired a = Acquire(continuous ? std::nullopt : pose, true, tracking);
       const auto ts = dds::Clock::now();
       Observation obs;
       obs.g = a.dfd.gradient_g();
@@ -641,6 +687,21 @@ class SupervisorService : public dds::ManagedService {
       obs.intensity_valid = a.servo.status() == msg::REPLY_OK;
       obs.intensity_twist = dds::FromMsg(a.servo.twist());
       obs.period_s = 1.0;  // the servo's twist × 1 s is the step the law expects
+      if (pose_law && hs.stage != Stage::kDepth) {
+        const bool coarse_now = a.servo.message() == "coarse" && a.servo.status() == msg::REPLY_OK;
+        if (!coarse_now) coarse_passed = true;
+        if (tracking) {
+          const Pose6 est = dds::FromMsg(a.tracker.pose());
+          const double k = o_.pose_gain;
+          obs.intensity_valid = a.tracker.status() == msg::TRACK_OK;
+          obs.intensity_twist << -k * (est.x_um - goal_truth_->x_um), -k * (est.y_um - goal_truth_->y_um), 0, 0, 0,
+              -k * (est.rz_rad - goal_truth_->rz_rad);
+          if (!obs.intensity_valid) obs.intensity_twist.setZero();
+        } else if (!coarse_now) {
+          obs.intensity_valid = false;  // the track starts next frame
+          obs.intensity_twist.setZero();
+        }
+      }
       std::optional<Pose6> frame_pose;
       if (a.frame.stage_pose_known()) frame_pose = dds::FromMsg(a.frame.stage_pose());
       if (continuous) {
@@ -755,6 +816,8 @@ class SupervisorService : public dds::ManagedService {
   std::unique_ptr<dds::Client<msg::GrabRequest, msg::ColumnReply>> grab_;
   std::unique_ptr<dds::Client<msg::ServoRequest, msg::ServoReply>> servo_;
   std::unique_ptr<dds::Client<msg::AutofocusRequest, msg::AutofocusReply>> autofocus_;
+  std::unique_ptr<dds::Client<msg::TrackerRequest, msg::TrackerReply>> tracker_;
+  std::unique_ptr<dds::Reader<msg::TrackerState>> tracker_state_;
   std::unique_ptr<dds::Client<msg::CalibrationRequest, msg::CalibrationReply>> calibration_;
   std::unique_ptr<dds::Reader<msg::Frame>> frames_;
   std::unique_ptr<dds::Reader<msg::ServoOutput>> servo_out_;

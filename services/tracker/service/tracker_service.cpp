@@ -114,7 +114,14 @@ class TrackerService : public dds::ManagedService {
   }
 
   void OnRequest(const msg::TrackerRequest& r, msg::TrackerReply* rep) {
-    SEMVS_THROW_UNLESS(last_frame_.has_value(), "no frame received yet: cannot cut a template");
+    std::optional<Frame> given;
+    if (r.use_frame()) {
+      auto f = dds::FromMsg(r.reference());
+      SEMVS_THROW_UNLESS(f.ok(), "reference frame refused: " << f.status().message());
+      given = std::move(f).value();
+    }
+    SEMVS_THROW_UNLESS(given || last_frame_.has_value(), "no frame received yet: cannot cut a template");
+    const Frame& ref = given ? *given : *last_frame_;
     auto method = ParseMethod(r.method().empty() ? "defocus" : r.method());
     SEMVS_THROW_UNLESS(method.ok(), method.status().message());
     auto warp = ParseWarpKind(r.warp().empty() ? "srt" : r.warp());
@@ -125,21 +132,21 @@ class TrackerService : public dds::ManagedService {
     so.tracker.pyramid_levels = options_.pyramid_levels;
     so.tracker.min_quality = options_.min_quality;
     so.tilt_prior_std_rad = options_.tilt_prior_std_deg * kDegToRad;
-    so.intrinsics = IntrinsicsFor(*last_frame_);
+    so.intrinsics = IntrinsicsFor(ref);
     so.reference_depth_um = options_.nominal_wd_mm * 1000;
     so.camera_T_stage = SessionOptions::DefaultCameraTStage(so.reference_depth_um);
     so.depth_source = DepthSource::kNone;  // depth arrives from the dfd service
     const cv::Rect roi(static_cast<int>(r.roi_x()), static_cast<int>(r.roi_y()), static_cast<int>(r.roi_width()),
                        static_cast<int>(r.roi_height()));
-    auto s = TrackingSession::Create(*last_frame_, roi, so);
+    auto s = TrackingSession::Create(ref, roi, so);
     SEMVS_THROW_UNLESS(s.ok(), s.status().message());
     session_ = std::make_unique<TrackingSession>(std::move(s).value());
     warp_kind_ = ToString(*warp);
     rep->status().code(msg::REPLY_OK);
     rep->status().message("template " + std::to_string(roi.width) + "x" + std::to_string(roi.height) +
-                          " cut from frame " + std::to_string(last_frame_->seq));
+                          " cut from frame " + std::to_string(ref.seq) + (given ? " (given)" : ""));
     spdlog::info("template set: {} {} roi {},{} {}x{} on frame {}", r.method(), warp_kind_, roi.x, roi.y, roi.width,
-                 roi.height, last_frame_->seq);
+                 roi.height, ref.seq);
   }
 
   void OnFrame(const msg::Frame& m) {
