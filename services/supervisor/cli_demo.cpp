@@ -76,7 +76,7 @@ int RunDemo(int argc, char** argv) {
   std::string out = "semvs-demo";
   bool json = false, quiet = false, no_autofocus = false, no_coarse = false;
   int max_iterations = 300;
-  std::string mode = "step", height_map = "auto";
+  std::string mode = "step", height_map = "auto", law = "hybrid";
   app.add_option("--scenario", scenario, "scenario (deploy/scenarios)")->capture_default_str();
   app.add_option("--out", out, "output folder (report, logs)")->capture_default_str();
   app.add_option("--max-iterations", max_iterations, "iteration limit")->capture_default_str()->check(CLI::Range(1, 5000));
@@ -85,6 +85,9 @@ int RunDemo(int argc, char** argv) {
   app.add_option("--mode", mode, "step (move, settle, scan) or continuous (velocity streaming)")
       ->capture_default_str()
       ->check(CLI::IsMember({"step", "continuous"}));
+  app.add_option("--law", law, "hybrid (intensity + gradient, thesis ch. 5) or pose (x, y, rz from the tracker service)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"hybrid", "pose"}));
   app.add_option("--height-map", height_map,
                  "sample height map for the servo: auto (the simulator's at the goal, for a parallel-projection "
                  "relief sample), off, or a 32-bit float TIFF of Z_c in um")
@@ -101,7 +104,8 @@ int RunDemo(int argc, char** argv) {
 
   launcher::Deployment d = launcher::Select(
       launcher::LoadDeployment(SourceRoot() + "/deploy/local.yaml", cli::BinaryDir()),
-      {"stage", "imaging", "dfd", "servo", "autofocus", "supervisor"});
+      law == "pose" ? std::vector<std::string>{"stage", "imaging", "dfd", "servo", "autofocus", "tracker", "supervisor"}
+                    : std::vector<std::string>{"stage", "imaging", "dfd", "servo", "autofocus", "supervisor"});
   launcher::LaunchOptions lo;
   lo.domain_id = dds::DefaultDomainId() ? dds::DefaultDomainId() : static_cast<uint32_t>(100 + getpid() % 100);
   lo.log_dir = out_abs + "/logs";
@@ -176,6 +180,7 @@ int RunDemo(int argc, char** argv) {
   req.max_iterations(static_cast<uint32_t>(max_iterations));
   req.coarse(!no_coarse);
   req.mode(mode);
+  req.law(law);
   Timing timing;
   auto pos = Run(client, *status, req, "position from the start offset", quiet, &timing, 600s);
   const double wall = std::chrono::duration<double>(dds::Clock::now() - t0).count();
@@ -201,6 +206,7 @@ int RunDemo(int argc, char** argv) {
                        {"supervisor", timing.supervisor / n}}},
                      {"report", report},
                      {"mode", mode},
+                     {"law", law},
                      {"coarse", !no_coarse},
                      {"height_map", height_map_note},
                      {"message", message}};
@@ -221,8 +227,8 @@ int RunDemo(int argc, char** argv) {
                 pos.ok() ? pos->iterations() : 0, wall);
     std::printf("  per iteration: acquire %.1f ms, servo %.1f ms, dfd %.1f ms, supervisor %.2f ms (over DDS)\n",
                 timing.acquire / n, timing.servo / n, timing.dfd / n, timing.supervisor / n);
-    std::printf("  mode %s, coarse alignment %s; servo height map: %s\n", mode.c_str(), no_coarse ? "off" : "on",
-                height_map_note.c_str());
+    std::printf("  law %s, mode %s, coarse alignment %s; servo height map: %s\n", law.c_str(), mode.c_str(),
+                no_coarse ? "off" : "on", height_map_note.c_str());
     std::printf("  report: %s\n", report.c_str());
   }
   return converged ? 0 : 1;
