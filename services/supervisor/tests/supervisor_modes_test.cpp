@@ -14,16 +14,6 @@ class SupervisorModes : public ::testing::Test {
   ServiceTest t_;
 };
 
-msg::SupervisorRequest Position(const Pose6& offset, const std::string& mode, bool coarse = false) {
-  msg::SupervisorRequest req;
-  req.kind(msg::SUP_POSITION);
-  req.move_to_start(true);
-  req.start_offset(dds::ToMsg(offset));
-  req.mode(mode);
-  req.coarse(coarse);
-  return req;
-}
-
 // The same 3 µm, −2 µm, 20 µm out of focus, 1° about z as the step-mode test:
 // a step run, then a continuous run from the same offset (the step run ends
 // at the goal). Both must converge; the figures are printed side by side.
@@ -52,10 +42,7 @@ TEST_F(SupervisorModes, ContinuousConvergesFromTheSmallOffsetLikeStep) {
   EXPECT_NE(cont->status().message().find("continuous mode"), std::string::npos) << cont->status().message();
   const Pose6 e = dds::FromMsg(cont->final_error());
   // The final error is where the stage came to rest after the stop.
-  EXPECT_LT(std::abs(e.x_um), 0.2);
-  EXPECT_LT(std::abs(e.y_um), 0.2);
-  EXPECT_LT(std::abs(e.z_um), 5.0);
-  EXPECT_LT(std::abs(e.rz_rad), 0.01 * kDegToRad);
+  ExpectWithin(e, 0.2, 5.0, 0.01);
   const Pose6 es = dds::FromMsg(step->final_error());
   std::printf("step:       %u iterations, %.2f s, final error x %.4f y %.4f z %.3f um rz %.5f deg\n",
               step->iterations(), step->wall_s(), es.x_um, es.y_um, es.z_um, es.rz_rad / kDegToRad);

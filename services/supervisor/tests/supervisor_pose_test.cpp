@@ -18,12 +18,7 @@ TEST(SupervisorPose, RefusedWithoutTrackerThenConvergesOnTheTrackersPose) {
   auto taught = RunToEnd(c, req, 60s);
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
 
-  msg::SupervisorRequest pos;
-  pos.kind(msg::SUP_POSITION);
-  pos.move_to_start(true);
-  pos.start_offset(dds::ToMsg(Pose6{3, -2, 20, 0, 0, 1.0 * kDegToRad}));
-  pos.coarse(true);
-  pos.law("spiral");
+  msg::SupervisorRequest pos = Position({3, -2, 20, 0, 0, 1.0 * kDegToRad}, "", /*coarse=*/true, "spiral");
   auto bad = c.Call(pos, 20s);
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("law must be"), std::string::npos) << bad.status().message();
@@ -40,10 +35,7 @@ TEST(SupervisorPose, RefusedWithoutTrackerThenConvergesOnTheTrackersPose) {
   ASSERT_TRUE(done.ok()) << done.status().ToString();
   EXPECT_TRUE(done->converged()) << done->status().message();
   const Pose6 e = dds::FromMsg(done->final_error());
-  EXPECT_LT(std::abs(e.x_um), 0.2);
-  EXPECT_LT(std::abs(e.y_um), 0.2);
-  EXPECT_LT(std::abs(e.z_um), 5.0);
-  EXPECT_LT(std::abs(e.rz_rad), 0.02 * kDegToRad);
+  ExpectWithin(e, 0.2, 5.0, 0.02);
   std::printf("pose law: %u iterations, %.2f s, final error x %.4f y %.4f z %.3f um rz %.5f deg\n  %s\n",
               done->iterations(), done->wall_s(), e.x_um, e.y_um, e.z_um, e.rz_rad / kDegToRad,
               done->status().message().c_str());

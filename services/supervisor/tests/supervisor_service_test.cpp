@@ -25,17 +25,10 @@ TEST_F(SupervisorPipeline, RefusesToPositionWithoutTeachAndTeachesThenConverges)
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
 
   // A small offset: 3 µm, −2 µm, 20 µm out of focus, 1° about z.
-  req.kind(msg::SUP_POSITION);
-  req.move_to_start(true);
-  req.start_offset(dds::ToMsg(Pose6{3, -2, 20, 0, 0, 1.0 * kDegToRad}));
-  auto pos = RunToEnd(c, req, 300s);
+  auto pos = RunToEnd(c, Position({3, -2, 20, 0, 0, 1.0 * kDegToRad}), 300s);
   ASSERT_TRUE(pos.ok()) << pos.status().ToString();
   EXPECT_TRUE(pos->converged()) << pos->status().message();
-  const Pose6 e = dds::FromMsg(pos->final_error());
-  EXPECT_LT(std::abs(e.x_um), 0.2);
-  EXPECT_LT(std::abs(e.y_um), 0.2);
-  EXPECT_LT(std::abs(e.z_um), 5.0);
-  EXPECT_LT(std::abs(e.rz_rad), 0.01 * kDegToRad);
+  ExpectWithin(dds::FromMsg(pos->final_error()), 0.2, 5.0, 0.01);
 }
 
 TEST_F(SupervisorPipeline, ServoKilledMidRunStopsTheStageAndNamesItThenRecovers) {

@@ -2,6 +2,7 @@
 // Shared by the supervisor's service-level tests: the request round trip and
 // the pipeline's bring-up (every service a separate process on the test's
 // private domain, the simulator behind imaging).
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,27 @@ inline Result<msg::SupervisorReply> RunToEnd(SupClient& c, msg::SupervisorReques
   auto r = c.Call(req, 20s, &id);
   while (r.ok() && r->status().code() == msg::REPLY_ACCEPTED) r = c.WaitReply(id, timeout);
   return r;
+}
+
+// A POSITION request from `offset` (moved to first).
+inline msg::SupervisorRequest Position(const Pose6& offset, const std::string& mode = "", bool coarse = false,
+                                       const std::string& law = "") {
+  msg::SupervisorRequest req;
+  req.kind(msg::SUP_POSITION);
+  req.move_to_start(true);
+  req.start_offset(dds::ToMsg(offset));
+  req.mode(mode);
+  req.coarse(coarse);
+  req.law(law);
+  return req;
+}
+
+// The final error is within these bounds (µm, µm, degrees).
+inline void ExpectWithin(const Pose6& e, double xy_um, double z_um, double rz_deg) {
+  EXPECT_LT(std::abs(e.x_um), xy_um);
+  EXPECT_LT(std::abs(e.y_um), xy_um);
+  EXPECT_LT(std::abs(e.z_um), z_um);
+  EXPECT_LT(std::abs(e.rz_rad), rz_deg * kDegToRad);
 }
 
 // Starts stage, imaging (thesis-sem-1000x), dfd, servo, then the supervisor
