@@ -63,7 +63,9 @@ Result<msg::SupervisorReply> Run(SupClient& client, dds::Reader<msg::SupervisorS
     }
     if (dds::TerminationRequested()) return Cancelled("interrupted");
     if (dds::Clock::now() > deadline) return Timeout(std::string(what) + " took too long");
-    auto next = client.WaitReply(id, 250ms);
+    // Any final reply, with its body: a run that did not converge still
+    // reports where it ended (WaitReply would keep only the message).
+    auto next = client.WaitReplyAny(id, 250ms);
     if (next.ok()) r = next;
     else if (next.status().code() != StatusCode::kTimeout) return next.status();
   }
@@ -161,16 +163,18 @@ int RunDemo(int argc, char** argv) {
   if (!no_autofocus) {
     req.kind(msg::SUP_AUTOFOCUS);
     auto r = Run(client, *status, req, "autofocus", quiet, nullptr, 180s);
-    if (!r.ok()) {
-      std::fprintf(stderr, "semvs demo: autofocus: %s\n", r.status().ToString().c_str());
+    if (!r.ok() || r->status().code() != msg::REPLY_OK) {
+      std::fprintf(stderr, "semvs demo: autofocus: %s\n",
+                   r.ok() ? r->status().message().c_str() : r.status().ToString().c_str());
       return 1;
     }
     if (!quiet) std::fprintf(stderr, "[demo] %s\n", r->status().message().c_str());
   }
   req.kind(msg::SUP_TEACH);
   auto taught = Run(client, *status, req, "teach the goal", quiet, nullptr, 60s);
-  if (!taught.ok()) {
-    std::fprintf(stderr, "semvs demo: teach: %s\n", taught.status().ToString().c_str());
+  if (!taught.ok() || taught->status().code() != msg::REPLY_OK) {
+    std::fprintf(stderr, "semvs demo: teach: %s\n",
+                 taught.ok() ? taught->status().message().c_str() : taught.status().ToString().c_str());
     return 1;
   }
   if (!quiet) std::fprintf(stderr, "[demo] %s\n", taught->status().message().c_str());
@@ -189,7 +193,7 @@ int RunDemo(int argc, char** argv) {
     return 1;
   }
   l.StopAll();
-  const bool converged = pos.ok() && pos->converged();
+  const bool converged = pos.ok() && pos->status().code() == msg::REPLY_OK && pos->converged();
   const Pose6 fin = pos.ok() ? dds::FromMsg(pos->final_error()) : Pose6{};
   const std::string message = pos.ok() ? pos->status().message() : pos.status().message();
   const ThesisFigures thesis = ThesisFiguresFor(scenario);

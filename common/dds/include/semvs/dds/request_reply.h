@@ -122,7 +122,15 @@ class Client {
   }
 
   // Waits for the next reply to request `id` (replies are queued in order).
+  // REFUSED / ERROR / TIMEOUT replies become an error status (message kept);
+  // WaitReplyAny returns every reply with its body (a failed run's reply may
+  // still carry figures) and fails only on the wait's own timeout.
   Result<Rep> WaitReply(uint64_t id, std::chrono::milliseconds timeout) {
+    auto r = WaitReplyAny(id, timeout);
+    if (!r.ok()) return r;
+    return ToResult(*r);
+  }
+  Result<Rep> WaitReplyAny(uint64_t id, std::chrono::milliseconds timeout) {
     const auto deadline = Clock::now() + timeout;
     std::unique_lock<std::mutex> lock(mu_);
     while (true) {
@@ -131,7 +139,7 @@ class Client {
       if (!q.empty()) {
         Rep rep = std::move(q.front());
         q.pop_front();
-        return ToResult(std::move(rep));
+        return rep;
       }
       if (Clock::now() >= deadline)
         return Status(StatusCode::kTimeout, "no reply on " + ReplyTopic(base_) + " for request " +
