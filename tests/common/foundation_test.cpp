@@ -70,6 +70,14 @@ TEST(RequestReply, ServerRefusesOrErrorsWithExplicitReply) {
   auto failed = client.Call(req, 10s);
   ASSERT_FALSE(failed.ok());
   EXPECT_EQ(failed.status().code(), StatusCode::kFailed);
+  // WaitReplyAny keeps the reply itself (code, message, body).
+  req.value(-1);
+  const uint64_t id = client.Send(&req, 10s);
+  ASSERT_NE(id, 0u);
+  auto raw = client.WaitReplyAny(id, 10s);
+  ASSERT_TRUE(raw.ok()) << raw.status().ToString();
+  EXPECT_EQ(raw->status().code(), msg::REPLY_REFUSED);
+  EXPECT_NE(raw->status().message().find("value must be >= 0"), std::string::npos);
   EXPECT_EQ(echo.Stop(), 0) << echo.Log();
 }
 
