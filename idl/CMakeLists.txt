@@ -5,6 +5,9 @@ set(SEMVS_IDLS Common Image Imaging Stage Dfd Servo Autofocus Calibration Tracke
 set(GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/gen/semvs_msgs)
 file(MAKE_DIRECTORY ${GEN_DIR})
 set(GEN_SOURCES)
+# One fastddsgen at a time: once, two parallel runs made one of them read an
+# empty Common.idl through its preprocessor ("mismatched input '<EOF>'").
+set_property(GLOBAL APPEND PROPERTY JOB_POOLS semvs_fastddsgen=1)
 foreach(idl ${SEMVS_IDLS})
   set(outs ${GEN_DIR}/${idl}.cxx ${GEN_DIR}/${idl}.h
            ${GEN_DIR}/${idl}PubSubTypes.cxx ${GEN_DIR}/${idl}PubSubTypes.h)
@@ -15,6 +18,7 @@ foreach(idl ${SEMVS_IDLS})
             -I ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/${idl}.idl
     DEPENDS ${deps}
     COMMENT "fastddsgen ${idl}.idl"
+    JOB_POOL semvs_fastddsgen
     VERBATIM)
   list(APPEND GEN_SOURCES ${GEN_DIR}/${idl}.cxx ${GEN_DIR}/${idl}PubSubTypes.cxx)
 endforeach()
