@@ -691,12 +691,10 @@ class SupervisorService : public dds::ManagedService {
         const bool coarse_now = a.servo.message() == "coarse" && a.servo.status() == msg::REPLY_OK;
         if (!coarse_now) coarse_passed = true;
         if (tracking) {
-          const Pose6 est = dds::FromMsg(a.tracker.pose());
-          const double k = o_.pose_gain;
           obs.intensity_valid = a.tracker.status() == msg::TRACK_OK;
-          obs.intensity_twist << -k * (est.x_um - goal_truth_->x_um), -k * (est.y_um - goal_truth_->y_um), 0, 0, 0,
-              -k * (est.rz_rad - goal_truth_->rz_rad);
-          if (!obs.intensity_valid) obs.intensity_twist.setZero();
+          obs.intensity_twist = obs.intensity_valid
+                                    ? PoseLawStep(dds::FromMsg(a.tracker.pose()), *goal_truth_, o_.pose_gain)
+                                    : Twist6::Zero();
         } else if (!coarse_now) {
           obs.intensity_valid = false;  // the track starts next frame
           obs.intensity_twist.setZero();

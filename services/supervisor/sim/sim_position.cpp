@@ -159,9 +159,7 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
         }
         const tracker::FrameEstimate est = session->Step(cur.frame);
         if (est.pose_valid && est.track.state.status == tracker::TrackStatus::kOk) {
-          const Pose6 err = servo::PoseDifference(est.stage_pose, scn.goal_pose);
-          // A proportional pose law on the observed DoFs, as a step per second.
-          obs.intensity_twist << -o.pose_gain * err.x_um, -o.pose_gain * err.y_um, 0, 0, 0, -o.pose_gain * err.rz_rad;
+          obs.intensity_twist = PoseLawStep(est.stage_pose, scn.goal_pose, o.pose_gain);
           obs.intensity_valid = true;
         }
       }

@@ -89,6 +89,14 @@ Result<double> QuadraticPeak(const std::deque<ZSample>& all, int window) {
   return std::clamp(peak, lo - margin, hi + margin);
 }
 
+Twist6 PoseLawStep(const Pose6& estimate, const Pose6& goal, double gain) {
+  Twist6 t = Twist6::Zero();
+  t[0] = -gain * (estimate.x_um - goal.x_um);
+  t[1] = -gain * (estimate.y_um - goal.y_um);
+  t[5] = -gain * (estimate.rz_rad - goal.rz_rad);
+  return t;
+}
+
 Result<double> TeachGPeak(const std::deque<ZSample>& samples) {
   if (samples.size() < 3) return Refused("teach G peak: need G at 3 or more z offsets");
   auto p = QuadraticPeak(samples, static_cast<int>(samples.size()));

@@ -185,6 +185,19 @@ TEST(Hybrid, GainIsScheduledNearTheGoal) {
   EXPECT_DOUBLE_EQ(HybridStep(obs, s, o).z_gain, o.lambda_z);
 }
 
+TEST(Hybrid, PoseLawStepsBackOnTheObservedDoFsOnly) {
+  const Pose6 goal{1, 2, 3, 0.01, 0.02, 0.03};
+  const Pose6 est{2, 1, 50, 0.5, -0.5, 0.05};
+  const Twist6 t = PoseLawStep(est, goal, 0.5);
+  EXPECT_DOUBLE_EQ(t[0], -0.5);
+  EXPECT_DOUBLE_EQ(t[1], 0.5);
+  EXPECT_DOUBLE_EQ(t[5], -0.5 * 0.02);
+  EXPECT_EQ(t[2], 0) << "z is the gradient task's";
+  EXPECT_EQ(t[3], 0) << "tilt is not observed";
+  EXPECT_EQ(t[4], 0);
+  EXPECT_EQ(PoseLawStep(goal, goal, 0.8).norm(), 0);
+}
+
 TEST(Hybrid, OptionsValidation) {
   HybridOptions o;
   std::string why;

@@ -159,6 +159,12 @@ struct HybridCommand {
 
 HybridCommand HybridStep(const Observation& obs, const HybridState& state, const HybridOptions& options);
 
+// The pose law (second mode): the in-plane step from a pose estimate
+// (tracker) of the observed DoFs x, y, θz, −gain × (estimate − goal), as the
+// Observation's intensity_twist (period 1 s); z and tilt are zero (z is the
+// gradient task's, tilt is not observed).
+Twist6 PoseLawStep(const Pose6& estimate, const Pose6& goal, double gain);
+
 // Teach-time measurement of g_peak_offset_um: G observed at known z offsets
 // from the goal (e.g. ±0.15 and ±0.3 depth of field, frames averaged);
 // returns the z of the fitted G peak relative to the goal.
