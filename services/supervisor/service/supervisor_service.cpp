@@ -513,6 +513,7 @@ class SupervisorService : public dds::ManagedService {
     } catch (const RunAborted&) {
       throw;
     } catch (const std::exception& e) {
+      Check();  // a lost service or an abort fails the teach; only a G that cannot be measured is tolerated
       if (at != 0) {
         Pose6 back;
         back.z_um = -at;
