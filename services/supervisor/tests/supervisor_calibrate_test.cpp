@@ -3,6 +3,7 @@
 // stage through its rig poses and grabs from imaging, the simulator showing
 // the calibration rig) and replies with the summary; the stage is back where
 // it was.
+#include <chrono>
 #include <cstdio>
 
 #include "supervisor_test_util.h"
@@ -49,9 +50,18 @@ TEST(SupervisorCalibrate, RefusedWithoutCalibrationThenForwardedWithSummary) {
   ASSERT_EQ(std::sscanf(m.c_str() + m.find("p = ") + 4, "%lf", &px), 1) << m;
   EXPECT_NEAR(px, truth, 1e-3 * truth) << m;
 
+  // The reply and the stage's state travel on different topics: the latest
+  // state sample may still predate the move back (in fast time mode a move
+  // completes within one 100 Hz tick). Wait for the state to show the stage
+  // back at its start pose; never reaching it within 10 s fails.
+  const Vector6d start = dds::FromMsg(before.pose()).AsVector();
+  Vector6d d = Vector6d::Constant(1e9);
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
   msg::StageState after;
-  ASSERT_TRUE(state->WaitTake(&after, 10s));
-  const Vector6d d = dds::FromMsg(after.pose()).AsVector() - dds::FromMsg(before.pose()).AsVector();
+  while (std::chrono::steady_clock::now() < deadline && !(d.head<3>().cwiseAbs().maxCoeff() < 0.05 &&
+                                                          d.tail<3>().cwiseAbs().maxCoeff() < 1e-5)) {
+    if (state->WaitTake(&after, 1s)) d = dds::FromMsg(after.pose()).AsVector() - start;
+  }
   EXPECT_LT(d.head<3>().cwiseAbs().maxCoeff(), 0.05) << "stage not back at its start pose";
   EXPECT_LT(d.tail<3>().cwiseAbs().maxCoeff(), 1e-5);
 }
