@@ -124,11 +124,7 @@ class CalibrationService : public dds::ManagedService {
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    try {
-      options_ = ReadOptions(config);
-    } catch (const InputError& e) {
-      return InvalidInput(e.what());
-    }
+    options_ = ReadOptions(config);  // an InputError becomes InvalidInput in ManagedService::Configure
     if (!cli_store_.empty()) options_.store = cli_store_;
     if (!cli_backend_.empty()) options_.backend = cli_backend_;
     if (options_.store.empty()) {

@@ -120,12 +120,9 @@ class DfdService : public dds::ManagedService {
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    try {
-      options_ = ReadOptions(config);
-      estimator_ = options_.ToEstimator();
-    } catch (const InputError& e) {
-      return InvalidInput(e.what());
-    }
+    // an InputError becomes InvalidInput in ManagedService::Configure
+    options_ = ReadOptions(config);
+    estimator_ = options_.ToEstimator();
     frames_ = participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
     estimates_ = participant().MakeWriter<msg::SharpnessEstimate>(dds::topics::kDfdEstimate,
                                                                   dds::qos::kImageReliable);

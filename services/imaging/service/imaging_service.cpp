@@ -91,16 +91,13 @@ class ImagingService : public dds::ManagedService {
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    try {
-      options_ = ReadOptions(config);
-      if (!cli_scenario_.empty()) options_.scenario = cli_scenario_;
-      std::string why;
-      if (!options_.IsValid(&why)) return InvalidInput(why);
-      scenario_ = sim::LoadScenario(options_.scenario);
-      scope_ = std::make_unique<sim::Microscope>(scenario_);
-    } catch (const InputError& e) {
-      return InvalidInput(e.what());
-    }
+    // an InputError becomes InvalidInput in ManagedService::Configure
+    options_ = ReadOptions(config);
+    if (!cli_scenario_.empty()) options_.scenario = cli_scenario_;
+    std::string why;
+    if (!options_.IsValid(&why)) return InvalidInput(why);
+    scenario_ = sim::LoadScenario(options_.scenario);
+    scope_ = std::make_unique<sim::Microscope>(scenario_);
     column_ = scenario_.column;
     focus_ = sim::StepLensHysteresis(column_.working_distance_mm, scenario_.physics.lens_hysteresis_um, {});
     pose_ = options_.initial_pose == "goal"

@@ -100,11 +100,7 @@ class ServoService : public dds::ManagedService {
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    try {
-      options_ = ReadServiceOptions(config);
-    } catch (const InputError& e) {
-      return InvalidInput(e.what());
-    }
+    options_ = ReadServiceOptions(config);  // an InputError becomes InvalidInput in ManagedService::Configure
     std::string why;
     if (!options_.feature.IsValid(&why)) return InvalidInput("feature: " + why);
     if (!options_.servo.IsValid(&why)) return InvalidInput("servo: " + why);

@@ -94,11 +94,7 @@ class StageService : public dds::ManagedService {
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    try {
-      options_ = ReadServiceOptions(config);
-    } catch (const InputError& e) {
-      return InvalidInput(e.what());
-    }
+    options_ = ReadServiceOptions(config);  // an InputError becomes InvalidInput in ManagedService::Configure
     std::string why;
     if (!options_.IsValid(&why)) return InvalidInput(why);
     backend_ = std::make_unique<SimStage>(options_.sim, NowS());

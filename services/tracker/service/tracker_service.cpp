@@ -53,11 +53,7 @@ class TrackerService : public dds::ManagedService {
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    try {
-      options_ = ReadOptions(config);
-    } catch (const InputError& e) {
-      return InvalidInput(e.what());
-    }
+    options_ = ReadOptions(config);  // an InputError becomes InvalidInput in ManagedService::Configure
     frames_ = participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
     calibration_ = participant().MakeReader<msg::CalibrationResult>(dds::topics::kCalibrationResult,
                                                                     dds::qos::kState);
