@@ -45,7 +45,9 @@ target_compile_options(semvs_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-un
 
 set(SEMVS_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 # Runtime data (QoS XML, scenarios, deployment) is read from the source tree.
-add_compile_definitions(SEMVS_SOURCE_ROOT="${CMAKE_CURRENT_SOURCE_DIR}")
+# Only the two files that need the path get it as a define (SourceRoot() in
+# common/core, the test harness), so every other object is independent of the
+# checkout's location and ccache shares them between checkouts (base_dir).
 
 include(cmake/semvs.cmake)
 

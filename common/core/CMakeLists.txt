@@ -5,6 +5,8 @@ target_include_directories(semvs_common_core PUBLIC include)
 target_link_libraries(semvs_common_core
   PUBLIC Eigen3::Eigen opencv_core yaml-cpp spdlog::spdlog
   PRIVATE semvs_warnings)
+set_source_files_properties(src/yaml_options.cpp PROPERTIES
+  COMPILE_DEFINITIONS SEMVS_SOURCE_ROOT="${SEMVS_SOURCE_ROOT}")
 
 if(SEMVS_BUILD_TESTS)
   add_executable(semvs_common_core_tests tests/pose_test.cpp tests/status_test.cpp tests/lifecycle_test.cpp)
