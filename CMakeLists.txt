@@ -18,6 +18,13 @@ endif()
 
 option(SEMVS_BUILD_TESTS "Build unit and service-level tests" ON)
 option(SEMVS_BUILD_VISP_PEER "Build the ViSP comparison benchmarks" ON)
+# `./semvs test --sanitize`: AddressSanitizer + UndefinedBehaviorSanitizer in
+# their own build dir (build-asan); any report fails the test that caused it.
+option(SEMVS_SANITIZE "Build with ASan + UBSan" OFF)
+if(SEMVS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -243,6 +243,26 @@ int RunBench(int argc, char** argv) {
   return out.contains("service") && out["service"].contains("error") ? 1 : 0;
 }
 
+// A commander that writes its velocity requests straight on the request topic
+// with a `requester` field naming someone else, renewing every period_ms.
+int RunLyingPeer(dds::Participant& p, msg::StageCommand req, const std::string& claimed, int period_ms) {
+  auto writer = p.MakeWriter<msg::StageCommand>(dds::RequestTopic(dds::topics::kStageCommand), dds::qos::kCommand);
+  if (!writer->WaitForMatch(1, 20s)) {
+    std::fprintf(stderr, "stage-peer: no stage on %s\n", dds::RequestTopic(dds::topics::kStageCommand).c_str());
+    return 1;
+  }
+  req.id().requester(claimed);
+  std::printf("renewing as '%s'\n", claimed.c_str());
+  std::fflush(stdout);
+  uint64_t id = 0;
+  for (auto next = SteadyClock::now();;) {
+    req.id().request_id(++id);
+    writer->Write(req);
+    next += std::chrono::milliseconds(period_ms);
+    std::this_thread::sleep_until(next);  // the loop's period, not a synchronisation
+  }
+}
+
 // Internal: a stand-in for a servo loop, renewing a velocity command every
 // --period-ms until killed (the benchmark and the service tests kill it).
 int RunPeer(int argc, char** argv) {
@@ -254,13 +274,18 @@ int RunPeer(int argc, char** argv) {
   app.add_option("--timeout-s", timeout_s, "watchdog timeout of each command");
   app.add_option("--period-ms", period_ms, "renewal period")->check(CLI::Range(1, 10000));
   app.add_option("--domain", domain, "DDS domain");
+  std::string spoof;
+  app.add_option("--spoof-requester", spoof,
+                 "write requests whose requester field claims this identity (a lying client: tests that the "
+                 "stage goes by the writer's DDS identity); replies are not awaited");
   CLI11_PARSE(app, argc, argv);
   dds::ParticipantOptions o;
   o.domain_id = domain;
   o.name = "semvs-stage-commander";
   dds::Participant p(o);
-  StageClient client(p, dds::topics::kStageCommand);
   const msg::StageCommand req = VelocityX(vx_um_s, timeout_s);
+  if (!spoof.empty()) return RunLyingPeer(p, req, spoof, period_ms);
+  StageClient client(p, dds::topics::kStageCommand);
   bool announced = false;
   for (auto next = SteadyClock::now();;) {
     const auto reply = client.Call(req, 2s);

@@ -40,7 +40,12 @@ Result<msg::SupervisorReply> Run(SupClient& client, dds::Reader<msg::SupervisorS
                                  msg::SupervisorRequest req, const char* what, bool quiet, Timing* timing,
                                  std::chrono::seconds timeout) {
   uint64_t id = 0;
-  auto r = client.Call(req, 20s, &id);
+  Result<msg::SupervisorReply> r = Status(StatusCode::kTimeout, "");
+  try {
+    r = client.Call(req, 20s, &id);
+  } catch (const std::runtime_error& e) {
+    return Status(StatusCode::kFailed, std::string(what) + ": " + e.what());
+  }
   if (!r.ok()) return r.status();
   if (!quiet) std::fprintf(stderr, "[demo] %s ...\n", what);
   const auto deadline = dds::Clock::now() + timeout;
@@ -65,7 +70,12 @@ Result<msg::SupervisorReply> Run(SupClient& client, dds::Reader<msg::SupervisorS
     if (dds::Clock::now() > deadline) return Timeout(std::string(what) + " took too long");
     // Any final reply, with its body: a run that did not converge still
     // reports where it ended (WaitReply would keep only the message).
-    auto next = client.WaitReplyAny(id, 250ms);
+    Result<msg::SupervisorReply> next = Status(StatusCode::kTimeout, "");
+    try {
+      next = client.WaitReplyAny(id, 250ms);
+    } catch (const std::runtime_error& e) {
+      return Status(StatusCode::kFailed, std::string(what) + ": " + e.what());
+    }
     if (next.ok()) r = next;
     else if (next.status().code() != StatusCode::kTimeout) return next.status();
   }
@@ -156,6 +166,12 @@ int RunDemo(int argc, char** argv) {
     return 1;
   }
   SupClient client(l.participant(), dds::topics::kSupervisorRequest);
+  // A supervisor that dies or hangs mid-run is named within its health
+  // lease (1 s), not after the run's timeout.
+  client.SetWaitCheck([&l] {
+    if (!l.health().IsHealthy("supervisor"))
+      throw std::runtime_error("the supervisor service is gone (no health within its 1 s lease)");
+  });
   auto status = l.participant().MakeReader<msg::SupervisorStatus>(dds::topics::kSupervisorStatus, dds::qos::kCommand);
   status->WaitForMatch(1, 10s);
 

@@ -13,3 +13,8 @@ if(SEMVS_BUILD_TESTS)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lab_two_hosts.sh $<TARGET_FILE:semvs_test_peer> ${SEMVS_SOURCE_ROOT})
   set_tests_properties(Lab.TwoHostsViaDiscoveryServer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS service)
 endif()
+
+# Options refused at start (issue 19): real service processes, exit code 2.
+if(TARGET semvs-supervisor AND TARGET semvs-stage)
+  semvs_add_service_test(semvs_options_tests SOURCES options_test.cpp DEPENDS semvs-supervisor semvs-stage)
+endif()

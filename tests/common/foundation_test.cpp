@@ -1,7 +1,12 @@
 // Foundation service-level tests: real processes, real DDS, private domains.
 #include <gtest/gtest.h>
 
+#include <signal.h>
+
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <set>
 
 #include "semvs/dds/request_reply.h"
 #include "semvs/testing/harness.h"
@@ -93,12 +98,77 @@ TEST(ManagedService, CleanStopOnSigtermAndDeathSeenByMonitor) {
   EXPECT_EQ(b.Stop(), 0) << b.Log();
 }
 
+// A service that hangs longer than its lease (SIGSTOP 5 s: liveliness and the
+// participant lease both expire) is seen gone, and after SIGCONT it is seen
+// healthy again by the same long-lived monitor within about one lease — no
+// restart of anything. (Issue 19: the monitor never marked it alive again.)
+TEST(ManagedService, HungServiceIsHealthyAgainAfterItResumes) {
+  ServiceTest t;
+  Process& a = t.Start("echo");
+  ASSERT_TRUE(t.WaitHealthy("echo")) << a.Log();
+  ASSERT_EQ(::kill(a.pid(), SIGSTOP), 0);
+  const auto t0 = dds::Clock::now();
+  EXPECT_TRUE(t.health().WaitGone("echo", 10s));
+  const double gone_s = std::chrono::duration<double>(dds::Clock::now() - t0).count();
+  // Hold it stopped past the participant lease (3 s), as a 5 s hang does.
+  while (dds::Clock::now() - t0 < 5s) t.health().WaitForChange(100ms);
+  ASSERT_EQ(::kill(a.pid(), SIGCONT), 0);
+  const auto t1 = dds::Clock::now();
+  EXPECT_TRUE(t.WaitHealthy("echo")) << a.Log();
+  const double back_s = std::chrono::duration<double>(dds::Clock::now() - t1).count();
+  std::printf("[health] hung echo: gone after %.2f s, healthy again %.2f s after SIGCONT\n", gone_s, back_s);
+  EXPECT_LT(gone_s, 1.5 + 0.5);
+  EXPECT_LT(back_s, 1.5 + 0.5);
+  EXPECT_EQ(a.Stop(), 0) << a.Log();
+}
+
+std::set<std::string> FastDdsShmLocks() {
+  std::set<std::string> out;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/dev/shm", ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind("fastrtps_", 0) == 0 && n.size() > 3 && n.compare(n.size() - 3, 3, "_el") == 0) out.insert(n);
+  }
+  return out;
+}
+
+// kill -9 leaves a service's SHM segments behind; the next service to start
+// removes them (the owner's lock is free), and nothing of a live process.
+TEST(ManagedService, StaleShmOfAKilledServiceIsRemovedAtTheNextStart) {
+  ServiceTest t;
+  const auto before = FastDdsShmLocks();
+  Process& a = t.Start("echo");
+  ASSERT_TRUE(t.WaitHealthy("echo")) << a.Log();
+  std::set<std::string> its;
+  for (const auto& n : FastDdsShmLocks())
+    if (!before.count(n)) its.insert(n);
+  if (its.empty()) GTEST_SKIP() << "the echo service made no SHM segment here (SHM transport off?)";
+  a.Kill();
+  ASSERT_TRUE(t.health().WaitGone("echo", 10s));
+  // The cleaner leaves files younger than 1 s alone (a segment being made).
+  for (const auto& n : its) {
+    const auto p = std::filesystem::path("/dev/shm") / n;
+    std::error_code ec;
+    while (std::filesystem::exists(p, ec) &&
+           std::filesystem::file_time_type::clock::now() - std::filesystem::last_write_time(p, ec) < 1200ms)
+      t.health().WaitForChange(50ms);
+  }
+  Process& b = t.Start("echo");
+  ASSERT_TRUE(t.WaitHealthy("echo")) << b.Log();
+  const auto now = FastDdsShmLocks();
+  for (const auto& n : its) EXPECT_FALSE(now.count(n)) << n << " of the killed service is still there";
+  EXPECT_EQ(b.Stop(), 0) << b.Log();
+}
+
 TEST(ManagedService, BadOptionsExitWithUsageCode) {
   ServiceTest t;
   Process& p = t.Start("echo", {"--profile", "no_such_profile"});
   EXPECT_EQ(p.Wait(20s), 2) << p.Log();
   Process& q = t.Start("echo", {"--set", "novalue"});
   EXPECT_EQ(q.Wait(20s), 2) << q.Log();
+  Process& r = t.Start("echo", {"--log-level", "bogus"});  // ran with no log at all before
+  EXPECT_EQ(r.Wait(20s), 2) << r.Log();
+  EXPECT_NE(r.Log().find("bogus"), std::string::npos) << r.Log();
 }
 
 }  // namespace

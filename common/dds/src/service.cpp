@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "semvs/common/log.h"
+#include "semvs/common/shm_clean.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/signals.h"
 
@@ -146,7 +147,9 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
   app.add_option("--domain", domain, "DDS domain id (default: $SEMVS_DOMAIN or 0)")->check(CLI::Range(0, 232));
   app.add_option("--profile", profile, "participant profile in deploy/qos/semvs_qos.xml")->capture_default_str();
   app.add_option("--set", overrides, "override an option: key=value (repeatable, dotted keys)");
-  app.add_option("--log-level", log_level, "trace|debug|info|warn|error")->capture_default_str();
+  app.add_option("--log-level", log_level, "trace|debug|info|warn|error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
+      ->capture_default_str();
   std::unique_ptr<ManagedService> service;
   try {
     service = make();
@@ -160,6 +163,9 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
   }
   InitLogging(name, log_level);
   InstallTerminationHandlers();
+  // A crashed predecessor's SHM segments (kill -9 leaves 32 MiB each) go now.
+  if (const auto shm = CleanStaleFastDdsShm(); !shm.removed.empty())
+    spdlog::info("removed {} stale Fast DDS shared-memory files of dead processes", shm.removed.size());
   YAML::Node config(YAML::NodeType::Map);
   ParticipantOptions popts;
   try {

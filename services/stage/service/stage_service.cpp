@@ -12,6 +12,7 @@
 #include "semvs/common/log.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/convert.h"
+#include "semvs/dds/identity.h"
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
@@ -25,17 +26,6 @@ namespace fdds = eprosima::fastdds::dds;
 
 double NowS() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-std::string HexPrefixOf(const fdds::InstanceHandle_t& handle) {
-  const eprosima::fastrtps::rtps::GUID_t guid = eprosima::fastrtps::rtps::iHandle2GUID(handle);
-  std::string out;
-  char buf[3];
-  for (auto b : guid.guidPrefix.value) {
-    std::snprintf(buf, sizeof buf, "%02x", static_cast<unsigned>(b));
-    out += buf;
-  }
-  return out;
 }
 
 // Service options (YAML / --set). The backend's own options live under `sim`.
@@ -75,13 +65,13 @@ class WatchListener : public fdds::DataReaderListener {
   void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override {
     spdlog::debug("stage: command writer liveliness: alive {} ({:+}), not alive {} ({:+}), writer {}", s.alive_count,
                   s.alive_count_change, s.not_alive_count, s.not_alive_count_change,
-                  HexPrefixOf(s.last_publication_handle));
-    if (s.not_alive_count_change > 0) lost_(HexPrefixOf(s.last_publication_handle));
+                  dds::WriterPrefixOf(s.last_publication_handle));
+    if (s.not_alive_count_change > 0) lost_(dds::WriterPrefixOf(s.last_publication_handle));
   }
   void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) override {
     spdlog::debug("stage: command writers matched {} ({:+}), writer {}", s.current_count, s.current_count_change,
-                  HexPrefixOf(s.last_publication_handle));
-    if (s.current_count_change < 0) lost_(HexPrefixOf(s.last_publication_handle));
+                  dds::WriterPrefixOf(s.last_publication_handle));
+    if (s.current_count_change < 0) lost_(dds::WriterPrefixOf(s.last_publication_handle));
   }
 
  private:

@@ -233,13 +233,16 @@ TEST(StageService, StopCommandIsAcceptedThenDoneAndAbortsTheMotion) {
 
 // Starts a commander process renewing a velocity command, kills it (SIGKILL),
 // and returns the time from the kill to a state at rest (seconds).
-double KillCommanderAndMeasureStop(ServiceTest& t, Process& stage, double timeout_s) {
+// With `claimed_requester`, the commander lies about its identity in the
+// request's requester field.
+double KillCommanderAndMeasureStop(ServiceTest& t, Process& stage, double timeout_s,
+                                   const std::string& claimed_requester = "") {
   StateWatch watch(t.participant());
   char timeout_arg[32];
   std::snprintf(timeout_arg, sizeof timeout_arg, "%g", timeout_s);
-  Process& commander = t.StartExecutable("commander", BinDir() + "/semvs",
-                                         {"bench", "stage-peer", "--vx", "150", "--timeout-s", timeout_arg,
-                                          "--period-ms", "50"});
+  std::vector<std::string> args{"bench", "stage-peer", "--vx", "150", "--timeout-s", timeout_arg, "--period-ms", "50"};
+  if (!claimed_requester.empty()) args.insert(args.end(), {"--spoof-requester", claimed_requester});
+  Process& commander = t.StartExecutable("commander", BinDir() + "/semvs", args);
   auto moving = watch.WaitFor(
       [](const msg::StageState& s) { return std::abs(dds::FromMsg(s.velocity())[0] - 150) < 1e-6; }, 20s);
   if (!moving) {
@@ -276,6 +279,23 @@ TEST(StageService, LostCommanderStopsAVelocityBeforeALongTimeoutExpires) {
   const double timeout_s = 5.0;  // the longest accepted: only liveliness can stop it sooner
   const double latency_s = KillCommanderAndMeasureStop(t, stage, timeout_s);
   std::printf("[stage] commander killed -> stage at rest: %.1f ms (velocity timeout %.0f ms: liveliness, 1 s lease)\n",
+              latency_s * 1e3, timeout_s * 1e3);
+  ASSERT_GE(latency_s, 0);
+  EXPECT_LT(latency_s, timeout_s - 0.5);
+  EXPECT_NE(stage.Log().find("lost during a velocity motion"), std::string::npos) << stage.Log();
+  EXPECT_EQ(stage.Stop(), 0) << stage.Log();
+}
+
+// The stage owns a velocity by the writer's DDS identity: a commander whose
+// requester field names someone else (here another, live participant: the
+// test's own) is still stopped by its own loss, long before the watchdog.
+TEST(StageService, LostCommanderThatLiesAboutItsIdentityIsStillStopped) {
+  ServiceTest t;
+  Process& stage = t.Start("stage");
+  ASSERT_TRUE(t.WaitHealthy("stage")) << stage.Log();
+  const double timeout_s = 5.0;
+  const double latency_s = KillCommanderAndMeasureStop(t, stage, timeout_s, t.participant().guid_prefix());
+  std::printf("[stage] lying commander killed -> stage at rest: %.1f ms (velocity timeout %.0f ms)\n",
               latency_s * 1e3, timeout_s * 1e3);
   ASSERT_GE(latency_s, 0);
   EXPECT_LT(latency_s, timeout_s - 0.5);

@@ -28,11 +28,13 @@
 #include <filesystem>
 #include <limits>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include <opencv2/imgproc.hpp>
 
 #include "report/report.h"
+#include "report/retention.h"
 #include "semvs/common/log.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/convert.h"
@@ -63,6 +65,7 @@ struct Options {
   std::vector<std::string> required{"stage", "imaging", "servo", "dfd"};
   Mode mode = Mode::kStep;
   std::string report_dir = "semvs-reports";
+  ReportRetention retention;            // newest runs kept in report_dir (count, total size)
   std::string scenario;                 // a label for the report and the thesis figures
   double aperture_radius_um = 90;       // column optics: α = R_a / W (depth of field)
   int grab_retries = 5;                 // frames taken before the stage state reached imaging
@@ -90,7 +93,7 @@ Options ReadOptions(const YAML::Node& n) {
   Options o;
   RejectUnknownKeys(n, {"required", "mode", "report_dir", "scenario", "aperture_radius_um", "grab_retries",
                         "frame_timeout_s", "move_timeout_s", "autofocus_method", "calibration_timeout_s",
-                        "velocity_timeout_periods", "latency_compensation", "max_speed_um_s", "max_rate_deg_s", "max_iterations", "lambda",
+                        "velocity_timeout_periods", "report_keep_runs", "report_max_total_mb", "latency_compensation", "max_speed_um_s", "max_rate_deg_s", "max_iterations", "lambda",
                         "lambda_z", "probe_step_um", "max_z_step_um", "coupling", "teach_g_peak", "z_refine_frames", "pose_gain"},
                     "supervisor options");
   ReadOpt(n, "required", &o.required);
@@ -98,6 +101,8 @@ Options ReadOptions(const YAML::Node& n) {
   ReadOpt(n, "mode", &mode);
   SEMVS_THROW_UNLESS(ParseMode(mode, &o.mode), "mode must be step or continuous, not '" << mode << "'");
   ReadOpt(n, "report_dir", &o.report_dir);
+  ReadOpt(n, "report_keep_runs", &o.retention.keep_runs);
+  ReadOpt(n, "report_max_total_mb", &o.retention.max_total_mb);
   ReadOpt(n, "scenario", &o.scenario);
   ReadOpt(n, "aperture_radius_um", &o.aperture_radius_um);
   ReadOpt(n, "grab_retries", &o.grab_retries);
@@ -121,9 +126,18 @@ Options ReadOptions(const YAML::Node& n) {
   ReadOpt(n, "z_refine_frames", &o.hybrid.z_refine_frames);
   std::string why;
   SEMVS_THROW_UNLESS(o.hybrid.IsValid(&why), why);
-  SEMVS_THROW_UNLESS(o.aperture_radius_um > 0 && o.frame_timeout_s > 0 && o.move_timeout_s > 0 &&
-                         o.calibration_timeout_s > 0 && o.grab_retries >= 1,
-                     "aperture_radius_um, timeouts and grab_retries must be positive");
+  SEMVS_THROW_UNLESS(o.aperture_radius_um > 0 && o.grab_retries >= 1,
+                     "aperture_radius_um and grab_retries must be positive");
+  CheckDuration("frame_timeout_s", o.frame_timeout_s, 3600);
+  CheckDuration("move_timeout_s", o.move_timeout_s, 3600);
+  CheckDuration("calibration_timeout_s", o.calibration_timeout_s, 24 * 3600);
+  static const std::set<std::string> kServices{"stage", "imaging", "servo", "dfd", "autofocus", "calibration",
+                                               "tracker"};
+  for (const auto& r : o.required)
+    SEMVS_THROW_UNLESS(kServices.count(r), "required: unknown service '" << r
+                                               << "' (known: stage, imaging, servo, dfd, autofocus, calibration, tracker)");
+  CheckWritableDir("report_dir", o.report_dir);
+  SEMVS_THROW_UNLESS(o.retention.IsValid(&why), why);
   SEMVS_THROW_UNLESS(o.velocity_timeout_periods >= 1.5 && o.velocity_timeout_periods <= 20,
                      "velocity_timeout_periods must lie in [1.5, 20] (the watchdog must outlive one period)");
   SEMVS_THROW_UNLESS(o.max_speed_um_s > 0 && o.max_rate_deg_s > 0, "max_speed_um_s and max_rate_deg_s must be > 0");
@@ -185,6 +199,18 @@ class SupervisorService : public dds::ManagedService {
     servo_out_ = p.MakeReader<msg::ServoOutput>(topics::kServoOutput, dds::qos::kImageReliable);
     dfd_out_ = p.MakeReader<msg::SharpnessEstimate>(topics::kDfdEstimate, dds::qos::kImageReliable);
     stage_state_ = p.MakeReader<msg::StageState>(topics::kStageState, dds::qos::kState);
+    // Every blocking call of a run ends within ~0.1 s of a required service's
+    // loss (its health liveliness, 1 s lease) or an abort, instead of waiting
+    // out its timeout; not while the stage is being stopped (best effort).
+    const auto check = [this] {
+      if (!stopping_) Check();
+    };
+    stage_->SetWaitCheck(check);
+    grab_->SetWaitCheck(check);
+    servo_->SetWaitCheck(check);
+    autofocus_->SetWaitCheck(check);
+    tracker_->SetWaitCheck(check);
+    calibration_->SetWaitCheck(check);
     server_ = std::make_unique<dds::Server<msg::SupervisorRequest, msg::SupervisorReply>>(
         p, dispatcher(), topics::kSupervisorRequest,
         [this](const msg::SupervisorRequest& req, msg::SupervisorReply* rep) { OnRequest(req, rep); });
@@ -265,11 +291,11 @@ class SupervisorService : public dds::ManagedService {
     } catch (const RunAborted& e) {
       const double halt_ms = StopStage(e.what());
       rep.status().code(msg::REPLY_CANCELLED);
-      rep.status().message(std::string(e.what()) + "; stage stopped in " + std::to_string(halt_ms) + " ms");
+      rep.status().message(std::string(e.what()) + "; " + HaltText(halt_ms));
     } catch (const std::exception& e) {
       const double halt_ms = StopStage(e.what());
       rep.status().code(msg::REPLY_ERROR);
-      rep.status().message(std::string("fault: ") + e.what() + "; stage stopped in " + std::to_string(halt_ms) + " ms");
+      rep.status().message(std::string("fault: ") + e.what() + "; " + HaltText(halt_ms));
       PublishStatus("fault", 0, {}, 0, {}, rep.status().message());
     }
     rep.wall_s(std::chrono::duration<double>(dds::Clock::now() - t0).count());
@@ -287,9 +313,23 @@ class SupervisorService : public dds::ManagedService {
   // Stops the stage at once: a zero velocity first when a continuous run was
   // streaming velocities (the stage ramps down and the watchdog is cleared),
   // then the stop topic (hard brake, whatever the stage is doing). Returns
-  // the time until the stage reports it is not moving (ms); `rest` gets the
-  // pose it reported then.
+  // the time until the stage reports it is not moving (ms), read only from a
+  // state published after the stop was sent (never from one queued before
+  // it: a dead stage must not look stopped), or −1 when none came within 2 s;
+  // `rest` gets the pose it reported then.
   double StopStage(const std::string& reason, std::optional<Pose6>* rest = nullptr) {
+    stopping_ = true;
+    struct Clear {
+      bool* flag;
+      ~Clear() { *flag = false; }
+    } clear{&stopping_};
+    uint64_t seen_seq = 0;  // states already queued predate the stop
+    {
+      msg::StageState old;
+      dds::SampleInfo info;
+      while (stage_state_->TakeNext(&old, &info))
+        if (info.valid_data) seen_seq = std::max<uint64_t>(seen_seq, old.header().seq());
+    }
     const auto t0 = dds::Clock::now();
     if (velocity_active_) {
       velocity_active_ = false;
@@ -306,13 +346,20 @@ class SupervisorService : public dds::ManagedService {
     stop.reason("supervisor: " + reason);
     stage_stop_->Write(stop);
     msg::StageState st;
-    while (stage_state_->WaitTake(&st, 2000ms)) {
-      if (st.motion() != msg::MOTION_MOVING) {
+    const auto deadline = t0 + 2000ms;
+    while (dds::Clock::now() < deadline &&
+           stage_state_->WaitTake(&st, std::chrono::duration_cast<std::chrono::milliseconds>(deadline - dds::Clock::now()))) {
+      if (st.header().seq() > seen_seq && st.motion() != msg::MOTION_MOVING) {
         if (rest) *rest = dds::FromMsg(st.pose());
-        break;
+        return Ms(dds::Clock::now() - t0).count();
       }
     }
-    return Ms(dds::Clock::now() - t0).count();
+    return -1;
+  }
+
+  static std::string HaltText(double halt_ms) {
+    if (halt_ms < 0) return "stage stop sent, but no stage state after it within 2 s (stage lost?)";
+    return "stage stopped in " + std::to_string(halt_ms) + " ms (its state after the stop)";
   }
 
   // The stage's pose now (its state topic: 100 Hz, keep last 1).
@@ -796,8 +843,11 @@ class SupervisorService : public dds::ManagedService {
     report.converged = converged;
     report.outcome = ToString(hs.stage);
     report.wall_s = std::chrono::duration<double>(dds::Clock::now() - t0).count();
-    const std::string dir = o_.report_dir + "/run-" + std::to_string(++runs_);
+    const std::string dir = NextRunDir(o_.report_dir);
     auto index = WriteReport(report, dir);
+    for (const auto& gone : PruneReports(o_.report_dir, o_.retention))
+      spdlog::info("supervisor: removed the old report {} (retention: {} runs, {} MB)", gone,
+                   o_.retention.keep_runs, o_.retention.max_total_mb);
     rep->converged(converged);
     rep->iterations(static_cast<uint32_t>(report.history.size()));
     if (!report.history.empty()) rep->final_error(dds::ToMsg(final_error));
@@ -808,6 +858,7 @@ class SupervisorService : public dds::ManagedService {
   }
 
   Options o_;
+  bool stopping_ = false;  // StopStage runs: wait checks are off (worker thread)
   std::unique_ptr<dds::HealthMonitor> health_;
   std::unique_ptr<dds::Writer<msg::SupervisorStatus>> status_;
   std::unique_ptr<dds::Writer<msg::StageStop>> stage_stop_;
@@ -836,7 +887,6 @@ class SupervisorService : public dds::ManagedService {
   double g_peak_offset_um_ = 0;       // measured at teach (MeasureGPeak)
   std::optional<Pose6> goal_truth_;
   uint64_t status_seq_ = 0;
-  int runs_ = 0;
 };
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <deque>
 
+#include "semvs/common/shm_clean.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/signals.h"
 
@@ -126,6 +127,10 @@ Status Launcher::StartAll() {
     std::fprintf(stderr, "[semvs] starting %zu service(s) on domain %u (profile %s, logs in %s)\n",
                  deployment_.services.size(), options_.domain_id, deployment_.profile.c_str(),
                  options_.log_dir.c_str());
+  const ShmCleanReport shm = CleanStaleFastDdsShm();
+  if (options_.verbose && !shm.removed.empty())
+    std::fprintf(stderr, "[semvs] removed %zu stale Fast DDS shared-memory files of dead processes\n",
+                 shm.removed.size());
   for (const auto& spec : deployment_.services) {
     Status s = StartOne(spec);
     if (!s.ok()) {

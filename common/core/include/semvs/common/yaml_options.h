@@ -24,9 +24,19 @@ void ReadOpt(const YAML::Node& node, const char* key, T* out) {
   }
 }
 
-// Throws InputError naming the first key of `node` not in `known`.
+// Throws InputError naming the first key of `node` not in `known`, a key
+// given twice, or a `node` that is a list or a single value instead of a
+// mapping (an absent or empty node is fine: all defaults).
 void RejectUnknownKeys(const YAML::Node& node, std::initializer_list<const char*> known,
                        const std::string& where);
+
+// Throws InputError unless 0 < seconds ≤ max_s and finite (a duration that
+// would overflow a millisecond cast, e.g. 1e300, is refused here, not later).
+void CheckDuration(const std::string& name, double seconds, double max_s = 7 * 24 * 3600.0);
+
+// Makes `path` if needed and checks a file can be written there (configure
+// time, so an unwritable or absurd directory fails before the first run).
+void CheckWritableDir(const std::string& name, const std::string& path);
 
 YAML::Node LoadYamlFile(const std::string& path);
 

@@ -7,6 +7,12 @@
 // "reply" (transient local, so a reply written before the server's writer has
 // matched a new client's reader still reaches it).
 // A request may get several replies (the stage: accepted, then done).
+// Identity: the server overwrites a request's `id.requester` with the GUID
+// prefix of the participant that actually wrote it (semvs/dds/identity.h)
+// before its handler runs, so correlation, ownership (the stage's velocity
+// commander) and logs use the DDS identity, never the sender's own claim. A
+// client that writes someone else's requester gets no reply and owns nothing
+// under that name.
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -19,6 +25,7 @@
 #include "semvs/common/check.h"
 #include "semvs/common/status.h"
 #include "semvs/dds/dispatcher.h"
+#include "semvs/dds/identity.h"
 #include "semvs/dds/participant.h"
 #include "semvs/dds/topics.h"
 
@@ -48,7 +55,7 @@ class Server {
       : requests_(p, RequestTopic(base), qos::kCommand),
         replies_(p, ReplyTopic(base), qos::kReply),
         handler_(std::move(handler)) {
-    d.On<Req>(requests_, [this](const Req& req, const SampleInfo&) { Serve(req); });
+    d.On<Req>(requests_, [this](const Req& req, const SampleInfo& info) { Serve(req, info); });
   }
 
   void Reply(const Req& req, Rep rep) {
@@ -56,9 +63,16 @@ class Server {
     replies_.Write(rep);
   }
   Reader<Req>& requests() { return requests_; }
+  // Requests whose `requester` field named someone other than their writer.
+  uint64_t spoofed_requests() const { return spoofed_; }
 
  private:
-  void Serve(const Req& req) {
+  void Serve(Req req, const SampleInfo& info) {
+    const std::string writer = WriterPrefixOf(info.publication_handle);
+    if (req.id().requester() != writer) {
+      ++spoofed_;
+      req.id().requester(writer);
+    }
     Rep rep;
     SetReplyStatus(&rep, req.id(), msg::REPLY_OK, "");
     try {
@@ -77,6 +91,7 @@ class Server {
   Reader<Req> requests_;
   Writer<Rep> replies_;
   Handler handler_;
+  uint64_t spoofed_ = 0;  // dispatcher thread only
 };
 
 // Client side: blocking calls with a caller-side timeout; thread-safe.
@@ -88,12 +103,24 @@ class Client {
         requests_(p, RequestTopic(base), qos::kCommand),
         replies_(p, ReplyTopic(base), qos::kReply) {}
 
+  // Called about every kCheckPeriod while a call waits (for a server or a
+  // reply); it may throw to end the wait at once — e.g. the server's health
+  // shows it gone, or an operator aborted — instead of waiting out the
+  // timeout. The exception propagates out of the blocking call.
+  static constexpr std::chrono::milliseconds kCheckPeriod{100};
+  void SetWaitCheck(std::function<void()> check) { check_ = std::move(check); }
+
   // Waits until a server is matched both ways (so its reply cannot be lost).
   bool WaitForServer(std::chrono::milliseconds timeout) {
     const auto deadline = Clock::now() + timeout;
-    if (!requests_.WaitForMatch(1, timeout)) return false;
-    auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
-    return replies_.WaitForMatch(1, std::max(left, std::chrono::milliseconds(0)));
+    while (true) {
+      const auto left = std::max(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()),
+                                 std::chrono::milliseconds(0));
+      const auto slice = check_ ? std::min(left, kCheckPeriod) : left;
+      if (requests_.WaitForMatch(1, slice) && replies_.WaitForMatch(1, slice)) return true;
+      if (Clock::now() >= deadline) return false;
+      if (check_) check_();
+    }
   }
 
   // Sends `req` (its id is assigned here) and waits for the first reply.
@@ -147,9 +174,11 @@ class Client {
                                                 std::to_string(timeout.count()) + " ms");
       lock.unlock();
       auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      if (check_) left = std::min(left, kCheckPeriod);
       eprosima::fastrtps::Duration_t d(static_cast<int32_t>(left.count() / 1000),
                                        static_cast<uint32_t>((left.count() % 1000) * 1000000));
       replies_.raw()->wait_for_unread_message(d);
+      if (check_) check_();  // unlocked: it may throw
       lock.lock();
     }
   }
@@ -182,6 +211,7 @@ class Client {
   std::mutex mu_;
   uint64_t next_id_ = 0;
   std::map<uint64_t, std::deque<Rep>> pending_;
+  std::function<void()> check_;
 };
 
 }  // namespace semvs::dds

@@ -1,0 +1,22 @@
+#pragma once
+// Removes the shared-memory files that Fast DDS processes left behind when
+// they died without closing (kill -9, a crash): each segment
+// `fastrtps_<16 hex>` and port `fastrtps_port<N>` has a lock file (`_el`, or
+// `_sl` for ports) that its owner holds with flock(2) while alive. A lock file
+// nobody holds means its owner is gone — the rule of Fast DDS's own
+// `fastdds shm clean`. Files of live processes are never touched, and files
+// younger than `min_age_s` are left alone so a process that is creating a
+// segment at this very moment (file made, lock not yet taken) keeps it.
+#include <string>
+#include <vector>
+
+namespace semvs {
+
+struct ShmCleanReport {
+  std::vector<std::string> removed;  // file names removed
+  int in_use = 0;                    // segments and ports whose owner is alive
+};
+
+ShmCleanReport CleanStaleFastDdsShm(const std::string& dir = "/dev/shm", double min_age_s = 1.0);
+
+}  // namespace semvs

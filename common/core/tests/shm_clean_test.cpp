@@ -1,0 +1,74 @@
+#include "semvs/common/shm_clean.h"
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+
+namespace semvs {
+namespace {
+
+namespace fs = std::filesystem;
+
+class ShmClean : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("semvs-shm-test-" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path Touch(const std::string& name, double age_s) {
+    const fs::path p = dir_ / name;
+    std::ofstream(p) << "x";
+    fs::last_write_time(p, fs::file_time_type::clock::now() -
+                               std::chrono::duration_cast<fs::file_time_type::duration>(
+                                   std::chrono::duration<double>(age_s)));
+    return p;
+  }
+  bool Exists(const std::string& name) const { return fs::exists(dir_ / name); }
+  fs::path dir_;
+};
+
+TEST_F(ShmClean, RemovesUnlockedSegmentsAndPortsKeepsLockedAndFreshOnes) {
+  Touch("fastrtps_0123456789abcdef", 60);
+  Touch("fastrtps_0123456789abcdef_el", 60);  // owner dead: nobody holds the lock
+  Touch("fastrtps_port7411", 60);
+  Touch("fastrtps_port7411_el", 60);
+  Touch("sem.fastrtps_port7411_mutex", 60);
+  Touch("fastrtps_fedcba9876543210", 60);
+  const fs::path live = Touch("fastrtps_fedcba9876543210_el", 60);
+  const int fd = ::open(live.c_str(), O_RDWR);  // a live owner holds it
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+  Touch("fastrtps_aaaaaaaaaaaaaaaa", 0);
+  Touch("fastrtps_aaaaaaaaaaaaaaaa_el", 0);  // just made: its owner may be about to lock it
+  Touch("unrelated_file", 60);
+
+  const ShmCleanReport r = CleanStaleFastDdsShm(dir_.string(), 1.0);
+  ::close(fd);
+  EXPECT_FALSE(Exists("fastrtps_0123456789abcdef"));
+  EXPECT_FALSE(Exists("fastrtps_0123456789abcdef_el"));
+  EXPECT_FALSE(Exists("fastrtps_port7411"));
+  EXPECT_FALSE(Exists("fastrtps_port7411_el"));
+  EXPECT_FALSE(Exists("sem.fastrtps_port7411_mutex"));
+  EXPECT_TRUE(Exists("fastrtps_fedcba9876543210"));
+  EXPECT_TRUE(Exists("fastrtps_fedcba9876543210_el"));
+  EXPECT_TRUE(Exists("fastrtps_aaaaaaaaaaaaaaaa_el"));
+  EXPECT_TRUE(Exists("unrelated_file"));
+  EXPECT_EQ(r.removed.size(), 5u);
+  EXPECT_EQ(r.in_use, 2);
+}
+
+TEST_F(ShmClean, MissingDirectoryIsNotAnError) {
+  const ShmCleanReport r = CleanStaleFastDdsShm((dir_ / "absent").string());
+  EXPECT_TRUE(r.removed.empty());
+  EXPECT_EQ(r.in_use, 0);
+}
+
+}  // namespace
+}  // namespace semvs

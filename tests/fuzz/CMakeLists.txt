@@ -1,0 +1,25 @@
+# libFuzzer targets (ctest -L fuzz): clang builds them in a project of their
+# own (standalone/) from the repo's DDS-free core sources; each runs for a
+# bounded time over the seed corpus in corpus/<target>/.
+find_program(SEMVS_CLANGXX NAMES clang++-14 clang++)
+find_file(SEMVS_LIBFUZZER libclang_rt.fuzzer-x86_64.a PATHS /usr/lib/llvm-14/lib/clang/14.0.6/lib/linux NO_DEFAULT_PATH)
+if(NOT SEMVS_CLANGXX OR NOT SEMVS_LIBFUZZER)
+  message(STATUS "fuzz targets off: clang++ or libFuzzer (libclang-rt-14-dev) missing")
+  return()
+endif()
+include(ExternalProject)
+set(_fuzz_bin ${CMAKE_CURRENT_BINARY_DIR}/standalone)
+ExternalProject_Add(semvs_fuzz_targets
+  SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/standalone
+  BINARY_DIR ${_fuzz_bin}
+  CMAKE_ARGS -G Ninja -DCMAKE_CXX_COMPILER=${SEMVS_CLANGXX} -DCMAKE_BUILD_TYPE=RelWithDebInfo
+             -DSEMVS_ROOT=${SEMVS_SOURCE_ROOT} -DCMAKE_CXX_COMPILER_LAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER}
+  BUILD_ALWAYS ON
+  INSTALL_COMMAND "")
+set(SEMVS_FUZZ_SECONDS 20 CACHE STRING "seconds each fuzz target runs under ctest")
+foreach(t stage_options stage_commands calibration_json)
+  add_test(NAME Fuzz.${t}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh ${_fuzz_bin}/fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t}
+            ${SEMVS_FUZZ_SECONDS} ${CMAKE_BINARY_DIR}/test-logs/fuzz)
+  set_tests_properties(Fuzz.${t} PROPERTIES LABELS fuzz TIMEOUT 300)
+endforeach()
