@@ -9,3 +9,7 @@ foreach(svc ${SEMVS_ALL_SERVICES})
     add_subdirectory(${svc})
   endif()
 endforeach()
+# Hardware bridges: separate executables serving the topics of a service.
+if("stage" IN_LIST SEMVS_SERVICES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bridges/hexapod/CMakeLists.txt)
+  add_subdirectory(bridges/hexapod)
+endif()

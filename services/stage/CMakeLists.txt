@@ -18,7 +18,12 @@ target_include_directories(semvs_stage_msg PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(semvs_stage_msg PUBLIC semvs_stage_core semvs_common_dds nlohmann_json::nlohmann_json
   PRIVATE semvs_warnings)
 
-semvs_add_service_executable(stage SOURCES service/stage_service.cpp LIBS semvs_stage_msg)
+# The adapter (stage_adapter.h) is shared with the hardware bridges (services/bridges/*).
+add_library(semvs_stage_adapter STATIC service/stage_service.cpp)
+target_include_directories(semvs_stage_adapter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/service)
+target_link_libraries(semvs_stage_adapter PUBLIC semvs_stage_msg PRIVATE semvs_warnings)
+
+semvs_add_service_executable(stage SOURCES service/stage_main.cpp LIBS semvs_stage_adapter)
 
 target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_stage.cpp ${CMAKE_CURRENT_SOURCE_DIR}/bench_stage.cpp)
 target_link_libraries(semvs PRIVATE semvs_stage_msg semvs_common_dds)

@@ -1,7 +1,8 @@
-// semvs-stage: the stage service, a thin DDS adapter around a StageBackend
-// (the simulated hexapod, backend "sim"). Topics, command semantics and the
-// state machine: docs/stage.md. Everything below runs on the dispatcher thread
-// except WatchListener's callbacks, which only Post() to it.
+// The stage service adapter: a thin DDS adapter around a StageBackend, shared
+// by semvs-stage (backend "sim") and the hardware bridges (semvs-bridge-*).
+// Topics, command semantics and the state machine: docs/stage.md. Everything
+// below runs on the dispatcher thread except WatchListener's callbacks, which
+// only Post() to it.
 #include <fastdds/rtps/common/InstanceHandle.h>
 
 #include <chrono>
@@ -16,6 +17,7 @@
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
 #include "semvs/stage/backend.h"
+#include "stage_adapter.h"
 #include "stage_msg.h"
 
 namespace semvs::stage {
@@ -38,32 +40,34 @@ std::string HexPrefixOf(const fdds::InstanceHandle_t& handle) {
   return out;
 }
 
-// Service options (YAML / --set). The backend's own options live under `sim`.
+// Service options (YAML / --set). The backend's own options live under the
+// backend's section (spec.section: `sim` for the simulator).
 struct ServiceOptions {
   double rate_hz = 100;           // state publication rate
   uint32_t device_id = 0;         // key of the state and stop topics
-  std::string backend = "sim";    // only the simulator lives in this process
+  std::string backend;            // must name the backend built into this executable
   double watchdog_grace_s = 0.05; // second watchdog: stop if the backend's did not
-  StageOptions sim;
 
-  bool IsValid(std::string* why) const {
+  bool IsValid(const StageBackendSpec& spec, std::string* why) const {
     if (!(rate_hz >= 1 && rate_hz <= 1000)) return (*why = "rate_hz must lie in [1, 1000]", false);
-    if (backend != "sim")
-      return (*why = "backend '" + backend + "' is not built into semvs-stage (only 'sim'; a bridge is its own process)",
+    if (backend != spec.name)
+      return (*why = "backend '" + backend + "' is not built into " + spec.executable + " (only '" + spec.name +
+                     "'; a bridge is its own process)",
               false);
     if (!(watchdog_grace_s >= 0 && watchdog_grace_s <= 1)) return (*why = "watchdog_grace_s must lie in [0, 1]", false);
-    return sim.IsValid(why);
+    return true;
   }
 };
 
-ServiceOptions ReadServiceOptions(const YAML::Node& node) {
+ServiceOptions ReadServiceOptions(const YAML::Node& node, const StageBackendSpec& spec) {
   ServiceOptions o;
-  RejectUnknownKeys(node, {"rate_hz", "device_id", "backend", "watchdog_grace_s", "sim"}, "stage config");
+  o.backend = spec.name;
+  RejectUnknownKeys(node, {"rate_hz", "device_id", "backend", "watchdog_grace_s", spec.section.c_str()},
+                    "stage config");
   ReadOpt(node, "rate_hz", &o.rate_hz);
   ReadOpt(node, "device_id", &o.device_id);
   ReadOpt(node, "backend", &o.backend);
   ReadOpt(node, "watchdog_grace_s", &o.watchdog_grace_s);
-  o.sim = ReadStageOptions(node["sim"]);
   return o;
 }
 
@@ -90,14 +94,22 @@ class WatchListener : public fdds::DataReaderListener {
 
 class StageService : public dds::ManagedService {
  public:
-  StageService() : ManagedService("stage") {}
+  explicit StageService(StageBackendSpec spec) : ManagedService("stage"), spec_(std::move(spec)) {}
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    options_ = ReadServiceOptions(config);  // an InputError becomes InvalidInput in ManagedService::Configure
+    options_ = ReadServiceOptions(config, spec_);  // an InputError becomes InvalidInput in ManagedService::Configure
     std::string why;
-    if (!options_.IsValid(&why)) return InvalidInput(why);
-    backend_ = std::make_unique<SimStage>(options_.sim, NowS());
+    if (!options_.IsValid(spec_, &why)) return InvalidInput(why);
+    // Bad backend options throw InputError (-> InvalidInput); a backend that
+    // cannot start (e.g. its controller does not answer) throws anything else.
+    try {
+      backend_ = spec_.make(config[spec_.section], NowS());
+    } catch (const InputError&) {
+      throw;
+    } catch (const std::exception& e) {
+      return Failed(std::string("backend ") + spec_.name + ": " + e.what());
+    }
 
     state_ = participant().MakeWriter<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
     stop_ = participant().MakeReader<msg::StageStop>(dds::topics::kStageStop, dds::qos::kCommand);
@@ -118,8 +130,8 @@ class StageService : public dds::ManagedService {
 
     const auto period = std::chrono::milliseconds(std::max(1, static_cast<int>(1000.0 / options_.rate_hz)));
     dispatcher().Every(period, [this] { Tick(); }, "state");
-    spdlog::info("stage: backend {} ({} time), state at {} Hz, device {}", backend_->Name(),
-                 ToString(options_.sim.time_mode), options_.rate_hz, options_.device_id);
+    spdlog::info("stage: backend {}, state at {} Hz, device {}", backend_->Name(), options_.rate_hz,
+                 options_.device_id);
     Tick();  // the first state sample, for late joiners (transient local)
     return Status::Ok();
   }
@@ -252,6 +264,7 @@ class StageService : public dds::ManagedService {
     }
   }
 
+  StageBackendSpec spec_;
   ServiceOptions options_;
   std::unique_ptr<StageBackend> backend_;
   std::unique_ptr<dds::Writer<msg::StageState>> state_;
@@ -271,9 +284,11 @@ class StageService : public dds::ManagedService {
 };
 
 }  // namespace
+
+std::unique_ptr<dds::ManagedService> MakeStageService(StageBackendSpec spec) {
+  SEMVS_THROW_UNLESS(spec.make, "stage service: a backend spec needs a factory");
+  return std::make_unique<StageService>(std::move(spec));
+}
+
 }  // namespace semvs::stage
 
-int main(int argc, char** argv) {
-  return semvs::dds::ServiceMain(argc, argv, "stage", "6-DoF hexapod stage service (sim backend)",
-                                 [] { return std::make_unique<semvs::stage::StageService>(); });
-}
