@@ -62,12 +62,13 @@ TEST(BridgeHexapodService, CliMoveReachesTheControllerAndStateFollows) {
   ASSERT_EQ(move.Wait(30s), 0) << move.Log() << bridge.Log();
   const auto moves = emu.Sent("MOV ");
   ASSERT_EQ(moves.size(), 1u);
-  EXPECT_EQ(moves[0], "MOV X 0.1500000 Y -0.0200000 Z 0.0100000 U 0.0000000 V 0.0000000 W 0.5000000");
+  // On the stage's 1 urad grid, 0.5 deg is 0.5000203 deg (docs/stage.md, quantisation).
+  EXPECT_EQ(moves[0], "MOV X 0.1500000 Y -0.0200000 Z 0.0100000 U 0.0000000 V 0.0000000 W 0.5000203");
   EXPECT_EQ(emu.Sent("VMO?").size(), 1u);
   EXPECT_GE(emu.Sent("ONT?").size(), 1u);
   const auto p = emu.Positions();
   EXPECT_NEAR(p[0], 0.150, 1e-9);
-  EXPECT_NEAR(p[5], 0.5, 1e-9);
+  EXPECT_NEAR(p[5], 0.5000203, 1e-7);
 
   StateWatch watch(t.participant());
   auto settled = watch.WaitFor(

@@ -42,6 +42,7 @@ GcsHexapodOptions OptionsFor(const GcsEmulator& emu) {
 
 // Drives Poll() every 2 ms (the service's tick) until `done(report)` or timeout.
 struct Driver {
+  explicit Driver(stage::StageBackend& b) : backend(b) {}
   stage::StageBackend& backend;
   std::vector<CommandEvent> events;
   stage::StageStatus last;
@@ -145,8 +146,9 @@ TEST(GcsHexapod, MoveChecksReachabilityThenIsDoneOnlyOnTarget) {
   ASSERT_TRUE(hexapod.Execute(Command::MoveAbsolute(1, PoseUm(1000, -500, 250, 0.5, 0, -1)), NowS()).ok());
   const auto sent = emu.History();
   ASSERT_GE(sent.size(), 2u);
-  EXPECT_EQ(sent[0], "VMO? X 1.0000000 Y -0.5000000 Z 0.2500000 U 0.5000000 V 0.0000000 W -1.0000000");
-  EXPECT_EQ(sent[1], "MOV X 1.0000000 Y -0.5000000 Z 0.2500000 U 0.5000000 V 0.0000000 W -1.0000000");
+  // Targets on the stage's 1 urad grid: 0.5 deg reads 0.5000203 deg (docs/stage.md, quantisation).
+  EXPECT_EQ(sent[0], "VMO? X 1.0000000 Y -0.5000000 Z 0.2500000 U 0.5000203 V 0.0000000 W -0.9999832");
+  EXPECT_EQ(sent[1], "MOV X 1.0000000 Y -0.5000000 Z 0.2500000 U 0.5000203 V 0.0000000 W -0.9999832");
   EXPECT_EQ(sent[2], "ERR?");
   ASSERT_TRUE(d.Until([](const stage::StageStatus& s) { return s.motion == MotionPhase::kMoving; }));
   ASSERT_TRUE(d.UntilEvent(1));
@@ -187,9 +189,9 @@ TEST(GcsHexapod, RefusesWhatValidateRefusesWithoutTalkingToTheController) {
   EXPECT_EQ(out.code(), StatusCode::kRefused);
   EXPECT_NE(out.message().find("outside travel"), std::string::npos) << out.message();
   EXPECT_EQ(hexapod.Execute(Command::MoveAbsolute(2, PoseUm(NAN, 0, 0)), NowS()).code(), StatusCode::kInvalidInput);
-  EXPECT_EQ(hexapod.Execute(Command::Velocity(3, stage::Twist6::Zero(), 0), NowS()).code(),
+  EXPECT_EQ(hexapod.Execute(Command::Velocity(3, Twist6::Zero(), 0), NowS()).code(),
             StatusCode::kInvalidInput);
-  stage::Twist6 fast = stage::Twist6::Zero();
+  Twist6 fast = Twist6::Zero();
   fast[0] = 3000;  // above the 2 mm/s max speed
   EXPECT_EQ(hexapod.Execute(Command::Velocity(4, fast, 0.1), NowS()).code(), StatusCode::kRefused);
   EXPECT_TRUE(emu.History().empty());  // nothing sent: no VMO?, no MOV
@@ -233,7 +235,7 @@ TEST(GcsHexapod, VelocityIsShortMovesAndTheWatchdogHalts) {
   GcsHexapod hexapod(OptionsFor(emu), NowS());
   Driver d{hexapod};
   emu.Clear();
-  stage::Twist6 v = stage::Twist6::Zero();
+  Twist6 v = Twist6::Zero();
   v[0] = 200;  // um/s
   const double t0 = NowS();
   ASSERT_TRUE(hexapod.Execute(Command::Velocity(1, v, 0.3), t0).ok());
@@ -265,7 +267,7 @@ TEST(GcsHexapod, RenewedVelocityKeepsMovingWithoutTerminalEvents) {
   GcsEmulator emu;
   GcsHexapod hexapod(OptionsFor(emu), NowS());
   Driver d{hexapod};
-  stage::Twist6 v = stage::Twist6::Zero();
+  Twist6 v = Twist6::Zero();
   v[1] = -300;
   const double t0 = NowS();
   uint64_t id = 0;
@@ -287,7 +289,7 @@ TEST(GcsHexapod, VelocityTowardsTheWorkspaceEdgeIsRefusedByVmo) {
   ASSERT_TRUE(hexapod.Execute(Command::MoveAbsolute(1, PoseUm(5400, 0, 0)), NowS()).ok());
   ASSERT_TRUE(d.UntilEvent(1));
   emu.Clear();
-  stage::Twist6 v = stage::Twist6::Zero();
+  Twist6 v = Twist6::Zero();
   v[0] = 100;  // reaches 5.55 mm (> 5.5 mm radius) before the 1.5 s watchdog; inside the 6 mm box
   const Status s = hexapod.Execute(Command::Velocity(2, v, 1.5), NowS());
   EXPECT_EQ(s.code(), StatusCode::kRefused);
@@ -303,7 +305,7 @@ TEST(GcsHexapod, VelocityStepRefusedByTheControllerAbortsWithItsCode) {
   o.stage.limits.max_angular_speed_rad_s = 5 * kDegToRad;
   GcsHexapod hexapod(o, NowS());
   Driver d{hexapod};
-  stage::Twist6 v = stage::Twist6::Zero();
+  Twist6 v = Twist6::Zero();
   v[5] = 3 * kDegToRad;  // 3 deg/s: VLS 3 > 2.5
   const Status s = hexapod.Execute(Command::Velocity(1, v, 0.2), NowS());
   ASSERT_TRUE(s.ok()) << s.ToString();
@@ -316,11 +318,11 @@ TEST(GcsHexapod, ZeroTwistComesToRestAndIsDone) {
   GcsEmulator emu;
   GcsHexapod hexapod(OptionsFor(emu), NowS());
   Driver d{hexapod};
-  stage::Twist6 v = stage::Twist6::Zero();
+  Twist6 v = Twist6::Zero();
   v[2] = 100;
   ASSERT_TRUE(hexapod.Execute(Command::Velocity(1, v, 1.0), NowS()).ok());
   ASSERT_TRUE(d.Until([](const stage::StageStatus& s) { return s.pose.z_um > 5; }, 2));
-  ASSERT_TRUE(hexapod.Execute(Command::Velocity(2, stage::Twist6::Zero(), 0.1), NowS()).ok());
+  ASSERT_TRUE(hexapod.Execute(Command::Velocity(2, Twist6::Zero(), 0.1), NowS()).ok());
   ASSERT_TRUE(d.UntilEvent(2, 2));
   EXPECT_EQ(d.EventOf(2)->kind, EventKind::kDone);
   EXPECT_EQ(d.EventOf(1)->kind, EventKind::kAborted);  // superseded
@@ -356,7 +358,7 @@ TEST(GcsHexapod, DroppedConnectionFaultsFastAndReconnectStaysStopped) {
   GcsEmulator emu;
   GcsHexapod hexapod(OptionsFor(emu), NowS());
   Driver d{hexapod};
-  stage::Twist6 v = stage::Twist6::Zero();
+  Twist6 v = Twist6::Zero();
   v[0] = 100;
   ASSERT_TRUE(hexapod.Execute(Command::Velocity(1, v, 5.0), NowS()).ok());
   ASSERT_TRUE(d.Until([](const stage::StageStatus& s) { return s.pose.x_um > 5; }, 2));
@@ -377,6 +379,9 @@ TEST(GcsHexapod, DroppedConnectionFaultsFastAndReconnectStaysStopped) {
   ASSERT_FALSE(h.empty());
   EXPECT_EQ(h.front(), "HLT");
   EXPECT_TRUE(emu.Sent("MOV").empty()) << "motion resumed after the reconnect";
+  bool braking = true;  // the HLT on reconnect brakes within the emulator's 20 ms
+  for (int i = 0; i < 100 && braking; ++i) emu.Positions(&braking);
+  ASSERT_FALSE(braking);
   const double x_before = emu.Positions()[0];
   d.Until([](const stage::StageStatus&) { return false; }, 0.3);  // time passes: nothing may move
   bool moving = true;
