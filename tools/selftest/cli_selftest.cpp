@@ -94,7 +94,7 @@ Check CheckHealth(Context& c, const std::string& service) {
     return Make(name, Outcome::kFail, std::string(dds::ToString(h.last.level())) + said, t0);
   return Make(name, Outcome::kPass,
               std::string("active, ") + dds::ToString(h.last.level()) + " (pid " + std::to_string(h.last.pid()) + " on " +
-                  h.last.host() + ")" + said,
+                  std::string(h.last.host().c_str()) + ")" + said,
               t0);
 }
 
@@ -159,15 +159,14 @@ struct StageProbe {
       if (s.device_id() == device && pred(s)) return s;
     }
   }
-  // A relative x move, waited for; "" when DONE, else why not.
-  std::string MoveX(double dx_um, std::chrono::milliseconds timeout) {
+  // A relative x move, waited for; "" when DONE, else why not. `*id`: its request id.
+  std::string MoveX(double dx_um, std::chrono::milliseconds timeout, uint64_t* id) {
     msg::StageCommand cmd;
     cmd.kind(msg::STAGE_MOVE_RELATIVE);
     cmd.target(dds::ToMsg(Pose6{dx_um, 0, 0, 0, 0, 0}));
-    uint64_t id = 0;
-    auto accepted = client.Call(cmd, timeout, &id);
+    auto accepted = client.Call(cmd, timeout, id);
     if (!accepted.ok()) return "move " + std::to_string(dx_um) + " um: " + accepted.status().ToString();
-    auto done = client.WaitReply(id, timeout + 30s);
+    auto done = client.WaitReply(*id, timeout + 30s);
     if (!done.ok()) return "move " + std::to_string(dx_um) + " um: " + done.status().ToString();
     if (done->phase() != msg::STAGE_REPLY_DONE) return "move " + std::to_string(dx_um) + " um: " + done->status().message();
     return "";
@@ -187,8 +186,9 @@ Check CheckStageRoundTrip(Context& c) {
   std::string why;
   if (!MayMove(c.options, &why)) return Make(name, Outcome::kSkip, why, t0);
   const auto t_move = Clock::now();
-  std::string err = probe.MoveX(c.options.move_um, c.timeout());
-  if (err.empty()) err = probe.MoveX(-c.options.move_um, c.timeout());
+  uint64_t id = 0;
+  std::string err = probe.MoveX(c.options.move_um, c.timeout(), &id);
+  if (err.empty()) err = probe.MoveX(-c.options.move_um, c.timeout(), &id);
   if (!err.empty()) {
     msg::StageStop stop;
     stop.device_id(c.options.device_id);
@@ -196,8 +196,10 @@ Check CheckStageRoundTrip(Context& c) {
     probe.stop->Write(stop);
     return Make(name, Outcome::kFail, err, t0);
   }
-  auto end = probe.Next(c.options.device_id, c.timeout(),
-                        [](const msg::StageState& s) { return s.motion() == msg::MOTION_SETTLED; });
+  // The state after the move back (its request id is the stage's last command).
+  auto end = probe.Next(c.options.device_id, c.timeout(), [&](const msg::StageState& s) {
+    return s.motion() == msg::MOTION_SETTLED && s.last_command_id() == id;
+  });
   if (!end) return Make(name, Outcome::kFail, "no settled state after the moves", t0);
   const Pose6 a = dds::FromMsg(start->pose()), b = dds::FromMsg(end->pose());
   const double dp_um = std::max({std::abs(a.x_um - b.x_um), std::abs(a.y_um - b.y_um), std::abs(a.z_um - b.z_um)});

@@ -34,3 +34,9 @@ if(SEMVS_BUILD_TESTS)
   gtest_discover_tests(semvs_bridge_hexapod_service_tests DISCOVERY_MODE PRE_TEST
     PROPERTIES LABELS "bridge;service" TIMEOUT 180)
 endif()
+
+if(SEMVS_BUILD_TESTS)
+  add_test(NAME BridgeHexapodBench.SmokeJsonHasTheFigures
+    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_bench_json.py $<TARGET_FILE:semvs>)
+  set_tests_properties(BridgeHexapodBench.SmokeJsonHasTheFigures PROPERTIES LABELS "bridge;service" TIMEOUT 180)
+endif()

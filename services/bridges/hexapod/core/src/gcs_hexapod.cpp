@@ -50,7 +50,12 @@ GcsHexapod::GcsHexapod(const GcsHexapodOptions& options, double now_s) : options
     link_.Close();
     throw std::runtime_error("GCS controller set-up failed: " + s.message());
   }
-  setpoint_ = q_;
+  // Relative moves add to the controller's own target (MOV?), as they add to
+  // the setpoint in the simulator.
+  auto target = link_.Query(AxisList("MOV?", options_.axes), options_.reply_timeout_s);
+  auto values = target.ok() ? ValuesOf(*target, options_.axes) : Result<std::vector<double>>(target.status());
+  if (!values.ok()) throw std::runtime_error("GCS controller set-up failed: MOV?: " + values.status().message());
+  setpoint_ = stage::Quantise(FromControllerUnits(*values), options_.stage);
   spdlog::info("gcs: connected to {}, pose {}", link_.peer(), stage::ToPose(q_).ToStringDegrees());
 }
 

@@ -93,6 +93,7 @@ TEST(GcsHexapod, SetUpSendsHaltReadyServoReferencePivotVelocity) {
   EXPECT_EQ(Count(h, "SPI R 0.0000000 S 0.0000000 T 12.5000000"), 1u);
   EXPECT_EQ(Count(h, "VLS 2.0000000"), 1u);
   EXPECT_EQ(Count(h, "POS? X Y Z U V W"), 1u);
+  EXPECT_EQ(Count(h, "MOV? X Y Z U V W"), 1u);  // the setpoint of relative moves
   EXPECT_GE(Count(h, "ERR?"), 5u);  // after every set command
   EXPECT_EQ(emu.Control("state").substr(0, 9), "0.0000000");
 }
@@ -217,6 +218,25 @@ TEST(GcsHexapod, StopDuringMotionHaltsAtOnceAndEndsAtRest) {
   EXPECT_FALSE(moving);
   EXPECT_LT(x_mm, 1.0);  // stopped well short of the 4 mm target
   EXPECT_NEAR(d.last.pose.x_um, x_mm * 1000, 1e-3);
+}
+
+TEST(GcsHexapod, HaltThatDoesNotStopInTimeEscalatesToStp) {
+  GcsEmulator emu({"--halt-s", "3"});  // a controller that brakes for 3 s
+  GcsHexapodOptions o = OptionsFor(emu);
+  o.halt_timeout_s = 0.1;
+  GcsHexapod hexapod(o, NowS());
+  Driver d{hexapod};
+  ASSERT_TRUE(hexapod.Execute(Command::MoveAbsolute(1, PoseUm(4000, 0, 0)), NowS()).ok());
+  ASSERT_TRUE(d.Until([](const stage::StageStatus& s) { return s.pose.x_um > 100; }));
+  emu.Clear();
+  hexapod.Stop("test", NowS());
+  ASSERT_TRUE(d.Until([](const stage::StageStatus& s) { return s.motion == MotionPhase::kSettled; }, 2));
+  const auto h = emu.History();
+  EXPECT_EQ(h.front(), "HLT");
+  EXPECT_EQ(Count(h, "STP"), 1u);
+  bool moving = true;
+  emu.Positions(&moving);
+  EXPECT_FALSE(moving);
 }
 
 TEST(GcsHexapod, StopCommandIsDoneAtRestAndAbortsTheMove) {
