@@ -9,3 +9,12 @@ foreach(svc ${SEMVS_ALL_SERVICES})
     add_subdirectory(${svc})
   endif()
 endforeach()
+
+# Hardware bridges (services/bridges/<name>/, docs/bridges.md): each its own
+# service executable serving the topics of a simulated service.
+file(GLOB SEMVS_BRIDGE_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/bridges/*)
+foreach(dir ${SEMVS_BRIDGE_DIRS})
+  if(EXISTS ${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
