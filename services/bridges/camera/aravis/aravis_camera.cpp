@@ -93,13 +93,15 @@ class AravisCamera : public CameraDevice {
     GError* e = nullptr;
     arv_camera_set_pixel_format_from_string(camera_, s.pixel_format.c_str(), &e);
     if (Status st = Check(e, "setting PixelFormat " + s.pixel_format); !st.ok()) return st;
-    int sw = 0, sh = 0;
-    arv_camera_get_sensor_size(camera_, &sw, &sh, &e);
-    if (Status st = Check(e, "reading the sensor size"); !st.ok()) return st;
-    const int w = s.roi.width > 0 ? s.roi.width : sw - s.roi.x;
-    const int h = s.roi.height > 0 ? s.roi.height : sh - s.roi.y;
-    arv_camera_set_region(camera_, s.roi.x, s.roi.y, w, h, &e);
-    if (Status st = Check(e, "setting the ROI"); !st.ok()) return st;
+    if (!s.roi.Unset()) {
+      int sw = 0, sh = 0;
+      arv_camera_get_sensor_size(camera_, &sw, &sh, &e);
+      if (Status st = Check(e, "reading the sensor size"); !st.ok()) return st;
+      const int w = s.roi.width > 0 ? s.roi.width : sw - s.roi.x;
+      const int h = s.roi.height > 0 ? s.roi.height : sh - s.roi.y;
+      arv_camera_set_region(camera_, s.roi.x, s.roi.y, w, h, &e);
+      if (Status st = Check(e, "setting the ROI"); !st.ok()) return st;
+    }
     if (s.exposure_us > 0) {
       if (arv_camera_is_exposure_auto_available(camera_, nullptr)) arv_camera_set_exposure_time_auto(camera_, ARV_AUTO_OFF, nullptr);
       arv_camera_set_exposure_time(camera_, s.exposure_us, &e);

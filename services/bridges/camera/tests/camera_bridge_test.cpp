@@ -71,7 +71,9 @@ msg::ColumnReply GrabOk(GrabClient& grab, uint32_t count, uint64_t* id, const Pr
   req.count(count);
   const Result<msg::ColumnReply> accepted = grab.Call(req, 10s, id);
   EXPECT_TRUE(accepted.ok()) << accepted.status().ToString() << bridge.Log();
-  if (accepted.ok()) EXPECT_EQ(accepted->status().code(), msg::REPLY_ACCEPTED);
+  if (accepted.ok()) {
+    EXPECT_EQ(accepted->status().code(), msg::REPLY_ACCEPTED);
+  }
   const Result<msg::ColumnReply> done = grab.WaitReply(*id, 20s);
   EXPECT_TRUE(done.ok()) << done.status().ToString() << bridge.Log();
   return done.ok() ? *done : msg::ColumnReply();

@@ -17,7 +17,8 @@ std::string Range(const Bounds& b, const char* unit) {
 
 Status CheckRoi(const Roi& r, const CameraLimits& l) {
   if (r.x < 0 || r.y < 0 || r.width < 0 || r.height < 0)
-    return InvalidInput("roi must have x, y >= 0 and width, height >= 0 (0: full sensor)");
+    return InvalidInput("roi must have x, y >= 0 and width, height >= 0 (0: to the sensor's edge)");
+  if (r.Unset()) return Status::Ok();  // the camera's own ROI
   const int w = r.width > 0 ? r.width : l.sensor_width - r.x;
   const int h = r.height > 0 ? r.height : l.sensor_height - r.y;
   if (r.x + w > l.sensor_width || r.y + h > l.sensor_height) {

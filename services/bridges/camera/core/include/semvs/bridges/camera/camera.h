@@ -34,9 +34,11 @@ struct CameraLimits {
   std::vector<std::string> pixel_formats;    // GenICam names: "Mono8", "Mono16", ...
 };
 
-// Region of interest in sensor pixels; width/height 0: the full sensor.
+// Region of interest in sensor pixels. All zero: leave the camera's ROI;
+// otherwise width/height 0 mean "to the sensor's edge".
 struct Roi {
   int x = 0, y = 0, width = 0, height = 0;
+  bool Unset() const { return x == 0 && y == 0 && width == 0 && height == 0; }
 };
 
 // What the bridge asks of the camera.
