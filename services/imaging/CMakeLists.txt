@@ -31,3 +31,23 @@ target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_imaging_service.cpp
 target_link_libraries(semvs PRIVATE semvs_imaging_msg semvs_common_dds)
 semvs_add_service_test(semvs_imaging_service_tests SOURCES tests/imaging_service_test.cpp
   LIBS opencv_core DEPENDS semvs-imaging)
+
+# Backend files (recorded images + sidecar) of semvs-imaging: DDS-free
+# (files/), tested on real images Debian ships (visp-images-data, opencv-doc).
+add_library(semvs_imaging_files STATIC files/src/recording.cpp)
+target_include_directories(semvs_imaging_files PUBLIC files/include)
+target_link_libraries(semvs_imaging_files PUBLIC semvs_common_core opencv_core yaml-cpp
+  PRIVATE opencv_imgcodecs opencv_imgproc semvs_warnings)
+target_link_libraries(semvs-imaging PRIVATE semvs_imaging_files)
+if(SEMVS_BUILD_TESTS)
+  add_executable(semvs_imaging_files_tests files/tests/recording_test.cpp)
+  target_link_libraries(semvs_imaging_files_tests PRIVATE semvs_imaging_files opencv_imgcodecs semvs_warnings GTest::gtest_main)
+  gtest_discover_tests(semvs_imaging_files_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "bridge")
+  # Service level (labels service and bridge: recorded data is the files "bridge").
+  add_executable(semvs_imaging_files_service_tests tests/imaging_files_service_test.cpp)
+  target_link_libraries(semvs_imaging_files_service_tests PRIVATE semvs_test_harness opencv_core opencv_imgcodecs
+    semvs_warnings GTest::gtest_main)
+  add_dependencies(semvs_imaging_files_service_tests semvs-imaging)
+  gtest_discover_tests(semvs_imaging_files_service_tests DISCOVERY_MODE PRE_TEST
+    PROPERTIES LABELS "bridge;service" TIMEOUT 180)
+endif()

@@ -40,6 +40,9 @@ if(SEMVS_BUILD_TESTS)
   add_executable(semvs_bridge_camera_tests tests/camera_bridge_test.cpp tests/fake_camera.cpp)
   target_link_libraries(semvs_bridge_camera_tests PRIVATE semvs_test_harness opencv_core semvs_warnings GTest::gtest_main)
   add_dependencies(semvs_bridge_camera_tests semvs-bridge-camera)
+  if(TARGET semvs-stage)
+    add_dependencies(semvs_bridge_camera_tests semvs-stage)  # the stage-pose test
+  endif()
   set_target_properties(semvs_bridge_camera_tests PROPERTIES
     CROSSCOMPILING_EMULATOR ${SEMVS_SOURCE_ROOT}/tools/netns-run.sh)
   gtest_discover_tests(semvs_bridge_camera_tests DISCOVERY_MODE PRE_TEST

@@ -1,5 +1,7 @@
 // semvs-imaging: the imaging service, a thin DDS adapter around the embedded
-// SEM simulator (backend "sim"). Everything runs on the dispatcher thread.
+// SEM simulator (backend "sim") or a recording of real images (backend
+// "files": semvs/imaging/recording.h, docs/imaging.md). Everything runs on
+// the dispatcher thread.
 //
 //  - rt/semvs/imaging/grab_request (GrabRequest) → `count` frames on
 //    rt/semvs/imaging/frame with request_id = the request's id, each taken
@@ -26,6 +28,7 @@
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
 #include "semvs/imaging/column_control.h"
+#include "semvs/imaging/recording.h"
 #include "semvs/imaging/sim.h"
 
 namespace semvs::imaging {
@@ -51,9 +54,12 @@ struct ServiceOptions {
   bool publish_image_raw = false;     // mirror frames on rt/semvs/imaging/image_raw
   uint32_t max_grab_count = 1000;
   uint64_t seed = 0;                  // 0: the scenario's seed
+  RecordingOptions files;             // backend files: the recording (files: {dir: ...})
 
   bool IsValid(std::string* why) const {
-    if (backend != "sim") return (*why = "backend '" + backend + "' is not built into semvs-imaging (only 'sim')", false);
+    if (backend != "sim" && backend != "files")
+      return (*why = "backend '" + backend + "' is not built into semvs-imaging ('sim' or 'files'; cameras: semvs-bridge-camera)", false);
+    if (backend == "files" && !files.IsValid(why)) return false;
     if (initial_pose != "goal" && initial_pose != "start") return (*why = "initial_pose must be 'goal' or 'start'", false);
     if (pacing != "fast" && pacing != "realtime") return (*why = "pacing must be 'fast' or 'realtime'", false);
     if (!(stream_max_hz > 0 && stream_max_hz <= 1000)) return (*why = "stream_max_hz must be in (0, 1000]", false);
@@ -65,7 +71,7 @@ struct ServiceOptions {
 ServiceOptions ReadOptions(const YAML::Node& node) {
   ServiceOptions o;
   RejectUnknownKeys(node, {"backend", "scenario", "initial_pose", "follow_stage", "device_id", "streaming", "pacing",
-                           "stream_max_hz", "publish_image_raw", "max_grab_count", "seed"},
+                           "stream_max_hz", "publish_image_raw", "max_grab_count", "seed", "files"},
                     "imaging config");
   ReadOpt(node, "backend", &o.backend);
   ReadOpt(node, "scenario", &o.scenario);
@@ -78,6 +84,7 @@ ServiceOptions ReadOptions(const YAML::Node& node) {
   ReadOpt(node, "publish_image_raw", &o.publish_image_raw);
   ReadOpt(node, "max_grab_count", &o.max_grab_count);
   ReadOpt(node, "seed", &o.seed);
+  if (node && node["files"]) o.files = ReadRecordingOptions(node["files"]);
   return o;
 }
 
@@ -87,6 +94,8 @@ class ImagingService : public dds::ManagedService {
 
   void AddCliOptions(CLI::App& app) override {
     app.add_option("--scenario", cli_scenario_, "scenario name or .yaml path (overrides the config)");
+    app.add_option("--backend", cli_backend_, "sim | files (overrides the config)");
+    app.add_option("--files", cli_files_dir_, "backend files: the recording's directory (files.dir)");
   }
 
  protected:
@@ -94,11 +103,19 @@ class ImagingService : public dds::ManagedService {
     // an InputError becomes InvalidInput in ManagedService::Configure
     options_ = ReadOptions(config);
     if (!cli_scenario_.empty()) options_.scenario = cli_scenario_;
+    if (!cli_backend_.empty()) options_.backend = cli_backend_;
+    if (!cli_files_dir_.empty()) options_.files.dir = cli_files_dir_;
     std::string why;
     if (!options_.IsValid(&why)) return InvalidInput(why);
     scenario_ = sim::LoadScenario(options_.scenario);
     scope_ = std::make_unique<sim::Microscope>(scenario_);
     column_ = scenario_.column;
+    if (options_.backend == "files") {
+      Result<Recording> r = Recording::Load(options_.files);
+      if (!r.ok()) return r.status();
+      recording_ = std::make_unique<Recording>(*r);
+      column_ = RecordedColumn(column_, *recording_);
+    }
     focus_ = sim::StepLensHysteresis(column_.working_distance_mm, scenario_.physics.lens_hysteresis_um, {});
     pose_ = options_.initial_pose == "goal"
                 ? scenario_.goal_pose
@@ -128,8 +145,13 @@ class ImagingService : public dds::ManagedService {
         [this](const msg::GrabRequest& req, msg::ColumnReply* rep) { OnGrab(req, rep); });
     dispatcher().Every(std::chrono::milliseconds(2), [this] { Tick(); }, "scan");
     PublishState();
-    spdlog::info("imaging: backend sim, scenario {} ({}), {} pacing, {}", scenario_.name, scenario_.description,
-                 options_.pacing, streaming_ ? "streaming" : "step mode");
+    if (recording_)
+      spdlog::info("imaging: backend files, {} frames {}x{} from {} ({}), {} pacing, {}", recording_->size(),
+                   recording_->width(), recording_->height(), options_.files.dir, options_.files.order, options_.pacing,
+                   streaming_ ? "streaming" : "step mode");
+    else
+      spdlog::info("imaging: backend sim, scenario {} ({}), {} pacing, {}", scenario_.name, scenario_.description,
+                   options_.pacing, streaming_ ? "streaming" : "step mode");
     return Status::Ok();
   }
 
@@ -162,18 +184,35 @@ class ImagingService : public dds::ManagedService {
 
   double SimTimeS() const { return std::chrono::duration<double>(SteadyClock::now() - t0_).count(); }
 
+  double PixelSizeUm() const {
+    return recording_ ? recording_->options().pixel_size_um : 1.0 / scope_->PixelsPerUm(column_);
+  }
+
+  // The column of a recording: its size, the first frame's magnification and WD.
+  static sim::ColumnState RecordedColumn(sim::ColumnState c, const Recording& r) {
+    const Frame first = r.ToFrame(0);
+    c.width = r.width();
+    c.height = r.height();
+    c.magnification = first.magnification;
+    c.working_distance_mm = first.working_distance_mm;
+    return c;
+  }
+
   void PublishState() {
-    state_->Write(ToMsg(column_, 1.0 / scope_->PixelsPerUm(column_), streaming_, "sim", ++state_seq_));
+    state_->Write(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, ++state_seq_));
   }
 
   void OnCommand(const msg::ColumnCommand& req, msg::ColumnReply* rep) {
     // The reply always carries the state after the command (unchanged if refused).
-    rep->state(ToMsg(column_, 1.0 / scope_->PixelsPerUm(column_), streaming_, "sim", state_seq_));
+    rep->state(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, state_seq_));
     if (req.kind() == msg::COLUMN_SET_STREAMING) {
       SEMVS_THROW_UNLESS(req.value() == 0 || req.value() == 1, "streaming value must be 0 or 1, got " << req.value());
       streaming_ = req.value() == 1;
       next_stream_ = SteadyClock::now();
     } else {
+      SEMVS_THROW_UNLESS(!recording_ || req.kind() == msg::COLUMN_SET_WORKING_DISTANCE,
+                         "backend files: only the working distance (which picks the nearest recorded frame with "
+                         "files.order nearest_wd) and streaming can be set; the rest is the recording's");
       const Result<sim::ColumnSetting> setting = SettingOf(req.kind());
       SEMVS_THROW_UNLESS(setting.ok(), setting.status().message());
       const Result<sim::ColumnState> next = sim::ApplyColumnSetting(column_, *setting, req.value());
@@ -187,14 +226,14 @@ class ImagingService : public dds::ManagedService {
         focus_ = sim::StepLensHysteresis(column_.working_distance_mm, scenario_.physics.lens_hysteresis_um, focus_);
     }
     PublishState();
-    rep->state(ToMsg(column_, 1.0 / scope_->PixelsPerUm(column_), streaming_, "sim", state_seq_));
+    rep->state(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, state_seq_));
   }
 
   void OnGrab(const msg::GrabRequest& req, msg::ColumnReply* rep) {
     SEMVS_THROW_UNLESS(req.count() >= 1 && req.count() <= options_.max_grab_count,
                        "grab count must be in [1, " << options_.max_grab_count << "], got " << req.count());
     grabs_pending_.push_back(PendingGrab{req, req.count()});
-    rep->state(ToMsg(column_, 1.0 / scope_->PixelsPerUm(column_), streaming_, "sim", state_seq_));
+    rep->state(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, state_seq_));
     dds::SetReplyStatus(rep, req.id(), msg::REPLY_ACCEPTED, std::to_string(req.count()) + " frame(s) queued");
     dispatcher().Post([this] { Tick(); });
   }
@@ -202,6 +241,7 @@ class ImagingService : public dds::ManagedService {
   // Starts a scan: renders the frame at the current stage pose; due after
   // the frame time (realtime) or at once (fast).
   void StartScan(uint64_t request_id) {
+    if (recording_) return StartReplay(request_id);
     sim::ColumnState col = column_;
     col.working_distance_mm = focus_.effective_wd_mm;  // what the lens really does
     Scan s;
@@ -214,6 +254,37 @@ class ImagingService : public dds::ManagedService {
     if (pacing_ == Pacing::kRealtime)
       s.due += std::chrono::duration_cast<SteadyClock::duration>(std::chrono::duration<double>(col.FrameTimeS()));
     scan_ = std::move(s);
+  }
+
+  // Backend files: the recorded frame for the current pose / WD, due at once
+  // (fast) or after the column's frame time (realtime).
+  void StartReplay(uint64_t request_id) {
+    const Result<size_t> pick = recording_->Pick(pose_, column_.working_distance_mm);
+    if (!pick.ok()) {
+      FailGrabs(pick.status().message());
+      streaming_ = false;
+      ReportError(pick.status().message());
+      return;
+    }
+    Scan s;
+    s.request_id = request_id;
+    s.image.frame = recording_->ToFrame(*pick);
+    if (!s.image.frame.stage_pose && stage_seen_) s.image.frame.stage_pose = pose_;  // unrecorded: the live stage's
+    s.image.frame.seq = ++frame_seq_;
+    s.due = SteadyClock::now();
+    if (pacing_ == Pacing::kRealtime)
+      s.due += std::chrono::duration_cast<SteadyClock::duration>(std::chrono::duration<double>(column_.FrameTimeS()));
+    scan_ = std::move(s);
+  }
+
+  void FailGrabs(const std::string& why) {
+    for (const PendingGrab& g : grabs_pending_) {
+      msg::ColumnReply rep;
+      rep.state(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, state_seq_));
+      dds::SetReplyStatus(&rep, g.request.id(), msg::REPLY_ERROR, why);
+      grabs_->Reply(g.request, rep);
+    }
+    grabs_pending_.clear();
   }
 
   void Publish(Scan& s) {
@@ -235,7 +306,7 @@ class ImagingService : public dds::ManagedService {
         PendingGrab& g = grabs_pending_.front();
         if (--g.remaining == 0) {
           msg::ColumnReply rep;
-          rep.state(ToMsg(column_, 1.0 / scope_->PixelsPerUm(column_), streaming_, "sim", state_seq_));
+          rep.state(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, state_seq_));
           dds::SetReplyStatus(&rep, g.request.id(), msg::REPLY_OK, "done");
           grabs_->Reply(g.request, rep);
           grabs_pending_.pop_front();
@@ -254,8 +325,9 @@ class ImagingService : public dds::ManagedService {
     if (scan_ && scan_->due <= SteadyClock::now()) Tick();  // fast pacing: publish at once
   }
 
-  std::string cli_scenario_;
+  std::string cli_scenario_, cli_backend_, cli_files_dir_;
   ServiceOptions options_;
+  std::unique_ptr<Recording> recording_;  // backend files
   sim::Scenario scenario_;
   std::unique_ptr<sim::Microscope> scope_;
   sim::ColumnState column_;
@@ -282,6 +354,6 @@ class ImagingService : public dds::ManagedService {
 }  // namespace semvs::imaging
 
 int main(int argc, char** argv) {
-  return semvs::dds::ServiceMain(argc, argv, "imaging", "SEM imaging service (embedded simulator backend)",
+  return semvs::dds::ServiceMain(argc, argv, "imaging", "SEM imaging service (embedded simulator, or recorded images with --backend files)",
                                  [] { return std::make_unique<semvs::imaging::ImagingService>(); });
 }
