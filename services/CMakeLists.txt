@@ -10,11 +10,7 @@ foreach(svc ${SEMVS_ALL_SERVICES})
   endif()
 endforeach()
 
-# Hardware bridges (services/bridges/<name>/, docs/bridges.md): each its own
-# service executable serving the topics of a simulated service.
-file(GLOB SEMVS_BRIDGE_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/bridges/*)
-foreach(dir ${SEMVS_BRIDGE_DIRS})
-  if(EXISTS ${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
-endforeach()
+# Camera bridge (docs/bridges.md): serves the imaging topics; needs imaging's libraries.
+if("imaging" IN_LIST SEMVS_SERVICES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bridges/camera/CMakeLists.txt)
+  add_subdirectory(bridges/camera)
+endif()
