@@ -37,12 +37,15 @@ if(SEMVS_BUILD_TESTS)
 
   # Service-level tests: every test runs in a private network namespace
   # (tools/netns-run.sh, as the test's launcher) against the fake camera.
-  add_executable(semvs_bridge_camera_tests tests/camera_bridge_test.cpp tests/fake_camera.cpp)
+  add_executable(semvs_bridge_camera_tests tests/camera_bridge_test.cpp tests/camera_pipeline_test.cpp
+    tests/fake_camera.cpp)
   target_link_libraries(semvs_bridge_camera_tests PRIVATE semvs_test_harness opencv_core semvs_warnings GTest::gtest_main)
   add_dependencies(semvs_bridge_camera_tests semvs-bridge-camera)
-  if(TARGET semvs-stage)
-    add_dependencies(semvs_bridge_camera_tests semvs-stage)  # the stage-pose test
-  endif()
+  foreach(peer semvs-stage semvs-dfd semvs-servo)  # the stage-pose and pipeline tests
+    if(TARGET ${peer})
+      add_dependencies(semvs_bridge_camera_tests ${peer})
+    endif()
+  endforeach()
   set_target_properties(semvs_bridge_camera_tests PROPERTIES
     CROSSCOMPILING_EMULATOR ${SEMVS_SOURCE_ROOT}/tools/netns-run.sh)
   gtest_discover_tests(semvs_bridge_camera_tests DISCOVERY_MODE PRE_TEST
