@@ -47,7 +47,7 @@ if(SEMVS_BUILD_TESTS)
   add_executable(semvs_imaging_files_service_tests tests/imaging_files_service_test.cpp)
   target_link_libraries(semvs_imaging_files_service_tests PRIVATE semvs_test_harness opencv_core opencv_imgcodecs
     semvs_warnings GTest::gtest_main)
-  add_dependencies(semvs_imaging_files_service_tests semvs-imaging)
+  add_dependencies(semvs_imaging_files_service_tests semvs-imaging semvs)  # semvs: `semvs up` of deploy/lab-sem-recorded.yaml
   gtest_discover_tests(semvs_imaging_files_service_tests DISCOVERY_MODE PRE_TEST
-    PROPERTIES LABELS "bridge;service" TIMEOUT 180)
+    WORKING_DIRECTORY ${SEMVS_SOURCE_ROOT} PROPERTIES LABELS "bridge;service" TIMEOUT 180)
 endif()

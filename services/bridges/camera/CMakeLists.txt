@@ -38,8 +38,9 @@ if(SEMVS_BUILD_TESTS)
   # Service-level tests: every test runs in a private network namespace
   # (tools/netns-run.sh, as the test's launcher) against the fake camera.
   add_executable(semvs_bridge_camera_tests tests/camera_bridge_test.cpp tests/camera_pipeline_test.cpp
-    tests/fake_camera.cpp)
-  target_link_libraries(semvs_bridge_camera_tests PRIVATE semvs_test_harness opencv_core semvs_warnings GTest::gtest_main)
+    tests/lab_deployment_test.cpp tests/fake_camera.cpp)
+  target_link_libraries(semvs_bridge_camera_tests PRIVATE semvs_test_harness semvs_launcher semvs_bridge_camera_core
+    opencv_core semvs_warnings GTest::gtest_main)
   add_dependencies(semvs_bridge_camera_tests semvs-bridge-camera)
   foreach(peer semvs-stage semvs-dfd semvs-servo)  # the stage-pose and pipeline tests
     if(TARGET ${peer})
@@ -50,4 +51,11 @@ if(SEMVS_BUILD_TESTS)
     CROSSCOMPILING_EMULATOR ${SEMVS_SOURCE_ROOT}/tools/netns-run.sh)
   gtest_discover_tests(semvs_bridge_camera_tests DISCOVERY_MODE PRE_TEST
     PROPERTIES LABELS "bridge;service" TIMEOUT 180 SKIP_RETURN_CODE 77)
+endif()
+
+if(SEMVS_BUILD_TESTS)
+  # The bench runs (fake camera + bridge in a private namespace) and prints its keys.
+  add_test(NAME BridgeCameraBenchSmoke
+    COMMAND sh -c "$<TARGET_FILE:semvs> bench bridge-camera --frames 60 --grabs 5 --json | python3 -c \"import json,sys; d=json.load(sys.stdin); assert all(k in d for k in ('fps','lost','grab_p50_ms','grab_p99_ms','uptime')) and d['frames']==60 and d['grabs']==5, d\"")
+  set_tests_properties(BridgeCameraBenchSmoke PROPERTIES LABELS "bridge" TIMEOUT 180)
 endif()

@@ -117,5 +117,35 @@ TEST(ImagingFiles, ABadSidecarIsRefusedAtStartWithItsLine) {
   fs::remove_all(dir);
 }
 
+// deploy/lab-sem-recorded.yaml as `semvs up` runs it (from the repository
+// root, the test's working directory): the recorded focus series is served
+// and dfd estimates its frames.
+TEST(ImagingFiles, LabSemRecordedDeploymentServesTheExampleRecording) {
+  ServiceTest t;
+  Process& up = t.StartExecutable("up", BinDir() + "/semvs",
+                                  {"up", "--deployment", "deploy/lab-sem-recorded.yaml", "--only", "stage,imaging,dfd",
+                                   "--domain", std::to_string(t.domain()), "--log-dir", t.log_dir() + "/up"});
+  ASSERT_TRUE(t.WaitHealthy("imaging", 60s)) << up.Log();
+  ASSERT_TRUE(t.WaitHealthy("dfd", 60s)) << up.Log();
+  auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+  auto estimates = t.participant().MakeReader<msg::SharpnessEstimate>(dds::topics::kDfdEstimate, dds::qos::kImageReliable);
+  ASSERT_TRUE(frames->WaitForMatch(1, 10s));
+  ASSERT_TRUE(estimates->WaitForMatch(1, 10s));
+  CommandClient column(t.participant(), dds::topics::kImagingCommand);
+  msg::ColumnCommand cmd;
+  cmd.kind(msg::COLUMN_SET_WORKING_DISTANCE);
+  cmd.value(10.0);  // the sharpest frame of the series
+  ASSERT_TRUE(column.Call(cmd, 10s).ok());
+  GrabClient grab(t.participant(), dds::topics::kImagingGrab);
+  const std::optional<msg::Frame> f = GrabOne(t, grab, *frames);
+  ASSERT_TRUE(f.has_value()) << up.Log();
+  EXPECT_TRUE(Same(*f, kBlur + "0.5.png"));
+  msg::SharpnessEstimate e;
+  bool seen = false;
+  while (!seen && estimates->WaitTake(&e, 10s)) seen = e.frame_seq() == f->header().seq();
+  EXPECT_TRUE(seen) << "dfd estimated the recorded frame";
+  EXPECT_EQ(up.Stop(), 0) << up.Log();
+}
+
 }  // namespace
 }  // namespace semvs::testing

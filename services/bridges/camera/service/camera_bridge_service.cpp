@@ -328,6 +328,7 @@ class CameraBridgeService : public dds::ManagedService {
 
 int main(int argc, char** argv) {
   return semvs::dds::ServiceMain(argc, argv, "imaging",
-                                 "Camera bridge: a GenICam/GigE Vision camera (Aravis) serving the imaging topics",
+                                 "semvs-bridge-camera (docs/bridges.md): a GenICam/GigE Vision camera through Aravis, serving "
+                                 "the imaging topics and reporting health as \"imaging\"",
                                  [] { return std::make_unique<semvs::bridges::camera::CameraBridgeService>(); });
 }
