@@ -13,3 +13,8 @@ endforeach()
 if("stage" IN_LIST SEMVS_SERVICES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bridges/hexapod/CMakeLists.txt)
   add_subdirectory(bridges/hexapod)
 endif()
+
+# Camera bridge (docs/bridges.md): serves the imaging topics; needs imaging's libraries.
+if("imaging" IN_LIST SEMVS_SERVICES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bridges/camera/CMakeLists.txt)
+  add_subdirectory(bridges/camera)
+endif()
