@@ -1,0 +1,434 @@
+// semvs-console: the operator console and Foxglove WebSocket gateway.
+//
+// Reads every semvs topic over DDS (its participant comes from ManagedService,
+// so it inherits the deployment's profile and, where enabled, DDS-Security
+// with the "console" identity) and offers each as a foxglove.websocket.v1
+// channel (JSON messages, JSON Schema), plus derived views: the frame
+// downsampled and compressed, |I − I*| against the servo's desired image, the
+// service table, and the later replies of calls made through the gateway.
+// The request/reply pairs are offered as services. The same port serves the
+// console page (web/, embedded at build time) and the run reports.
+//
+// On activation it prints exactly one line on stdout:
+//   {"url": "http://ADDR:PORT/?token=T", "ws": "ws://ADDR:PORT/", "token": "T"}
+// Docs: docs/console.md.
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+
+#include <spdlog/spdlog.h>
+
+#include "AutofocusPubSubTypes.h"
+#include "CalibrationPubSubTypes.h"
+#include "DfdPubSubTypes.h"
+#include "ImagePubSubTypes.h"
+#include "ImagingPubSubTypes.h"
+#include "ServoPubSubTypes.h"
+#include "StagePubSubTypes.h"
+#include "SupervisorPubSubTypes.h"
+#include "TrackerPubSubTypes.h"
+#include "semvs/common/yaml_options.h"
+#include "semvs/console/options.h"
+#include "semvs/dds/convert.h"
+#include "semvs/dds/health.h"
+#include "semvs/dds/service.h"
+#include "semvs/dds/topics.h"
+#include "service/calls.h"
+#include "service/gateway.h"
+#include "service/http_routes.h"
+#include "service/msg_json.h"
+
+namespace semvs::console {
+namespace {
+
+using namespace std::chrono_literals;
+
+// Channel ids (stable across restarts: clients may cache schemas by id).
+enum ChannelId : uint32_t {
+  kChHealth = 1, kChStageState, kChStageStop, kChImagingState, kChFrame, kChFrameCompressed, kChImageRaw,
+  kChDfdEstimate, kChDfdModel, kChServoOutput, kChServoDesired, kChErrorImage, kChAutofocusProgress,
+  kChCalibrationResult, kChTrackerState, kChSupervisorStatus, kChServices, kChReplies
+};
+enum ServiceId : uint32_t {
+  kSvSupervisor = 1, kSvStage, kSvStageStop, kSvAutofocus, kSvImagingCommand, kSvImagingGrab, kSvDfd, kSvServo,
+  kSvCalibration, kSvTracker
+};
+
+uint64_t NowNs() {
+  return static_cast<uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
+}
+
+// "/semvs/stage/state" from "rt/semvs/stage/state".
+std::string ChannelTopic(const std::string& dds_topic) { return dds_topic.substr(2); }
+
+std::string CompressedImageSchema() {
+  return SchemaFromExample({{"timestamp", {{"sec", 0}, {"nsec", 0}}}, {"frame_id", ""}, {"format", ""}, {"data", ""},
+                            {"seq", 0}, {"width", 0}, {"height", 0}},
+                           "foxglove.CompressedImage");
+}
+
+class ConsoleService : public dds::ManagedService {
+ public:
+  ConsoleService() : ManagedService("console") {}
+
+  void AddCliOptions(CLI::App& app) override {
+    app.add_option("--port", cli_port_, "TCP port of the page and the WebSocket (0: any free port; default 8765)");
+    app.add_option("--bind", cli_bind_, "address to listen on (default 127.0.0.1)");
+    app.add_option("--token", cli_token_, "access token for commands (default: a fresh random one)");
+    app.add_flag("--view-without-token", cli_view_, "accept clients without the token, view only");
+    app.add_option("--reports-dir", cli_reports_, "run reports folder (the supervisor's report_dir)");
+  }
+
+ protected:
+  Status OnConfigure(const YAML::Node& config) override {
+    o_ = ReadConsoleOptions(config);
+    if (cli_port_) o_.port = *cli_port_;
+    if (cli_bind_) o_.bind = *cli_bind_;
+    if (cli_token_) o_.token = *cli_token_;
+    if (cli_view_) o_.view_without_token = true;
+    if (cli_reports_) o_.reports_dir = *cli_reports_;
+    std::string why;
+    if (!o_.IsValid(&why)) return InvalidInput("console options: " + why);
+    if (o_.token.empty()) o_.token = NewToken();
+    if (!IsLoopback(o_.bind)) spdlog::warn("console: listening on {} (not loopback), as told", o_.bind);
+    MakeReaders();
+    MakeBridges();
+    GatewayOptions g;
+    g.bind = o_.bind;
+    g.port = static_cast<uint16_t>(o_.port);
+    g.token = o_.token;
+    g.view_without_token = o_.view_without_token;
+    g.max_clients = static_cast<size_t>(o_.max_clients);
+    g.limits.max_message_bytes = static_cast<size_t>(o_.max_message_bytes);
+    g.delivery = o_.delivery;
+    gateway_ = std::make_unique<Gateway>(
+        g, Channels(), Services(),
+        [this](uint64_t client, const Service& s, const ServiceCall& c) { OnCall(client, s, c); },
+        [this](const std::string& target, bool authorized) {
+          return ServeHttp(target, authorized || o_.view_without_token, o_.reports_dir);
+        },
+        [this](uint32_t channel) { dispatcher().Post([this, channel] { Republish(channel); }); });
+    dispatcher().Every(std::chrono::milliseconds(o_.health_period_ms), [this] { PublishServiceTable(); }, "services");
+    return Status::Ok();
+  }
+
+  Status OnActivate() override {
+    if (Status s = gateway_->Start(); !s.ok()) return s;
+    const std::string host = o_.bind.find(':') != std::string::npos ? "[" + o_.bind + "]" : o_.bind;
+    const std::string addr = host + ":" + std::to_string(gateway_->port());
+    std::printf("{\"url\": \"http://%s/?token=%s\", \"ws\": \"ws://%s/\", \"token\": \"%s\"}\n", addr.c_str(),
+                o_.token.c_str(), addr.c_str(), o_.token.c_str());
+    std::fflush(stdout);
+    spdlog::info("console: serving on http://{}/ ({} channels, {} services)", addr, Channels().size(), Services().size());
+    return Status::Ok();
+  }
+
+  void OnDeactivate() override {
+    calls_.StopAll();
+    if (gateway_) gateway_->Stop();
+  }
+
+  void OnShutdown() override {
+    calls_.StopAll();
+    gateway_.reset();
+    bridges_.clear();
+    stop_writer_.reset();
+    health_monitor_.reset();
+    readers_.clear();
+  }
+
+ private:
+  struct Latest {
+    uint64_t t_ns = 0;
+    msg::MsgHeader header;
+    cv::Mat image;
+    msg::Frame msg;
+  };
+
+  // ---- channels ----
+  std::vector<Channel> Channels() const {
+    namespace t = dds::topics;
+    auto ch = [](uint32_t id, const std::string& topic, const std::string& type, std::string schema, bool frame = false) {
+      return Channel{id, topic, "json", type, std::move(schema), frame};
+    };
+    return {
+        ch(kChHealth, ChannelTopic(t::kHealth), "semvs.msg.Health", SchemaOf<msg::Health>("semvs.msg.Health")),
+        ch(kChStageState, ChannelTopic(t::kStageState), "semvs.msg.StageState", SchemaOf<msg::StageState>("semvs.msg.StageState")),
+        ch(kChStageStop, ChannelTopic(t::kStageStop), "semvs.msg.StageStop", SchemaOf<msg::StageStop>("semvs.msg.StageStop")),
+        ch(kChImagingState, ChannelTopic(t::kImagingState), "semvs.msg.ColumnState", SchemaOf<msg::ColumnState>("semvs.msg.ColumnState")),
+        ch(kChFrame, ChannelTopic(t::kImagingFrame), "foxglove.RawImage",
+           SchemaFromExample(FrameToJson(msg::Frame()), "foxglove.RawImage"), true),
+        ch(kChFrameCompressed, ChannelTopic(t::kImagingFrame) + "/compressed", "foxglove.CompressedImage",
+           CompressedImageSchema(), true),
+        ch(kChImageRaw, ChannelTopic(t::kImagingImageRaw), "foxglove.RawImage",
+           SchemaFromExample(ImageRawToJson(sensor_msgs::msg::Image()), "foxglove.RawImage"), true),
+        ch(kChDfdEstimate, ChannelTopic(t::kDfdEstimate), "semvs.msg.SharpnessEstimate",
+           SchemaOf<msg::SharpnessEstimate>("semvs.msg.SharpnessEstimate")),
+        ch(kChDfdModel, ChannelTopic(t::kDfdModel), "semvs.msg.DfdModel", SchemaOf<msg::DfdModel>("semvs.msg.DfdModel")),
+        ch(kChServoOutput, ChannelTopic(t::kServoOutput), "semvs.msg.ServoOutput", SchemaOf<msg::ServoOutput>("semvs.msg.ServoOutput")),
+        ch(kChServoDesired, ChannelTopic(t::kServoDesired), "semvs.msg.ServoDesired", SchemaOf<msg::ServoDesired>("semvs.msg.ServoDesired")),
+        ch(kChErrorImage, "/semvs/servo/error_image/compressed", "foxglove.CompressedImage", CompressedImageSchema(), true),
+        ch(kChAutofocusProgress, ChannelTopic(t::kAutofocusProgress), "semvs.msg.AutofocusProgress",
+           SchemaOf<msg::AutofocusProgress>("semvs.msg.AutofocusProgress")),
+        ch(kChCalibrationResult, ChannelTopic(t::kCalibrationResult), "semvs.msg.CalibrationResult",
+           SchemaOf<msg::CalibrationResult>("semvs.msg.CalibrationResult")),
+        ch(kChTrackerState, ChannelTopic(t::kTrackerState), "semvs.msg.TrackerState", SchemaOf<msg::TrackerState>("semvs.msg.TrackerState")),
+        ch(kChSupervisorStatus, ChannelTopic(t::kSupervisorStatus), "semvs.msg.SupervisorStatus",
+           SchemaOf<msg::SupervisorStatus>("semvs.msg.SupervisorStatus")),
+        ch(kChServices, "/semvs/console/services", "semvs.console.ServiceTable",
+           SchemaFromExample({{"services", json::array({{{"service", ""}, {"alive", true}, {"lifecycle", ""}, {"level", ""},
+                                                          {"message", ""}, {"pid", 0}, {"host", ""}, {"age_s", 0.0}}})}},
+                             "semvs.console.ServiceTable")),
+        ch(kChReplies, "/semvs/console/replies", "semvs.console.Reply",
+           SchemaFromExample({{"service", ""}, {"call_id", 0}, {"final", true}, {"reply", json::object()}},
+                             "semvs.console.Reply")),
+    };
+  }
+
+  // Forwards every sample of `topic` to channel `id` (cached per `key`).
+  template <typename T>
+  void Forward(uint32_t id, const std::string& topic, const std::string& qos,
+               std::function<std::string(const T&)> key = nullptr) {
+    auto reader = participant().MakeReader<T>(topic, qos);
+    dispatcher().On<T>(*reader, [this, id, key](const T& m, const dds::SampleInfo&) {
+      gateway_->Publish(id, NowNs(), std::make_shared<const std::string>(ToJson(m).dump()), key ? key(m) : "");
+    });
+    readers_.push_back(std::shared_ptr<void>(std::move(reader)));
+  }
+
+  void MakeReaders() {
+    namespace t = dds::topics;
+    namespace q = dds::qos;
+    Forward<msg::Health>(kChHealth, t::kHealth, q::kHealth, [](const msg::Health& h) { return h.service().to_string(); });
+    Forward<msg::StageState>(kChStageState, t::kStageState, q::kState,
+                             [](const msg::StageState& s) { return std::to_string(s.device_id()); });
+    Forward<msg::StageStop>(kChStageStop, t::kStageStop, q::kCommand);
+    Forward<msg::ColumnState>(kChImagingState, t::kImagingState, q::kState);
+    Forward<msg::SharpnessEstimate>(kChDfdEstimate, t::kDfdEstimate, q::kImageReliable);
+    Forward<msg::DfdModel>(kChDfdModel, t::kDfdModel, q::kState);
+    Forward<msg::ServoOutput>(kChServoOutput, t::kServoOutput, q::kImageReliable);
+    Forward<msg::AutofocusProgress>(kChAutofocusProgress, t::kAutofocusProgress, q::kCommand);
+    Forward<msg::CalibrationResult>(kChCalibrationResult, t::kCalibrationResult, q::kState);
+    Forward<msg::TrackerState>(kChTrackerState, t::kTrackerState, q::kImageReliable);
+    Forward<msg::SupervisorStatus>(kChSupervisorStatus, t::kSupervisorStatus, q::kCommand);
+
+    auto desired = participant().MakeReader<msg::ServoDesired>(t::kServoDesired, q::kState);
+    dispatcher().On<msg::ServoDesired>(*desired, [this](const msg::ServoDesired& m, const dds::SampleInfo&) {
+      gateway_->Publish(kChServoDesired, NowNs(), std::make_shared<const std::string>(ToJson(m).dump()));
+      OnDesired(m);
+    });
+    readers_.push_back(std::shared_ptr<void>(std::move(desired)));
+
+    // Frames: best effort on the gateway's side, so a slow gateway never
+    // holds the imaging writer's history.
+    auto frames = participant().MakeReader<msg::Frame>(t::kImagingFrame, q::kImageStream);
+    dispatcher().On<msg::Frame>(*frames, [this](const msg::Frame& m, const dds::SampleInfo&) { OnFrame(m); });
+    readers_.push_back(std::shared_ptr<void>(std::move(frames)));
+    auto raw = participant().MakeReader<sensor_msgs::msg::Image>(t::kImagingImageRaw, q::kImageStream);
+    dispatcher().On<sensor_msgs::msg::Image>(*raw, [this](const sensor_msgs::msg::Image& m, const dds::SampleInfo&) {
+      if (gateway_->subscribers(kChImageRaw) > 0)
+        gateway_->Publish(kChImageRaw, NowNs(), std::make_shared<const std::string>(ImageRawToJson(m).dump()));
+    });
+    readers_.push_back(std::shared_ptr<void>(std::move(raw)));
+
+    health_monitor_ = std::make_unique<dds::HealthMonitor>(participant());
+    stop_writer_ = participant().MakeWriter<msg::StageStop>(t::kStageStop, q::kCommand);
+  }
+
+  // ---- frames, previews, |I − I*| ----
+  void OnFrame(const msg::Frame& m) {
+    const uint64_t t_ns = NowNs();
+    auto frame = dds::FromMsg(m);
+    if (!frame.ok()) {
+      ReportError("frame " + std::to_string(m.header().seq()) + ": " + frame.status().message());
+      return;
+    }
+    recent_.push_back({m.header().seq(), frame->image});
+    if (recent_.size() > 16) recent_.pop_front();
+    if (desired_seq_ && *desired_seq_ == m.header().seq()) desired_ = frame->image, desired_seq_.reset();
+    last_ = Latest{t_ns, m.header(), frame->image, m};
+    PublishFrameViews(kChFrame);
+    PublishFrameViews(kChFrameCompressed);
+    PublishFrameViews(kChErrorImage);
+  }
+
+  void OnDesired(const msg::ServoDesired& m) {
+    desired_ = cv::Mat();
+    desired_seq_.reset();
+    if (!m.is_set()) return;
+    for (const auto& [seq, image] : recent_)
+      if (seq == m.frame_seq()) desired_ = image;
+    if (desired_.empty()) desired_seq_ = m.frame_seq();  // its frame may still come
+  }
+
+  json CompressedJson(const Latest& l, const std::vector<uint8_t>& bytes, int width, int height) const {
+    return {{"timestamp", {{"sec", l.header.stamp().sec()}, {"nsec", l.header.stamp().nanosec()}}},
+            {"frame_id", l.header.frame_id()}, {"format", o_.preview.format}, {"data", Base64(bytes.data(), bytes.size())},
+            {"seq", l.header.seq()}, {"width", width}, {"height", height}};
+  }
+
+  // Encodes the latest frame for `channel` when someone watches it.
+  void PublishFrameViews(uint32_t channel) {
+    if (!last_ || gateway_->subscribers(channel) == 0) return;
+    const Latest& l = *last_;
+    std::shared_ptr<const std::string> payload;
+    if (channel == kChFrame) {
+      payload = std::make_shared<const std::string>(FrameToJson(l.msg).dump());
+    } else {
+      cv::Mat image = l.image;
+      if (channel == kChErrorImage) {
+        if (desired_.empty()) return;
+        auto diff = AbsoluteError(l.image, desired_);
+        if (!diff.ok()) return;
+        image = *diff;
+      }
+      auto bytes = EncodePreview(image, o_.preview);
+      if (!bytes.ok()) return;
+      payload = std::make_shared<const std::string>(CompressedJson(l, *bytes, image.cols, image.rows).dump());
+    }
+    gateway_->Publish(channel, l.t_ns, std::move(payload));
+  }
+
+  void Republish(uint32_t channel) {
+    if (channel == kChFrame || channel == kChFrameCompressed || channel == kChErrorImage) PublishFrameViews(channel);
+  }
+
+  void PublishServiceTable() {
+    json list = json::array();
+    const auto now = dds::Clock::now();
+    for (const auto& [name, h] : health_monitor_->Snapshot()) {
+      json j = ToJson(h.last);
+      j["alive"] = h.alive;
+      j["age_s"] = std::chrono::duration<double>(now - h.updated).count();
+      j.erase("header");
+      list.push_back(j);
+    }
+    gateway_->Publish(kChServices, NowNs(), std::make_shared<const std::string>(json{{"services", list}}.dump()));
+  }
+
+  // ---- services ----
+  template <typename Req, typename Rep>
+  Service Describe(uint32_t id, const std::string& topic, const std::string& type) const {
+    return Service{id, ChannelTopic(topic), "semvs.msg." + type, SchemaOf<Req>("semvs.msg." + type),
+                   SchemaOf<Rep>("semvs.msg." + type + "Reply"), true};
+  }
+
+  std::vector<Service> Services() const {
+    namespace t = dds::topics;
+    json stop_example = {{"reason", ""}};
+    return {
+        Describe<msg::SupervisorRequest, msg::SupervisorReply>(kSvSupervisor, t::kSupervisorRequest, "SupervisorRequest"),
+        Describe<msg::StageCommand, msg::StageReply>(kSvStage, t::kStageCommand, "StageCommand"),
+        Service{kSvStageStop, ChannelTopic(t::kStageStop), "semvs.msg.StageStop",
+                SchemaFromExample(stop_example, "semvs.msg.StageStop"),
+                SchemaFromExample({{"ok", true}}, "semvs.console.Ok"), true},
+        Describe<msg::AutofocusRequest, msg::AutofocusReply>(kSvAutofocus, t::kAutofocusRequest, "AutofocusRequest"),
+        Describe<msg::ColumnCommand, msg::ColumnReply>(kSvImagingCommand, t::kImagingCommand, "ColumnCommand"),
+        Describe<msg::GrabRequest, msg::ColumnReply>(kSvImagingGrab, t::kImagingGrab, "GrabRequest"),
+        Describe<msg::DfdRequest, msg::DfdReply>(kSvDfd, t::kDfdRequest, "DfdRequest"),
+        Describe<msg::ServoRequest, msg::ServoReply>(kSvServo, t::kServoRequest, "ServoRequest"),
+        Describe<msg::CalibrationRequest, msg::CalibrationReply>(kSvCalibration, t::kCalibrationRequest, "CalibrationRequest"),
+        Describe<msg::TrackerRequest, msg::TrackerReply>(kSvTracker, t::kTrackerRequest, "TrackerRequest"),
+    };
+  }
+
+  void MakeBridges() {
+    namespace t = dds::topics;
+    CallTimeouts to;
+    to.first = std::chrono::milliseconds(static_cast<int64_t>(o_.call_timeout_s * 1000));
+    to.run = std::chrono::milliseconds(static_cast<int64_t>(o_.run_timeout_s * 1000));
+    auto& p = participant();
+    bridges_[kSvSupervisor] = std::make_unique<ClientBridge<msg::SupervisorRequest, msg::SupervisorReply>>(p, t::kSupervisorRequest, to);
+    bridges_[kSvStage] = std::make_unique<ClientBridge<msg::StageCommand, msg::StageReply>>(p, t::kStageCommand, to);
+    bridges_[kSvAutofocus] = std::make_unique<ClientBridge<msg::AutofocusRequest, msg::AutofocusReply>>(p, t::kAutofocusRequest, to);
+    bridges_[kSvImagingCommand] = std::make_unique<ClientBridge<msg::ColumnCommand, msg::ColumnReply>>(p, t::kImagingCommand, to);
+    bridges_[kSvImagingGrab] = std::make_unique<ClientBridge<msg::GrabRequest, msg::ColumnReply>>(p, t::kImagingGrab, to);
+    bridges_[kSvDfd] = std::make_unique<ClientBridge<msg::DfdRequest, msg::DfdReply>>(p, t::kDfdRequest, to);
+    bridges_[kSvServo] = std::make_unique<ClientBridge<msg::ServoRequest, msg::ServoReply>>(p, t::kServoRequest, to);
+    bridges_[kSvCalibration] = std::make_unique<ClientBridge<msg::CalibrationRequest, msg::CalibrationReply>>(p, t::kCalibrationRequest, to);
+    bridges_[kSvTracker] = std::make_unique<ClientBridge<msg::TrackerRequest, msg::TrackerReply>>(p, t::kTrackerRequest, to);
+  }
+
+  // On the gateway's io thread: hand the call to a worker.
+  void OnCall(uint64_t client, const Service& service, const ServiceCall& call) {
+    const bool launched = calls_.Launch([this, client, service, call](const std::atomic<bool>& stop) {
+      RunCall(client, service, call, stop);
+    });
+    if (!launched) gateway_->SendServiceFailure(client, service.id, call.call_id, "busy: too many calls in flight");
+  }
+
+  // On a worker thread.
+  void RunCall(uint64_t client, const Service& service, const ServiceCall& call, const std::atomic<bool>& stop) {
+    const uint32_t sid = service.id, cid = call.call_id;
+    try {
+      const json request = json::parse(call.payload.empty() ? std::string("{}") : call.payload);
+      spdlog::info("console: client {} calls {} {}", client, service.name, request.dump());
+      if (sid == kSvStageStop) {
+        StopStage(request);
+        gateway_->SendServiceResponse(client, sid, cid, json{{"ok", true}}.dump());
+        return;
+      }
+      auto it = bridges_.find(sid);
+      SEMVS_THROW_UNLESS(it != bridges_.end(), "no bridge for service " << sid);
+      it->second->Run(
+          request, [&](const json& rep) {
+            gateway_->SendServiceResponse(client, sid, cid, rep.dump());
+            PublishReply(service, cid, rep);
+          },
+          [&](const json& rep) { PublishReply(service, cid, rep); }, stop);
+    } catch (const json::exception& e) {
+      gateway_->SendServiceFailure(client, sid, cid, std::string("malformed JSON request: ") + e.what());
+    } catch (const std::exception& e) {
+      gateway_->SendServiceFailure(client, sid, cid, e.what());
+    }
+  }
+
+  void PublishReply(const Service& service, uint32_t call_id, const json& rep) {
+    const bool final = rep["status"]["code"] != "REPLY_ACCEPTED";
+    json j = {{"service", service.name}, {"call_id", call_id}, {"final", final}, {"reply", rep}};
+    gateway_->Publish(kChReplies, NowNs(), std::make_shared<const std::string>(j.dump()), service.name);
+  }
+
+  void StopStage(const json& request) {
+    SEMVS_THROW_UNLESS(request.is_object(), "stage stop request must be a JSON object");
+    msg::StageStop s;
+    s.device_id(o_.device_id);
+    s.header().stamp(dds::NowTime());
+    const std::string reason = request.contains("reason") && request["reason"].is_string()
+                                   ? request["reason"].get<std::string>() : "";
+    s.reason("console: " + (reason.empty() ? std::string("operator stop") : reason));
+    SEMVS_THROW_UNLESS(stop_writer_->Write(s), "the stop sample was not written");
+    spdlog::warn("console: STAGE STOP sent ({})", s.reason());
+  }
+
+  ConsoleOptions o_;
+  std::optional<int> cli_port_;
+  std::optional<std::string> cli_bind_, cli_token_, cli_reports_;
+  bool cli_view_ = false;
+
+  std::vector<std::shared_ptr<void>> readers_;
+  std::unique_ptr<dds::HealthMonitor> health_monitor_;
+  std::unique_ptr<dds::Writer<msg::StageStop>> stop_writer_;
+  std::map<uint32_t, std::unique_ptr<CallBridge>> bridges_;
+  CallRunner calls_{16};
+  std::unique_ptr<Gateway> gateway_;
+
+  std::deque<std::pair<uint64_t, cv::Mat>> recent_;
+  cv::Mat desired_;
+  std::optional<uint64_t> desired_seq_;
+  std::optional<Latest> last_;
+};
+
+}  // namespace
+}  // namespace semvs::console
+
+int main(int argc, char** argv) {
+  return semvs::dds::ServiceMain(argc, argv, "console", "operator console and Foxglove WebSocket gateway",
+                                 [] { return std::make_unique<semvs::console::ConsoleService>(); });
+}
