@@ -21,3 +21,6 @@ services:
   - name: supervisor            # the hybrid 6-DoF pipeline (docs/supervisor.md); step mode unless
                                 # args: [--set, mode=continuous] (velocity streaming)
     args: []
+  - name: console               # operator console + Foxglove WebSocket gateway (docs/console.md); its start
+                                # line (URL with the access token) is the first line of its log
+    args: []

@@ -34,7 +34,7 @@ target_include_directories(semvs-console PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${W
 target_compile_definitions(semvs-console PRIVATE ASIO_STANDALONE _WEBSOCKETPP_CPP11_STL_)
 
 # `semvs console` (foreground) and `semvs bench console`.
-target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_console.cpp)
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_console.cpp ${CMAKE_CURRENT_SOURCE_DIR}/bench_console.cpp)
 target_include_directories(semvs PRIVATE ${WEBSOCKETPP_INCLUDE_DIR} ${ASIO_INCLUDE_DIR})
 target_compile_definitions(semvs PRIVATE ASIO_STANDALONE _WEBSOCKETPP_CPP11_STL_)
 target_link_libraries(semvs PRIVATE semvs_console_core semvs_common_dds)

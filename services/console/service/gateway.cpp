@@ -1,6 +1,5 @@
 #include "service/gateway.h"
 
-#define ASIO_STANDALONE
 #include <websocketpp/config/asio_no_tls.hpp>
 #include <websocketpp/server.hpp>
 
