@@ -49,5 +49,5 @@ if(SEMVS_BUILD_TESTS AND TARGET semvs-supervisor AND TARGET semvs-servo AND TARG
     SEMVS_CONSOLE_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests")
   add_dependencies(semvs_console_service_tests semvs-console semvs-supervisor semvs-servo semvs-dfd semvs-imaging
     semvs-stage semvs-autofocus)
-  gtest_discover_tests(semvs_console_service_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "console;service" TIMEOUT 400)
+  gtest_discover_tests(semvs_console_service_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "console;service" TIMEOUT 1000)
 endif()

@@ -21,6 +21,8 @@
 #include <memory>
 #include <optional>
 
+#include <unistd.h>
+
 #include <spdlog/spdlog.h>
 
 #include "AutofocusPubSubTypes.h"
@@ -304,7 +306,9 @@ class ConsoleService : public dds::ManagedService {
     const auto now = dds::Clock::now();
     for (const auto& [name, h] : health_monitor_->Snapshot()) {
       json j = ToJson(h.last);
-      j["alive"] = h.alive;
+      // This process is alive by definition (its own health writer is not
+      // seen through liveliness by its own participant's reader).
+      j["alive"] = h.alive || (name == this->name() && h.last.pid() == static_cast<uint32_t>(getpid()));
       j["age_s"] = std::chrono::duration<double>(now - h.updated).count();
       j.erase("header");
       list.push_back(j);
@@ -315,7 +319,11 @@ class ConsoleService : public dds::ManagedService {
   // ---- services ----
   template <typename Req, typename Rep>
   Service Describe(uint32_t id, const std::string& topic, const std::string& type) const {
-    return Service{id, ChannelTopic(topic), "semvs.msg." + type, SchemaOf<Req>("semvs.msg." + type),
+    std::string name = ChannelTopic(topic);  // "/semvs/supervisor/request" → "/semvs/supervisor"
+    const std::string suffix = "/request";
+    if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
+      name.resize(name.size() - suffix.size());
+    return Service{id, name, "semvs.msg." + type, SchemaOf<Req>("semvs.msg." + type),
                    SchemaOf<Rep>("semvs.msg." + type + "Reply"), true};
   }
 

@@ -24,9 +24,12 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
                   "--remote-debugging-port=0", "--remote-debugging-address=127.0.0.1"]
 
 
+class CheckFailed(Exception):
+    pass
+
+
 def fail(msg):
-    print("FAIL:", msg, flush=True)
-    raise SystemExit(1)
+    raise CheckFailed(msg)
 
 
 def check(cond, msg):
@@ -234,7 +237,11 @@ def main():
     ap.add_argument("--chromium", default=shutil.which("chromium") or "/usr/bin/chromium")
     a = ap.parse_args()
     os.makedirs(a.shots, exist_ok=True)
-    asyncio.run(run(a))
+    try:
+        asyncio.run(run(a))
+    except (CheckFailed, asyncio.TimeoutError, OSError, websockets.exceptions.WebSocketException) as e:
+        print("FAIL:", type(e).__name__, e, flush=True)
+        sys.exit(1)
     print("all checks passed", flush=True)
 
 

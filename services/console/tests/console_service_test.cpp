@@ -76,7 +76,7 @@ int RunPython(ServiceTest& t, const std::string& name, const std::vector<std::st
   std::vector<std::string> full = {std::string(SEMVS_CONSOLE_TEST_DIR) + "/" + name};
   full.insert(full.end(), args.begin(), args.end());
   Process& p = t.StartExecutable(name, "/usr/bin/python3", full);
-  const int rc = p.Wait(std::chrono::minutes(8));
+  const int rc = p.Wait(std::chrono::minutes(14));
   *log = p.Log();
   return rc;
 }

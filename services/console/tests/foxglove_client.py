@@ -23,9 +23,12 @@ import websockets
 SUB = "foxglove.websocket.v1"
 
 
+class CheckFailed(Exception):
+    pass
+
+
 def fail(msg):
-    print("FAIL:", msg, flush=True)
-    sys.exit(1)
+    raise CheckFailed(msg)
 
 
 def check(cond, msg):
@@ -215,7 +218,11 @@ def main():
     ap.add_argument("--check", choices=["auth", "protocol"], required=True)
     a = ap.parse_args()
     fn = check_auth if a.check == "auth" else check_protocol
-    asyncio.run(asyncio.wait_for(fn(a.ws, a.token), 240))
+    try:
+        asyncio.run(asyncio.wait_for(fn(a.ws, a.token), 240))
+    except (CheckFailed, asyncio.TimeoutError, OSError, websockets.exceptions.WebSocketException) as e:
+        print("FAIL:", type(e).__name__, e, flush=True)
+        sys.exit(1)
     print("all checks passed", flush=True)
 
 

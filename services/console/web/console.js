@@ -23,8 +23,8 @@
     poseT: new StripPlot($("plot-pose-t"), "pose error µm", [{ name: "x", color: "#e5484d" }, { name: "y", color: "#2fb36b" }, { name: "z", color: "#3d8bfd" }]),
     poseR: new StripPlot($("plot-pose-r"), "pose error °", [{ name: "rx", color: "#e5484d" }, { name: "ry", color: "#2fb36b" }, { name: "rz", color: "#3d8bfd" }]),
     ig: new StripPlot($("plot-ig"), "errors", [{ name: "|I−I*|/px", color: "#e0a030" }, { name: "G", color: "#b07cf0" }]),
-    vel: new StripPlot($("plot-vel"), "servo velocity µm/s, °/s", [{ name: "vx", color: "#e5484d" }, { name: "vy", color: "#2fb36b" },
-      { name: "vz", color: "#3d8bfd" }, { name: "wz", color: "#e0a030" }]),
+    vel: new StripPlot($("plot-vel"), "velocity µm/s", [{ name: "vx", color: "#e5484d" }, { name: "vy", color: "#2fb36b" },
+      { name: "vz", color: "#3d8bfd" }, { name: "wz °/s", color: "#e0a030" }]),
   };
   window.semvsPlots = plots;
   const redraw = () => { Object.values(plots).forEach((p) => p.draw()); requestAnimationFrame(redraw); };
