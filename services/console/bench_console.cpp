@@ -13,6 +13,9 @@
 // frames' inter-arrival time at a DDS reader in this process: the same in A
 // and B means the slow client did not slow the pipeline. cpu_percent: the
 // gateway's user+system time over wall time (100 = one core), phase A.
+// dds_latency_*: the same stamp → a DDS reader in this process, i.e. what the
+// imaging service alone adds (the stamp is the scan start); the gateway's own
+// share is the difference.
 #include <websocketpp/config/asio_no_tls_client.hpp>
 #include <websocketpp/client.hpp>
 
@@ -239,12 +242,14 @@ double CpuSeconds(pid_t pid) {
 }
 
 struct Phase {
-  std::vector<double> latencies_ms, periods_ms;
+  std::vector<double> latencies_ms, periods_ms, dds_latencies_ms;
   double cpu_percent = 0;
   json ToJson() const {
     return {{"frames_received", latencies_ms.size()},
             {"latency_p50_ms", Percentile(latencies_ms, 0.5)},
             {"latency_p99_ms", Percentile(latencies_ms, 0.99)},
+            {"dds_latency_p50_ms", Percentile(dds_latencies_ms, 0.5)},
+            {"dds_latency_p99_ms", Percentile(dds_latencies_ms, 0.99)},
             {"loop_period_p50_ms", Percentile(periods_ms, 0.5)},
             {"loop_period_p99_ms", Percentile(periods_ms, 0.99)},
             {"frame_rate_hz", periods_ms.empty() ? 0.0 : 1000.0 / Percentile(periods_ms, 0.5)},
@@ -265,6 +270,7 @@ Phase Measure(dds::Reader<msg::Frame>& frames, FastClient& fast, pid_t console, 
   while (std::chrono::steady_clock::now() < end && !dds::TerminationRequested()) {
     if (!frames.WaitTake(&f, 500ms)) continue;
     const auto now = std::chrono::steady_clock::now();
+    ph.dds_latencies_ms.push_back(NowMs() - (f.header().stamp().sec() * 1e3 + f.header().stamp().nanosec() / 1e6));
     if (last) ph.periods_ms.push_back(std::chrono::duration<double, std::milli>(now - *last).count());
     last = now;
   }
@@ -344,6 +350,8 @@ int RunBench(int argc, char** argv) {
   json out = {{"latency_p50_ms", Percentile(a.latencies_ms, 0.5)},
               {"latency_p99_ms", Percentile(a.latencies_ms, 0.99)},
               {"latency_measured", "frame header stamp -> receipt by a headless websocketpp client (compressed channel)"},
+              {"dds_latency_p50_ms", Percentile(a.dds_latencies_ms, 0.5)},
+              {"dds_latency_measured", "frame header stamp -> a DDS reader in the bench process (what imaging itself adds)"},
               {"cpu_percent", a.cpu_percent},
               {"clients", 1},
               {"frame", {{"width", 512}, {"height", 512}, {"rate_cap_hz", rate_hz}}},

@@ -39,7 +39,7 @@ std::optional<StartLine> WaitStartLine(const std::string& stdout_path, Process& 
     if (out.find('\n') != std::string::npos) {
       const auto j = nlohmann::json::parse(out.substr(0, out.find('\n')), nullptr, false);
       if (j.is_discarded()) return std::nullopt;
-      StartLine s{j.value("url", ""), j.value("ws", ""), j.value("token", "")};
+      StartLine s{j.value("url", ""), j.value("ws", ""), j.value("token", ""), "", 0};
       std::smatch m;
       if (std::regex_match(s.ws, m, std::regex(R"(ws://([0-9.]+):([0-9]+)/)"))) {
         s.host = m[1];

@@ -22,7 +22,8 @@
   const plots = {
     poseT: new StripPlot($("plot-pose-t"), "pose error µm", [{ name: "x", color: "#e5484d" }, { name: "y", color: "#2fb36b" }, { name: "z", color: "#3d8bfd" }]),
     poseR: new StripPlot($("plot-pose-r"), "pose error °", [{ name: "rx", color: "#e5484d" }, { name: "ry", color: "#2fb36b" }, { name: "rz", color: "#3d8bfd" }]),
-    ig: new StripPlot($("plot-ig"), "errors", [{ name: "|I−I*|/px", color: "#e0a030" }, { name: "G", color: "#b07cf0" }]),
+    i: new StripPlot($("plot-i"), "intensity error", [{ name: "|I−I*| per px", color: "#e0a030" }]),
+    g: new StripPlot($("plot-g"), "gradient feature", [{ name: "G (dfd)", color: "#b07cf0" }]),
     vel: new StripPlot($("plot-vel"), "velocity µm/s", [{ name: "vx", color: "#e5484d" }, { name: "vy", color: "#2fb36b" },
       { name: "vz", color: "#3d8bfd" }, { name: "wz °/s", color: "#e0a030" }]),
   };
@@ -151,10 +152,10 @@
     },
     "/semvs/servo/output": (m) => {
       const t = now_s(), w = m.twist;
-      plots.ig.push(t, [m.error_norm, NaN]);
+      plots.i.push(t, [m.error_norm]);
       plots.vel.push(t, [w.vx_um_s, w.vy_um_s, w.vz_um_s, w.wz_rad_s * DEG]);
     },
-    "/semvs/dfd/estimate": (m) => plots.ig.push(now_s(), [NaN, m.gradient_g]),
+    "/semvs/dfd/estimate": (m) => plots.g.push(now_s(), [m.gradient_g]),
     "/semvs/autofocus/progress": (m) => {
       $("af-wd").textContent = fmt(m.working_distance_mm, 4); $("af-images").textContent = m.images;
       $("af-g").textContent = fmt(m.g, 3); $("af-eps").textContent = fmt(m.epsilon, 4);
