@@ -2,6 +2,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "semvs/common/noise_level.h"
+
 #include <cmath>
 #include <sstream>
 
@@ -73,23 +75,6 @@ Result<FocusMeter> FocusMeter::Create(const MeasureOptions& options) {
   return FocusMeter(options);
 }
 
-double EstimateNoiseStd(const cv::Mat& f) {
-  if (f.rows < 3 || f.cols < 3) return 0;
-  double sum = 0;
-  for (int y = 1; y + 1 < f.rows; ++y) {
-    const float* up = f.ptr<float>(y - 1);
-    const float* row = f.ptr<float>(y);
-    const float* down = f.ptr<float>(y + 1);
-    for (int x = 1; x + 1 < f.cols; ++x) {
-      const double v = (up[x - 1] + up[x + 1] + down[x - 1] + down[x + 1]) -
-                       2.0 * (up[x] + down[x] + row[x - 1] + row[x + 1]) + 4.0 * row[x];
-      sum += std::abs(v);
-    }
-  }
-  constexpr double kPi = 3.14159265358979323846;
-  return std::sqrt(kPi / 2.0) * sum / (6.0 * (f.cols - 2) * (f.rows - 2));
-}
-
 Result<FocusMeasures> FocusMeter::Measure(const cv::Mat& image, const cv::Rect& roi_in) const {
   if (image.empty()) return InvalidInput("empty image");
   if (image.channels() != 1 || (image.depth() != CV_8U && image.depth() != CV_16U))
@@ -111,7 +96,7 @@ Result<FocusMeasures> FocusMeter::Measure(const cv::Mat& image, const cv::Rect& 
 
   cv::Scalar mean, stddev;
   m.mean = cv::mean(raw)[0];
-  m.noise_std = EstimateNoiseStd(raw);
+  m.noise_std = RobustNoiseSigma(image(roi));  // raw: saturated blocks are known
   cv::meanStdDev(Prefilter(raw, options_.texture_sigma_px), mean, stddev);
   m.texture_std = stddev[0];
 

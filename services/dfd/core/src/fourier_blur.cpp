@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "internal.h"
+#include "semvs/common/noise_level.h"
 
 namespace semvs::dfd {
 namespace {
@@ -89,7 +90,7 @@ Result<FourierReference> FourierReference::Create(const cv::Mat& reference, cons
   ref.options_ = options;
   const int w = r->width, h = r->height;
   if (options.hann_window) cv::createHanningWindow(ref.window_, r->size(), CV_32F);
-  ref.noise_level_ = options.noise_level >= 0 ? options.noise_level : internal::ImmerkaerNoise(*f);
+  ref.noise_level_ = options.noise_level >= 0 ? options.noise_level : RobustNoiseSigma(*f);
   // Confidence region R_c on the half plane u ≥ 0 (the spectrum of a real image is Hermitian).
   const double rmin = options.min_radius_cpp > 0 ? options.min_radius_cpp
                                                  : 2.0 / std::min(w, h);
@@ -131,7 +132,7 @@ Result<BlurEstimate> EstimateBlurWithBias(const FourierReference& reference, con
     f32 = *f;
   }
   LowSpectrum(f32, reference.window_, reference.u_max_, &spectrum);
-  const double cur_noise = o.noise_level >= 0 ? o.noise_level : internal::ImmerkaerNoise(f32);
+  const double cur_noise = o.noise_level >= 0 ? o.noise_level : RobustNoiseSigma(f32);
   const double energy = WindowEnergy(reference.window_, reference.roi_.size());
   const double n_ref = reference.noise_level_ * reference.noise_level_ * energy;
   const double n_cur = cur_noise * cur_noise * energy;

@@ -8,6 +8,7 @@
 #include <Eigen/Dense>
 
 #include "internal.h"
+#include "semvs/common/noise_level.h"
 
 namespace semvs::dfd {
 namespace internal {
@@ -40,11 +41,9 @@ using internal::SolveQuadratic;
 struct FusedSums {
   double g = 0;       // Σ gx² + gy²
   double dg = 0;      // Σ gx·(Sx L) + gy·(Sy L), L = ∇²I  → ∂G/∂(σ²)
-  double immerkaer = 0;
 };
 
-// One pass over the interior rows: Sobel gradients of I, Sobel gradients of
-// its Laplacian L, and the Immerkær noise mask response.
+// One pass over the interior rows: Sobel gradients of I and of its Laplacian L.
 FusedSums FusedPass(const cv::Mat& f, const cv::Mat& lap) {
   FusedSums s;
   const int w = f.cols;
@@ -55,21 +54,17 @@ FusedSums FusedPass(const cv::Mat& f, const cv::Mat& lap) {
     const float* la = lap.ptr<float>(y - 1);
     const float* lb = lap.ptr<float>(y);
     const float* lc = lap.ptr<float>(y + 1);
-    float acc_g = 0, acc_d = 0, acc_n = 0;
+    float acc_g = 0, acc_d = 0;
     for (int x = 1; x + 1 < w; ++x) {
       const float gx = (a[x + 1] - a[x - 1]) + 2.f * (b[x + 1] - b[x - 1]) + (c[x + 1] - c[x - 1]);
       const float gy = (a[x - 1] + 2.f * a[x] + a[x + 1]) - (c[x - 1] + 2.f * c[x] + c[x + 1]);
       const float lx = (la[x + 1] - la[x - 1]) + 2.f * (lb[x + 1] - lb[x - 1]) + (lc[x + 1] - lc[x - 1]);
       const float ly = (la[x - 1] + 2.f * la[x] + la[x + 1]) - (lc[x - 1] + 2.f * lc[x] + lc[x + 1]);
-      const float n = (a[x - 1] - 2.f * a[x] + a[x + 1]) - 2.f * (b[x - 1] - 2.f * b[x] + b[x + 1]) +
-                      (c[x - 1] - 2.f * c[x] + c[x + 1]);
       acc_g += gx * gx + gy * gy;
       acc_d += gx * lx + gy * ly;
-      acc_n += std::abs(n);
     }
     s.g += acc_g;
     s.dg += acc_d;
-    s.immerkaer += acc_n;
   }
   return s;
 }
@@ -131,8 +126,10 @@ Result<GradientFeature> ComputeGradientFeature(const cv::Mat& image, const cv::R
   out.g_per_pixel = s.g / out.pixel_count;
   // ∂I/∂(σ²) = ½∇²I, so ∂G/∂(σ²) = Σ 2 ∇I·∇(½∇²I) = Σ ∇I·∇(∇²I).
   out.dg_dsigma_sq_px2 = s.dg;
-  const double immerkaer = std::sqrt(M_PI / 2.0) * s.immerkaer / (6.0 * out.pixel_count);
-  out.noise_level = options.noise_level >= 0 ? options.noise_level : immerkaer;
+  // The raw ROI when not pre-filtered (its saturated pixels are then known).
+  out.noise_level = options.noise_level >= 0
+                        ? options.noise_level
+                        : RobustNoiseSigma(options.prefilter.filter == PreFilter::kNone ? image(*r) : f);
   const double noise_g = 24.0 * out.noise_level * out.noise_level;
   out.texture_ratio = noise_g > 0 ? out.g_per_pixel / noise_g
                                   : (out.g_per_pixel > 0 ? std::numeric_limits<double>::infinity() : 0.0);

@@ -15,9 +15,6 @@ Result<cv::Rect> CheckImageAndRoi(const cv::Mat& image, const cv::Rect& roi, int
 // Σ (Sx*I)² + (Sy*I)² over the pixels whose 3×3 neighbourhood lies in f (eq. 4.6–4.7).
 double SobelEnergy(const cv::Mat& f);
 
-// Immerkær's fast noise σ: sqrt(π/2)/(6(W−2)(H−2)) Σ |I ∗ N| (N: 3×3 Laplacian difference mask).
-double ImmerkaerNoise(const cv::Mat& f);
-
 // Real roots of a z² + b z + c = 0, ascending (a may be ~0: then the linear root).
 std::vector<double> SolveQuadratic(double a, double b, double c);
 

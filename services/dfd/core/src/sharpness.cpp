@@ -290,24 +290,6 @@ double SobelEnergy(const cv::Mat& f) {
   return total;
 }
 
-double ImmerkaerNoise(const cv::Mat& f) {
-  if (f.rows < 3 || f.cols < 3) return 0;
-  double total = 0;
-  for (int y = 1; y + 1 < f.rows; ++y) {
-    const float* a = f.ptr<float>(y - 1);
-    const float* b = f.ptr<float>(y);
-    const float* c = f.ptr<float>(y + 1);
-    float acc = 0;
-    for (int x = 1; x + 1 < f.cols; ++x) {
-      const float r = (a[x - 1] - 2.f * a[x] + a[x + 1]) - 2.f * (b[x - 1] - 2.f * b[x] + b[x + 1]) +
-                      (c[x - 1] - 2.f * c[x] + c[x + 1]);
-      acc += std::abs(r);
-    }
-    total += acc;
-  }
-  return std::sqrt(M_PI / 2.0) * total / (6.0 * (f.cols - 2) * (f.rows - 2));
-}
-
 }  // namespace internal
 
 Result<cv::Mat> PrefilterRoi(const cv::Mat& image, const cv::Rect& roi,

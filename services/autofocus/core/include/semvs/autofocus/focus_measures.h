@@ -14,7 +14,7 @@
 // known; for edge-dominated samples (power spectrum ∝ 1/f²) G ∝ 1/σ² (the
 // rational law of eq. 4.40), which gives σ̂² = G / Σ(ΔI)². Both sums are
 // corrected for the contribution of white detector noise, whose variance is
-// estimated from the frame itself (Immerkær's Laplacian-difference estimator).
+// estimated from the frame itself (semvs/common/noise_level.h: robust to texture).
 #include <opencv2/core.hpp>
 
 #include <string>
@@ -61,9 +61,5 @@ class FocusMeter {
   double gradient_noise_gain_ = 0;
   double laplacian_noise_gain_ = 0;
 };
-
-// Immerkær (1996) noise σ: sqrt(π/2) / (6 (W−2)(H−2)) Σ |I * M|,
-// M = [1 −2 1; −2 4 −2; 1 −2 1]. Input CV_32F.
-double EstimateNoiseStd(const cv::Mat& image_32f);
 
 }  // namespace semvs::autofocus

@@ -33,8 +33,8 @@ struct GradientOptions {
   // image's noise level gives (24 σn² for the Sobel pair).
   double min_texture_ratio = 2.0;
   double max_saturated_fraction = 0.5; // pixels at the type's min or max code
-  // Noise level used by the texture test (grey levels); < 0: estimated in the
-  // same pass (Immerkær's 3×3 mask, fast, slightly high on textured images).
+  // Noise level used by the texture test (grey levels); < 0: estimated from the
+  // ROI (semvs/common/noise_level.h: robust to real texture).
   double noise_level = -1;
 
   bool IsValid(std::string* why) const;
