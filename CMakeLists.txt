@@ -58,6 +58,7 @@ if(SEMVS_BUILD_TESTS)
   add_subdirectory(tests/harness)  # before services: their service tests link it
 endif()
 add_subdirectory(services)
+add_subdirectory(tools/bench_real)  # `semvs bench real` (needs the service cores)
 if(SEMVS_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

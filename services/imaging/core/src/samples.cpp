@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <mutex>
 
@@ -419,20 +420,65 @@ std::shared_ptr<const Sample> MakeGoldOnCarbon(const ParticlesOptions& o) {
   return Sample::FromRasters("gold_on_carbon", o.size_um, o.size_um, albedo, height, 0.14f);
 }
 
+namespace {
+
+// A grey-level raster of an image file scaled to [0, 1] (mono8: /255, mono16:
+// /65535; colour files are converted to grey), rows flipped so that the file's
+// first row lies at +y: the rendered image then shows the file upright
+// (image v grows towards −y, sim.h).
+cv::Mat ReadUnitRaster(const std::string& path, const char* what) {
+  SEMVS_THROW_UNLESS(std::filesystem::exists(path),
+                     what << " file '" << path << "' not found (the shipped real-texture scenarios use images "
+                          << "of the Debian packages visp-images-data and opencv-doc: install them, or give "
+                          << "your own PNG/TIFF)");
+  const cv::Mat raw = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
+  SEMVS_THROW_UNLESS(!raw.empty(), "cannot read " << what << " file '" << path << "' as an image");
+  SEMVS_THROW_UNLESS(raw.depth() == CV_8U || raw.depth() == CV_16U,
+                     what << " file '" << path << "' must be 8- or 16-bit grey (or colour)");
+  cv::Mat unit;
+  raw.convertTo(unit, CV_32F, raw.depth() == CV_8U ? 1.0 / 255.0 : 1.0 / 65535.0);
+  cv::flip(unit, unit, 0);
+  return unit;
+}
+
+}  // namespace
+
 std::shared_ptr<const Sample> MakeFromImageFile(const std::string& path, double width_um,
                                                 double height_per_grey_um) {
-  SEMVS_THROW_UNLESS(width_um > 0, "image sample width_um must be positive");
-  cv::Mat grey = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  SEMVS_THROW_UNLESS(!grey.empty(), "cannot read image file '" << path << "'");
-  cv::Mat albedo;
-  grey.convertTo(albedo, CV_32F, 1.0 / 255.0);
+  ImageSampleOptions o;
+  o.albedo_path = path;
+  o.width_um = width_um;
+  o.height_range_um = 255.0 * height_per_grey_um;
+  return MakeFromImageFiles(o);
+}
+
+bool ImageSampleOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (albedo_path.empty()) return fail("image sample needs 'path'");
+  if (!(width_um > 0) || !std::isfinite(width_um)) return fail("image sample width_um must be positive");
+  if (!std::isfinite(height_range_um)) return fail("image sample height_range_um must be finite");
+  if (!(height_smoothing_texels >= 0)) return fail("image sample height_smoothing_texels must be >= 0");
+  if (!(background_albedo >= 0 && background_albedo <= 1)) return fail("image sample background_albedo must be in [0, 1]");
+  return true;
+}
+
+std::shared_ptr<const Sample> MakeFromImageFiles(const ImageSampleOptions& o) {
+  std::string why;
+  SEMVS_THROW_UNLESS(o.IsValid(&why), why);
+  const cv::Mat albedo = ReadUnitRaster(o.albedo_path, "image sample");
   cv::Mat height;
-  if (height_per_grey_um != 0) {
-    grey.convertTo(height, CV_32F, height_per_grey_um);
-    cv::GaussianBlur(height, height, cv::Size(0, 0), 1.0);
+  if (o.height_range_um != 0) {
+    // From its own file, else from the albedo's grey levels.
+    height = o.height_path.empty() ? albedo.clone() : ReadUnitRaster(o.height_path, "image sample height");
+    height *= o.height_range_um;
+    if (o.height_smoothing_texels > 0)
+      cv::GaussianBlur(height, height, cv::Size(0, 0), o.height_smoothing_texels);
   }
-  const double height_um = width_um * grey.rows / grey.cols;
-  return Sample::FromRasters("image", width_um, height_um, albedo, height, 0.2f);
+  const double size_y_um = o.width_um * albedo.rows / albedo.cols;
+  return Sample::FromRasters("image", o.width_um, size_y_um, albedo, height, static_cast<float>(o.background_albedo));
 }
 
 std::shared_ptr<const Sample> MakeUniform(std::string kind, double size_um, float albedo) {
@@ -498,15 +544,26 @@ std::shared_ptr<const Sample> MakeSampleFromYaml(const YAML::Node& node) {
     ReadOpt(node, "seed", &o.seed);
     sample = MakeGoldOnCarbon(o);
   } else if (kind == "image") {
-    RejectUnknownKeys(node, {"kind", "path", "width_um", "height_per_grey_um"}, "sample (image)");
-    std::string path;
-    double width_um = 0, hpg = 0;
-    ReadOpt(node, "path", &path);
-    ReadOpt(node, "width_um", &width_um);
+    RejectUnknownKeys(node, {"kind", "path", "width_um", "height_per_grey_um", "height_path", "height_range_um",
+                             "height_smoothing_texels", "background_albedo"},
+                      "sample (image)");
+    ImageSampleOptions o;
+    double hpg = 0;
+    ReadOpt(node, "path", &o.albedo_path);
+    ReadOpt(node, "width_um", &o.width_um);
     ReadOpt(node, "height_per_grey_um", &hpg);
-    SEMVS_THROW_UNLESS(!path.empty(), "image sample needs 'path'");
-    if (!path.empty() && path[0] != '/') path = SourceRoot() + "/" + path;
-    sample = MakeFromImageFile(path, width_um, hpg);
+    ReadOpt(node, "height_path", &o.height_path);
+    ReadOpt(node, "height_range_um", &o.height_range_um);
+    ReadOpt(node, "height_smoothing_texels", &o.height_smoothing_texels);
+    ReadOpt(node, "background_albedo", &o.background_albedo);
+    SEMVS_THROW_UNLESS(hpg == 0 || o.height_range_um == 0,
+                       "image sample: give height_per_grey_um or height_range_um, not both");
+    if (hpg != 0) o.height_range_um = 255.0 * hpg;
+    SEMVS_THROW_UNLESS(!o.albedo_path.empty(), "image sample needs 'path'");
+    // Relative paths: from the source root.
+    for (std::string* p : {&o.albedo_path, &o.height_path})
+      if (!p->empty() && (*p)[0] != '/') *p = SourceRoot() + "/" + *p;
+    sample = MakeFromImageFiles(o);
   } else if (kind == "uniform") {
     RejectUnknownKeys(node, {"kind", "size_um", "albedo"}, "sample (uniform)");
     double size_um = 1000, albedo = 0.5;

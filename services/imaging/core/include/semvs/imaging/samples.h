@@ -141,8 +141,27 @@ struct ParticlesOptions {  // gold-on-carbon, after Cizmar's ARTIMAGEN
 };
 std::shared_ptr<const Sample> MakeGoldOnCarbon(const ParticlesOptions& options);
 
-// Any image file (grey levels -> albedo), `width_um` wide; optional height from
-// grey level (`height_per_grey_um` um per grey level, 0 = flat).
+// A real texture: the albedo from an image file (PNG/TIFF/JPEG/PGM, 8- or
+// 16-bit, colour converted to grey; grey level / full scale = albedo), the
+// file `width_um` wide on the sample (texel = width_um / columns), centred on
+// the plate origin, shown upright in the rendered image at stage pose 0 (file
+// row 0 at the image top, column 0 at the left). Optional relief: a height map
+// from a second file (or the albedo's own grey levels), full scale =
+// `height_range_um`, smoothed by a Gaussian of `height_smoothing_texels`.
+// YAML (scenario `sample`): kind: image, path, width_um, and optionally
+// height_path, height_range_um (or height_per_grey_um), height_smoothing_texels,
+// background_albedo. A missing or unreadable file is an InputError naming it.
+struct ImageSampleOptions {
+  std::string albedo_path;
+  double width_um = 0;
+  std::string height_path;             // empty: the albedo's grey levels (when height_range_um != 0)
+  double height_range_um = 0;          // 0: flat
+  double height_smoothing_texels = 1.0;
+  double background_albedo = 0.2;      // outside the image
+  bool IsValid(std::string* why) const;
+};
+std::shared_ptr<const Sample> MakeFromImageFiles(const ImageSampleOptions& options);
+// Shorthand: height from the albedo's grey level, `height_per_grey_um` per grey level (0 = flat).
 std::shared_ptr<const Sample> MakeFromImageFile(const std::string& path, double width_um,
                                                 double height_per_grey_um = 0);
 // Uniform albedo, flat: texture-less (0.5) or saturated (1.0) negative scenes.
