@@ -103,6 +103,12 @@ nlohmann::json RunOneStack(const Texture& tex, const std::vector<double>& sigmas
   }
   auto ref = dfd::FourierReference::Create(st.frames[best], {});
   SEMVS_THROW_UNLESS(ref.ok(), tex.name << ": Fourier reference: " << ref.status().ToString());
+  // Diagnostic: the Fourier σ with σn given (the truth), not estimated.
+  dfd::FourierBlurOptions known;
+  known.noise_level = st.noise_truth;
+  auto ref_known = dfd::FourierReference::Create(st.frames[best], {}, known);
+  SEMVS_THROW_UNLESS(ref_known.ok(), tex.name << ": Fourier reference: " << ref_known.status().ToString());
+  double sigma_err_known = 0;
   nlohmann::json frames = nlohmann::json::array();
   double sigma_err = 0, noise_err = 0, noise_err_old = 0;
   int refused = 0;
@@ -112,6 +118,8 @@ nlohmann::json RunOneStack(const Texture& tex, const std::vector<double>& sigmas
     noise_err = std::max(noise_err, std::abs(rel));
     noise_err_old = std::max(noise_err_old, std::abs(rel_old));
     nlohmann::json f{{"sigma_true_px", sigmas[i]}, {"noise", noise[i]}, {"noise_whole_image_immerkaer", noise_old[i]}};
+    if (auto bk = dfd::EstimateBlur(*ref_known, st.frames[i]); bk.ok() && sigmas[i] >= 0.5 - 1e-9)
+      sigma_err_known = std::max(sigma_err_known, std::abs(bk->sigma_px - sigmas[i]));
     if (b.ok()) {
       f["sigma_px"] = b->sigma_px;
       if (sigmas[i] >= 0.5 - 1e-9) sigma_err = std::max(sigma_err, std::abs(b->sigma_px - sigmas[i]));
@@ -130,6 +138,7 @@ nlohmann::json RunOneStack(const Texture& tex, const std::vector<double>& sigmas
           {"noise_truth", st.noise_truth},
           {"sigma_max_abs_err_px", sigma_err},
           {"sigma_refused_frames", refused},
+          {"sigma_max_abs_err_px_noise_given", sigma_err_known},
           {"noise_max_rel_err", noise_err},
           {"noise_max_rel_err_whole_image_immerkaer", noise_err_old},
           {"reference_frame", best},

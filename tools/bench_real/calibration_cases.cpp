@@ -20,7 +20,7 @@ namespace semvs::bench_real {
 namespace {
 
 constexpr int kCols = 9, kRows = 6;
-constexpr double kSquareUm = 25000;  // the square size is not published; fx, fy do not depend on it
+constexpr double kSquareUm = 1.0;  // the square size is not published (fx, fy do not depend on it): unit squares
 
 struct OpencvFit {
   double fx = 0, fy = 0, rms = 0;
@@ -94,7 +94,6 @@ nlohmann::json RunSet(const std::string& set, bool smoke) {
   calibration::CalibrationOptions co;
   co.model = calibration::ProjectionModel::kPerspective;
   co.distortion.radial = true;
-  co.perspective_depth_guess_um = 500000;
   auto r = calibration::Calibrate(ours, co);
   SEMVS_THROW_UNLESS(r.ok(), "our calibration on '" << set << "': " << r.status().ToString());
   const OpencvFit same = CalibrateOpencv(obj_same, img_same, size);

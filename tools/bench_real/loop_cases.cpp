@@ -104,7 +104,8 @@ nlohmann::json AutofocusCase(const std::string& scenario, const std::vector<doub
   bool all = true;
   uint64_t seed = 1;
   for (double offset : offsets_mm) {
-    autofocus::StepOutput out = af->Start(w_true + offset);
+    column.working_distance_mm = w_true + offset;  // where the column starts
+    autofocus::StepOutput out = af->Start(column.working_distance_mm);
     int frames = 0;
     while (out.command.kind == autofocus::Command::kAcquire && frames < 200) {
       if (!out.command.wd_mm.empty()) column.working_distance_mm = out.command.wd_mm.back();

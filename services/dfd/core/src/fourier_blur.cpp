@@ -136,32 +136,50 @@ Result<BlurEstimate> EstimateBlurWithBias(const FourierReference& reference, con
   const double energy = WindowEnergy(reference.window_, reference.roi_.size());
   const double n_ref = reference.noise_level_ * reference.noise_level_ * energy;
   const double n_cur = cur_noise * cur_noise * energy;
-  const auto* bins = reinterpret_cast<const cv::Vec2f*>(spectrum.data);
-  SEMVS_DEMAND(spectrum.isContinuous(), "dft output must be continuous");
   // Weighted least squares through the origin of y_k = ½ ln(P*_k / P_k)
   // against a_k = 2π²ρ_k², weights P*_k (eq. 4.46 averaged over R_c).
-  double swa2 = 0, sway = 0, sw = 0, swy2a = 0;
-  int used = 0;
+  // Pass 1 keeps the bins whose measured power clears min_snr·N; that choice
+  // favours bins where the noise happened to add power (σ biased low where
+  // few bins clear it: large blur). Pass 2 keeps them by the power that pass
+  // 1's σ predicts, P*·e^{−2aσ²}, which does not depend on this frame's noise.
+  const auto* bins = reinterpret_cast<const cv::Vec2f*>(spectrum.data);
+  SEMVS_DEMAND(spectrum.isContinuous(), "dft output must be continuous");
   const double two_pi_sq = 2.0 * M_PI * M_PI;
-  for (size_t i = 0; i < reference.bin_index_.size(); ++i) {
-    const cv::Vec2f c = bins[reference.bin_index_[i]];
-    double p = static_cast<double>(c[0]) * c[0] + static_cast<double>(c[1]) * c[1];
-    double ps = reference.ref_power_[i];
-    if (o.subtract_noise_power) {
-      if (p < o.min_snr * n_cur || ps < o.min_snr * n_ref) continue;
-      p -= n_cur;
-      ps -= n_ref;
+  struct Sums {
+    double swa2 = 0, sway = 0, sw = 0, swy2a = 0;
+    int used = 0;
+  };
+  auto fit = [&](double predict_sigma_sq) {
+    Sums q;
+    for (size_t i = 0; i < reference.bin_index_.size(); ++i) {
+      const cv::Vec2f c = bins[reference.bin_index_[i]];
+      double p = static_cast<double>(c[0]) * c[0] + static_cast<double>(c[1]) * c[1];
+      double ps = reference.ref_power_[i];
+      const double a = two_pi_sq * reference.rho_sq_[i];
+      if (o.subtract_noise_power) {
+        const double expected = predict_sigma_sq < 0 ? p : (ps - n_ref) * std::exp(-2.0 * a * predict_sigma_sq) + n_cur;
+        if (expected < o.min_snr * n_cur || ps < o.min_snr * n_ref) continue;
+        p -= n_cur;
+        ps -= n_ref;
+      }
+      if (!(p > 0) || !(ps > 0)) continue;
+      const double y = 0.5 * std::log(ps / p);
+      const double w = ps;
+      q.swa2 += w * a * a;
+      q.sway += w * a * y;
+      q.swy2a += w * y * y;  // Σ w a² (y/a)²
+      q.sw += w;
+      ++q.used;
     }
-    if (!(p > 0) || !(ps > 0)) continue;
-    const double a = two_pi_sq * reference.rho_sq_[i];
-    const double y = 0.5 * std::log(ps / p);
-    const double w = ps;
-    swa2 += w * a * a;
-    sway += w * a * y;
-    swy2a += w * y * y;  // Σ w a² (y/a)²
-    sw += w;
-    ++used;
+    return q;
+  };
+  Sums q = fit(-1);
+  if (o.subtract_noise_power && q.used >= o.min_bins && q.swa2 > 0 && q.sway > 0) {
+    const Sums q2 = fit(q.sway / q.swa2);
+    if (q2.used >= o.min_bins && q2.swa2 > 0) q = q2;
   }
+  const double swa2 = q.swa2, sway = q.sway, swy2a = q.swy2a;
+  const int used = q.used;
   if (used < o.min_bins || !(swa2 > 0)) {
     std::ostringstream oss;
     oss << "no focus information: only " << used << " usable frequency bins (need " << o.min_bins
