@@ -78,7 +78,7 @@ nlohmann::json RunSet(const std::string& set, bool smoke) {
       obj_same.push_back(o);
       img_same.push_back(p);
     } else {
-      refused.push_back(std::string(name + 1) + ": " + v.status().message());
+      refused.push_back(v.status().message());  // names the view
     }
     std::vector<cv::Point2f> corners;
     if (cv::findChessboardCorners(img, {kCols, kRows}, corners,
