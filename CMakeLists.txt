@@ -66,6 +66,7 @@ if(SEMVS_BUILD_TESTS)
 endif()
 add_subdirectory(services)
 add_subdirectory(tools/selftest)  # `semvs selftest`
+add_subdirectory(tools/bench_real)  # `semvs bench real` (needs the service cores)
 if(SEMVS_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
