@@ -1,3 +1,4 @@
 # Service-level tests of the foundation; each service adds its own under
 # services/<name>/ with semvs_add_service_test (cmake/semvs.cmake).
 add_subdirectory(common)
+add_subdirectory(security)  # DDS-Security (docs/security.md)

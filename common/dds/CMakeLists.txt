@@ -6,7 +6,7 @@ add_library(semvs_common_dds STATIC
   src/convert.cpp src/service.cpp)
 target_include_directories(semvs_common_dds PUBLIC include)
 target_link_libraries(semvs_common_dds
-  PUBLIC semvs_common_core semvs_msgs fastrtps fastcdr CLI11::CLI11 yaml-cpp Threads::Threads
+  PUBLIC semvs_common_core semvs_security semvs_msgs fastrtps fastcdr CLI11::CLI11 yaml-cpp Threads::Threads
   PRIVATE semvs_warnings)
 
 if(SEMVS_BUILD_TESTS)

@@ -21,6 +21,7 @@
 #include "semvs/dds/topics.h"
 #include "semvs/imaging/sim.h"
 #include "semvs/launcher/launcher.h"
+#include "semvs/security/pki.h"
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -76,7 +77,7 @@ int RunDemo(int argc, char** argv) {
   CLI::App app{"the main job: simulated hybrid 6-DoF positioning, end to end, with its report", "semvs demo"};
   std::string scenario = "thesis-sem-1000x";
   std::string out = "semvs-demo";
-  bool json = false, quiet = false, no_autofocus = false, no_coarse = false;
+  bool json = false, quiet = false, no_autofocus = false, no_coarse = false, secure = false;
   int max_iterations = 300;
   std::string mode = "step", height_map = "auto", law = "hybrid";
   app.add_option("--scenario", scenario, "scenario (deploy/scenarios)")->capture_default_str();
@@ -96,12 +97,15 @@ int RunDemo(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--json", json, "print the summary as JSON");
   app.add_flag("--quiet", quiet, "no progress lines");
+  app.add_flag("--secure", secure,
+               "DDS-Security on: --security DIR / $SEMVS_SECURITY, else a fresh directory in <out>/security");
   CLI11_PARSE(app, argc, argv);
 
   const sim::Scenario scn = sim::LoadScenario(scenario);  // validates the name
   const auto out_abs = std::filesystem::absolute(out).string();
   std::filesystem::create_directories(out_abs);
   dds::InstallTerminationHandlers();
+  const std::string security_dir = secure ? security::EnsureDemoSecurity(out_abs) : dds::DefaultSecurityDir();
   const auto t0 = dds::Clock::now();
 
   launcher::Deployment d = launcher::Select(
@@ -213,6 +217,7 @@ int RunDemo(int argc, char** argv) {
                      {"law", law},
                      {"coarse", !no_coarse},
                      {"height_map", height_map_note},
+                     {"secure", !security_dir.empty()},
                      {"message", message}};
     if (thesis.present) j["thesis"] = {{"source", thesis.source}, {"final_error", PoseJson(thesis.final_error)}};
     std::printf("%s\n", j.dump(2).c_str());
@@ -233,6 +238,7 @@ int RunDemo(int argc, char** argv) {
                 timing.acquire / n, timing.servo / n, timing.dfd / n, timing.supervisor / n);
     std::printf("  law %s, mode %s, coarse alignment %s; servo height map: %s\n", law.c_str(), mode.c_str(),
                 no_coarse ? "off" : "on", height_map_note.c_str());
+    std::printf("  DDS-Security: %s\n", security_dir.empty() ? "off" : security_dir.c_str());
     std::printf("  report: %s\n", report.c_str());
   }
   return converged ? 0 : 1;

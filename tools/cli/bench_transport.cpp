@@ -18,6 +18,7 @@
 #include <unistd.h>
 #include <filesystem>
 
+#include "bench_transport_secure.h"
 #include "semvs/cli/command.h"
 #include "semvs/common/process.h"
 #include "semvs/dds/convert.h"
@@ -197,12 +198,13 @@ nlohmann::json RunDdsperf(const Size& s, double seconds, int domain, const std::
 int RunBench(int argc, char** argv) {
   CLI::App app{"frame transport benchmark: SHM vs UDP loopback, 30 Hz, with ddsperf beside it",
                "semvs bench transport"};
-  bool json = false, smoke = false, no_ddsperf = false;
+  bool json = false, smoke = false, no_ddsperf = false, secure = false;
   double seconds = 5;
   app.add_flag("--json", json, "print JSON");
   app.add_flag("--smoke", smoke, "a short run (1 s, two sizes) for CI");
   app.add_option("--seconds", seconds, "duration per size and transport")->capture_default_str()->check(CLI::Range(0.5, 600.0));
   app.add_flag("--no-ddsperf", no_ddsperf, "skip the Cyclone DDS peer");
+  app.add_flag("--secure", secure, "also with DDS-Security on, same run (results[].secure)");
   CLI11_PARSE(app, argc, argv);
   if (smoke) seconds = 1;
   std::vector<Size> sizes{{512, 512}, {1024, 768}, {2048, 2048}};
@@ -218,9 +220,11 @@ int RunBench(int argc, char** argv) {
   out["seconds"] = seconds;
   out["results"] = nlohmann::json::array();
   out["ddsperf"] = nlohmann::json::array();
+  const auto variants = TransportVariants(secure, dir);
   for (const auto& s : sizes) {
-    for (const std::string transport : {"shm", "udp"}) {
-      const std::string profile = transport == "shm" ? "semvs_shm_only" : "semvs_udp_only";
+    for (const auto& v : variants) {
+      const std::string& transport = v.transport;
+      const std::string& profile = v.profile;
       const std::vector<std::string> common{"--profile", profile, "--width", std::to_string(s.w), "--height",
                                             std::to_string(s.h), "--count", std::to_string(count), "--domain",
                                             std::to_string(domain)};
@@ -228,15 +232,16 @@ int RunBench(int argc, char** argv) {
       sub_args.insert(sub_args.end(), common.begin(), common.end());
       std::vector<std::string> pub_args{"bench", "transport-peer", "pub"};
       pub_args.insert(pub_args.end(), common.begin(), common.end());
-      const std::string tag = std::to_string(s.w) + "x" + std::to_string(s.h) + "-" + transport;
-      Process sub("sub", self, sub_args, {}, dir + "/" + tag + "-sub.log");
-      Process pub("pub", self, pub_args, {}, dir + "/" + tag + "-pub.log");
+      const std::string tag = std::to_string(s.w) + "x" + std::to_string(s.h) + "-" + transport + (v.secure ? "-secure" : "");
+      Process sub("sub", self, sub_args, v.env, dir + "/" + tag + "-sub.log");
+      Process pub("pub", self, pub_args, v.env, dir + "/" + tag + "-pub.log");
       const auto limit = std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000) + 60000);
       pub.Wait(limit);
       sub.Wait(limit);
       nlohmann::json r;
       r["size"] = std::to_string(s.w) + "x" + std::to_string(s.h);
       r["transport"] = transport;
+      r["secure"] = v.secure;
       const auto pj = LastJsonLine(ReadFile(pub.log_path()));
       const auto sj = LastJsonLine(ReadFile(sub.log_path()));
       r["sent"] = pj.value("sent", 0);
@@ -246,8 +251,8 @@ int RunBench(int argc, char** argv) {
       r["max_us"] = sj.value("max_us", 0.0);
       r["throughput_MBps"] = static_cast<double>(r["received"].get<int>()) * s.w * s.h / seconds / 1e6;
       if (!json)
-        std::printf("%-10s %-4s sent %4d received %4d  p50 %8.0f us  p99 %8.0f us  max %8.0f us  %.1f MB/s\n",
-                    r["size"].get<std::string>().c_str(), transport.c_str(), r["sent"].get<int>(),
+        std::printf("%-10s %-4s%s sent %4d received %4d  p50 %8.0f us  p99 %8.0f us  max %8.0f us  %.1f MB/s\n",
+                    r["size"].get<std::string>().c_str(), transport.c_str(), v.secure ? " sec" : "", r["sent"].get<int>(),
                     r["received"].get<int>(), r["p50_us"].get<double>(), r["p99_us"].get<double>(),
                     r["max_us"].get<double>(), r["throughput_MBps"].get<double>());
       out["results"].push_back(r);

@@ -2,10 +2,12 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "semvs/cli/command.h"
@@ -29,6 +31,9 @@ namespace {
 void PrintUsage() {
   std::printf("usage: semvs COMMAND [options]   (semvs COMMAND --help for its options)\n\ncommands:\n");
   for (const auto& [name, cmd] : Registry()) std::printf("  %-22s %s\n", name.c_str(), cmd.summary.c_str());
+  std::printf("\noptions of every command (they set the environment, so `up` and `demo` pass them on):\n"
+              "  --security DIR         DDS-Security directory ($SEMVS_SECURITY; see `semvs security init`)\n"
+              "  --identity NAME        identity of this tool in DIR ($SEMVS_IDENTITY, default cli)\n");
   if (!Registry().count("demo"))
     std::printf("  %-22s %s\n", "demo", "the simulated 6-DoF positioning (not built yet)");
 }
@@ -50,11 +55,43 @@ int RunCommand(const std::string& name, int argc, char** argv, int skip) {
   }
 }
 
+// Takes "--security DIR" and "--identity NAME" (or --opt=value) out of the
+// arguments of any command into $SEMVS_SECURITY / $SEMVS_IDENTITY: every
+// participant the command makes (and every service `up`/`demo` starts)
+// reads them there. Returns false (after a message) when a value is missing.
+bool TakeGlobalOptions(int* argc, char** argv) {
+  static const std::pair<const char*, const char*> kOptions[] = {{"--security", "SEMVS_SECURITY"},
+                                                                 {"--identity", "SEMVS_IDENTITY"}};
+  int out = 1;
+  for (int i = 1; i < *argc; ++i) {
+    bool taken = false;
+    for (const auto& [flag, env] : kOptions) {
+      const size_t n = std::strlen(flag);
+      if (!std::strcmp(argv[i], flag)) {
+        if (i + 1 >= *argc) {
+          std::fprintf(stderr, "semvs: %s needs a value\n", flag);
+          return false;
+        }
+        ::setenv(env, argv[++i], 1);
+        taken = true;
+      } else if (!std::strncmp(argv[i], flag, n) && argv[i][n] == '=') {
+        ::setenv(env, argv[i] + n + 1, 1);
+        taken = true;
+      }
+    }
+    if (!taken) argv[out++] = argv[i];
+  }
+  *argc = out;
+  argv[out] = nullptr;
+  return true;
+}
+
 }  // namespace
 }  // namespace semvs::cli
 
 int main(int argc, char** argv) {
   using namespace semvs::cli;
+  if (!TakeGlobalOptions(&argc, argv)) return 2;
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
       !std::strcmp(argv[1], "help")) {
     PrintUsage();

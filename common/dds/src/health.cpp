@@ -67,7 +67,7 @@ HealthMonitor::HealthMonitor(Participant& p) : participant_(p) {
   fdds::StatusMask mask = fdds::StatusMask::data_available();
   mask << fdds::StatusMask::liveliness_changed();
   reader_ = p.subscriber()->create_datareader_with_profile(topic_, qos::kHealth, &listener_, mask);
-  if (!reader_) ThrowEntityError("data reader", topics::kHealth, qos::kHealth);
+  if (!reader_) ThrowEntityError(p, "data reader", topics::kHealth, qos::kHealth);
 }
 
 HealthMonitor::~HealthMonitor() {

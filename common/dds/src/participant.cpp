@@ -2,6 +2,7 @@
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -9,6 +10,8 @@
 
 #include "semvs/common/check.h"
 #include "semvs/common/yaml_options.h"
+#include "semvs/security/documents.h"
+#include "semvs/security/pki.h"
 
 namespace semvs::dds {
 
@@ -17,6 +20,16 @@ using eprosima::fastrtps::types::ReturnCode_t;
 std::string QosFilePath() {
   if (const char* env = std::getenv("SEMVS_QOS_FILE"); env && *env) return env;
   return SourceRoot() + "/deploy/qos/semvs_qos.xml";
+}
+
+std::string DefaultSecurityDir() {
+  const char* env = std::getenv("SEMVS_SECURITY");
+  return env ? env : "";
+}
+
+std::string DefaultIdentity() {
+  const char* env = std::getenv("SEMVS_IDENTITY");
+  return env && *env ? env : "cli";
 }
 
 uint32_t DefaultDomainId() {
@@ -36,6 +49,10 @@ bool ParticipantOptions::IsValid(std::string* why) const {
   }
   if (profile.empty()) {
     if (why) *why = "participant profile must not be empty";
+    return false;
+  }
+  if (!security_dir.empty() && identity.empty()) {
+    if (why) *why = "a secured participant needs an identity (--identity / $SEMVS_IDENTITY)";
     return false;
   }
   return true;
@@ -87,7 +104,51 @@ std::string HexPrefix(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix) {
   return out;
 }
 
+// Turns DDS-Security on: the builtin PKI-DH, Access-Permissions and
+// AES-GCM-GMAC plugins, fed with files checked first (a missing, expired or
+// foreign certificate or a tampered document is refused here, naming the file).
+void AddSecurity(const ParticipantOptions& o, fdds::DomainParticipantQos* qos) {
+  const auto f = security::VerifyIdentity(o.security_dir, o.identity);
+  auto& props = qos->properties().properties();
+  const auto add = [&](const std::string& k, const std::string& v) { props.emplace_back(k, v); };
+  add("dds.sec.auth.plugin", "builtin.PKI-DH");
+  add("dds.sec.auth.builtin.PKI-DH.identity_ca", "file://" + f.identity_ca);
+  add("dds.sec.auth.builtin.PKI-DH.identity_certificate", "file://" + f.certificate);
+  add("dds.sec.auth.builtin.PKI-DH.private_key", "file://" + f.private_key);
+  add("dds.sec.access.plugin", "builtin.Access-Permissions");
+  add("dds.sec.access.builtin.Access-Permissions.permissions_ca", "file://" + f.permissions_ca);
+  add("dds.sec.access.builtin.Access-Permissions.governance", "file://" + f.governance);
+  add("dds.sec.access.builtin.Access-Permissions.permissions", "file://" + f.permissions);
+  add("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
+std::string ReadFileText(const std::string& path) {
+  std::string s;
+  if (FILE* f = std::fopen(path.c_str(), "r")) {
+    char buf[4096];
+    size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) s.append(buf, n);
+    std::fclose(f);
+  }
+  return s;
+}
+
 }  // namespace
+
+void ThrowEntityError(const Participant& p, const std::string& what, const std::string& topic,
+                      const std::string& profile) {
+  const auto& o = p.options();
+  if (!o.security_dir.empty()) {
+    const auto files = security::FilesOf(o.security_dir, o.identity);
+    const bool publish = what == "data writer";
+    const auto allowed = security::PermittedTopics(ReadFileText(files.permissions_xml), publish);
+    if (std::find(allowed.begin(), allowed.end(), topic) == allowed.end())
+      throw std::runtime_error("refused: identity '" + o.identity + "' may not " +
+                               (publish ? "publish" : "subscribe to") + " '" + topic + "' (permissions " +
+                               files.permissions + "; roles in docs/security.md)");
+  }
+  ThrowEntityError(what, topic, profile);
+}
 
 void ThrowEntityError(const std::string& what, const std::string& topic, const std::string& profile) {
   throw std::runtime_error("cannot create " + what + " on '" + topic + "' with QoS profile '" + profile +
@@ -103,10 +164,14 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   SEMVS_THROW_UNLESS(factory->get_participant_qos_from_profile(options.profile, qos) == ReturnCode_t::RETCODE_OK,
                      "unknown participant profile '" << options.profile << "' in " << QosFilePath());
   qos.name(options.name);
+  if (!options.security_dir.empty()) AddSecurity(options, &qos);
   participant_ = factory->create_participant(options.domain_id, qos);
   if (!participant_)
     throw std::runtime_error("cannot create DDS participant on domain " + std::to_string(options.domain_id) +
-                             " with profile " + options.profile);
+                             " with profile " + options.profile +
+                             (options.security_dir.empty() ? std::string()
+                                                           : " secured as '" + options.identity + "' from " +
+                                                                 options.security_dir + " (see the log above)"));
   guid_prefix_ = HexPrefix(participant_->guid().guidPrefix);
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);

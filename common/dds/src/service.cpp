@@ -142,11 +142,17 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
   std::string log_level = "info";
   std::vector<std::string> overrides;
   int domain = -1;
+  std::string security_dir = DefaultSecurityDir();
+  std::string identity = name;
   app.add_option("--config", config_path, "YAML options file (see docs/" + name + ".md)")->check(CLI::ExistingFile);
   app.add_option("--domain", domain, "DDS domain id (default: $SEMVS_DOMAIN or 0)")->check(CLI::Range(0, 232));
   app.add_option("--profile", profile, "participant profile in deploy/qos/semvs_qos.xml")->capture_default_str();
   app.add_option("--set", overrides, "override an option: key=value (repeatable, dotted keys)");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error")->capture_default_str();
+  app.add_option("--security", security_dir,
+                 "DDS-Security directory from `semvs security init` (default $SEMVS_SECURITY; docs/security.md)");
+  app.add_option("--identity", identity, "identity in the security directory (default: the service's name)")
+      ->capture_default_str();
   std::unique_ptr<ManagedService> service;
   try {
     service = make();
@@ -169,11 +175,15 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
     popts.domain_id = domain >= 0 ? static_cast<uint32_t>(domain) : DefaultDomainId();
     popts.profile = profile;
     popts.name = "semvs-" + name;
+    popts.security_dir = security_dir;
+    popts.identity = identity;
   } catch (const std::exception& e) {
     spdlog::error("options: {}", e.what());
     return kExitUsage;
   }
-  spdlog::info("starting on domain {} with profile {}", popts.domain_id, popts.profile);
+  spdlog::info("starting on domain {} with profile {}{}", popts.domain_id, popts.profile,
+               popts.security_dir.empty() ? std::string(", security off")
+                                          : ", secured as '" + popts.identity + "' (" + popts.security_dir + ")");
   if (Status s = service->Configure(popts, config); !s.ok()) {
     spdlog::error("configure failed: {}", s.ToString());
     service->Shutdown();

@@ -35,10 +35,21 @@ using Clock = std::chrono::steady_clock;
 // Path of the QoS library: $SEMVS_QOS_FILE, else <source root>/deploy/qos/semvs_qos.xml.
 std::string QosFilePath();
 
+// DDS-Security directory from $SEMVS_SECURITY ("" = security off).
+std::string DefaultSecurityDir();
+// Identity of operator tools from $SEMVS_IDENTITY, else "cli" (services use their name).
+std::string DefaultIdentity();
+
 struct ParticipantOptions {
   uint32_t domain_id = 0;             // default: $SEMVS_DOMAIN or 0
   std::string profile = "semvs_loopback";
   std::string name = "semvs";
+  // DDS-Security (docs/security.md): with a directory made by `semvs security
+  // init`, the participant authenticates as `identity` (PKI-DH), is bound by
+  // its signed permissions, and encrypts (AES-GCM) as the governance says.
+  // Any profile works secured; "" leaves security off.
+  std::string security_dir = DefaultSecurityDir();
+  std::string identity = DefaultIdentity();
 
   bool IsValid(std::string* why) const;
 };
@@ -195,6 +206,9 @@ class Participant {
 
 // ---- template implementations ----
 [[noreturn]] void ThrowEntityError(const std::string& what, const std::string& topic, const std::string& profile);
+// The same, and when `p` is secured and its permissions do not allow the topic, says so (naming the file).
+[[noreturn]] void ThrowEntityError(const Participant& p, const std::string& what, const std::string& topic,
+                                   const std::string& profile);
 
 template <typename T>
 Writer<T>::Writer(Participant& p, const std::string& topic, const std::string& qos_profile)
@@ -203,7 +217,7 @@ Writer<T>::Writer(Participant& p, const std::string& topic, const std::string& q
   fdds::Topic* t = p.TopicFor<T>(topic);
   writer_ = p.publisher()->create_datawriter_with_profile(t, qos_profile, &listener_,
                                                           fdds::StatusMask::publication_matched());
-  if (!writer_) ThrowEntityError("data writer", topic, qos_profile);
+  if (!writer_) ThrowEntityError(p, "data writer", topic, qos_profile);
 }
 
 template <typename T>
@@ -232,7 +246,7 @@ Reader<T>::Reader(Participant& p, const std::string& topic, const std::string& q
   fdds::StatusMask mask = fdds::StatusMask::subscription_matched();
   mask << fdds::StatusMask::liveliness_changed();
   reader_ = p.subscriber()->create_datareader_with_profile(t, qos_profile, &listener_, mask);
-  if (!reader_) ThrowEntityError("data reader", topic, qos_profile);
+  if (!reader_) ThrowEntityError(p, "data reader", topic, qos_profile);
   reader_->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
 }
 
