@@ -1,7 +1,7 @@
 # Topic types: generated with fastddsgen -typeros2 into the build tree at build
 # time (never committed). Type names read like ROS 2's (semvs::msg::dds_::Frame_).
 find_program(FASTDDSGEN fastddsgen REQUIRED)
-set(SEMVS_IDLS Common Image Imaging Stage Dfd Servo Autofocus Calibration Tracker Supervisor)
+set(SEMVS_IDLS Common Image Imaging FramePlain Stage Dfd Servo Autofocus Calibration Tracker Supervisor)
 set(GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/gen/semvs_msgs)
 file(MAKE_DIRECTORY ${GEN_DIR})
 set(GEN_SOURCES)

@@ -91,6 +91,27 @@
     </participant>
 
     <!--
+      Zero-copy frames on one host: the second, shared-memory-only participant
+      that ZeroCopyFrameWriter and FrameInput (common/dds frame_transport.h)
+      make beside the service's own. Only peers on this host can discover it,
+      so the plain frame types never go onto a network.
+    -->
+    <participant profile_name="semvs_zero_copy">
+      <rtps>
+        <userTransports>
+          <transport_id>semvs_shm</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!--
       Lab across hosts or subnets: a discovery-server client. The server list
       comes from ROS_DISCOVERY_SERVER (e.g. "192.168.10.2:11811"), which Fast
       DDS reads at start; run the server with `fastdds discovery -i 0 -l IP -p 11811`.
@@ -133,6 +154,29 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>
+    </data_reader>
+
+    <!--
+      image zero-copy: the plain frame types (FrameS/M/L) on one host, data
+      sharing with loaned samples; reliable, keep last 4, volatile. The pool
+      holds depth + 1 samples of the class; a reader that holds a sample
+      longer than 4 newer frames sees it overwritten (FrameInput reports it).
+    -->
+    <data_writer profile_name="image_zero_copy">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>
+    </data_writer>
+    <data_reader profile_name="image_zero_copy">
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>
     </data_reader>

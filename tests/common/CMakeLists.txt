@@ -13,3 +13,20 @@ if(SEMVS_BUILD_TESTS)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lab_two_hosts.sh $<TARGET_FILE:semvs_test_peer> ${SEMVS_SOURCE_ROOT})
   set_tests_properties(Lab.TwoHostsViaDiscoveryServer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS service)
 endif()
+
+# Zero-copy frames (issue 21): FrameInput / ZeroCopyFrameWriter between real processes.
+add_executable(semvs_frame_peer frame_peer.cpp)
+target_link_libraries(semvs_frame_peer PRIVATE semvs_common_dds semvs_warnings)
+set_target_properties(semvs_frame_peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${SEMVS_BIN_DIR})
+if(SEMVS_BUILD_TESTS)
+  add_test(NAME Transport.ZeroCopyAndCopyingReaders
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/zero_copy_frames.sh $<TARGET_FILE:semvs_frame_peer>)
+  set_tests_properties(Transport.ZeroCopyAndCopyingReaders PROPERTIES TIMEOUT 180 LABELS "service;transport")
+  add_test(NAME Transport.ZeroCopyFallbackAcrossNamespaces
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/zero_copy_fallback.sh $<TARGET_FILE:semvs_frame_peer>)
+  set_tests_properties(Transport.ZeroCopyFallbackAcrossNamespaces PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180
+                       LABELS "service;transport")
+  add_test(NAME Transport.BenchLabSmoke
+           COMMAND ${SEMVS_BIN_DIR}/semvs bench transport --lab --smoke --no-ddsperf --require-no-loss --json)
+  set_tests_properties(Transport.BenchLabSmoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 LABELS "service;transport")
+endif()

@@ -1,6 +1,8 @@
 // `semvs bench transport`: frame latency and loss between two processes, over
 // SHM and over UDP loopback, at 30 Hz, for 512x512, 1024x768 and 2048x2048
-// mono8; with Cyclone DDS's ddsperf on the same payload sizes beside it.
+// mono8, and zero-copy (data sharing + loaned plain samples, bench_transport_zc.cpp);
+// with Cyclone DDS's ddsperf on the same payload sizes beside it. `--lab`: the
+// two-host case in network namespaces (bench_transport_lab.cpp).
 //
 // Method: the publisher stamps each frame with CLOCK_MONOTONIC (shared by
 // processes on one host) at write(); the subscriber takes it in a WaitSet
@@ -18,6 +20,7 @@
 #include <unistd.h>
 #include <filesystem>
 
+#include "bench_transport.h"
 #include "semvs/cli/command.h"
 #include "semvs/common/process.h"
 #include "semvs/dds/convert.h"
@@ -31,17 +34,12 @@ using namespace std::chrono_literals;
 constexpr char kTopic[] = "rt/semvs/bench/frame";
 constexpr uint64_t kWarmupFrames = 3;
 
-int64_t MonotonicNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size() - 1) + 0.5));
-  return v[i];
-}
+using bench::LastJsonLine;
+using bench::MonotonicNs;
+using bench::Percentile;
+using bench::ProcessCpuUs;
+using bench::ReadFile;
+using bench::Size;
 
 // Hidden: one end of a measurement, started by `semvs bench transport`.
 int RunPeer(int argc, char** argv) {
@@ -75,17 +73,21 @@ int RunPeer(int argc, char** argv) {
     const auto period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / rate_hz));
     auto next = std::chrono::steady_clock::now();
     int sent = 0;
+    double cpu0 = 0;
     for (int i = 0; i < count; ++i) {
       std::this_thread::sleep_until(next);  // the 30 Hz frame clock, not a synchronisation
       next += period;
+      if (i == static_cast<int>(kWarmupFrames)) cpu0 = ProcessCpuUs();
       m.header().seq(static_cast<uint64_t>(i));
       const int64_t ns = MonotonicNs();
       m.header().stamp().sec(static_cast<int32_t>(ns / 1000000000));
       m.header().stamp().nanosec(static_cast<uint32_t>(ns % 1000000000));
       if (w->Write(m)) ++sent;
     }
+    const double cpu_us = ProcessCpuUs() - cpu0;
     w->WaitForAcknowledgments(5s);
     out["sent"] = sent;
+    out["cpu_us_per_frame"] = cpu_us / std::max(1, count - static_cast<int>(kWarmupFrames));
   } else {
     auto r = p.MakeReader<msg::Frame>(kTopic, dds::qos::kImageReliable);
     std::printf("{\"ready\":true}\n");
@@ -95,6 +97,7 @@ int RunPeer(int argc, char** argv) {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(
                                                                  static_cast<int64_t>(count * 1000 / rate_hz) + 25000);
     int received = 0;
+    double cpu0 = 0, cpu1 = 0;
     while (received < count && std::chrono::steady_clock::now() < deadline) {
       if (!r->WaitTake(&m, 3000ms)) {
         if (received > 0) break;  // publisher done, the rest was lost
@@ -104,7 +107,10 @@ int RunPeer(int argc, char** argv) {
       ++received;
       // The first frames pay for first-time allocations along the path: warm-up.
       if (m.header().seq() >= kWarmupFrames) lat_us.push_back(static_cast<double>(MonotonicNs() - stamp) / 1e3);
+      if (m.header().seq() == kWarmupFrames) cpu0 = ProcessCpuUs();
+      cpu1 = ProcessCpuUs();
     }
+    out["cpu_us_per_frame"] = lat_us.size() > 1 ? (cpu1 - cpu0) / static_cast<double>(lat_us.size() - 1) : 0.0;
     out["received"] = received;
     out["p50_us"] = Percentile(lat_us, 0.5);
     out["p99_us"] = Percentile(lat_us, 0.99);
@@ -113,37 +119,6 @@ int RunPeer(int argc, char** argv) {
   std::printf("%s\n", out.dump().c_str());
   return 0;
 }
-
-nlohmann::json LastJsonLine(const std::string& log) {
-  nlohmann::json j;
-  size_t pos = 0;
-  while (pos < log.size()) {
-    const size_t end = log.find('\n', pos);
-    const std::string line = log.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
-    if (!line.empty() && line[0] == '{') {
-      auto parsed = nlohmann::json::parse(line, nullptr, false);
-      if (!parsed.is_discarded() && !parsed.contains("ready")) j = parsed;
-    }
-    if (end == std::string::npos) break;
-    pos = end + 1;
-  }
-  return j;
-}
-
-std::string ReadFile(const std::string& path) {
-  FILE* f = std::fopen(path.c_str(), "r");
-  if (!f) return "";
-  std::string s;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) s.append(buf, n);
-  std::fclose(f);
-  return s;
-}
-
-struct Size {
-  int w, h;
-};
 
 // ddsperf ping/pong on loopback; returns {} when ddsperf is not there.
 nlohmann::json RunDdsperf(const Size& s, double seconds, int domain, const std::string& dir) {
@@ -162,36 +137,51 @@ nlohmann::json RunDdsperf(const Size& s, double seconds, int domain, const std::
                dir + "/ddsperf-ping.log");
   ping.Wait(std::chrono::milliseconds(static_cast<int64_t>((seconds + 20) * 1000)));
   pong.Stop(2000ms);
-  // Lines: "... size N mean Xus min Xus 50% Xus 90% Xus 99% Xus max Xus cnt N"
-  const std::regex re(R"(size (\d+) mean ([\d.]+)us min ([\d.]+)us 50% ([\d.]+)us 90% ([\d.]+)us 99% ([\d.]+)us max ([\d.]+)us cnt (\d+))");
-  std::vector<double> p50, p99, mx;
-  int cnt = 0;
-  const std::string log = ReadFile(ping.log_path());
-  bool first = true;
-  for (auto it = std::sregex_iterator(log.begin(), log.end(), re); it != std::sregex_iterator(); ++it) {
-    if (first) {  // the first second includes discovery and warm-up
-      first = false;
-      continue;
-    }
-    p50.push_back(std::stod((*it)[4]));
-    p99.push_back(std::stod((*it)[6]));
-    mx.push_back(std::stod((*it)[7]));
-    cnt += std::stoi((*it)[8]);
+  return bench::ParseDdsperfPing(ReadFile(ping.log_path()), s);
+}
+
+std::string LoadAverage() {
+  std::string s = ReadFile("/proc/loadavg");
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+// Prints the run (JSON or the load lines) and applies --require-no-loss.
+int Finish(nlohmann::json* out, bool json, bool require_no_loss) {
+  (*out)["load_avg_end"] = LoadAverage();
+  if (json) std::printf("%s\n", out->dump(2).c_str());
+  else std::printf("load average (1/5/15 min): start %s, end %s\n", (*out)["load_avg_start"].get<std::string>().c_str(),
+                   (*out)["load_avg_end"].get<std::string>().c_str());
+  std::string why;
+  if (require_no_loss && bench::CheckNoLoss(*out, &why) != 0) {
+    std::fprintf(stderr, "frames lost: %s\n", why.c_str());
+    return 1;
   }
-  if (p50.empty()) return {};
-  nlohmann::json j;
-  j["size"] = std::to_string(s.w) + "x" + std::to_string(s.h);
-  j["transport"] = "udp";
-  j["implementation"] = "cyclonedds-0.10 ddsperf";
-  j["rtt_p50_us"] = Percentile(p50, 0.5);
-  j["rtt_p99_us"] = *std::max_element(p99.begin(), p99.end());
-  j["p50_us"] = Percentile(p50, 0.5) / 2;
-  j["p99_us"] = *std::max_element(p99.begin(), p99.end()) / 2;
-  j["max_us"] = *std::max_element(mx.begin(), mx.end()) / 2;
-  j["sent"] = cnt;
-  j["received"] = cnt;
-  j["note"] = "one-way = round trip / 2; per-second p99, worst second";
-  return j;
+  return 0;
+}
+
+int RunLab(double seconds, bool smoke, bool no_ddsperf, bool json, bool require_no_loss) {
+  nlohmann::json out;
+  out["machine"] = std::to_string(std::thread::hardware_concurrency()) + " cores";
+  out["seconds"] = seconds;
+  out["load_avg_start"] = LoadAverage();
+  out["results"] = nlohmann::json::array();
+  out["ddsperf"] = nlohmann::json::array();
+  bench::LabOptions o;
+  o.seconds = seconds;
+  o.smoke = smoke;
+  o.no_ddsperf = no_ddsperf;
+  std::string why;
+  const int rc = bench::RunLabBench(o, BinaryDir() + "/semvs", &out, &why);
+  if (rc != 0) {
+    std::fprintf(stderr, "SKIPPED: %s\n", why.c_str());
+    return rc;
+  }
+  if (!json) {
+    for (const auto& r : out["results"]) bench::PrintRow(r);
+    for (const auto& d : out["ddsperf"]) bench::PrintDdsperfRow(d);
+  }
+  return Finish(&out, json, require_no_loss);
 }
 
 int RunBench(int argc, char** argv) {
@@ -203,8 +193,15 @@ int RunBench(int argc, char** argv) {
   app.add_flag("--smoke", smoke, "a short run (1 s, two sizes) for CI");
   app.add_option("--seconds", seconds, "duration per size and transport")->capture_default_str()->check(CLI::Range(0.5, 600.0));
   app.add_flag("--no-ddsperf", no_ddsperf, "skip the Cyclone DDS peer");
+  bool lab = false, no_zero_copy = false, require_no_loss = false;
+  app.add_flag("--lab", lab,
+               "the two-host case: two network namespaces joined by a veth pair (made here), a discovery server, "
+               "profile semvs_lab, ddsperf over the same link (needs root)");
+  app.add_flag("--no-zero-copy", no_zero_copy, "skip the zero-copy rows (data sharing, loaned samples)");
+  app.add_flag("--require-no-loss", require_no_loss, "exit 1 when a row lost or corrupted frames (CI)");
   CLI11_PARSE(app, argc, argv);
   if (smoke) seconds = 1;
+  if (lab) return RunLab(seconds, smoke, no_ddsperf, json, require_no_loss);
   std::vector<Size> sizes{{512, 512}, {1024, 768}, {2048, 2048}};
   if (smoke) sizes = {{512, 512}, {1024, 768}};
   const std::string self = BinaryDir() + "/semvs";
@@ -216,6 +213,7 @@ int RunBench(int argc, char** argv) {
   out["machine"] = std::to_string(std::thread::hardware_concurrency()) + " cores";
   out["rate_hz"] = 30;
   out["seconds"] = seconds;
+  out["load_avg_start"] = LoadAverage();
   out["results"] = nlohmann::json::array();
   out["ddsperf"] = nlohmann::json::array();
   for (const auto& s : sizes) {
@@ -234,36 +232,25 @@ int RunBench(int argc, char** argv) {
       const auto limit = std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000) + 60000);
       pub.Wait(limit);
       sub.Wait(limit);
-      nlohmann::json r;
-      r["size"] = std::to_string(s.w) + "x" + std::to_string(s.h);
-      r["transport"] = transport;
-      const auto pj = LastJsonLine(ReadFile(pub.log_path()));
-      const auto sj = LastJsonLine(ReadFile(sub.log_path()));
-      r["sent"] = pj.value("sent", 0);
-      r["received"] = sj.value("received", 0);
-      r["p50_us"] = sj.value("p50_us", 0.0);
-      r["p99_us"] = sj.value("p99_us", 0.0);
-      r["max_us"] = sj.value("max_us", 0.0);
-      r["throughput_MBps"] = static_cast<double>(r["received"].get<int>()) * s.w * s.h / seconds / 1e6;
-      if (!json)
-        std::printf("%-10s %-4s sent %4d received %4d  p50 %8.0f us  p99 %8.0f us  max %8.0f us  %.1f MB/s\n",
-                    r["size"].get<std::string>().c_str(), transport.c_str(), r["sent"].get<int>(),
-                    r["received"].get<int>(), r["p50_us"].get<double>(), r["p99_us"].get<double>(),
-                    r["max_us"].get<double>(), r["throughput_MBps"].get<double>());
+      const nlohmann::json r = bench::MakeRow(s, transport, 30, seconds, LastJsonLine(ReadFile(pub.log_path())),
+                                              LastJsonLine(ReadFile(sub.log_path())));
+      if (!json) bench::PrintRow(r);
+      out["results"].push_back(r);
+    }
+    if (!no_zero_copy) {
+      const nlohmann::json r = bench::RunZeroCopyRow(self, s, seconds, 30, domain, dir);
+      if (!json) bench::PrintRow(r);
       out["results"].push_back(r);
     }
     if (!no_ddsperf) {
       auto d = RunDdsperf(s, seconds + 1, domain + 1, dir);
       if (!d.is_null()) {
-        if (!json)
-          std::printf("%-10s %-4s ddsperf (Cyclone)       p50 %8.0f us  p99 %8.0f us  (round trip / 2)\n",
-                      d["size"].get<std::string>().c_str(), "udp", d["p50_us"].get<double>(), d["p99_us"].get<double>());
+        if (!json) bench::PrintDdsperfRow(d);
         out["ddsperf"].push_back(d);
       }
     }
   }
-  if (json) std::printf("%s\n", out.dump(2).c_str());
-  return 0;
+  return Finish(&out, json, require_no_loss);
 }
 
 SEMVS_CLI_COMMAND("bench transport", "frame latency/loss over SHM and UDP loopback at 30 Hz (+ ddsperf)", RunBench);

@@ -24,6 +24,12 @@ void Dispatcher::AddCondition(fdds::Condition* c, std::string name, std::functio
   waitset_.attach_condition(*c);
 }
 
+void Dispatcher::Unwatch(fdds::Condition* c) {
+  waitset_.detach_condition(*c);
+  entries_.erase(std::remove_if(entries_.begin(), entries_.end(), [c](const Entry& e) { return e.condition == c; }),
+                 entries_.end());
+}
+
 void Dispatcher::Every(std::chrono::milliseconds period, std::function<void()> fn, std::string name) {
   timers_.push_back({period, Clock::now() + period, std::move(fn), std::move(name)});
 }

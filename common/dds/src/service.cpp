@@ -1,8 +1,10 @@
 #include "semvs/dds/service.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
+#include "semvs/common/check.h"
 #include "semvs/common/log.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/signals.h"
@@ -142,11 +144,17 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
   std::string log_level = "info";
   std::vector<std::string> overrides;
   int domain = -1;
+  const char* env_transport = std::getenv("SEMVS_FRAME_TRANSPORT");
+  std::string frame_transport = env_transport && *env_transport ? env_transport : "auto";
   app.add_option("--config", config_path, "YAML options file (see docs/" + name + ".md)")->check(CLI::ExistingFile);
   app.add_option("--domain", domain, "DDS domain id (default: $SEMVS_DOMAIN or 0)")->check(CLI::Range(0, 232));
   app.add_option("--profile", profile, "participant profile in deploy/qos/semvs_qos.xml")->capture_default_str();
   app.add_option("--set", overrides, "override an option: key=value (repeatable, dotted keys)");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error")->capture_default_str();
+  app.add_option("--frame-transport", frame_transport,
+                 "frames: auto (zero-copy on this host, else copying), zero-copy or copy (default: "
+                 "$SEMVS_FRAME_TRANSPORT or auto)")
+      ->capture_default_str();
   std::unique_ptr<ManagedService> service;
   try {
     service = make();
@@ -169,6 +177,9 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
     popts.domain_id = domain >= 0 ? static_cast<uint32_t>(domain) : DefaultDomainId();
     popts.profile = profile;
     popts.name = "semvs-" + name;
+    const Result<FrameTransport> t = ParseFrameTransport(frame_transport);
+    SEMVS_THROW_UNLESS(t.ok(), t.status().message());
+    service->set_frame_transport(*t);
   } catch (const std::exception& e) {
     spdlog::error("options: {}", e.what());
     return kExitUsage;

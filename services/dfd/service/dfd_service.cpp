@@ -123,11 +123,12 @@ class DfdService : public dds::ManagedService {
     // an InputError becomes InvalidInput in ManagedService::Configure
     options_ = ReadOptions(config);
     estimator_ = options_.ToEstimator();
-    frames_ = participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
     estimates_ = participant().MakeWriter<msg::SharpnessEstimate>(dds::topics::kDfdEstimate,
                                                                   dds::qos::kImageReliable);
     model_ = participant().MakeWriter<msg::DfdModel>(dds::topics::kDfdModel, dds::qos::kState);
-    dispatcher().On<msg::Frame>(*frames_, [this](const msg::Frame& m, const dds::SampleInfo&) { OnFrame(m); });
+    frames_ = std::make_unique<dds::FrameInput>(
+        participant(), dispatcher(), frame_transport(), [this](const dds::FrameRef& f) { OnFrame(f); },
+        [this](const std::string& why) { ReportError(why); });
     server_ = std::make_unique<DfdServer>(participant(), dispatcher(), dds::topics::kDfdRequest,
                                           [this](const msg::DfdRequest& r, msg::DfdReply* rep) { OnRequest(r, rep); });
     PublishModel();
@@ -145,13 +146,9 @@ class DfdService : public dds::ManagedService {
   }
 
  private:
-  void OnFrame(const msg::Frame& m) {
-    auto f = dds::FromMsg(m);
-    if (!f.ok()) {
-      ReportError("bad frame " + std::to_string(m.header().seq()) + ": " + f.status().message());
-      return;
-    }
-    const Frame& frame = *f;
+  // `ref.frame` may view a loaned sample: whatever outlives the call is Keep()-copied.
+  void OnFrame(const dds::FrameRef& ref) {
+    const Frame& frame = ref.frame;
     if (pending_reference_) {
       const msg::DfdRequest req = *pending_reference_;
       pending_reference_.reset();
@@ -171,7 +168,7 @@ class DfdService : public dds::ManagedService {
     state_ = std::move(out.next);
     estimates_->Write(ToMsg(out, frame));
     if (capture_ && frame.seq >= capture_min_seq_) {
-      capture_->set_value({frame, out.status.ok() ? std::optional<FrameEstimate>(out.estimate) : std::nullopt});
+      capture_->set_value({ref.Keep(), out.status.ok() ? std::optional<FrameEstimate>(out.estimate) : std::nullopt});
       capture_.reset();
     }
     last_seq_ = frame.seq;
@@ -337,7 +334,7 @@ class DfdService : public dds::ManagedService {
   uint64_t capture_min_seq_ = 0, last_seq_ = 0;
   std::atomic<bool> training_{false}, cancel_{false};
   std::thread worker_;
-  std::unique_ptr<dds::Reader<msg::Frame>> frames_;
+  std::unique_ptr<dds::FrameInput> frames_;
   std::unique_ptr<dds::Writer<msg::SharpnessEstimate>> estimates_;
   std::unique_ptr<dds::Writer<msg::DfdModel>> model_;
   std::unique_ptr<DfdServer> server_;

@@ -22,6 +22,7 @@
 #include "semvs/common/log.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/convert.h"
+#include "semvs/dds/frame_transport.h"
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
@@ -109,6 +110,8 @@ class ImagingService : public dds::ManagedService {
     t0_ = SteadyClock::now();
 
     frames_ = participant().MakeWriter<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+    if (frame_transport() != dds::FrameTransport::kCopy)
+      zero_copy_ = std::make_unique<dds::ZeroCopyFrameWriter>(participant().options().domain_id, "semvs-imaging");
     if (options_.publish_image_raw)
       raw_ = participant().MakeWriter<sensor_msgs::msg::Image>(dds::topics::kImagingImageRaw, dds::qos::kImageStream);
     state_ = participant().MakeWriter<msg::ColumnState>(dds::topics::kImagingState, dds::qos::kState);
@@ -145,6 +148,7 @@ class ImagingService : public dds::ManagedService {
     stage_.reset();
     state_.reset();
     raw_.reset();
+    zero_copy_.reset();
     frames_.reset();
   }
 
@@ -216,8 +220,18 @@ class ImagingService : public dds::ManagedService {
     scan_ = std::move(s);
   }
 
+  // Zero-copy (frame_transport.h) for readers on this host, the copying
+  // topic for the others, serialised only when a reader is matched to it.
   void Publish(Scan& s) {
     s.image.frame.stamp_s = WallS();
+    if (zero_copy_ && !zero_copy_->Write(s.image.frame, s.request_id)) {
+      // Too large for the plain classes (or refused): back to the copying
+      // topic alone; readers notice the zero-copy writer is gone.
+      spdlog::warn("imaging: zero-copy write of a {}x{} frame refused; copying topic only from now", s.image.frame.image.cols,
+                   s.image.frame.image.rows);
+      zero_copy_.reset();
+    }
+    if (zero_copy_ && frames_->matched() == 0 && !raw_) return;
     msg::Frame m = dds::ToMsg(s.image.frame);
     m.request_id(s.request_id);
     frames_->Write(m);
@@ -271,6 +285,7 @@ class ImagingService : public dds::ManagedService {
   std::deque<PendingGrab> grabs_pending_;
 
   std::unique_ptr<dds::Writer<msg::Frame>> frames_;
+  std::unique_ptr<dds::ZeroCopyFrameWriter> zero_copy_;
   std::unique_ptr<dds::Writer<sensor_msgs::msg::Image>> raw_;
   std::unique_ptr<dds::Writer<msg::ColumnState>> state_;
   std::unique_ptr<dds::Reader<msg::StageState>> stage_;

@@ -107,8 +107,9 @@ class ServoService : public dds::ManagedService {
 
     output_ = participant().MakeWriter<msg::ServoOutput>(dds::topics::kServoOutput, dds::qos::kImageReliable);
     desired_topic_ = participant().MakeWriter<msg::ServoDesired>(dds::topics::kServoDesired, dds::qos::kState);
-    frames_ = participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
-    dispatcher().On<msg::Frame>(*frames_, [this](const msg::Frame& m, const dds::SampleInfo&) { OnFrame(m); });
+    frames_ = std::make_unique<dds::FrameInput>(
+        participant(), dispatcher(), frame_transport(), [this](const dds::FrameRef& f) { OnFrame(f); },
+        [this](const std::string& why) { ReportError(why); });
     server_ = std::make_unique<dds::Server<msg::ServoRequest, msg::ServoReply>>(
         participant(), dispatcher(), dds::topics::kServoRequest,
         [this](const msg::ServoRequest& req, msg::ServoReply* rep) { OnRequest(req, rep); });
@@ -211,12 +212,13 @@ class ServoService : public dds::ManagedService {
     desired_topic_->Write(m);
   }
 
-  void OnFrame(const msg::Frame& m) {
-    auto frame = dds::FromMsg(m);
-    if (take_next_ && frame.ok()) {
+  // `ref.frame` may view a loaned sample: the desired image is Keep()-copied.
+  void OnFrame(const dds::FrameRef& ref) {
+    const Frame& frame = ref.frame;
+    if (take_next_) {
       take_next_ = false;
       try {
-        SetDesired(*frame);
+        SetDesired(ref.Keep());
       } catch (const InputError& e) {
         ReportError(std::string("desired image refused: ") + e.what());
       }
@@ -225,14 +227,10 @@ class ServoService : public dds::ManagedService {
     if (!desired_) return;  // nothing to servo to: no output
     msg::ServoOutput out;
     out.header().stamp(dds::NowTime());
-    out.header().frame_id(m.header().frame_id());
+    out.header().frame_id("sem_camera");
     out.header().seq(++seq_);
-    out.frame_seq(m.header().seq());
-    if (!frame.ok()) {
-      Publish(&out, frame.status());
-      return;
-    }
-    const ServoOutput r = ServoStep(*frame, *desired_, options_.servo, state_, &workspace_);
+    out.frame_seq(frame.seq);
+    const ServoOutput r = ServoStep(frame, *desired_, options_.servo, state_, &workspace_);
     if (!r.status.ok()) {
       Publish(&out, r.status);
       return;
@@ -269,7 +267,7 @@ class ServoService : public dds::ManagedService {
   uint64_t seq_ = 0;
   std::unique_ptr<dds::Writer<msg::ServoOutput>> output_;
   std::unique_ptr<dds::Writer<msg::ServoDesired>> desired_topic_;
-  std::unique_ptr<dds::Reader<msg::Frame>> frames_;
+  std::unique_ptr<dds::FrameInput> frames_;
   std::unique_ptr<dds::Server<msg::ServoRequest, msg::ServoReply>> server_;
 };
 

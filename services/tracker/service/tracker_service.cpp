@@ -54,12 +54,13 @@ class TrackerService : public dds::ManagedService {
  protected:
   Status OnConfigure(const YAML::Node& config) override {
     options_ = ReadOptions(config);  // an InputError becomes InvalidInput in ManagedService::Configure
-    frames_ = participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
     calibration_ = participant().MakeReader<msg::CalibrationResult>(dds::topics::kCalibrationResult,
                                                                     dds::qos::kState);
     dfd_ = participant().MakeReader<msg::SharpnessEstimate>(dds::topics::kDfdEstimate, dds::qos::kImageReliable);
     states_ = participant().MakeWriter<msg::TrackerState>(dds::topics::kTrackerState, dds::qos::kImageReliable);
-    dispatcher().On<msg::Frame>(*frames_, [this](const msg::Frame& m, const dds::SampleInfo&) { OnFrame(m); });
+    frames_ = std::make_unique<dds::FrameInput>(
+        participant(), dispatcher(), frame_transport(), [this](const dds::FrameRef& f) { OnFrame(f); },
+        [this](const std::string& why) { ReportError(why); });
     dispatcher().On<msg::CalibrationResult>(
         *calibration_, [this](const msg::CalibrationResult& m, const dds::SampleInfo&) { OnCalibration(m); });
     dispatcher().On<msg::SharpnessEstimate>(
@@ -145,14 +146,11 @@ class TrackerService : public dds::ManagedService {
                  roi.height, ref.seq);
   }
 
-  void OnFrame(const msg::Frame& m) {
-    auto f = dds::FromMsg(m);
-    if (!f.ok()) {
-      ReportError("bad frame: " + f.status().message());
-      return;
-    }
+  // `ref.frame` may view a loaned sample: the last frame is Keep()-copied.
+  void OnFrame(const dds::FrameRef& ref) {
+    const Frame* f = &ref.frame;
     if (!session_) {
-      last_frame_ = std::move(f).value();
+      last_frame_ = ref.Keep();
       return;
     }
     std::optional<std::pair<double, double>> depth;
@@ -165,7 +163,7 @@ class TrackerService : public dds::ManagedService {
       e = session_->Step(*f, depth);
     } catch (const InputError& err) {
       ReportError(std::string("frame refused: ") + err.what());
-      last_frame_ = std::move(f).value();
+      last_frame_ = ref.Keep();
       return;
     }
     msg::TrackerState s;
@@ -186,11 +184,11 @@ class TrackerService : public dds::ManagedService {
     s.pose_std(sd);
     s.time_ms(e.time_ms);
     states_->Write(s);
-    last_frame_ = std::move(f).value();
+    last_frame_ = ref.Keep();
   }
 
   ServiceOptions options_;
-  std::unique_ptr<dds::Reader<msg::Frame>> frames_;
+  std::unique_ptr<dds::FrameInput> frames_;
   std::unique_ptr<dds::Reader<msg::CalibrationResult>> calibration_;
   std::unique_ptr<dds::Reader<msg::SharpnessEstimate>> dfd_;
   std::unique_ptr<dds::Writer<msg::TrackerState>> states_;

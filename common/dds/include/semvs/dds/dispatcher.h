@@ -49,6 +49,15 @@ class Dispatcher {
     });
   }
 
+  // Calls `fn` on the loop thread whenever `condition` triggers (it must
+  // outlive the dispatcher, or be unwatched first). For readers that take
+  // their samples themselves (e.g. loaned samples, FrameInput).
+  void Watch(fdds::Condition* condition, std::string name, std::function<void()> fn) {
+    AddCondition(condition, std::move(name), std::move(fn));
+  }
+  // Stops watching `condition`. Call it from posted work or a timer, never
+  // from a reader callback (the loop is then walking the watch list).
+  void Unwatch(fdds::Condition* condition);
   // Runs `fn` every `period` (first run one period after Run() starts).
   void Every(std::chrono::milliseconds period, std::function<void()> fn, std::string name = "timer");
   // Runs `fn` once on the loop thread, soon. Thread-safe.

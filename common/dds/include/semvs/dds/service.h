@@ -8,7 +8,7 @@
 // OnDeactivate, where a service makes its hardware safe (the stage stops).
 //
 // ServiceMain parses the common options (--config, --domain, --profile,
-// --set key=value, --log-level, --help) plus the service's own, runs the
+// --set key=value, --log-level, --frame-transport, --help) plus the service's own, runs the
 // lifecycle and the dispatcher until SIGINT/SIGTERM, and returns an exit code:
 // 0 clean stop, 2 bad options, 3 configure/activate failed, 1 runtime fault.
 #include <CLI/CLI.hpp>
@@ -22,6 +22,7 @@
 #include "semvs/common/lifecycle.h"
 #include "semvs/common/status.h"
 #include "semvs/dds/dispatcher.h"
+#include "semvs/dds/frame_transport.h"
 #include "semvs/dds/health.h"
 #include "semvs/dds/participant.h"
 
@@ -50,6 +51,11 @@ class ManagedService {
 
   const std::string& name() const { return name_; }
   LifecycleState state() const { return lifecycle_.state(); }
+  // How the service takes frames (FrameInput) or, for imaging, whether it
+  // also publishes them zero-copy: --frame-transport, $SEMVS_FRAME_TRANSPORT,
+  // default auto. Set before Configure.
+  void set_frame_transport(FrameTransport t) { frame_transport_ = t; }
+  FrameTransport frame_transport() const { return frame_transport_; }
 
  protected:
   // Read and validate options, create DDS entities (participant() is ready).
@@ -76,6 +82,7 @@ class ManagedService {
   std::unique_ptr<Participant> participant_;
   std::unique_ptr<HealthPublisher> health_;
   Dispatcher dispatcher_;
+  FrameTransport frame_transport_ = FrameTransport::kAuto;
   bool faulted_ = false;
 };
 

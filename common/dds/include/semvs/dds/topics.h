@@ -7,6 +7,11 @@ namespace semvs::dds::topics {
 inline constexpr char kHealth[] = "rt/semvs/health";                        // Health, qos "health"
 
 inline constexpr char kImagingFrame[] = "rt/semvs/imaging/frame";           // Frame, "image_reliable"
+// Zero-copy frames on one host (FrameS/M/L by size class, "image_zero_copy",
+// in a shared-memory-only participant): common/dds frame_transport.h.
+inline constexpr char kImagingFrameZeroCopyS[] = "rt/semvs/imaging/frame_zc_s";
+inline constexpr char kImagingFrameZeroCopyM[] = "rt/semvs/imaging/frame_zc_m";
+inline constexpr char kImagingFrameZeroCopyL[] = "rt/semvs/imaging/frame_zc_l";
 inline constexpr char kImagingImageRaw[] = "rt/semvs/imaging/image_raw";    // sensor_msgs/Image, "image_stream"
 inline constexpr char kImagingState[] = "rt/semvs/imaging/state";           // ColumnState, "state"
 inline constexpr char kImagingGrab[] = "rt/semvs/imaging/grab";             // GrabRequest / ColumnReply
@@ -41,6 +46,7 @@ inline constexpr char kSupervisorStatus[] = "rt/semvs/supervisor/status";   // S
 namespace semvs::dds::qos {
 inline constexpr char kImageStream[] = "image_stream";
 inline constexpr char kImageReliable[] = "image_reliable";
+inline constexpr char kImageZeroCopy[] = "image_zero_copy";
 inline constexpr char kCommand[] = "command";
 inline constexpr char kReply[] = "reply";
 inline constexpr char kState[] = "state";

@@ -10,6 +10,8 @@
 #include "DfdPubSubTypes.h"
 #include "Image.h"
 #include "ImagePubSubTypes.h"
+#include "FramePlain.h"
+#include "FramePlainPubSubTypes.h"
 #include "Imaging.h"
 #include "ImagingPubSubTypes.h"
 #include "Servo.h"
@@ -32,6 +34,9 @@ struct TypeSupportOf;
 
 SEMVS_DDS_TYPE(semvs::msg::Health);
 SEMVS_DDS_TYPE(semvs::msg::Frame);
+SEMVS_DDS_TYPE(semvs::msg::FrameS);
+SEMVS_DDS_TYPE(semvs::msg::FrameM);
+SEMVS_DDS_TYPE(semvs::msg::FrameL);
 SEMVS_DDS_TYPE(semvs::msg::ColumnState);
 SEMVS_DDS_TYPE(semvs::msg::GrabRequest);
 SEMVS_DDS_TYPE(semvs::msg::ColumnCommand);

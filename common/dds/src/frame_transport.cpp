@@ -1,0 +1,360 @@
+#include "semvs/dds/frame_transport.h"
+
+#include <cmath>
+#include <cstring>
+#include <tuple>
+#include <type_traits>
+
+#include "semvs/common/log.h"
+#include "semvs/dds/convert.h"
+#include "semvs/dds/loan.h"
+#include "semvs/dds/topics.h"
+
+namespace semvs::dds {
+
+static_assert(std::tuple_size<std::remove_reference_t<decltype(std::declval<msg::FrameS>().pixels())>>::value == msg::PLAIN_FRAME_S_BYTES);
+static_assert(std::tuple_size<std::remove_reference_t<decltype(std::declval<msg::FrameM>().pixels())>>::value ==
+              msg::PLAIN_FRAME_M_BYTES);
+static_assert(std::tuple_size<std::remove_reference_t<decltype(std::declval<msg::FrameL>().pixels())>>::value ==
+              msg::PLAIN_FRAME_L_BYTES);
+
+namespace {
+
+// Handled frames remembered to skip the same frame coming by the other path.
+constexpr size_t kRecentFrames = 32;
+// How often an auto FrameInput checks that its zero-copy writer is still there.
+constexpr std::chrono::milliseconds kFallbackCheck{200};
+
+ParticipantOptions LocalOptions(uint32_t domain_id, const std::string& name) {
+  ParticipantOptions o;
+  o.domain_id = domain_id;
+  o.profile = "semvs_zero_copy";
+  o.name = name + "-zc";
+  return o;
+}
+
+template <typename T>
+bool WritePlain(Writer<T>& w, const Frame& f, uint64_t request_id) {
+  std::optional<WriterLoan<T>> loan = LoanSample(w);
+  if (!loan) return false;
+  msg::PlainFrameInfo& info = (*loan)->info();
+  FillPlainInfo(f, request_id, &info);
+  uint8_t* out = (*loan)->pixels().data();
+  const size_t row_bytes = info.step();
+  if (f.image.isContinuous()) {
+    std::memcpy(out, f.image.data, row_bytes * static_cast<size_t>(f.image.rows));
+  } else {
+    for (int r = 0; r < f.image.rows; ++r) std::memcpy(out + r * row_bytes, f.image.ptr(r), row_bytes);
+  }
+  return loan->Write();
+}
+
+}  // namespace
+
+Result<FrameTransport> ParseFrameTransport(const std::string& name) {
+  if (name == "copy") return FrameTransport::kCopy;
+  if (name == "zero-copy") return FrameTransport::kZeroCopy;
+  if (name == "auto") return FrameTransport::kAuto;
+  return InvalidInput("frame transport must be copy, zero-copy or auto, got '" + name + "'");
+}
+
+const char* ToString(FrameTransport t) {
+  switch (t) {
+    case FrameTransport::kCopy: return "copy";
+    case FrameTransport::kZeroCopy: return "zero-copy";
+    case FrameTransport::kAuto: return "auto";
+  }
+  return "?";
+}
+
+std::optional<FrameClass> FrameClassFor(uint64_t payload_bytes) {
+  for (FrameClass c : {FrameClass::kS, FrameClass::kM, FrameClass::kL})
+    if (payload_bytes <= CapacityBytes(c)) return c;
+  return std::nullopt;
+}
+
+uint64_t CapacityBytes(FrameClass c) {
+  switch (c) {
+    case FrameClass::kS: return msg::PLAIN_FRAME_S_BYTES;
+    case FrameClass::kM: return msg::PLAIN_FRAME_M_BYTES;
+    case FrameClass::kL: return msg::PLAIN_FRAME_L_BYTES;
+  }
+  return 0;
+}
+
+const char* ZeroCopyTopic(FrameClass c) {
+  switch (c) {
+    case FrameClass::kS: return topics::kImagingFrameZeroCopyS;
+    case FrameClass::kM: return topics::kImagingFrameZeroCopyM;
+    case FrameClass::kL: return topics::kImagingFrameZeroCopyL;
+  }
+  return "";
+}
+
+uint64_t MaxZeroCopyBytes() { return CapacityBytes(FrameClass::kL); }
+
+void FillPlainInfo(const Frame& f, uint64_t request_id, msg::PlainFrameInfo* info) {
+  SEMVS_DEMAND(f.image.type() == CV_8UC1 || f.image.type() == CV_16UC1,
+               "frames are mono8 or mono16, got OpenCV type " << f.image.type());
+  const bool mono16 = f.image.type() == CV_16UC1;
+  const uint32_t step = static_cast<uint32_t>(f.image.cols) * (mono16 ? 2u : 1u);
+  info->seq(f.seq);
+  info->stamp(FromSeconds(f.stamp_s));
+  info->request_id(request_id);
+  info->width(static_cast<uint32_t>(f.image.cols));
+  info->height(static_cast<uint32_t>(f.image.rows));
+  info->encoding(mono16 ? msg::PLAIN_ENCODING_MONO16 : msg::PLAIN_ENCODING_MONO8);
+  info->step(step);
+  info->payload_bytes(step * static_cast<uint32_t>(f.image.rows));
+  info->stage_pose_known(f.stage_pose.has_value());
+  info->pixel_size_um(f.pixel_size_um);
+  info->magnification(f.magnification);
+  info->working_distance_mm(f.working_distance_mm);
+  info->dwell_time_us(f.dwell_time_us);
+  info->stage_pose(f.stage_pose ? ToMsg(*f.stage_pose) : msg::Pose6());
+}
+
+Result<Frame> ViewPlainFrame(const msg::PlainFrameInfo& m, const uint8_t* pixels, uint64_t capacity_bytes) {
+  const bool mono8 = m.encoding() == msg::PLAIN_ENCODING_MONO8;
+  const bool mono16 = m.encoding() == msg::PLAIN_ENCODING_MONO16;
+  if (!mono8 && !mono16) return InvalidInput("plain frame encoding " + std::to_string(m.encoding()) + " is unknown");
+  if (m.width() == 0 || m.height() == 0) return InvalidInput("plain frame has zero width or height");
+  const uint64_t row_bytes = static_cast<uint64_t>(m.width()) * (mono16 ? 2 : 1);
+  if (m.step() < row_bytes)
+    return InvalidInput("plain frame step " + std::to_string(m.step()) + " is shorter than a row (" +
+                        std::to_string(row_bytes) + " bytes)");
+  const uint64_t expected = static_cast<uint64_t>(m.step()) * m.height();
+  if (m.payload_bytes() != expected || expected > capacity_bytes)
+    return InvalidInput("plain frame payload of " + std::to_string(m.payload_bytes()) + " bytes, expected step x height = " +
+                        std::to_string(expected) + " within the class capacity " + std::to_string(capacity_bytes));
+  if (!std::isfinite(m.pixel_size_um()) || m.pixel_size_um() < 0)
+    return InvalidInput("plain frame pixel size must be finite and non-negative");
+  Frame f;
+  // A header over the loaned bytes: cv::Mat neither copies nor frees them.
+  f.image = cv::Mat(static_cast<int>(m.height()), static_cast<int>(m.width()), mono16 ? CV_16UC1 : CV_8UC1,
+                    const_cast<uint8_t*>(pixels), m.step());
+  f.seq = m.seq();
+  f.stamp_s = ToSeconds(m.stamp());
+  f.pixel_size_um = m.pixel_size_um();
+  f.magnification = m.magnification();
+  f.working_distance_mm = m.working_distance_mm();
+  f.dwell_time_us = m.dwell_time_us();
+  if (m.stage_pose_known()) f.stage_pose = FromMsg(m.stage_pose());
+  return f;
+}
+
+Frame FrameRef::Keep() const {
+  Frame f = frame;
+  f.image = frame.image.clone();
+  return f;
+}
+
+// ---- writer side ----
+
+struct ZeroCopyFrameWriter::Impl {
+  Impl(uint32_t domain_id, const std::string& name) : local(LocalOptions(domain_id, name)) {
+    s = local.MakeWriter<msg::FrameS>(ZeroCopyTopic(FrameClass::kS), qos::kImageZeroCopy);
+    m = local.MakeWriter<msg::FrameM>(ZeroCopyTopic(FrameClass::kM), qos::kImageZeroCopy);
+    l = local.MakeWriter<msg::FrameL>(ZeroCopyTopic(FrameClass::kL), qos::kImageZeroCopy);
+  }
+  Participant local;
+  std::unique_ptr<Writer<msg::FrameS>> s;
+  std::unique_ptr<Writer<msg::FrameM>> m;
+  std::unique_ptr<Writer<msg::FrameL>> l;
+};
+
+ZeroCopyFrameWriter::ZeroCopyFrameWriter(uint32_t domain_id, const std::string& name)
+    : impl_(std::make_unique<Impl>(domain_id, name)) {}
+
+ZeroCopyFrameWriter::~ZeroCopyFrameWriter() = default;
+
+bool ZeroCopyFrameWriter::Write(const Frame& f, uint64_t request_id) {
+  const uint64_t bytes = f.image.total() * f.image.elemSize();
+  const std::optional<FrameClass> c = FrameClassFor(bytes);
+  if (!c) return false;
+  switch (*c) {
+    case FrameClass::kS: return WritePlain(*impl_->s, f, request_id);
+    case FrameClass::kM: return WritePlain(*impl_->m, f, request_id);
+    case FrameClass::kL: return WritePlain(*impl_->l, f, request_id);
+  }
+  return false;
+}
+
+int ZeroCopyFrameWriter::matched() const {
+  return impl_->s->matched() + impl_->m->matched() + impl_->l->matched();
+}
+
+bool ZeroCopyFrameWriter::WaitForMatch(FrameClass c, int at_least, std::chrono::milliseconds timeout) const {
+  switch (c) {
+    case FrameClass::kS: return impl_->s->WaitForMatch(at_least, timeout);
+    case FrameClass::kM: return impl_->m->WaitForMatch(at_least, timeout);
+    case FrameClass::kL: return impl_->l->WaitForMatch(at_least, timeout);
+  }
+  return false;
+}
+
+bool ZeroCopyFrameWriter::WaitForAcknowledgments(std::chrono::milliseconds timeout) {
+  return impl_->s->WaitForAcknowledgments(timeout) && impl_->m->WaitForAcknowledgments(timeout) &&
+         impl_->l->WaitForAcknowledgments(timeout);
+}
+
+// ---- reader side ----
+
+struct FrameInput::Plain {
+  Plain(uint32_t domain_id, const std::string& name) : local(LocalOptions(domain_id, name)) {
+    s = local.MakeReader<msg::FrameS>(ZeroCopyTopic(FrameClass::kS), qos::kImageZeroCopy);
+    m = local.MakeReader<msg::FrameM>(ZeroCopyTopic(FrameClass::kM), qos::kImageZeroCopy);
+    l = local.MakeReader<msg::FrameL>(ZeroCopyTopic(FrameClass::kL), qos::kImageZeroCopy);
+  }
+  int matched() const { return s->matched() + m->matched() + l->matched(); }
+  Participant local;
+  std::unique_ptr<Reader<msg::FrameS>> s;
+  std::unique_ptr<Reader<msg::FrameM>> m;
+  std::unique_ptr<Reader<msg::FrameL>> l;
+};
+
+namespace {
+
+// Takes every sample of `r` in place and hands each valid frame to `use`
+// while its loan is held; `overwritten` is called when the writer reused a
+// sample before the handler was done with it.
+template <typename T, typename Use, typename Bad>
+void DrainPlain(Reader<T>& r, const Use& use, const Bad& bad, uint64_t* overwritten) {
+  ReaderLoan<T> loan(r.raw());
+  while (loan.Take()) {
+    if (!loan.info().valid_data) continue;
+    const T& s = loan.sample();
+    Result<Frame> f = ViewPlainFrame(s.info(), s.pixels().data(), s.pixels().size());
+    if (!f.ok()) {
+      bad("bad zero-copy frame " + std::to_string(s.info().seq()) + ": " + f.status().message());
+      continue;
+    }
+    use(*f, s.info().request_id());
+    if (!loan.still_valid()) {
+      ++*overwritten;
+      bad("zero-copy frame " + std::to_string(f->seq) +
+          " was overwritten by the writer while it was processed (handler slower than the writer's history)");
+    }
+  }
+}
+
+}  // namespace
+
+FrameInput::FrameInput(Participant& participant, Dispatcher& dispatcher, FrameTransport transport, Handler on_frame,
+                       BadFrame on_bad)
+    : participant_(participant),
+      dispatcher_(dispatcher),
+      transport_(transport),
+      on_frame_(std::move(on_frame)),
+      on_bad_(std::move(on_bad)),
+      copy_sample_(std::make_unique<msg::Frame>()) {
+  if (transport_ != FrameTransport::kCopy) {
+    plain_ = std::make_unique<Plain>(participant.options().domain_id, participant.options().name);
+    dispatcher_.Watch(&plain_->s->condition(), plain_->s->topic(), [this] { OnPlainFrame(); });
+    dispatcher_.Watch(&plain_->m->condition(), plain_->m->topic(), [this] { OnPlainFrame(); });
+    dispatcher_.Watch(&plain_->l->condition(), plain_->l->topic(), [this] { OnPlainFrame(); });
+  }
+  if (transport_ != FrameTransport::kZeroCopy) MakeCopyReader();
+  if (transport_ == FrameTransport::kAuto) WatchFallback();
+}
+
+FrameInput::~FrameInput() {
+  if (copy_) dispatcher_.Unwatch(&copy_->condition());
+  if (plain_) {
+    dispatcher_.Unwatch(&plain_->s->condition());
+    dispatcher_.Unwatch(&plain_->m->condition());
+    dispatcher_.Unwatch(&plain_->l->condition());
+  }
+}
+
+void FrameInput::MakeCopyReader() {
+  copy_ = participant_.MakeReader<msg::Frame>(topics::kImagingFrame, qos::kImageReliable);
+  dispatcher_.Watch(&copy_->condition(), copy_->topic(), [this] { DrainCopy(); });
+  drop_posted_ = false;
+}
+
+void FrameInput::WatchFallback() {
+  dispatcher_.Every(
+      kFallbackCheck,
+      [this, alive = std::weak_ptr<bool>(alive_)] {
+        if (alive.expired() || copy_ || plain_->matched() > 0) return;
+        MakeCopyReader();
+        ++stats_.copy_reader_restores;
+        spdlog::info("frames: no zero-copy writer matched any more, back on the copying topic");
+      },
+      "frame fallback");
+}
+
+void FrameInput::DrainCopy() {
+  SampleInfo info;
+  while (copy_ && copy_->TakeNext(copy_sample_.get(), &info)) {
+    if (!info.valid_data) continue;
+    Result<Frame> f = FromMsg(*copy_sample_);
+    if (!f.ok()) {
+      on_bad_("bad frame " + std::to_string(copy_sample_->header().seq()) + ": " + f.status().message());
+      continue;
+    }
+    if (SeenBefore(*f)) {
+      ++stats_.duplicates;
+      continue;
+    }
+    ++stats_.copied;
+    Deliver(FrameRef{*f, copy_sample_->request_id(), false});
+  }
+}
+
+void FrameInput::OnPlainFrame() {
+  const auto use = [this](const Frame& f, uint64_t request_id) {
+    if (SeenBefore(f)) {
+      ++stats_.duplicates;
+      return;
+    }
+    ++stats_.zero_copy;
+    Deliver(FrameRef{f, request_id, true});
+  };
+  DrainPlain(*plain_->s, use, on_bad_, &stats_.overwritten);
+  DrainPlain(*plain_->m, use, on_bad_, &stats_.overwritten);
+  DrainPlain(*plain_->l, use, on_bad_, &stats_.overwritten);
+  if (transport_ != FrameTransport::kAuto || !copy_ || drop_posted_ || stats_.zero_copy == 0) return;
+  // Frames come in place: stop the writer serialising for this reader.
+  drop_posted_ = true;
+  dispatcher_.Post([this] {
+    if (!copy_) return;
+    dispatcher_.Unwatch(&copy_->condition());
+    copy_.reset();
+    ++stats_.copy_reader_drops;
+    spdlog::info("frames: zero-copy from imaging on this host, copying reader dropped");
+  });
+}
+
+bool FrameInput::SeenBefore(const Frame& f) {
+  const std::pair<uint64_t, double> key{f.seq, f.stamp_s};
+  for (const auto& k : recent_)
+    if (k == key) return true;
+  recent_.push_back(key);
+  if (recent_.size() > kRecentFrames) recent_.pop_front();
+  return false;
+}
+
+void FrameInput::Deliver(const FrameRef& ref) { on_frame_(ref); }
+
+int FrameInput::matched() const { return (copy_ ? copy_->matched() : 0) + (plain_ ? plain_->matched() : 0); }
+
+bool FrameInput::WaitForMatch(int at_least, std::chrono::milliseconds timeout) const {
+  const auto deadline = Clock::now() + timeout;
+  while (matched() < at_least) {
+    if (Clock::now() >= deadline) return false;
+    if (plain_ && transport_ == FrameTransport::kZeroCopy) {
+      plain_->s->WaitForMatch(at_least, std::chrono::milliseconds(20));
+    } else if (copy_) {
+      copy_->WaitForMatch(at_least, std::chrono::milliseconds(20));
+    } else {
+      plain_->s->WaitForMatch(at_least, std::chrono::milliseconds(20));
+    }
+  }
+  return true;
+}
+
+bool FrameInput::copy_reader_active() const { return copy_ != nullptr; }
+
+}  // namespace semvs::dds
