@@ -14,3 +14,10 @@ if(SEMVS_BUILD_TESTS)
   target_link_libraries(semvs_common_dds_tests PRIVATE semvs_common_dds semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_common_dds_tests DISCOVERY_MODE PRE_TEST)
 endif()
+
+if(SEMVS_BUILD_TESTS)
+  # Loaned samples (issue 21); the use-after-return case runs in ASan builds.
+  add_executable(semvs_loan_tests tests/loan_test.cpp)
+  target_link_libraries(semvs_loan_tests PRIVATE semvs_common_dds semvs_warnings GTest::gtest_main)
+  gtest_discover_tests(semvs_loan_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS transport TIMEOUT 120)
+endif()

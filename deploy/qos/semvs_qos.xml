@@ -26,12 +26,23 @@
         <segment_size>33554432</segment_size>
         <maxInitialPeersRange>40</maxInitialPeersRange>
       </transport_descriptor>
-      <!-- Lab: UDP on all interfaces of a dedicated rig LAN. -->
+      <!--
+        Lab: UDP on all interfaces of a dedicated rig LAN, tuned for frames
+        (docs/deploy.md, "Tuning semvs_lab", has the measured effect of each
+        knob): socket buffers of 4 MiB (the kernel clamps them to
+        net.core.{w,r}mem_max: raise those to 4 MiB on the rig machines),
+        the largest UDP datagram (fewer datagrams and syscalls per frame; the
+        kernel fragments them to the link MTU), blocking sends (a full send
+        buffer waits instead of dropping a fragment that reliability would
+        then have to repair).
+      -->
       <transport_descriptor>
         <transport_id>semvs_udp_lab</transport_id>
         <type>UDPv4</type>
         <sendBufferSize>4194304</sendBufferSize>
         <receiveBufferSize>4194304</receiveBufferSize>
+        <maxMessageSize>65500</maxMessageSize>
+        <non_blocking_send>false</non_blocking_send>
       </transport_descriptor>
     </transport_descriptors>
 
@@ -142,13 +153,27 @@
       <topic><historyQos><kind>KEEP_LAST</kind><depth>2</depth></historyQos></topic>
     </data_reader>
 
-    <!-- image reliable: frames that must not drop (step mode, servo loop). -->
+    <!--
+      image reliable: frames that must not drop (step mode, servo loop).
+      Repair timings for a lost fragment (docs/deploy.md, "Tuning
+      semvs_lab"): the writer answers a NACK at once (default 5 ms) and
+      heartbeats every 20 ms (default 3 s) so a reader that lost the tail of
+      a frame learns of it within one frame period; the reader answers a
+      heartbeat at once (default 5 ms). No flow controller: frames leave at
+      line rate. Histories preallocated, grown on demand.
+    -->
     <data_writer profile_name="image_reliable">
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
+        <nackResponseDelay><sec>0</sec><nanosec>0</nanosec></nackResponseDelay>
+        <nackSupressionDuration><sec>0</sec><nanosec>0</nanosec></nackSupressionDuration>
+      </times>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="image_reliable">
       <qos>
@@ -156,6 +181,10 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>
+      <times>
+        <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
+      </times>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 
     <!--

@@ -31,7 +31,7 @@ using namespace std::chrono_literals;
 using SupClient = dds::Client<msg::SupervisorRequest, msg::SupervisorReply>;
 
 struct Timing {
-  double acquire = 0, servo = 0, dfd = 0, supervisor = 0;
+  double acquire = 0, servo = 0, dfd = 0, supervisor = 0, frame_path = 0;
   int n = 0;
 };
 
@@ -54,6 +54,7 @@ Result<msg::SupervisorReply> Run(SupClient& client, dds::Reader<msg::SupervisorS
         timing->servo += s.servo_ms();
         timing->dfd += s.dfd_ms();
         timing->supervisor += s.supervisor_ms();
+        timing->frame_path += s.frame_path_ms();
         ++timing->n;
       }
       if (!quiet && (s.iteration() % 10 == 0 || !s.message().empty()))
@@ -207,7 +208,7 @@ int RunDemo(int argc, char** argv) {
                      {"wall_s", wall},
                      {"timing_ms",
                       {{"acquire", timing.acquire / n}, {"servo", timing.servo / n}, {"dfd", timing.dfd / n},
-                       {"supervisor", timing.supervisor / n}}},
+                       {"supervisor", timing.supervisor / n}, {"frame_path", timing.frame_path / n}}},
                      {"report", report},
                      {"mode", mode},
                      {"law", law},

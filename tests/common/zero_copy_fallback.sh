@@ -32,9 +32,9 @@ ip netns add "$B" || skip "cannot create a second network namespace"
 ip -n "$A" link add "vzca$id" type veth peer name "vzcb$id" netns "$B" 2>"$LOG/err" || skip "cannot create a veth pair: $(cat "$LOG/err")"
 ip -n "$A" addr add "$IPA/24" dev "vzca$id"; ip -n "$B" addr add "$IPB/24" dev "vzcb$id"
 for ns in "$A" "$B"; do ip -n "$ns" link set lo up; done
+ip -n "$A" link set "vzca$id" up; ip -n "$B" link set "vzcb$id" up
 # SIMPLE discovery multicasts: route it onto the veth (inside the namespaces only).
 ip -n "$A" route add 224.0.0.0/4 dev "vzca$id"; ip -n "$B" route add 224.0.0.0/4 dev "vzcb$id"
-ip -n "$A" link set "vzca$id" up; ip -n "$B" link set "vzcb$id" up
 ip netns exec "$B" unshare -m sh -c 'mount -t tmpfs tmpfs /dev/shm && true' 2>"$LOG/err" || skip "cannot give the second namespace its own /dev/shm: $(cat "$LOG/err")"
 
 W=1024; H=768; N=15

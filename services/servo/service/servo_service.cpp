@@ -26,10 +26,16 @@
 
 #include <cmath>
 
+#include <chrono>
 #include <opencv2/imgcodecs.hpp>
 
 namespace semvs::servo {
 namespace {
+
+// Wall-clock seconds: the clock imaging stamps frames with.
+double WallNowS() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
 
 struct ServiceOptions {
   FeatureOptions feature;
@@ -214,6 +220,7 @@ class ServoService : public dds::ManagedService {
 
   // `ref.frame` may view a loaned sample: the desired image is Keep()-copied.
   void OnFrame(const dds::FrameRef& ref) {
+    const double frame_path_ms = (WallNowS() - ref.frame.stamp_s) * 1e3;  // imaging stamps at publish
     const Frame& frame = ref.frame;
     if (take_next_) {
       take_next_ = false;
@@ -230,6 +237,7 @@ class ServoService : public dds::ManagedService {
     out.header().frame_id("sem_camera");
     out.header().seq(++seq_);
     out.frame_seq(frame.seq);
+    out.frame_path_ms(frame_path_ms);
     const ServoOutput r = ServoStep(frame, *desired_, options_.servo, state_, &workspace_);
     if (!r.status.ok()) {
       Publish(&out, r.status);

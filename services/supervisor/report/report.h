@@ -25,6 +25,7 @@ struct IterationRecord {
   double g = 0, g_desired = 0;  // gradient feature and its desired value
   double condition_number = 0;
   double acquire_ms = 0, servo_ms = 0, dfd_ms = 0, supervisor_ms = 0;
+  double frame_path_ms = 0;     // imaging's publish → servo's handler (the transport alone)
 };
 
 struct ThesisFigures {          // the thesis's result for the same experiment, if any

@@ -430,6 +430,7 @@ class SupervisorService : public dds::ManagedService {
     s.servo_ms(rec.servo_ms);
     s.dfd_ms(rec.dfd_ms);
     s.supervisor_ms(rec.supervisor_ms);
+    s.frame_path_ms(rec.frame_path_ms);
     s.message(message);
     status_->Write(s);
   }
@@ -728,6 +729,7 @@ class SupervisorService : public dds::ManagedService {
       rec.g_desired = obs.g_desired;
       rec.condition_number = a.servo.condition_number();
       rec.acquire_ms = a.acquire_ms;
+      rec.frame_path_ms = a.servo.frame_path_ms();
       rec.servo_ms = a.servo_ms;
       rec.dfd_ms = a.dfd_ms;
       rec.supervisor_ms = Ms(dds::Clock::now() - ts).count();

@@ -94,6 +94,7 @@ std::optional<WriterLoan<T>> LoanSample(Writer<T>& w) {
   if (w.raw()->loan_sample(s, fdds::DataWriter::LoanInitializationKind::NO_LOAN_INITIALIZATION) !=
       eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
     return std::nullopt;
+  UnpoisonLoanedBytes(s, sizeof(T));  // a reader in this process may have poisoned it when it returned it
   return WriterLoan<T>(w.raw(), static_cast<T*>(s));
 }
 
