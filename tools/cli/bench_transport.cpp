@@ -160,7 +160,8 @@ int Finish(nlohmann::json* out, bool json, bool require_no_loss) {
   return 0;
 }
 
-int RunLab(double seconds, bool smoke, bool no_ddsperf, bool json, bool require_no_loss) {
+int RunLab(double seconds, bool smoke, bool no_ddsperf, const std::vector<std::string>& cases, bool json,
+           bool require_no_loss) {
   nlohmann::json out;
   out["machine"] = std::to_string(std::thread::hardware_concurrency()) + " cores";
   out["seconds"] = seconds;
@@ -171,10 +172,11 @@ int RunLab(double seconds, bool smoke, bool no_ddsperf, bool json, bool require_
   o.seconds = seconds;
   o.smoke = smoke;
   o.no_ddsperf = no_ddsperf;
+  o.cases = cases;
   std::string why;
   const int rc = bench::RunLabBench(o, BinaryDir() + "/semvs", &out, &why);
   if (rc != 0) {
-    std::fprintf(stderr, "SKIPPED: %s\n", why.c_str());
+    std::fprintf(stderr, "%s%s\n", rc == 77 ? "SKIPPED: " : "", why.c_str());
     return rc;
   }
   if (!json) {
@@ -194,6 +196,9 @@ int RunBench(int argc, char** argv) {
   app.add_option("--seconds", seconds, "duration per size and transport")->capture_default_str()->check(CLI::Range(0.5, 600.0));
   app.add_flag("--no-ddsperf", no_ddsperf, "skip the Cyclone DDS peer");
   bool lab = false, no_zero_copy = false, require_no_loss = false;
+  std::vector<std::string> lab_cases;
+  app.add_option("--case", lab_cases, "--lab: a frame size and rate WxH@HZ (repeatable; default 512x512@30, "
+                                      "1024x768@30, 2048x2048@10)");
   app.add_flag("--lab", lab,
                "the two-host case: two network namespaces joined by a veth pair (made here), a discovery server, "
                "profile semvs_lab, ddsperf over the same link (needs root)");
@@ -201,7 +206,7 @@ int RunBench(int argc, char** argv) {
   app.add_flag("--require-no-loss", require_no_loss, "exit 1 when a row lost or corrupted frames (CI)");
   CLI11_PARSE(app, argc, argv);
   if (smoke) seconds = 1;
-  if (lab) return RunLab(seconds, smoke, no_ddsperf, json, require_no_loss);
+  if (lab) return RunLab(seconds, smoke, no_ddsperf, lab_cases, json, require_no_loss);
   std::vector<Size> sizes{{512, 512}, {1024, 768}, {2048, 2048}};
   if (smoke) sizes = {{512, 512}, {1024, 768}};
   const std::string self = BinaryDir() + "/semvs";

@@ -150,18 +150,28 @@ nlohmann::json RunLabRow(const LabNet& net, const std::string& self, const Size&
 int RunLabBench(const LabOptions& o, const std::string& self, nlohmann::json* out, std::string* why) {
   const std::string dir = "/tmp/semvs-bench-transport-lab-" + std::to_string(getpid());
   std::filesystem::create_directories(dir);
-  LabNet net(dir);
-  if (!net.Make(why)) return 77;
-  const auto server_cmd = net.In(net.a(), {kFastdds, "discovery", "-i", "0", "-l", net.ip_a(), "-p",
-                                           std::to_string(kDiscoveryPort)});
-  Process server("discovery-server", server_cmd.front(), {server_cmd.begin() + 1, server_cmd.end()}, {},
-                 dir + "/discovery-server.log");
   struct Case {
     Size size;
     double rate_hz;
   };
   std::vector<Case> cases{{{512, 512}, 30}, {{1024, 768}, 30}, {{2048, 2048}, 10}};
   if (o.smoke) cases = {{{1024, 768}, 30}};
+  if (!o.cases.empty()) cases.clear();
+  for (const std::string& c : o.cases) {
+    Case k{};
+    if (std::sscanf(c.c_str(), "%dx%d@%lf", &k.size.w, &k.size.h, &k.rate_hz) != 3 || k.size.w < 1 || k.size.h < 1 ||
+        k.size.w > 4096 || k.size.h > 4096 || !(k.rate_hz > 0 && k.rate_hz <= 100)) {
+      *why = "--case must read WxH@HZ (1..4096 px, (0, 100] Hz), got '" + c + "'";
+      return 2;
+    }
+    cases.push_back(k);
+  }
+  LabNet net(dir);
+  if (!net.Make(why)) return 77;
+  const auto server_cmd = net.In(net.a(), {kFastdds, "discovery", "-i", "0", "-l", net.ip_a(), "-p",
+                                           std::to_string(kDiscoveryPort)});
+  Process server("discovery-server", server_cmd.front(), {server_cmd.begin() + 1, server_cmd.end()}, {},
+                 dir + "/discovery-server.log");
   const int domain = 200 + getpid() % 30;
   (*out)["lab"] = {{"namespaces", {net.a(), net.b()}},
                    {"addresses", {net.ip_a(), net.ip_b()}},
