@@ -1,8 +1,10 @@
 #include "semvs/dds/service.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
+#include "semvs/common/check.h"
 #include "semvs/common/log.h"
 #include "semvs/common/shm_clean.h"
 #include "semvs/common/yaml_options.h"
@@ -145,6 +147,8 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
   int domain = -1;
   std::string security_dir = DefaultSecurityDir();
   std::string identity = name;
+  const char* env_transport = std::getenv("SEMVS_FRAME_TRANSPORT");
+  std::string frame_transport = env_transport && *env_transport ? env_transport : "auto";
   app.add_option("--config", config_path, "YAML options file (see docs/" + name + ".md)")->check(CLI::ExistingFile);
   app.add_option("--domain", domain, "DDS domain id (default: $SEMVS_DOMAIN or 0)")->check(CLI::Range(0, 232));
   app.add_option("--profile", profile, "participant profile in deploy/qos/semvs_qos.xml")->capture_default_str();
@@ -155,6 +159,10 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
   app.add_option("--security", security_dir,
                  "DDS-Security directory from `semvs security init` (default $SEMVS_SECURITY; docs/security.md)");
   app.add_option("--identity", identity, "identity in the security directory (default: the service's name)")
+      ->capture_default_str();
+  app.add_option("--frame-transport", frame_transport,
+                 "frames: auto (zero-copy on this host, else copying), zero-copy or copy (default: "
+                 "$SEMVS_FRAME_TRANSPORT or auto)")
       ->capture_default_str();
   std::unique_ptr<ManagedService> service;
   try {
@@ -183,6 +191,9 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
     popts.name = "semvs-" + name;
     popts.security_dir = security_dir;
     popts.identity = identity;
+    const Result<FrameTransport> t = ParseFrameTransport(frame_transport);
+    SEMVS_THROW_UNLESS(t.ok(), t.status().message());
+    service->set_frame_transport(*t);
   } catch (const std::exception& e) {
     spdlog::error("options: {}", e.what());
     return kExitUsage;
