@@ -22,7 +22,7 @@ if(SEMVS_BUILD_TESTS)
 endif()
 
 if(TARGET semvs_imaging_core AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/closed_loop.cpp)
-  add_library(semvs_servo_sim STATIC core/src/closed_loop.cpp)
+  add_library(semvs_servo_sim STATIC core/src/closed_loop.cpp core/src/fd_check.cpp)
   target_include_directories(semvs_servo_sim PUBLIC core/include)
   target_link_libraries(semvs_servo_sim PUBLIC semvs_servo_core semvs_imaging_core PRIVATE semvs_warnings)
 
