@@ -11,7 +11,8 @@ What it models:
   * finite velocity: MOV starts a synchronised straight line at the platform
     velocity (VLS): linear axes at VLS mm/s, rotations at VLS deg/s, the
     slowest axis setting the duration; ONT? turns 1 --settle-s after the end;
-  * HLT brakes within --halt-s, STP and the #24 byte stop at once; both leave
+  * HLT brakes within --halt-s (along the current line, never past its
+    target), STP and the #24 byte stop at once; both leave
     error 10 ("stopped by command");
   * SVO (servo), FRF (referencing: takes --reference-s, #7 answers 0xB0
     meanwhile), SPI pivot (R S T, refused while moving: error 9), VLS/VLS?,
@@ -108,8 +109,11 @@ class Hexapod:
             self.duration = 0.0
             self.t0 = now
         else:
+            # Brake over halt_s along the current line, never past its target.
             v = self.rates(now)
             h = self.args.halt_s
+            left = (1.0 - self.fraction(now)) * self.duration
+            h = min(h, 2.0 * left)
             self.begin({a: here[a] + 0.5 * v[a] * h for a in AXES}, now, duration=h)
         self.referencing_until = 0.0
 

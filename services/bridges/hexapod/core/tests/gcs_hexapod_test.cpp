@@ -400,7 +400,7 @@ TEST(GcsHexapod, DroppedConnectionFaultsFastAndReconnectStaysStopped) {
   EXPECT_EQ(h.front(), "HLT");
   EXPECT_TRUE(emu.Sent("MOV").empty()) << "motion resumed after the reconnect";
   bool braking = true;  // the HLT on reconnect brakes within the emulator's 20 ms
-  for (int i = 0; i < 100 && braking; ++i) emu.Positions(&braking);
+  for (const double end = NowS() + 1; braking && NowS() < end;) emu.Positions(&braking);
   ASSERT_FALSE(braking);
   const double x_before = emu.Positions()[0];
   d.Until([](const stage::StageStatus&) { return false; }, 0.3);  // time passes: nothing may move
