@@ -4,7 +4,8 @@
 find_package(CycloneDDS QUIET)
 set(SEMVS_SECURITY_TEST_DEPS semvs semvs-stage)
 set(SEMVS_CYCLONE_PEER "")
-if(CycloneDDS_FOUND)
+find_program(SEMVS_IDLC idlc)
+if(CycloneDDS_FOUND AND SEMVS_IDLC)
   enable_language(C)
   # The peer's types from the project's IDL, named as fastddsgen -typeros2 names them.
   set(gen ${CMAKE_CURRENT_BINARY_DIR}/cyclone)
@@ -13,7 +14,7 @@ if(CycloneDDS_FOUND)
   add_custom_command(
     OUTPUT ${gen}/StageRos.c ${gen}/StageRos.h
     COMMAND ${CMAKE_COMMAND} "-DIN=${idls}" -DOUT=${gen}/StageRos.idl -P ${CMAKE_CURRENT_SOURCE_DIR}/ros_idl.cmake
-    COMMAND CycloneDDS::idlc -o ${gen} ${gen}/StageRos.idl
+    COMMAND ${SEMVS_IDLC} -o ${gen} ${gen}/StageRos.idl
     DEPENDS ${idls} ${CMAKE_CURRENT_SOURCE_DIR}/ros_idl.cmake
     COMMENT "idlc (Cyclone DDS) Stage.idl"
     VERBATIM)

@@ -142,7 +142,7 @@ TEST(Security, FastDdsWithoutCredentialsSeesNothingAndMovesNothing) {
   msg::StageState s;
   for (int i = 0; i < 200; ++i) {
     ASSERT_TRUE(secured_states->WaitTake(&s, 5s)) << "the secured control stopped receiving";
-    SampleInfo info;
+    dds::SampleInfo info;
     while (states->TakeNext(&s, &info))
       if (info.valid_data) ++intruder_states;
     if (i % 20 == 0) {
