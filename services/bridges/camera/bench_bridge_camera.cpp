@@ -151,7 +151,7 @@ int RunBenchBridgeCamera(int argc, char** argv) {
 
   if (!OnlyLoopback()) {  // never talk to a camera network: re-run in a private namespace
     const std::string runner = SourceRoot() + "/tools/netns-run.sh";
-    std::vector<std::string> args = {runner, BinaryDir() + "/semvs", "bench", "bridge-camera"};
+    std::vector<std::string> args = {runner, cli::BinaryDir() + "/semvs", "bench", "bridge-camera"};
     for (int i = 1; i < argc; ++i) args.emplace_back(argv[i]);
     std::vector<char*> cargs;
     for (auto& a : args) cargs.push_back(a.data());
@@ -170,7 +170,7 @@ int RunBenchBridgeCamera(int argc, char** argv) {
   };
   Process cam("fake-camera", "/usr/bin/arv-fake-gv-camera-0.8", {"-i", "127.0.0.1", "-s", "BENCH"}, {}, dir + "/fake-camera.log");
   if (!WaitFor(GvcpBound, 10s)) return fail("the fake camera did not bind 127.0.0.1:3956");
-  Process bridge("imaging", BinaryDir() + "/semvs-bridge-camera",
+  Process bridge("imaging", cli::BinaryDir() + "/semvs-bridge-camera",
                  {"--camera", "127.0.0.1", "--set", "streaming=true", "--set", "frame_rate_hz=" + std::to_string(rate_hz),
                   "--set", "roi.width=512", "--set", "roi.height=512", "--set", "pixel_format=Mono8"},
                  env, dir + "/bridge.log");
