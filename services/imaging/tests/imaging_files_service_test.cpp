@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <thread>
 #include <opencv2/imgcodecs.hpp>
 
 #include "semvs/dds/convert.h"
@@ -127,6 +128,11 @@ TEST(ImagingFiles, LabSemRecordedDeploymentServesTheExampleRecording) {
                                    "--domain", std::to_string(t.domain()), "--log-dir", t.log_dir() + "/up"});
   ASSERT_TRUE(t.WaitHealthy("imaging", 60s)) << up.Log();
   ASSERT_TRUE(t.WaitHealthy("dfd", 60s)) << up.Log();
+  // `semvs up` itself says when it saw all three healthy (polling its log, the only signal it gives).
+  const auto deadline = dds::Clock::now() + 60s;
+  while (up.Log().find("all 3 service(s) healthy") == std::string::npos && dds::Clock::now() < deadline)
+    std::this_thread::sleep_for(50ms);
+  ASSERT_NE(up.Log().find("all 3 service(s) healthy"), std::string::npos) << up.Log();
   auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
   auto estimates = t.participant().MakeReader<msg::SharpnessEstimate>(dds::topics::kDfdEstimate, dds::qos::kImageReliable);
   ASSERT_TRUE(frames->WaitForMatch(1, 10s));
