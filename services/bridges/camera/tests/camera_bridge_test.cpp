@@ -196,6 +196,27 @@ TEST(CameraBridge, RoiExposureAndGainReachTheCamera) {
   EXPECT_EQ(bridge.Stop(), 0) << bridge.Log();
 }
 
+TEST(CameraBridge, Mono16CameraFramesAreMono16Frames) {
+  ServiceTest t;
+  StartFakeCamera(t, "M16");
+  Process& bridge = StartBridge(t, {"--set", "pixel_format=Mono16"});
+  ASSERT_TRUE(t.WaitHealthy("imaging", 30s)) << bridge.Log();
+  auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+  ASSERT_TRUE(frames->WaitForMatch(1, 10s));
+  GrabClient grab(t.participant(), dds::topics::kImagingGrab);
+  uint64_t id = 0;
+  EXPECT_EQ(GrabOk(grab, 1, &id, bridge).status().code(), msg::REPLY_OK);
+  const std::optional<msg::Frame> f = WaitFrame(*frames, id, 10s);
+  ASSERT_TRUE(f.has_value()) << bridge.Log();
+  EXPECT_EQ(f->encoding(), "mono16");
+  EXPECT_EQ(f->step(), 2u * f->width());
+  EXPECT_EQ(f->pixels().size(), 2u * 512u * 512u);
+  const Result<Frame> decoded = dds::FromMsg(*f);
+  ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
+  EXPECT_EQ(decoded->image.type(), CV_16UC1);
+  EXPECT_EQ(bridge.Stop(), 0) << bridge.Log();
+}
+
 TEST(CameraBridge, SettingsOutsideTheCamerasRangeAreRefusedWithTheRange) {
   ServiceTest t;
   StartFakeCamera(t, "RANGE1");
