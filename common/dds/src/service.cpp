@@ -191,8 +191,16 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
     popts.name = "semvs-" + name;
     popts.security_dir = security_dir;
     popts.identity = identity;
-    const Result<FrameTransport> t = ParseFrameTransport(frame_transport);
+    Result<FrameTransport> t = ParseFrameTransport(frame_transport);
     SEMVS_THROW_UNLESS(t.ok(), t.status().message());
+    // The zero-copy frames live in a second, shared-memory participant that
+    // is not secured yet: with DDS-Security on, frames take the copying
+    // (authenticated, encrypted) path only, never an open side door.
+    if (!security_dir.empty() && *t != FrameTransport::kCopy) {
+      SEMVS_THROW_UNLESS(*t != FrameTransport::kZeroCopy,
+                         "--frame-transport zero-copy cannot be combined with --security (not secured yet); use auto or copy");
+      t = FrameTransport::kCopy;
+    }
     service->set_frame_transport(*t);
   } catch (const std::exception& e) {
     spdlog::error("options: {}", e.what());
