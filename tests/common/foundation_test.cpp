@@ -1,7 +1,10 @@
 // Foundation service-level tests: real processes, real DDS, private domains.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -122,6 +125,14 @@ TEST(ManagedService, HungServiceIsHealthyAgainAfterItResumes) {
   EXPECT_EQ(a.Stop(), 0) << a.Log();
 }
 
+bool LockHeld(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool held = ::flock(fd, LOCK_EX | LOCK_NB) != 0;
+  ::close(fd);
+  return held;
+}
+
 std::set<std::string> FastDdsShmLocks() {
   std::set<std::string> out;
   std::error_code ec;
@@ -156,7 +167,13 @@ TEST(ManagedService, StaleShmOfAKilledServiceIsRemovedAtTheNextStart) {
   Process& b = t.Start("echo");
   ASSERT_TRUE(t.WaitHealthy("echo")) << b.Log();
   const auto now = FastDdsShmLocks();
-  for (const auto& n : its) EXPECT_FALSE(now.count(n)) << n << " of the killed service is still there";
+  for (const auto& n : its) {
+    if (!now.count(n)) continue;
+    // A port (fastrtps_port<N>) may be taken again by the new service at the
+    // same number; a segment's name is random, so it must be gone.
+    EXPECT_EQ(n.rfind("fastrtps_port", 0), 0u) << n << " of the killed service is still there";
+    EXPECT_TRUE(LockHeld("/dev/shm/" + n)) << n << " is still there and nobody holds it";
+  }
   EXPECT_EQ(b.Stop(), 0) << b.Log();
 }
 
