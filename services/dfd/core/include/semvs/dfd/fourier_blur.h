@@ -12,9 +12,7 @@
 // Noise (§4.3.3): additive white noise of level σn adds N = n·σn² to every bin's
 // expected power, which biases σ towards 0 or negative values near focus.
 // Modelled here by subtracting N from both power spectra (bins where either
-// power drops below `min_snr`·N are dropped: first by the measured power, then
-// by the power the first estimate predicts, which removes the bias of keeping
-// the bins whose noise happened to be high) and, as the thesis does, by an
+// power drops below `min_snr`·N are dropped) and, as the thesis does, by an
 // empirical bias e measured on several images taken at the reference depth
 // (σ = σ̂ − e, `CalibrateNoiseBias`).
 #include <string>
