@@ -140,7 +140,10 @@ TEST_P(RealSampleRegistration, RendersTheSourceImageAtItsScaleAndPose) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Poses, RealSampleRegistration,
-                         ::testing::Values(Pose6{}, Pose6{12.0, -7.0, 0, 0, 0, 4.0 * kDegToRad}));
+                         ::testing::Values(Pose6{}, Pose6{12.0, -7.0, 0, 0, 0, 4.0 * kDegToRad}),
+                         [](const ::testing::TestParamInfo<Pose6>& info) {
+                           return info.param.x_um == 0 ? std::string("AtRest") : std::string("MovedAndTurned");
+                         });
 
 TEST(RealSampleScenario, MissingImageFileNamesTheFileAndPackage) {
   try {
