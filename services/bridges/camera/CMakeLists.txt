@@ -42,6 +42,12 @@ if(SEMVS_BUILD_TESTS)
   target_link_libraries(semvs_bridge_camera_tests PRIVATE semvs_test_harness semvs_launcher semvs_bridge_camera_core
     opencv_core semvs_warnings GTest::gtest_main)
   add_dependencies(semvs_bridge_camera_tests semvs-bridge-camera)
+  # The rig pipeline: both bridges on their protocol peers (needs the hexapod bridge).
+  if(TARGET semvs-bridge-hexapod AND TARGET semvs_gcs_emulator_driver)
+    target_sources(semvs_bridge_camera_tests PRIVATE tests/rig_pipeline_test.cpp)
+    target_link_libraries(semvs_bridge_camera_tests PRIVATE semvs_gcs_emulator_driver)
+    add_dependencies(semvs_bridge_camera_tests semvs-bridge-hexapod)
+  endif()
   foreach(peer semvs-stage semvs-dfd semvs-servo)  # the stage-pose and pipeline tests
     if(TARGET ${peer})
       add_dependencies(semvs_bridge_camera_tests ${peer})
