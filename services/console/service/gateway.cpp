@@ -27,7 +27,7 @@ struct ClientState {
   uint64_t id = 0;
   Hdl hdl;
   Session session;
-  std::map<uint32_t, Timed> held;  // channel → newest frame not yet sent
+  std::map<std::pair<uint32_t, std::string>, Timed> held;  // (channel, key) → newest not yet sent
 };
 
 }  // namespace
@@ -85,30 +85,26 @@ struct Gateway::Impl {
   }
 
   // Sends or holds one message for one client, per delivery.h.
-  void DeliverTo(ClientState& c, const Channel& ch, const Timed& m) {
+  void DeliverTo(ClientState& c, const Channel& ch, const Timed& m, const std::string& key) {
     auto sub = c.session.sub_of_channel.find(ch.id);
     if (sub == c.session.sub_of_channel.end()) return;
-    switch (Decide(ch.is_frame, Queued(c), o.delivery)) {
-      case Delivery::kSend:
-        Send(c, MessageDataFrame(sub->second, m.t_ns, *m.payload), websocketpp::frame::opcode::binary);
-        Count(ch.is_frame ? &GatewayStats::frames_sent : &GatewayStats::messages_sent);
-        break;
-      case Delivery::kHoldLatest:
-        if (c.held.count(ch.id)) Count(&GatewayStats::frames_replaced);
-        c.held[ch.id] = m;
-        ArmFlush();
-        break;
-      case Delivery::kDrop:
-        Count(&GatewayStats::messages_dropped);
-        break;
+    const auto slot = std::make_pair(ch.id, key);
+    // Never overtake a held older message of the same slot: replace it.
+    if (!c.held.count(slot) && Decide(ch.is_frame, Queued(c), o.delivery) == Delivery::kSend) {
+      Send(c, MessageDataFrame(sub->second, m.t_ns, *m.payload), websocketpp::frame::opcode::binary);
+      Count(ch.is_frame ? &GatewayStats::frames_sent : &GatewayStats::messages_sent);
+      return;
     }
+    if (c.held.count(slot)) Count(&GatewayStats::replaced);
+    c.held[slot] = m;
+    ArmFlush();
   }
 
   void Deliver(uint32_t channel_id, Timed m, const std::string& key) {
     const Channel* ch = FindChannel(channel_id);
     if (!ch) return;
     cache[channel_id][key] = m;
-    for (auto& [h, c] : clients) DeliverTo(*c, *ch, m);
+    for (auto& [h, c] : clients) DeliverTo(*c, *ch, m, key);
   }
 
   void ArmFlush() {
@@ -121,18 +117,18 @@ struct Gateway::Impl {
     });
   }
 
-  // Sends held frames to clients whose queue has drained.
+  // Sends held messages to clients whose queue has drained.
   void Flush() {
     bool left = false;
     for (auto& [h, c] : clients) {
       for (auto it = c->held.begin(); it != c->held.end();) {
-        const Channel* ch = FindChannel(it->first);
-        auto sub = c->session.sub_of_channel.find(it->first);
+        const Channel* ch = FindChannel(it->first.first);
+        auto sub = c->session.sub_of_channel.find(it->first.first);
         if (!ch || sub == c->session.sub_of_channel.end()) {
           it = c->held.erase(it);
-        } else if (Decide(true, Queued(*c), o.delivery) == Delivery::kSend) {
+        } else if (Decide(ch->is_frame, Queued(*c), o.delivery) == Delivery::kSend) {
           Send(*c, MessageDataFrame(sub->second, it->second.t_ns, *it->second.payload), websocketpp::frame::opcode::binary);
-          Count(&GatewayStats::frames_sent);
+          Count(ch->is_frame ? &GatewayStats::frames_sent : &GatewayStats::messages_sent);
           it = c->held.erase(it);
         } else {
           left = true;
@@ -215,12 +211,12 @@ struct Gateway::Impl {
     for (const auto& t : r.text) SendText(*c, t);
     for (uint32_t ch : r.unsubscribed_channels) {
       if (ch <= max_channel) --subs[ch];
-      c->held.erase(ch);
+      for (auto it = c->held.begin(); it != c->held.end();) it = it->first.first == ch ? c->held.erase(it) : std::next(it);
     }
     for (uint32_t ch : r.subscribed_channels) {
       if (ch <= max_channel) ++subs[ch];
       const Channel* channel = FindChannel(ch);
-      for (const auto& [key, cached] : cache[ch]) DeliverTo(*c, *channel, cached);
+      for (const auto& [key, cached] : cache[ch]) DeliverTo(*c, *channel, cached, key);
       if (on_subscribe) on_subscribe(ch);
     }
     if (r.call) {
@@ -294,6 +290,13 @@ Status Gateway::Start() {
   d.server.set_fail_handler([&d](Hdl h) { d.Close(h); });
   d.server.set_message_handler([&d](Hdl h, WsServer::message_ptr m) { d.Message(h, m); });
   d.server.set_http_handler([&d](Hdl h) { d.Http(h); });
+  // A small kernel send buffer: what a slow client has not read stays in the
+  // gateway's queue, where Decide() sees it (and keeps only the latest).
+  d.server.set_socket_init_handler([&d](Hdl, asio::ip::tcp::socket& s) {
+    asio::error_code ec;
+    s.set_option(asio::socket_base::send_buffer_size(static_cast<int>(d.o.delivery.frame_queue_bytes)), ec);
+    s.set_option(asio::ip::tcp::no_delay(true), ec);
+  });
   websocketpp::lib::error_code ec;
   d.server.listen(asio::ip::tcp::endpoint(address, d.o.port), ec);
   if (ec) return Status(StatusCode::kFailed, "cannot listen on " + d.o.bind + ":" + std::to_string(d.o.port) + ": " + ec.message());

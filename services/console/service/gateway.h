@@ -42,8 +42,7 @@ struct GatewayStats {
   int clients = 0;
   uint64_t messages_sent = 0;
   uint64_t frames_sent = 0;
-  uint64_t frames_replaced = 0;   // a held frame replaced by a newer one (slow client)
-  uint64_t messages_dropped = 0;  // small messages dropped over max_queue_bytes
+  uint64_t replaced = 0;          // a held message replaced by a newer one (slow client)
   uint64_t refused = 0;           // client messages refused with a status error
 };
 

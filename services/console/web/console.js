@@ -115,6 +115,29 @@
     rkeys.forEach((k, i) => (cells[3 + i].textContent = fmt((p[k + ang] ?? p["w" + k.slice(1) + "_rad_s"]) * DEG, 3)));
   }
 
+  // DOM updates at most once per animation frame (the stage state comes at 100 Hz).
+  const scheduled = new Set();
+  function later(key, fn) {
+    if (scheduled.has(key)) return;
+    scheduled.add(key);
+    requestAnimationFrame(() => { scheduled.delete(key); fn(); });
+  }
+  function renderStage() {
+    const m = state.stage;
+    fillPose($("stage-pose"), m.pose);
+    fillPose($("stage-vel"), m.velocity);
+    $("stage-motion").textContent = m.motion.replace("MOTION_", "").toLowerCase();
+    $("stage-motion").dataset.motion = m.motion;
+    $("stage-fault").textContent = m.fault;
+  }
+  function renderSupervisor() {
+    const m = state.supervisor;
+    $("sup-phase").textContent = m.phase; $("sup-phase-pill").textContent = "phase: " + m.phase;
+    $("sup-iteration").textContent = m.iteration; $("sup-norm").textContent = fmt(m.error_norm, 3);
+    fillPose($("sup-error").querySelector("tbody tr"), m.error);
+    $("sup-message").textContent = m.message;
+  }
+
   const handlers = {
     "/semvs/console/services": (m) => {
       const tb = $("health-table").querySelector("tbody");
@@ -132,24 +155,15 @@
         tb.appendChild(tr);
       }
     },
-    "/semvs/stage/state": (m) => {
-      state.stage = m;
-      fillPose($("stage-pose"), m.pose);
-      fillPose($("stage-vel"), m.velocity);
-      const motion = m.motion.replace("MOTION_", "").toLowerCase();
-      $("stage-motion").textContent = motion; $("stage-motion").dataset.motion = m.motion;
-      $("stage-fault").textContent = m.fault;
-    },
+    "/semvs/stage/state": (m) => { state.stage = m; later("stage", renderStage); },
     "/semvs/supervisor/status": (m) => {
       state.supervisor = m;
-      $("sup-phase").textContent = m.phase; $("sup-phase-pill").textContent = "phase: " + m.phase;
-      $("sup-iteration").textContent = m.iteration; $("sup-norm").textContent = fmt(m.error_norm, 3);
-      fillPose($("sup-error").querySelector("tbody tr"), m.error);
-      $("sup-message").textContent = m.message;
       const e = m.error, t = now_s();
       plots.poseT.push(t, [e.x_um, e.y_um, e.z_um]);
       plots.poseR.push(t, [e.rx_rad * DEG, e.ry_rad * DEG, e.rz_rad * DEG]);
+      later("supervisor", renderSupervisor);
     },
+
     "/semvs/servo/output": (m) => {
       const t = now_s(), w = m.twist;
       plots.i.push(t, [m.error_norm]);
@@ -186,7 +200,8 @@
     painting.set(canvas, slot);
     if (slot.busy) { slot.next = m; return; }
     slot.busy = true;
-    const bytes = Uint8Array.from(atob(m.data), (c) => c.charCodeAt(0));
+    const bin = atob(m.data), bytes = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; ++i) bytes[i] = bin.charCodeAt(i);
     createImageBitmap(new Blob([bytes], { type: "image/" + m.format })).then((bmp) => {
       if (canvas.width !== bmp.width || canvas.height !== bmp.height) { canvas.width = bmp.width; canvas.height = bmp.height; }
       canvas.getContext("2d").drawImage(bmp, 0, 0);

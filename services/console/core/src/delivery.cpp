@@ -5,14 +5,14 @@ namespace semvs::console {
 bool DeliveryLimits::IsValid(std::string* why) const {
   std::string w;
   if (frame_queue_bytes < 1024) w = "frame_queue_bytes must be >= 1024";
-  else if (max_queue_bytes < frame_queue_bytes) w = "max_queue_bytes must be >= frame_queue_bytes";
+  else if (small_queue_bytes < 1024) w = "small_queue_bytes must be >= 1024";
   if (why) *why = w;
   return w.empty();
 }
 
 Delivery Decide(bool is_frame, size_t queued_bytes, const DeliveryLimits& limits) {
-  if (is_frame) return queued_bytes <= limits.frame_queue_bytes ? Delivery::kSend : Delivery::kHoldLatest;
-  return queued_bytes <= limits.max_queue_bytes ? Delivery::kSend : Delivery::kDrop;
+  const size_t limit = is_frame ? limits.frame_queue_bytes : limits.small_queue_bytes;
+  return queued_bytes <= limit ? Delivery::kSend : Delivery::kHoldLatest;
 }
 
 }  // namespace semvs::console

@@ -42,7 +42,7 @@ bool ConsoleOptions::IsValid(std::string* why) const {
 ConsoleOptions ReadConsoleOptions(const YAML::Node& n) {
   ConsoleOptions o;
   RejectUnknownKeys(n, {"bind", "port", "token", "view_without_token", "max_clients", "max_message_bytes",
-                        "reports_dir", "preview", "frame_queue_bytes", "max_queue_bytes", "health_period_ms",
+                        "reports_dir", "preview", "frame_queue_bytes", "small_queue_bytes", "health_period_ms",
                         "call_timeout_s", "run_timeout_s", "device_id"},
                     "console config");
   ReadOpt(n, "bind", &o.bind);
@@ -53,7 +53,7 @@ ConsoleOptions ReadConsoleOptions(const YAML::Node& n) {
   ReadOpt(n, "max_message_bytes", &o.max_message_bytes);
   ReadOpt(n, "reports_dir", &o.reports_dir);
   ReadOpt(n, "frame_queue_bytes", &o.delivery.frame_queue_bytes);
-  ReadOpt(n, "max_queue_bytes", &o.delivery.max_queue_bytes);
+  ReadOpt(n, "small_queue_bytes", &o.delivery.small_queue_bytes);
   ReadOpt(n, "health_period_ms", &o.health_period_ms);
   ReadOpt(n, "call_timeout_s", &o.call_timeout_s);
   ReadOpt(n, "run_timeout_s", &o.run_timeout_s);

@@ -145,16 +145,18 @@ TEST(Protocol, QueryParamAndToken) {
   EXPECT_NE(t, NewToken());
 }
 
-TEST(Delivery, FramesAreHeldWhileTheQueueIsFullSmallMessagesDroppedOnlyPastTheCap) {
+TEST(Delivery, MessagesWaitAsTheLatestWhileTheClientsQueueIsFull) {
   DeliveryLimits l;
-  l.frame_queue_bytes = 1000;
-  l.max_queue_bytes = 5000;
+  l.frame_queue_bytes = 5000;
+  l.small_queue_bytes = 1000;
   EXPECT_EQ(Decide(true, 0, l), Delivery::kSend);
-  EXPECT_EQ(Decide(true, 1001, l), Delivery::kHoldLatest);
-  EXPECT_EQ(Decide(false, 1001, l), Delivery::kSend);
-  EXPECT_EQ(Decide(false, 5001, l), Delivery::kDrop);
+  EXPECT_EQ(Decide(true, 5000, l), Delivery::kSend);
+  EXPECT_EQ(Decide(true, 5001, l), Delivery::kHoldLatest);
+  EXPECT_EQ(Decide(false, 1000, l), Delivery::kSend);
+  EXPECT_EQ(Decide(false, 1001, l), Delivery::kHoldLatest);
   std::string why;
-  l.max_queue_bytes = 10;
+  EXPECT_TRUE(l.IsValid(&why)) << why;
+  l.small_queue_bytes = 10;
   EXPECT_FALSE(l.IsValid(&why));
 }
 

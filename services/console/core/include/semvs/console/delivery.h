@@ -1,13 +1,14 @@
 #pragma once
 // Per-client delivery under backpressure: a slow client must never slow the
-// rig nor grow the gateway's memory without bound. The adapter asks Decide()
-// before each send with the bytes already queued on that client's socket:
-//   - frames (large, periodic) are sent only when the queue is below
-//     frame_queue_bytes; otherwise the newest frame is held (replacing any
-//     older held one) and sent when the queue drains — the client sees the
-//     latest frame, never a backlog;
-//   - small messages are sent unless the queue exceeds max_queue_bytes, then
-//     dropped (and counted).
+// rig nor grow the gateway's memory without bound, nor see an ever older
+// backlog. The adapter asks Decide() before each send with the bytes already
+// queued for that client (the gateway also caps the kernel's send buffer):
+//   - a frame is sent when at most frame_queue_bytes are queued;
+//   - a small message when at most small_queue_bytes are queued;
+//   otherwise the message is held as the newest of its channel (and key: one
+//   per service on the health channel), replacing an older held one, and sent
+//   when the queue drains. A slow client thus sees the latest of everything,
+//   never a backlog, and the gateway holds at most one message per channel and key.
 #include <cstddef>
 #include <string>
 
@@ -15,12 +16,12 @@ namespace semvs::console {
 
 struct DeliveryLimits {
   size_t frame_queue_bytes = 256 * 1024;     // a frame waits while more than this is queued
-  size_t max_queue_bytes = 8 * 1024 * 1024;  // small messages dropped above this
+  size_t small_queue_bytes = 64 * 1024;      // a small message waits while more than this is queued
 
   bool IsValid(std::string* why) const;
 };
 
-enum class Delivery { kSend, kHoldLatest, kDrop };
+enum class Delivery { kSend, kHoldLatest };
 
 Delivery Decide(bool is_frame, size_t queued_bytes, const DeliveryLimits& limits);
 

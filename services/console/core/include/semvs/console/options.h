@@ -12,7 +12,7 @@
 // | reports_dir | semvs-reports | run reports listed and served (the supervisor's report_dir) |
 // | preview.max_width_px / format / jpeg_quality | 512 / jpeg / 80 | compressed frame channel |
 // | frame_queue_bytes | 262144 | a frame waits (latest only) while more is queued to a client |
-// | max_queue_bytes | 8388608 | small messages to a client dropped above this |
+// | small_queue_bytes | 65536 | a small message waits (latest per channel) while more is queued |
 // | health_period_ms | 500 | service table publication period |
 // | call_timeout_s | 10 | first reply of a service call |
 // | run_timeout_s | 1800 | later replies of a long call (a positioning run) |
