@@ -265,7 +265,8 @@ Phase Measure(dds::Reader<msg::Frame>& frames, FastClient& fast, pid_t console, 
   dds::SampleInfo info;
   while (frames.TakeNext(&f, &info)) {}
   const double cpu0 = CpuSeconds(console);
-  const auto t0 = std::chrono::steady_clock::now(), end = t0 + std::chrono::duration<double>(seconds);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto end = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(seconds));
   std::optional<std::chrono::steady_clock::time_point> last;
   while (std::chrono::steady_clock::now() < end && !dds::TerminationRequested()) {
     if (!frames.WaitTake(&f, 500ms)) continue;

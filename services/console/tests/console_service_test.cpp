@@ -111,10 +111,13 @@ TEST(ConsoleService, RefusesBadOptions) {
   EXPECT_NE(c.Log().find("address literal"), std::string::npos) << c.Log();
 }
 
-void StartPipeline(ServiceTest& t, bool autofocus) {
+// `browser`: with autofocus, and the stage in real time (so a move lasts long
+// enough for STAGE STOP to stop it; the default sim stage moves instantly).
+void StartPipeline(ServiceTest& t, bool browser) {
   for (const char* s : {"stage", "imaging", "dfd", "servo", "autofocus", "supervisor"}) {
-    if (!autofocus && std::string(s) == "autofocus") continue;
+    if (!browser && std::string(s) == "autofocus") continue;
     std::vector<std::string> args;
+    if (browser && std::string(s) == "stage") args = {"--set", "sim.time_mode=realtime"};
     if (std::string(s) == "imaging") args = {"--scenario", "thesis-sem-1000x"};
     if (std::string(s) == "supervisor") args = {"--set", "report_dir=" + t.log_dir() + "/reports", "--set", "max_iterations=150"};
     Process& p = t.Start(s, args);

@@ -148,12 +148,12 @@ TEST(Protocol, QueryParamAndToken) {
 TEST(Delivery, MessagesWaitAsTheLatestWhileTheClientsQueueIsFull) {
   DeliveryLimits l;
   l.frame_queue_bytes = 5000;
-  l.small_queue_bytes = 1000;
+  l.small_queue_bytes = 2000;
   EXPECT_EQ(Decide(true, 0, l), Delivery::kSend);
   EXPECT_EQ(Decide(true, 5000, l), Delivery::kSend);
   EXPECT_EQ(Decide(true, 5001, l), Delivery::kHoldLatest);
-  EXPECT_EQ(Decide(false, 1000, l), Delivery::kSend);
-  EXPECT_EQ(Decide(false, 1001, l), Delivery::kHoldLatest);
+  EXPECT_EQ(Decide(false, 2000, l), Delivery::kSend);
+  EXPECT_EQ(Decide(false, 2001, l), Delivery::kHoldLatest);
   std::string why;
   EXPECT_TRUE(l.IsValid(&why)) << why;
   l.small_queue_bytes = 10;
