@@ -183,10 +183,14 @@ class SlowClient {
     return ReadExact(payload, len);
   }
   void SendText(const std::string& text) {
-    std::string f(1, '\x81');
-    f.push_back(static_cast<char>(0x80 | 126));
-    f.push_back(static_cast<char>(text.size() >> 8));
-    f.push_back(static_cast<char>(text.size() & 0xff));
+    std::string f(1, '\x81');  // FIN + text; masked, minimal length encoding (RFC 6455 §5.2)
+    if (text.size() < 126) {
+      f.push_back(static_cast<char>(0x80 | text.size()));
+    } else {
+      f.push_back(static_cast<char>(0x80 | 126));
+      f.push_back(static_cast<char>(text.size() >> 8));
+      f.push_back(static_cast<char>(text.size() & 0xff));
+    }
     const char mask[4] = {0x12, 0x34, 0x56, 0x78};
     f.append(mask, 4);
     for (size_t i = 0; i < text.size(); ++i) f.push_back(static_cast<char>(text[i] ^ mask[i % 4]));
