@@ -189,14 +189,16 @@
 
     <!--
       image zero-copy: the plain frame types (FrameS/M/L) on one host, data
-      sharing with loaned samples; reliable, keep last 4, volatile. The pool
+      sharing with loaned samples; reliable, keep last 4, transient local (a
+      reader whose side of the data-sharing match completes after the first
+      frames were written still gets them: volatile lost the first 2-3). The pool
       holds depth + 1 samples of the class; a reader that holds a sample
       longer than 4 newer frames sees it overwritten (FrameInput reports it).
     -->
     <data_writer profile_name="image_zero_copy">
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>
@@ -204,7 +206,7 @@
     <data_reader profile_name="image_zero_copy">
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>

@@ -114,6 +114,12 @@ int RunPub(const Args& a) {
     std::fprintf(stderr, "pub: frames not acknowledged\n");
     return 1;
   }
+  // Stay until the readers are done and gone: a data-sharing reader still
+  // holding or queueing samples of a writer whose process exits can crash
+  // in Fast DDS 2.9 (seen with 2048x2048 frames; docs/topics.md).
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  while ((zc.matched() > 0 || copy->matched() > 0) && std::chrono::steady_clock::now() < deadline)
+    copy->WaitForMatch(1 << 30, 100ms);  // a bounded wait on the match condition, re-checked
   std::printf("pub: sent %d frames on both paths\n", a.count);
   return 0;
 }
