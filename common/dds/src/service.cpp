@@ -148,7 +148,10 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
   std::string security_dir = DefaultSecurityDir();
   std::string identity = name;
   const char* env_transport = std::getenv("SEMVS_FRAME_TRANSPORT");
-  std::string frame_transport = env_transport && *env_transport ? env_transport : "auto";
+  // Default copy: Fast DDS 2.9.1 can crash a reader holding data-sharing
+  // samples when the writer's process exits (docs/topics.md), so zero-copy is
+  // opt-in (`auto` or `zero-copy`) until that is handled.
+  std::string frame_transport = env_transport && *env_transport ? env_transport : "copy";
   app.add_option("--config", config_path, "YAML options file (see docs/" + name + ".md)")->check(CLI::ExistingFile);
   app.add_option("--domain", domain, "DDS domain id (default: $SEMVS_DOMAIN or 0)")->check(CLI::Range(0, 232));
   app.add_option("--profile", profile, "participant profile in deploy/qos/semvs_qos.xml")->capture_default_str();
@@ -162,7 +165,7 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
       ->capture_default_str();
   app.add_option("--frame-transport", frame_transport,
                  "frames: auto (zero-copy on this host, else copying), zero-copy or copy (default: "
-                 "$SEMVS_FRAME_TRANSPORT or auto)")
+                 "$SEMVS_FRAME_TRANSPORT or copy)")
       ->capture_default_str();
   std::unique_ptr<ManagedService> service;
   try {
