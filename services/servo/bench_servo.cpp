@@ -20,6 +20,8 @@
 #include "semvs/cli/command.h"
 #include "semvs/imaging/sim.h"
 #include "semvs/servo/closed_loop.h"
+#include "semvs/servo/fd_check.h"
+#include "semvs/imaging/samples.h"
 
 namespace semvs::servo {
 namespace {
@@ -76,6 +78,52 @@ nlohmann::json RunVispPeer(const std::vector<Frame>& frames, const Frame& desire
   } catch (const std::exception& e) {
     return {{"available", false}, {"reason", std::string("peer output: ") + e.what()}};
   }
+}
+
+// Issue 16: 1 − ||fd − L|| / ||fd|| per DoF of the interaction matrix against
+// central differences of the simulator (fd_check.h: noise-free renders, an
+// area-integrating pixel, 256 px). Parallel: the relief membrane at 1000x
+// with its depth map (v_z has no column, eq. 3.13); perspective: the 60x
+// optical column on a planar and on a relief membrane and on the scenario's
+// MEMS part (vertical walls: outside the rigid-surface model, measured).
+nlohmann::json JacobianFdAgreement(bool smoke) {
+  static const char* kNames[6] = {"x", "y", "z", "rx", "ry", "rz"};
+  auto run = [&](sim::Scenario sc, const std::vector<int>& dofs) {
+    sc.physics.edge_tilt_contrast = false;  // luminance constancy, eq. 5.5
+    FdCheckOptions o;
+    if (smoke) o.supersample = 2;
+    nlohmann::json j;
+    auto cols = CheckInteractionMatrix(sc, dofs, o);
+    if (!cols.ok()) return nlohmann::json{{"error", cols.status().ToString()}};
+    double worst = 1;
+    for (const FdColumn& c : *cols) {
+      j[kNames[c.dof]] = c.agreement;
+      worst = std::min(worst, c.agreement);
+    }
+    j["min"] = worst;
+    return j;
+  };
+  auto membrane = [](const std::string& scenario, double size_um, double texel_um, bool relief) {
+    sim::Scenario sc = sim::LoadScenario(scenario);
+    sim::MembraneOptions m;
+    m.size_um = size_um;
+    m.texel_um = texel_um;
+    if (!relief) m.relief_um = m.wrinkle_height_um = 0;
+    sc.sample = sim::MakeMembrane(m);
+    return sc;
+  };
+  nlohmann::json out;
+  out["parallel"] = run(membrane("thesis-sem-1000x", 600, 0.25, true), {0, 1, 3, 4, 5});
+  out["perspective"] = run(membrane("thesis-optical-60x", 2400, 1.0, false), {0, 1, 2, 3, 4, 5});
+  if (!smoke) {
+    out["perspective_relief"] = run(membrane("thesis-optical-60x", 2400, 1.0, true), {0, 1, 2, 3, 4, 5});
+    out["perspective_mems"] = run(sim::LoadScenario("thesis-optical-60x"), {0, 1, 2, 3, 4, 5});
+  }
+  out["method"] = "1 - |fd - L|/|fd| per column, central differences of noise-free renders at 256 px, each "
+                  "rendered at 4x (smoke 2x) over the same field, Gaussian 0.8 px and area-averaged (fd_check.h); "
+                  "SE tilt yield off; parallel: relief membrane 1000x with depth map; perspective: planar membrane "
+                  "60x; perspective_relief: relief membrane 60x; perspective_mems: thesis-optical-60x's MEMS";
+  return out;
 }
 
 int RunBenchServo(int argc, char** argv) {
@@ -164,6 +212,7 @@ int RunBenchServo(int argc, char** argv) {
   const double loop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
 
   nlohmann::json j;
+  j["jacobian_fd_agreement"] = JacobianFdAgreement(smoke);
   j["bench"] = "servo";
   j["smoke"] = smoke;
   j["scenario"] = sc.name;

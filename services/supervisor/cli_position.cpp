@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <random>
@@ -27,6 +28,10 @@ int RunPositionSim(int argc, char** argv) {
   app.add_flag("--pose-based", o.pose_based, "x, y, rz from the tracker's pose (ZNCC template tracking), z by gradient");
   app.add_flag("--continuous", o.continuous, "continuous mode: velocity streaming, frames scanned while moving");
   app.add_flag("--use-depth", o.use_depth, "give the servo the sample's height map (relief: tilt becomes observable)");
+  app.add_flag("--normalize", o.normalize, "normalised laws: intensities matched to the desired mean/std, G per unit variance");
+  app.add_option("--wd-change-mm", o.wd_change_mm, "focus change after the teach (mm of WD)")->capture_default_str();
+  app.add_flag("--keep-wd-change", [&](int64_t) { o.restore_taught_wd = false; },
+               "leave the focus change in place (default: the taught WD is restored before the run)");
   app.add_option("--seed", o.seed, "noise seed")->capture_default_str();
   app.add_option("--max-iterations", o.hybrid.max_iterations)->capture_default_str();
   app.add_flag("--json", json, "JSON output");
@@ -72,7 +77,7 @@ int RunPositionSim(int argc, char** argv) {
   }
   if (json) {
     nlohmann::json j{{"converged", r->converged}, {"stage", r->final_stage}, {"iterations", r->iterations},
-                     {"final_error", PoseJson(r->final_error)}, {"compute_ms_per_iteration", r->compute_ms_mean},
+                     {"final_error", PoseJson(r->final_error)}, {"final_error_stage_frame", PoseJson(r->final_error_stage)}, {"compute_ms_per_iteration", r->compute_ms_mean},
                      {"g_peak_offset_um", r->g_peak_offset_um}, {"sim_time_s", r->sim_time_s},
                      {"report", report_path}};
     std::printf("%s\n", j.dump(2).c_str());
@@ -105,6 +110,8 @@ int RunBenchPosition(int argc, char** argv) {
   app.add_flag("--json", json, "JSON output");
   app.add_flag("--smoke", smoke, "a short run for CI (one scenario, 2 starts, few iterations)");
   app.add_option("--starts", starts, "random starts for the success rate")->capture_default_str()->check(CLI::Range(1, 500));
+  std::vector<std::string> only;
+  app.add_option("--only", only, "run only these variants (by name; skips the success rate)")->delimiter(',');
   CLI11_PARSE(app, argc, argv);
   nlohmann::json out;
   out["method"] = "in-process step mode: simulator render -> servo core (5 DoF, LM) + dfd G -> HybridStep -> "
@@ -120,6 +127,12 @@ int RunBenchPosition(int argc, char** argv) {
     bool use_depth, coarse;
     bool continuous = false;
     bool pose_based = false;
+    // Robustness variants (issue 16): normalised laws, servo DoFs, a focus
+    // change after the teach.
+    bool normalize = false;
+    int dof_mask = 0;
+    double wd_change_mm = 0;
+    bool restore_wd = true;
   };
   std::vector<Variant> variants{
       {"thesis-sem-1000x", "thesis-sem-1000x", true, true},
@@ -130,8 +143,30 @@ int RunBenchPosition(int argc, char** argv) {
       {"thesis-sem-1000x-planar", "thesis-sem-1000x-planar", false, true},
       {"thesis-sem-noisy", "thesis-sem-noisy", true, true},
       {"thesis-optical-60x", "thesis-optical-60x", false, true},
+      // Issue 16: the effects on (deploy/scenarios/robust-*.yaml), the tilted
+      // and the far optical starts.
+      {"drift", "robust-drift", true, true, false, false, true},
+      {"brightness", "robust-brightness", true, true, false, false, true},
+      {"brightness-raw", "robust-brightness", true, true, false, false, false},
+      {"wd-probe", "robust-wd-probe", true, true, false, false, true, 0, 0.12, true},
+      {"wd-probe-unrestored", "robust-wd-probe", true, true, false, false, true, 0, 0.12, false},
+      {"low-texture", "robust-low-texture", true, true, false, false, true},
+      {"optical-60x-tilt", "thesis-optical-60x-tilt", false, true},
+      {"optical-60x-far-start", "thesis-optical-60x-far", false, true},
   };
   if (smoke) variants.resize(1);
+  if (!only.empty()) {
+    std::vector<Variant> picked;
+    for (const std::string& name : only) {
+      auto it = std::find_if(variants.begin(), variants.end(), [&](const Variant& v) { return v.label == name; });
+      if (it == variants.end()) {
+        std::fprintf(stderr, "semvs bench position: unknown variant '%s'\n", name.c_str());
+        return 2;
+      }
+      picked.push_back(*it);
+    }
+    variants = picked;
+  }
   double compute_sum = 0;
   int compute_n = 0;
   for (const auto& v : variants) {
@@ -141,11 +176,17 @@ int RunBenchPosition(int argc, char** argv) {
     o.coarse = v.coarse;
     o.continuous = v.continuous;
     o.pose_based = v.pose_based;
+    o.normalize = v.normalize;
+    o.dof_mask = v.dof_mask;
+    o.wd_change_mm = v.wd_change_mm;
+    o.restore_taught_wd = v.restore_wd;
     if (smoke) o.hybrid.max_iterations = 15;
     auto r = RunSimPosition(o);
     nlohmann::json s{{"name", v.label}, {"scenario", v.scenario}, {"height_map", v.use_depth}, {"coarse", v.coarse},
                      {"mode", v.continuous ? "continuous" : "step"},
-                     {"law", v.pose_based ? "pose-based (tracker x, y, rz; z by gradient)" : "hybrid (intensity + gradient)"}};
+                     {"law", v.pose_based ? "pose-based (tracker x, y, rz; z by gradient)" : "hybrid (intensity + gradient)"},
+                     {"normalized", v.normalize}};
+    if (v.wd_change_mm != 0) s["wd_change_mm"] = v.wd_change_mm, s["taught_wd_restored"] = v.restore_wd;
     if (!r.ok()) {
       s["error"] = r.status().ToString();
       s["converged"] = false;
@@ -155,6 +196,10 @@ int RunBenchPosition(int argc, char** argv) {
       s["iterations"] = r->iterations;
       s["start_error"] = PoseJson(r->start_error);
       s["final_error"] = PoseJson(r->final_error);
+      if (r->drift_end_um.norm() > 0) {
+        s["final_error_stage_frame"] = PoseJson(r->final_error_stage);
+        s["drift_end_um"] = {r->drift_end_um.x(), r->drift_end_um.y()};
+      }
       s["g_peak_offset_um"] = r->g_peak_offset_um;
       s["sim_time_s"] = r->sim_time_s;
       s["compute_ms_per_iteration"] = r->compute_ms_mean;
@@ -170,7 +215,7 @@ int RunBenchPosition(int argc, char** argv) {
   }
   // Success rate over seeded random starts, plain vs coarse: x-y up to 30 %
   // of the field of view, θz up to ±10°, z up to ±120 µm, tilts up to ±0.5°.
-  const int n = smoke ? 2 : starts;
+  const int n = !only.empty() ? 0 : smoke ? 2 : starts;
   const double fov_um = 512 / 4.485;  // thesis-sem-1000x at 512 px
   std::mt19937_64 rng(2024);
   std::uniform_real_distribution<double> u(-1, 1);
@@ -199,7 +244,7 @@ int RunBenchPosition(int argc, char** argv) {
         std::fprintf(stderr, "  %s start %2d: %s\n", coarse ? "coarse" : "plain ", i,
                      r.ok() ? r->final_error.ToStringDegrees().c_str() : r.status().ToString().c_str());
     }
-    rates[coarse ? "coarse" : "plain"] = static_cast<double>(ok) / n;
+    rates[coarse ? "coarse" : "plain"] = n ? static_cast<double>(ok) / n : nlohmann::json(nullptr);
   }
   out["success_rate"] = rates;
   out["success_starts"] = n;
@@ -209,8 +254,8 @@ int RunBenchPosition(int argc, char** argv) {
   out["thesis_compute_ms"] = 600;
   if (json) std::printf("%s\n", out.dump(2).c_str());
   else
-    std::printf("success rate over %d starts: plain %.2f, coarse %.2f; compute %.2f ms/iteration (target 10, thesis ~600)\n",
-                n, rates["plain"].get<double>(), rates["coarse"].get<double>(), out["compute_ms_per_iteration"].get<double>());
+    std::printf("success rate over %d starts: plain %s, coarse %s; compute %.2f ms/iteration (target 10, thesis ~600)\n",
+                n, rates["plain"].dump().c_str(), rates["coarse"].dump().c_str(), out["compute_ms_per_iteration"].get<double>());
   return 0;
 }
 

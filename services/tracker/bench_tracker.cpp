@@ -134,6 +134,35 @@ int RunBenchTrack(int argc, char** argv) {
                        {"frames_total", rep->frames_total}, {"lost_flagged", rep->lost_frames.size()},
                        {"mean_quality", qn ? qsum / qn : 0.0}});
     }
+    // Issue 16: changing blur (Fig. 7.5-7.7). z swings through four depths
+    // of field three times while x, y, rz move; fast scan; the plain
+    // trackers of the thesis's comparison (one level, no prediction, no
+    // re-acquisition); the defocus-aware one models the blur.
+    nlohmann::json blur = nlohmann::json::array();
+    const int blur_frames = smoke ? 12 : 40;
+    simrun::SequenceOptions blur_opt = fast_opt;
+    blur_opt.seed = 5;
+    auto motion_blur = simrun::MotionPreset("blur-swing", blur_frames, sc_fast.column.FrameTimeS());
+    SEMVS_THROW_UNLESS(motion_blur.ok(), motion_blur.status().message());
+    auto blurseq = simrun::RenderSequence(*motion_blur, blur_opt);
+    SEMVS_THROW_UNLESS(blurseq.ok(), blurseq.status().message());
+    for (Method m : {Method::kSsd, Method::kZncc, Method::kDefocus}) {
+      simrun::RunOptions ro;
+      ro.session = simrun::SessionOptionsFor(*blurseq, m, WarpKind::kRigid);
+      ro.session.depth_source = DepthSource::kNone;
+      ro.session.tracker.pyramid_levels = 1;
+      ro.session.tracker.predict_motion = false;
+      ro.session.tracker.reacquire = false;
+      ro.train_depth = false;
+      auto rep = simrun::RunTracking(*blurseq, ro);
+      SEMVS_THROW_UNLESS(rep.ok(), rep.status().message());
+      double worst_px = 0;
+      for (const auto& r : rep->frames) worst_px = std::max(worst_px, r.centre_error_px);
+      blur.push_back({{"name", ToString(m)}, {"frames_tracked", rep->frames_tracked},
+                      {"frames_total", rep->frames_total}, {"lost_flagged", rep->lost_frames.size()},
+                      {"first_lost", rep->lost_frames.empty() ? -1 : rep->lost_frames.front()},
+                      {"max_centre_error_px", Num(worst_px)}});
+    }
     std::vector<MethodFigures> visp;
 #ifdef SEMVS_HAVE_VISP
     {
@@ -172,7 +201,12 @@ int RunBenchTrack(int argc, char** argv) {
         {"visp_available", false},
 #endif
         {"rmse", rmse},
-        {"plain_no_pyramid_no_reacquire", plain}};
+        {"plain_no_pyramid_no_reacquire", plain},
+        {"blur_sequence", {{"scenario", blur_opt.scenario}, {"motion", "blur-swing"}, {"frames", blur_frames},
+                           {"dwell_us", blurseq->column.dwell_time_us},
+                           {"z_range_um", {-200, 0}}, {"setting", "plain: one level, no prediction, no re-acquisition"},
+                           {"loss", "flagged lost or template centre > 3 px from the truth"},
+                           {"methods", blur}}}};
     if (json) {
       std::cout << out.dump(2) << "\n";
     } else {
@@ -183,6 +217,7 @@ int RunBenchTrack(int argc, char** argv) {
                       f.frames_total);
       std::cout << "rmse (defocus-aware, fast scan): " << rmse.dump() << "\n";
       std::cout << "plain (no pyramid, no re-acquisition): " << plain.dump() << "\n";
+      std::cout << "blur sequence (z through 4 depths of field, plain): " << blur.dump() << "\n";
     }
     return 0;
   } catch (const std::exception& e) {

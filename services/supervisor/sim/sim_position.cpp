@@ -37,8 +37,9 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   HybridOptions hybrid = o.hybrid;
   hybrid.depth_of_field_um = mic.DepthOfFieldUm(column);
 
+  double sim_time_s = 0;                      // simulated lab time: scans, compute, moves
   auto render = [&](const Pose6& q, uint64_t seed) {
-    return o.noise ? mic.Render(q, column, seed) : mic.RenderNoiseFree(q, column);
+    return o.noise ? mic.Render(q, column, seed, sim_time_s) : mic.RenderNoiseFree(q, column);
   };
   const sim::SimImage desired = render(scn.goal_pose, o.seed * 7919);
   servo::FeatureOptions fo;
@@ -48,8 +49,9 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   auto des = servo::DesiredImage::Make(desired.frame, fo, o.use_depth ? desired.depth_um : cv::Mat());
   if (!des.ok()) return des.status();
   servo::ServoOptions so;
-  so.dof_mask = servo::kDof5;
+  so.dof_mask = o.dof_mask ? static_cast<uint8_t>(o.dof_mask) : servo::kDof5;
   so.coarse.enabled = o.coarse;
+  so.normalize_intensity = o.normalize;
   dfd::GradientOptions go;
   // Climbing G needs its direction, not a depth estimate: far out of focus
   // (2 mm at 60x) G is within 2x of what the noise alone gives, still
@@ -58,7 +60,15 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   dfd::GradientWorkspace gws;
   auto gd = dfd::ComputeGradientFeature(desired.frame.image, {}, go, &gws);
   if (!gd.ok()) return gd.status();
-  const double g_desired = gd->g_per_pixel;
+  // Normalised G: per unit grey-level variance of the frame (a detector gain
+  // g scales G by g^2 and the variance by g^2; an offset changes neither).
+  auto g_of = [&](const cv::Mat& img, double g_raw) {
+    if (!o.normalize) return g_raw;
+    cv::Scalar m, sd;
+    cv::meanStdDev(img, m, sd);
+    return sd[0] > 0 ? g_raw / (sd[0] * sd[0]) : 0.0;
+  };
+  const double g_desired = g_of(desired.frame.image, gd->g_per_pixel);
   // Teach: G about the goal (±0.15, ±0.3 DoF, two frames each) → where G peaks.
   if (o.teach_g_peak) {
     std::deque<ZSample> about;
@@ -69,9 +79,10 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
       for (int rep = 0; rep < 2; ++rep) {
         Pose6 q = scn.goal_pose;
         q.z_um += i * h;
-        auto gi = dfd::ComputeGradientFeature(render(q, o.seed * 31337 + ++k).frame.image, {}, go, &gws);
+        const cv::Mat img = render(q, o.seed * 31337 + ++k).frame.image;
+        auto gi = dfd::ComputeGradientFeature(img, {}, go, &gws);
         if (!gi.ok()) return gi.status();
-        smp.g += gi->g_per_pixel;
+        smp.g += g_of(img, gi->g_per_pixel);
         ++smp.count;
       }
       smp.g /= smp.count;
@@ -110,7 +121,8 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   const stage::Limits limits;                 // the stage's defaults (speeds, accelerations)
   const double settle_s = stage::StageOptions{}.settle_time_s;
   const double frame_s = column.FrameTimeS();
-  double sim_time_s = 0;                      // simulated lab time: scans, compute, moves
+  // A focus change after the teach (see the options), restored or not.
+  if (!o.restore_taught_wd) column.working_distance_mm += o.wd_change_mm;
   Twist6 velocity = Twist6::Zero();           // continuous mode: the stage's current velocity
   HybridState hs;
   servo::ServoState ss;
@@ -137,7 +149,7 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
     auto g = dfd::ComputeGradientFeature(cur.frame.image, {}, go, &gws);
     auto t3 = Now();
     Observation obs;
-    obs.g = g.ok() ? g->g_per_pixel : 0;
+    obs.g = g.ok() ? g_of(cur.frame.image, g->g_per_pixel) : 0;
     obs.g_desired = g_desired;
     obs.error_mean_abs = sv.diagnostics.error_mean_abs;
     obs.intensity_valid = sv.status.ok();
@@ -226,7 +238,14 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   res.iterations = static_cast<int>(res.history.size());
   res.converged = hs.stage == Stage::kConverged;
   res.final_stage = ToString(hs.stage);
-  res.final_error = servo::PoseDifference(pose, scn.goal_pose);
+  res.final_error_stage = servo::PoseDifference(pose, scn.goal_pose);
+  // The image drift moves the pose at which the view equals the taught one:
+  // a drift d (camera x, y) is undone by the stage at goal + (−d_x, +d_y)
+  // (X_c = x_F, Y_c = −y_F); the beam-relative error is measured from there.
+  res.drift_end_um = mic.DriftUm(sim_time_s) - mic.DriftUm(0);
+  res.final_error = res.final_error_stage;
+  res.final_error.x_um += res.drift_end_um.x();
+  res.final_error.y_um -= res.drift_end_um.y();
   res.compute_ms_mean = res.iterations ? compute_sum / res.iterations : 0;
   res.sim_time_s = sim_time_s;
   return res;

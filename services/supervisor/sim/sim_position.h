@@ -42,6 +42,20 @@ struct SimPositionOptions {
   // tilt is not observed by the tracker (parallel model) and held.
   bool pose_based = false;
   double pose_gain = 0.8;     // measure where G peaks about the goal at teach
+  // Robustness (issue 16). The simulator's time effects (drift, brightness
+  // wander/steps) follow the simulated lab clock: the teach is at t = 0,
+  // every frame at the run's sim_time_s.
+  // Normalised laws: the servo maps the current image onto the desired
+  // one's mean/std (ServoOptions::normalize_intensity) and G is divided by
+  // the frame's grey-level variance (gain- and offset-free), at teach too.
+  bool normalize = false;
+  // A focus change after the teach (mm of WD, e.g. an operator refocus):
+  // with the WD rotation/scale effect on, the image turns and scales.
+  // restore_taught_wd sets the column back to the taught WD before the run
+  // (the supervisor knows it exactly); false leaves the change in place.
+  double wd_change_mm = 0;
+  bool restore_taught_wd = true;
+  int dof_mask = 0;           // servo DoFs; 0: 5 DoF (vx, vy, wx, wy, wz)
   HybridOptions hybrid;
   int snapshot_every = 0;       // keep error images every N iterations (0: none; -1: 0, 1, 2, 4, 8, ... and the last)
 };
@@ -51,7 +65,9 @@ struct SimPositionResult {
   std::string final_stage;
   int iterations = 0;
   Pose6 start_error;
-  Pose6 final_error;
+  Pose6 final_error;            // beam-relative: stage pose − the goal moved by the image drift (= stage − goal without drift)
+  Pose6 final_error_stage;      // stage pose − goal in the stage frame (differs from final_error by the drift)
+  Eigen::Vector2d drift_end_um = Eigen::Vector2d::Zero();  // image drift at the end (camera frame, truth)
   std::vector<IterationRecord> history;
   cv::Mat initial, desired;
   std::vector<std::pair<int, cv::Mat>> error_images;  // (iteration, |I − I*| as 8-bit)

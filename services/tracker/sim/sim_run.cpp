@@ -13,11 +13,33 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 }
 
+namespace {
+// Issue 16 (Fig. 7.5-7.7): z swings three times from focus to 200 um below
+// it and back (four depths of field at 1000x, sigma up to ~4 px) while x, y
+// and rz keep moving; the blur changes by up to ~1 px of sigma per frame at
+// 40 frames.
+std::vector<MotionSample> BlurSwing(int frames, double frame_time_s) {
+  std::vector<MotionSample> m;
+  for (int k = 0; k < frames; ++k) {
+    const double s = static_cast<double>(k) / (frames - 1);
+    MotionSample q;
+    q.t_s = k * frame_time_s;
+    q.x_um = 10 * std::sin(2 * kPi * 1.0 * s) + 6 * s;
+    q.y_um = -7 * std::sin(2 * kPi * 0.8 * s + 0.3) + 7 * std::sin(0.3) + 3 * s;
+    q.z_um = -200 * (0.5 - 0.5 * std::cos(2 * kPi * 3 * s));
+    q.rz_rad = 2.0 * kPi / 180 * std::sin(2 * kPi * 0.9 * s);
+    m.push_back(q);
+  }
+  return m;
+}
+}  // namespace
+
 Result<std::vector<MotionSample>> MotionPreset(const std::string& name, int frames,
                                                double frame_time_s) {
   if (frames < 2 || frames > 100000) return InvalidInput("motion needs 2..100000 frames");
   if (!(frame_time_s > 0)) return InvalidInput("frame time must be > 0");
   double kxy = 1, kz = 1, krz = 1;
+  if (name == "blur-swing") return BlurSwing(frames, frame_time_s);
   if (name == "thesis-4dof") {
   } else if (name == "fast") {
     kxy = 3;
@@ -27,7 +49,7 @@ Result<std::vector<MotionSample>> MotionPreset(const std::string& name, int fram
   } else if (name == "static") {
     kxy = kz = krz = 0;
   } else {
-    return InvalidInput("unknown motion preset '" + name + "' (thesis-4dof | fast | xy | static)");
+    return InvalidInput("unknown motion preset '" + name + "' (thesis-4dof | fast | xy | static | blur-swing)");
   }
   std::vector<MotionSample> m;
   for (int k = 0; k < frames; ++k) {

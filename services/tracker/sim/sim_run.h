@@ -20,7 +20,9 @@ struct MotionSample {
 };
 
 // Presets: thesis-4dof (default, Fig. 7.13/7.14-like), fast (3x faster in
-// x, y, rz), xy (no z), static. One sample per frame, t = k * frame_time_s.
+// x, y, rz), xy (no z), static, blur-swing (z through four depths of field and
+// back, three times, while moving: issue 16, Fig. 7.5-7.7). One sample per
+// frame, t = k * frame_time_s.
 Result<std::vector<MotionSample>> MotionPreset(const std::string& name, int frames,
                                                double frame_time_s);
 // CSV "t_s,x_um,y_um,z_um,rz_deg" per line ('#' comments, optional header).

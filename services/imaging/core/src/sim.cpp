@@ -384,6 +384,15 @@ double Microscope::InFocusWorkingDistanceMm(const Pose6& stage_pose) const {
 
 namespace {
 
+double DriftX(const Scenario& sc, double t_s) {
+  const PhysicsOptions& ph = sc.physics;
+  return ph.drift_rate_x_um_per_s * t_s + ph.drift_walk_um * SmoothWander(sc.seed ^ 0xd1, t_s, 120);
+}
+double DriftY(const Scenario& sc, double t_s) {
+  const PhysicsOptions& ph = sc.physics;
+  return ph.drift_rate_y_um_per_s * t_s + ph.drift_walk_um * SmoothWander(sc.seed ^ 0xd2, t_s, 120);
+}
+
 struct RenderRequest {
   const Scenario* scenario;
   double p;
@@ -411,8 +420,8 @@ SimImage RenderFrame(const RenderRequest& rq) {
   const bool timed = rq.noise;
   double drift_x = 0, drift_y = 0, gain = ph.contrast, offset = ph.brightness;
   if (timed && ph.drift) {
-    drift_x = ph.drift_rate_x_um_per_s * rq.time_s + ph.drift_walk_um * SmoothWander(sc.seed ^ 0xd1, rq.time_s, 120);
-    drift_y = ph.drift_rate_y_um_per_s * rq.time_s + ph.drift_walk_um * SmoothWander(sc.seed ^ 0xd2, rq.time_s, 120);
+    drift_x = DriftX(sc, rq.time_s);
+    drift_y = DriftY(sc, rq.time_s);
   }
   if (timed && ph.brightness_wander) {
     gain *= 1 + ph.wander_gain * SmoothWander(sc.seed ^ 0xb1, rq.time_s, ph.wander_period_s);
@@ -600,6 +609,11 @@ SimImage Microscope::RenderDuringMotion(const std::function<Pose6(double)>& pose
   }
   out.frame.stage_pose = pose_at(0);  // the stamp: stage state at scan start
   return out;
+}
+
+Eigen::Vector2d Microscope::DriftUm(double time_s) const {
+  if (!scenario_.physics.drift) return Eigen::Vector2d::Zero();
+  return Eigen::Vector2d(DriftX(scenario_, time_s), DriftY(scenario_, time_s));
 }
 
 }  // namespace semvs::sim

@@ -72,9 +72,14 @@ Result<ClosedLoopResult> RunClosedLoop(const sim::Microscope& microscope, const 
   const double p = desired->pixels_per_um(), L = desired->characteristic_length_um();
   int quiet = 0;
   double step_ms_sum = 0;
+  // The simulator's time effects (drift, brightness) follow a lab clock:
+  // the desired image at t = 0, one scan plus one servo period per iteration.
+  const double iteration_s = column.FrameTimeS() + servo.period_s;
+  double t_s = 0;
   for (int it = 0; it < loop.max_iterations; ++it) {
-    const sim::SimImage img =
-        loop.noise ? microscope.Render(q, column, seed + 1000 + uint64_t(it)) : microscope.RenderNoiseFree(q, column);
+    t_s = (it + 1) * iteration_s;
+    const sim::SimImage img = loop.noise ? microscope.Render(q, column, seed + 1000 + uint64_t(it), t_s)
+                                         : microscope.RenderNoiseFree(q, column);
     const auto t0 = std::chrono::steady_clock::now();
     const ServoOutput out = ServoStep(img.frame, *desired, servo, state, &ws);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -112,6 +117,11 @@ Result<ClosedLoopResult> RunClosedLoop(const sim::Microscope& microscope, const 
   }
   r.final_pose = q;
   r.final_error = PoseDifference(q, goal);
+  // Beam-relative: a drift d (camera x, y) moves the pose where the view is
+  // the taught one to goal + (−d_x, +d_y) (X_c = x_F, Y_c = −y_F).
+  if (loop.noise) r.drift_end_um = microscope.DriftUm(t_s) - microscope.DriftUm(0);
+  r.final_error.x_um += r.drift_end_um.x();
+  r.final_error.y_um -= r.drift_end_um.y();
   r.mean_step_ms = step_ms_sum / std::max(1, r.iterations);
   const double tol_um = loop.success_tolerance_px / p;
   const double half_width_px = 0.5 * desired->width();

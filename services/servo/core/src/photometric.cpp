@@ -39,6 +39,7 @@ struct DesiredImage::Data {
   double char_length_um = 0;
   Eigen::Vector3d ref_c = Eigen::Vector3d::Zero();
   cv::Mat filtered_full;         // CV_32F
+  double desired_mean = 0, desired_std = 0;  // of the used pixels (normalize_intensity)
 };
 
 const char* ToString(ProjectionModel m) { return m == ProjectionModel::kParallel ? "parallel" : "perspective"; }
@@ -130,6 +131,28 @@ inline void Gradient(const cv::Mat& f, int x, int y, float* gu, float* gv) {
   *gv = k1 * (f.ptr<float>(y + 1)[x] - f.ptr<float>(y - 1)[x]) - k2 * (f.ptr<float>(y + 2)[x] - f.ptr<float>(y - 2)[x]);
 }
 
+// normalize_intensity: maps `filtered` (full frame) affinely so that its used
+// pixels have the desired image's mean and standard deviation.
+Status NormalizeToDesired(const DesiredImage::Data& g, cv::Mat* filtered) {
+  double sum = 0, sq = 0, wsum = 0;
+  int i = 0;
+  for (int y = g.roi.y; y < g.roi.y + g.roi.height; ++y) {
+    const float* r = filtered->ptr<float>(y) + g.roi.x;
+    for (int x = 0; x < g.roi.width; ++x, ++i) {
+      const double wk = g.weight.empty() ? 1.0 : g.weight[i];
+      sum += wk * r[x];
+      sq += wk * double(r[x]) * r[x];
+      wsum += wk;
+    }
+  }
+  const double mean = sum / wsum, sd = std::sqrt(std::max(0.0, sq / wsum - mean * mean));
+  if (!(sd > 1e-3 * std::max(1.0, g.desired_std)))
+    return Refused("normalize_intensity: the current image is flat (no contrast to normalise)");
+  const double a = g.desired_std / sd;
+  filtered->convertTo(*filtered, CV_32F, a, g.desired_mean - a * mean);
+  return Status::Ok();
+}
+
 Status CheckFrame(const Frame& frame, const char* what) {
   if (frame.image.empty()) return InvalidInput(std::string(what) + " image is empty");
   if (frame.image.channels() != 1 || (frame.image.depth() != CV_8U && frame.image.depth() != CV_16U &&
@@ -156,6 +179,8 @@ bool CoarseOptions::IsValid(std::string* why) const {
   if (!(trigger_shift_px >= 0) || !(trigger_rotation_rad >= 0)) return Fail(why, "coarse triggers must be >= 0");
   if (max_steps < 0 || max_steps > 20) return Fail(why, "coarse.max_steps must be in [0, 20]");
   if (max_size_px < 32) return Fail(why, "coarse.max_size_px must be >= 32");
+  if (!(min_confidence > -1 && min_confidence < 1)) return Fail(why, "coarse.min_confidence must be in (-1, 1)");
+  if (!(min_overlap > 0 && min_overlap < 1)) return Fail(why, "coarse.min_overlap must be in (0, 1)");
   if (!(max_rotation_rad >= 0 && max_rotation_rad <= M_PI / 2)) return Fail(why, "coarse.max_rotation_rad must be in [0, pi/2]");
   if (!(rotation_step_rad > 1e-4 && rotation_step_rad <= 0.2)) return Fail(why, "coarse.rotation_step_rad must be in (1e-4, 0.2]");
   return true;
@@ -275,6 +300,16 @@ Result<DesiredImage> DesiredImage::Make(const Frame& desired, const FeatureOptio
     }
   }
   d->n_used = used;
+  {
+    double sum = 0, sq = 0;
+    for (int k = 0; k < n; ++k) {
+      const double wk = d->weight.empty() ? 1.0 : d->weight[k];
+      sum += wk * d->desired[k];
+      sq += wk * double(d->desired[k]) * d->desired[k];
+    }
+    d->desired_mean = used > 0 ? sum / used : 0;
+    d->desired_std = used > 0 ? std::sqrt(std::max(0.0, sq / used - d->desired_mean * d->desired_mean)) : 0;
+  }
   if (used < 64) return InvalidInput("fewer than 64 usable pixels after border and mask");
   // A texture-less desired image has no interaction matrix to speak of.
   if (grad_sq / used < 1e-8) return Refused("desired image is texture-less (zero gradient): nothing to servo on");
@@ -421,6 +456,12 @@ ServoOutput ServoStep(const Frame& current, const DesiredImage& desired, const S
   ServoWorkspace local;
   ServoWorkspace& ws = workspace ? *workspace : local;
   Filter(current.image, g.options.blur_sigma_px, &ws.current_f, &ws.filtered);
+  if (options.normalize_intensity) {
+    if (Status s = NormalizeToDesired(g, &ws.filtered); !s.ok()) {
+      out.status = s;
+      return out;
+    }
+  }
 
   const bool perspective = g.options.projection == ProjectionModel::kPerspective;
   uint8_t mask = options.dof_mask ? options.dof_mask : (perspective ? kDof6 : kDof5);

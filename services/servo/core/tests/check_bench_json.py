@@ -21,4 +21,12 @@ for k in ("coarse", "plain"):
     v = j["success_rate"][k]
     if not 0.0 <= v <= 1.0:
         sys.exit(f"success_rate.{k} out of [0, 1]: {v}")
+fd = j.get("jacobian_fd_agreement")
+if not isinstance(fd, dict):
+    sys.exit("missing jacobian_fd_agreement")
+for model, dofs in (("parallel", ("x", "y", "rx", "ry", "rz")), ("perspective", ("x", "y", "z", "rx", "ry", "rz"))):
+    for d in dofs:
+        v = fd.get(model, {}).get(d)
+        if not isinstance(v, (int, float)) or not v <= 1.0:
+            sys.exit(f"jacobian_fd_agreement.{model}.{d} must be a number <= 1: {v}")
 print("ok", json.dumps({k: j[k] for k in ("iteration_ms", "visp_iteration_ms", "image_size", "success_rate")}))

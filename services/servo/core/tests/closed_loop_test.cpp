@@ -126,5 +126,59 @@ TEST(ServoClosedLoop, PerspectiveModelControlsDepthOnOpticalScenario) {
   EXPECT_LT(std::fabs(r.final_error.z_um), 100.0);
 }
 
+// Issue 16: each effect of the simulator on (deploy/scenarios/robust-*.yaml,
+// at 256 px), the 5-DoF loop from a small offset with normalised
+// intensities; x, y, theta_z to half a pixel (beam-relative under drift).
+sim::Scenario Robust(const char* name) {
+  sim::Scenario sc = sim::LoadScenario(name);
+  sc.column.width = 256;
+  sc.column.height = 256;
+  return sc;
+}
+
+void ExpectSubPixel(const ClosedLoopResult& r) {
+  EXPECT_TRUE(r.converged);
+  EXPECT_TRUE(r.success);
+  const double px = 1.0 / (0.00897 * 256 / 1024 * 1000);
+  EXPECT_LT(std::fabs(r.final_error.x_um), 0.5 * px);
+  EXPECT_LT(std::fabs(r.final_error.y_um), 0.5 * px);
+  EXPECT_LT(std::fabs(r.final_error.rz_rad) * 128, 0.5);
+}
+
+const Pose6 kSmallOffset{2, -1, 0, 0.05 * kDegToRad, -0.05 * kDegToRad, 0.5 * kDegToRad};
+
+TEST(ServoClosedLoop, EachEffectOnFiveDofConvergesFromASmallOffset) {
+  for (const char* name : {"robust-drift", "robust-brightness", "robust-wd-probe", "robust-low-texture"}) {
+    ServoOptions servo;
+    servo.gain = 0.6;
+    servo.normalize_intensity = true;
+    const ClosedLoopResult r = RunLoop(Robust(name), kSmallOffset, servo, 5, 150);
+    SCOPED_TRACE(name);
+    ExpectSubPixel(r);
+  }
+}
+
+// The drift scenario moves the image by ~0.3 um/min: the loop follows it, so
+// the stage ends off the stage-frame goal by the drift, on the beam-relative one.
+TEST(ServoClosedLoop, DriftIsFollowedNotIgnored) {
+  ServoOptions servo;
+  servo.gain = 0.6;
+  const ClosedLoopResult r = RunLoop(Robust("robust-drift"), kSmallOffset, servo, 5, 150);
+  ExpectSubPixel(r);
+  EXPECT_GT(r.drift_end_um.norm(), 0.05) << "the run must see the drift";
+}
+
+// Brightness steps every 20 s: without normalisation the raw error I - I*
+// after a step is dominated by the gain change; with it the loop converges.
+TEST(ServoClosedLoop, BrightnessStepMidRunNeedsTheNormalisedError) {
+  ServoOptions servo;
+  servo.gain = 0.6;
+  servo.normalize_intensity = true;
+  const ClosedLoopResult r = RunLoop(Robust("robust-brightness"), kThesisOffset, servo, 5, 150);
+  ExpectSubPixel(r);
+  // The run lasts past the first step (one every 20 s of lab time).
+  EXPECT_GT(r.iterations * (Robust("robust-brightness").column.FrameTimeS() + servo.period_s), 20.0);
+}
+
 }  // namespace
 }  // namespace semvs::servo

@@ -100,5 +100,47 @@ TEST(CoarseAlign, ServoStepTakesCoarseStepsThenFine) {
   EXPECT_EQ(at_goal.twist.norm(), 0.0);
 }
 
+// Issue 16, §5.2.2: offsets of up to half the field in x and y together
+// (a quarter of the frame overlaps) and +-15 degrees, found in one call with
+// a confidence; a sample the desired view does not contain is refused.
+TEST(CoarseAlign, RecoversHalfFieldOffsetsAndFifteenDegrees) {
+  const NoiseTexture tex(5, 600, 0.2, 1.2);
+  const Frame des = RenderSynthetic(tex, kSize, kPixelUm, Pose6{});
+  const double fov = kSize * kPixelUm;
+  struct Case {
+    double fx, fy, deg;
+  };
+  for (const Case c : {Case{0.5, 0.0, 0}, Case{0.0, -0.5, 3}, Case{0.26, 0.5, -15}, Case{-0.45, 0.45, 15},
+                       Case{0.5, 0.5, 2}}) {
+    const Pose6 q{c.fx * fov, c.fy * fov, 0, 0, 0, c.deg * kDegToRad};
+    auto est = CoarseAlign(RenderSynthetic(tex, kSize, kPixelUm, q).image, des.image, CoarseOptions{});
+    ASSERT_TRUE(est.ok()) << c.fx << " " << c.fy << " " << c.deg << ": " << est.status().ToString();
+    auto desired = DesiredImage::Make(des, FeatureOptions{});
+    ASSERT_TRUE(desired.ok());
+    const Pose6 after = ApplyTwist(q, CoarseTwist(*est, *desired, 1.0), 1.0, Eigen::Vector3d::Zero(),
+                                   Eigen::Vector3d::Zero());
+    EXPECT_LT(std::hypot(after.x_um, after.y_um), 3 * kPixelUm) << c.fx << " " << c.fy << " " << c.deg;
+    EXPECT_LT(std::fabs(after.rz_rad), 0.6 * kDegToRad) << c.fx << " " << c.fy << " " << c.deg;
+    EXPECT_GT(est->confidence, 0.5);
+    EXPECT_NEAR(est->overlap, (1 - std::fabs(c.fx)) * (1 - std::fabs(c.fy)), 0.12);
+  }
+}
+
+TEST(CoarseAlign, RefusesAViewItCannotMatch) {
+  const NoiseTexture tex(5, 600, 0.2, 1.2);
+  const Frame des = RenderSynthetic(tex, kSize, kPixelUm, Pose6{});
+  const double fov = kSize * kPixelUm;
+  // Beyond the frame: no overlap with the taught view at all.
+  const Pose6 far{1.3 * fov, 0.2 * fov, 0, 0, 0, 0};
+  auto est = CoarseAlign(RenderSynthetic(tex, kSize, kPixelUm, far).image, des.image, CoarseOptions{});
+  ASSERT_FALSE(est.ok());
+  EXPECT_EQ(est.status().code(), StatusCode::kRefused) << est.status().ToString();
+  // Another sample entirely.
+  const NoiseTexture other(99, 600, 0.2, 1.2);
+  auto est2 = CoarseAlign(RenderSynthetic(other, kSize, kPixelUm, Pose6{}).image, des.image, CoarseOptions{});
+  ASSERT_FALSE(est2.ok());
+  EXPECT_EQ(est2.status().code(), StatusCode::kRefused);
+}
+
 }  // namespace
 }  // namespace semvs::servo

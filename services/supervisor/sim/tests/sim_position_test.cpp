@@ -70,5 +70,41 @@ TEST(SimPosition, BadOptionsAreRefused) {
   EXPECT_FALSE(RunSimPosition(o).ok());
 }
 
+// Issue 16: each effect on, the hybrid loop from the small offset with the
+// normalised laws; the issue's figures, beam-relative under drift.
+TEST(SimPosition, EachEffectOnTheHybridLoopConverges) {
+  for (const char* name : {"robust-drift", "robust-brightness", "robust-wd-probe", "robust-low-texture"}) {
+    SCOPED_TRACE(name);
+    SimPositionOptions o = Small(false);
+    o.scenario = name;
+    o.normalize = true;
+    o.hybrid.max_iterations = 150;
+    auto r = RunSimPosition(o);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    EXPECT_TRUE(r->converged) << r->final_stage;
+    EXPECT_LT(std::abs(r->final_error.x_um), 0.1);
+    EXPECT_LT(std::abs(r->final_error.y_um), 0.1);
+    EXPECT_LT(std::abs(r->final_error.z_um), 2.0);
+    EXPECT_LT(std::abs(r->final_error.rz_rad), 0.005 * kDegToRad);
+  }
+}
+
+// Brightness steps every 20 s of lab time: the run lasts past several, and
+// the normalised laws converge through them.
+TEST(SimPosition, BrightnessStepsMidRunWithNormalisedLaws) {
+  SimPositionOptions o = Small(false);
+  o.scenario = "robust-brightness";
+  o.normalize = true;
+  o.override_start = false;  // the §5.3.3 start: a longer run
+  o.hybrid.max_iterations = 200;
+  auto r = RunSimPosition(o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_GT(r->sim_time_s, 40.0) << "at least two steps happen during the run";
+  EXPECT_TRUE(r->converged) << r->final_stage;
+  EXPECT_LT(std::abs(r->final_error.x_um), 0.1);
+  EXPECT_LT(std::abs(r->final_error.y_um), 0.1);
+  EXPECT_LT(std::abs(r->final_error.rz_rad), 0.005 * kDegToRad);
+}
+
 }  // namespace
 }  // namespace semvs::supervisor

@@ -171,6 +171,10 @@ class Microscope {
   // axis into focus at this stage pose.
   double InFocusWorkingDistanceMm(const Pose6& stage_pose) const;
   double DepthOfFieldUm(const ColumnState& column) const;  // eq. 1.2
+  // The image drift at time_s (physics.drift; zero when off), in camera-frame
+  // um on the sample: a frame rendered at time_s shows the sample shifted by
+  // this. For reporting the beam-relative error only (the truth).
+  Eigen::Vector2d DriftUm(double time_s) const;
   // p = k M (px/um) with this scenario's physics k (ColumnState::PixelsPerUm
   // uses the default k).
   double PixelsPerUm(const ColumnState& column) const;

@@ -47,7 +47,10 @@ struct ClosedLoopResult {
   bool success = false;
   int iterations = 0;
   int coarse_steps = 0;
-  Pose6 start, final_pose, final_error;  // final_error = final - goal
+  // final_error = final − goal, beam-relative: with the image drift on, the
+  // goal moved by the drift at the end (drift_end_um, camera x, y; truth).
+  Pose6 start, final_pose, final_error;
+  Eigen::Vector2d drift_end_um = Eigen::Vector2d::Zero();
   uint8_t dof_mask = 0;
   ServoDiagnostics final_diagnostics;
   double mean_step_ms = 0;

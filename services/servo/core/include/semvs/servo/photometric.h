@@ -94,7 +94,17 @@ struct CoarseOptions {
   double max_rotation_rad = 15 * kDegToRad;  // theta_z search range (stage: about +-15 deg)
   double rotation_step_rad = 1 * kDegToRad;
   // Refuse (fall back to the fine servo) below this phase-correlation peak.
-  double min_response = 0.03;
+  // (The whitened peak falls with the overlap: 0.023 at a 30 % overlap and
+  // 15 degrees on the synthetic texture, so the confidence below decides.)
+  double min_response = 0.01;
+  // Far starts (issue 16, §5.2.2: up to half the field): the correlations
+  // are computed on zero-padded images (no wrap-around, shifts up to ±(1 −
+  // min_overlap) of the field) with only a narrow border taper. The
+  // confidence of an estimate is the ZNCC of the two images over their
+  // overlap once aligned; refused below min_confidence or when the overlap
+  // is below min_overlap (fraction of the frame area).
+  double min_confidence = 0.3;
+  double min_overlap = 0.15;
   // A coarse step is taken only while the estimate exceeds these.
   double trigger_shift_px = 2.0;
   double trigger_rotation_rad = 0.75 * kDegToRad;
@@ -139,6 +149,13 @@ struct ServoOptions {
   double release_step_px = 0.3;
   double release_error_fraction = 0.5;
   double period_s = 1.0;  // loop period: coarse displacement -> velocity
+  // Normalised intensities (thesis §5.2.4, issue 16): before the error, the
+  // current image is mapped affinely onto the desired one's mean and
+  // standard deviation over the used pixels, I' = mu* + (I - mu) sigma*/sigma,
+  // so a detector gain/offset change (brightness wander, a sudden step) does
+  // not enter e = I' - I*. The interaction matrix at the current image uses
+  // the same scaling. Off: the raw e = I - I* of eq. 5.1.
+  bool normalize_intensity = false;
   CoarseOptions coarse;
 
   bool IsValid(std::string* why) const;
@@ -197,6 +214,8 @@ struct CoarseEstimate {
   Eigen::Vector2d shift_px = Eigen::Vector2d::Zero();
   double rotation_rad = 0;
   double response = 0;  // phase-correlation peak (0..1)
+  double confidence = 0;  // ZNCC of the aligned overlap (-1..1)
+  double overlap = 0;     // overlap of the aligned images (fraction of the frame)
 };
 
 struct ServoDiagnostics {
