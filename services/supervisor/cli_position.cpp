@@ -244,7 +244,8 @@ int RunBenchPosition(int argc, char** argv) {
         std::fprintf(stderr, "  %s start %2d: %s\n", coarse ? "coarse" : "plain ", i,
                      r.ok() ? r->final_error.ToStringDegrees().c_str() : r.status().ToString().c_str());
     }
-    rates[coarse ? "coarse" : "plain"] = n ? static_cast<double>(ok) / n : nlohmann::json(nullptr);
+    if (n > 0) rates[coarse ? "coarse" : "plain"] = static_cast<double>(ok) / n;
+    else rates[coarse ? "coarse" : "plain"] = nullptr;
   }
   out["success_rate"] = rates;
   out["success_starts"] = n;
