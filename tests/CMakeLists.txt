@@ -2,3 +2,4 @@
 # services/<name>/ with semvs_add_service_test (cmake/semvs.cmake).
 add_subdirectory(common)
 add_subdirectory(fuzz)
+add_subdirectory(security)  # DDS-Security (docs/security.md)

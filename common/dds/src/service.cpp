@@ -1,8 +1,10 @@
 #include "semvs/dds/service.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
+#include "semvs/common/check.h"
 #include "semvs/common/log.h"
 #include "semvs/common/shm_clean.h"
 #include "semvs/common/yaml_options.h"
@@ -143,12 +145,27 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
   std::string log_level = "info";
   std::vector<std::string> overrides;
   int domain = -1;
+  std::string security_dir = DefaultSecurityDir();
+  std::string identity = name;
+  const char* env_transport = std::getenv("SEMVS_FRAME_TRANSPORT");
+  // Default copy: Fast DDS 2.9.1 can crash a reader holding data-sharing
+  // samples when the writer's process exits (docs/topics.md), so zero-copy is
+  // opt-in (`auto` or `zero-copy`) until that is handled.
+  std::string frame_transport = env_transport && *env_transport ? env_transport : "copy";
   app.add_option("--config", config_path, "YAML options file (see docs/" + name + ".md)")->check(CLI::ExistingFile);
   app.add_option("--domain", domain, "DDS domain id (default: $SEMVS_DOMAIN or 0)")->check(CLI::Range(0, 232));
   app.add_option("--profile", profile, "participant profile in deploy/qos/semvs_qos.xml")->capture_default_str();
   app.add_option("--set", overrides, "override an option: key=value (repeatable, dotted keys)");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
+      ->capture_default_str();
+  app.add_option("--security", security_dir,
+                 "DDS-Security directory from `semvs security init` (default $SEMVS_SECURITY; docs/security.md)");
+  app.add_option("--identity", identity, "identity in the security directory (default: the service's name)")
+      ->capture_default_str();
+  app.add_option("--frame-transport", frame_transport,
+                 "frames: auto (zero-copy on this host, else copying), zero-copy or copy (default: "
+                 "$SEMVS_FRAME_TRANSPORT or copy)")
       ->capture_default_str();
   std::unique_ptr<ManagedService> service;
   try {
@@ -175,11 +192,26 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
     popts.domain_id = domain >= 0 ? static_cast<uint32_t>(domain) : DefaultDomainId();
     popts.profile = profile;
     popts.name = "semvs-" + name;
+    popts.security_dir = security_dir;
+    popts.identity = identity;
+    Result<FrameTransport> t = ParseFrameTransport(frame_transport);
+    SEMVS_THROW_UNLESS(t.ok(), t.status().message());
+    // The zero-copy frames live in a second, shared-memory participant that
+    // is not secured yet: with DDS-Security on, frames take the copying
+    // (authenticated, encrypted) path only, never an open side door.
+    if (!security_dir.empty() && *t != FrameTransport::kCopy) {
+      SEMVS_THROW_UNLESS(*t != FrameTransport::kZeroCopy,
+                         "--frame-transport zero-copy cannot be combined with --security (not secured yet); use auto or copy");
+      t = FrameTransport::kCopy;
+    }
+    service->set_frame_transport(*t);
   } catch (const std::exception& e) {
     spdlog::error("options: {}", e.what());
     return kExitUsage;
   }
-  spdlog::info("starting on domain {} with profile {}", popts.domain_id, popts.profile);
+  spdlog::info("starting on domain {} with profile {}{}", popts.domain_id, popts.profile,
+               popts.security_dir.empty() ? std::string(", security off")
+                                          : ", secured as '" + popts.identity + "' (" + popts.security_dir + ")");
   if (Status s = service->Configure(popts, config); !s.ok()) {
     spdlog::error("configure failed: {}", s.ToString());
     service->Shutdown();

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "sim/sim_position.h"
 
@@ -68,6 +69,38 @@ TEST(SimPosition, BadOptionsAreRefused) {
   SimPositionOptions o = Small(false);
   o.hybrid.lambda = 0;
   EXPECT_FALSE(RunSimPosition(o).ok());
+}
+
+// Issue 16: each effect on, the hybrid loop from the small offset with the
+// normalised laws. x, y, theta_z reach the issue's figures (beam-relative
+// under drift) everywhere; z within 2 um with drift and the WD/probe
+// effects. Measured and not met: z 6.5 um (brightness: the shot noise's
+// share of G changes with the gain, so G per unit variance is not
+// invariant) and 4.7 um (low texture: G near the noise level), asserted
+// within 10 um so that a regression shows.
+TEST(SimPosition, EachEffectOnTheHybridLoopConverges) {
+  struct Case {
+    const char* name;
+    double z_tol_um;
+  };
+  for (const Case c : {Case{"robust-drift", 2.0}, Case{"robust-wd-probe", 2.0}, Case{"robust-brightness", 10.0},
+                       Case{"robust-low-texture", 10.0}}) {
+    SCOPED_TRACE(c.name);
+    SimPositionOptions o = Small(false);
+    o.scenario = c.name;
+    o.normalize = true;
+    o.hybrid.max_iterations = 150;
+    auto r = RunSimPosition(o);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    std::printf("%s: %s, %d it, %.1f s; x %.4f y %.4f z %.3f um rz %.5f deg\n", c.name, r->final_stage.c_str(),
+                r->iterations, r->sim_time_s, r->final_error.x_um, r->final_error.y_um, r->final_error.z_um,
+                r->final_error.rz_rad * kRadToDeg);
+    EXPECT_TRUE(r->converged) << r->final_stage;
+    EXPECT_LT(std::abs(r->final_error.x_um), 0.1);
+    EXPECT_LT(std::abs(r->final_error.y_um), 0.1);
+    EXPECT_LT(std::abs(r->final_error.z_um), c.z_tol_um);
+    EXPECT_LT(std::abs(r->final_error.rz_rad), 0.005 * kDegToRad);
+  }
 }
 
 }  // namespace
