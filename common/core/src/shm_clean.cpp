@@ -41,7 +41,9 @@ void Remove(const fs::path& p, ShmCleanReport* report) {
 
 ShmCleanReport CleanStaleFastDdsShm(const std::string& dir, double min_age_s) {
   static const std::regex kSegmentLock("^fastrtps_[0-9a-z]{16}_el$");
-  static const std::regex kPortLock("^fastrtps_port[0-9]{1,5}_(el|sl)$");
+  // Ports: only the `_el` lock tells (a live port may leave its `_sl` file
+  // unlocked); `_sl` goes with its port.
+  static const std::regex kPortLock("^fastrtps_port[0-9]{1,5}_el$");
   ShmCleanReport report;
   std::error_code ec;
   std::vector<fs::path> locks;
@@ -59,7 +61,10 @@ ShmCleanReport CleanStaleFastDdsShm(const std::string& dir, double min_age_s) {
     const bool port = name.rfind("fastrtps_port", 0) == 0;
     Remove(data, &report);
     Remove(lock, &report);
-    if (port) Remove(lock.parent_path() / ("sem." + data.filename().string() + "_mutex"), &report);
+    if (port) {
+      Remove(lock.parent_path() / (data.filename().string() + "_sl"), &report);
+      Remove(lock.parent_path() / ("sem." + data.filename().string() + "_mutex"), &report);
+    }
   }
   return report;
 }

@@ -40,6 +40,13 @@ TEST_F(ShmClean, RemovesUnlockedSegmentsAndPortsKeepsLockedAndFreshOnes) {
   Touch("fastrtps_port7411", 60);
   Touch("fastrtps_port7411_el", 60);
   Touch("sem.fastrtps_port7411_mutex", 60);
+  Touch("fastrtps_port7411_sl", 60);
+  Touch("fastrtps_port7412", 60);  // a live port: its _el held, its _sl not
+  const fs::path live_port = Touch("fastrtps_port7412_el", 60);
+  Touch("fastrtps_port7412_sl", 60);
+  const int port_fd = ::open(live_port.c_str(), O_RDWR);
+  ASSERT_GE(port_fd, 0);
+  ASSERT_EQ(::flock(port_fd, LOCK_SH | LOCK_NB), 0);
   Touch("fastrtps_fedcba9876543210", 60);
   const fs::path live = Touch("fastrtps_fedcba9876543210_el", 60);
   const int fd = ::open(live.c_str(), O_RDWR);  // a live owner holds it
@@ -51,6 +58,11 @@ TEST_F(ShmClean, RemovesUnlockedSegmentsAndPortsKeepsLockedAndFreshOnes) {
 
   const ShmCleanReport r = CleanStaleFastDdsShm(dir_.string(), 1.0);
   ::close(fd);
+  ::close(port_fd);
+  EXPECT_FALSE(Exists("fastrtps_port7411_sl"));
+  EXPECT_TRUE(Exists("fastrtps_port7412"));
+  EXPECT_TRUE(Exists("fastrtps_port7412_el"));
+  EXPECT_TRUE(Exists("fastrtps_port7412_sl"));
   EXPECT_FALSE(Exists("fastrtps_0123456789abcdef"));
   EXPECT_FALSE(Exists("fastrtps_0123456789abcdef_el"));
   EXPECT_FALSE(Exists("fastrtps_port7411"));
@@ -60,8 +72,8 @@ TEST_F(ShmClean, RemovesUnlockedSegmentsAndPortsKeepsLockedAndFreshOnes) {
   EXPECT_TRUE(Exists("fastrtps_fedcba9876543210_el"));
   EXPECT_TRUE(Exists("fastrtps_aaaaaaaaaaaaaaaa_el"));
   EXPECT_TRUE(Exists("unrelated_file"));
-  EXPECT_EQ(r.removed.size(), 5u);
-  EXPECT_EQ(r.in_use, 2);
+  EXPECT_EQ(r.removed.size(), 6u);
+  EXPECT_EQ(r.in_use, 3);
 }
 
 TEST_F(ShmClean, MissingDirectoryIsNotAnError) {

@@ -1,8 +1,9 @@
 #pragma once
 // Removes the shared-memory files that Fast DDS processes left behind when
 // they died without closing (kill -9, a crash): each segment
-// `fastrtps_<16 hex>` and port `fastrtps_port<N>` has a lock file (`_el`, or
-// `_sl` for ports) that its owner holds with flock(2) while alive. A lock file
+// `fastrtps_<16 hex>` and port `fastrtps_port<N>` has a lock file `_el` that
+// its owner holds with flock(2) while alive (a port's `_sl` file is not a
+// liveness sign: it may be unlocked while the port is in use). A lock file
 // nobody holds means its owner is gone — the rule of Fast DDS's own
 // `fastdds shm clean`. Files of live processes are never touched, and files
 // younger than `min_age_s` are left alone so a process that is creating a
