@@ -1,5 +1,9 @@
 #include "semvs/calibration/json.h"
 
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+
 namespace semvs::calibration {
 
 namespace {
@@ -80,6 +84,21 @@ nlohmann::json ToJson(const SweepFit& f) {
           {"ky_ls", f.ky_ls}};
 }
 
+namespace {
+// An integer field (absent: `fallback`). A float, or an integer outside int,
+// is refused (a float such as 4e30 converted to int is undefined behaviour:
+// found by the fuzz target tests/fuzz/fuzz_calibration_json.cpp).
+int IntField(const nlohmann::json& j, const char* key, int fallback) {
+  if (!j.is_object() || !j.contains(key)) return fallback;
+  const nlohmann::json& v = j.at(key);
+  if (!v.is_number_integer()) throw std::invalid_argument(std::string("'") + key + "' must be an integer");
+  const int64_t x = v.get<int64_t>();
+  if (x < std::numeric_limits<int>::min() || x > std::numeric_limits<int>::max())
+    throw std::invalid_argument(std::string("'") + key + "' is out of range");
+  return static_cast<int>(x);
+}
+}  // namespace
+
 Result<CalibrationResult> CalibrationResultFromJson(const nlohmann::json& j) {
   try {
     CalibrationResult r;
@@ -100,17 +119,17 @@ Result<CalibrationResult> CalibrationResultFromJson(const nlohmann::json& j) {
     r.intrinsics.s2 = j.value("s2", 0.0);
     r.rms_px = j.at("rms_px").get<double>();
     r.solve_ms = j.value("solve_ms", 0.0);
-    r.points = j.value("points", 0);
+    r.points = IntField(j, "points", 0);
     r.notes = j.value("notes", std::string());
     r.depth_observable = persp;
     if (j.contains("image")) {
-      r.width = j["image"].value("width", 0);
-      r.height = j["image"].value("height", 0);
+      r.width = IntField(j["image"], "width", 0);
+      r.height = IntField(j["image"], "height", 0);
     }
     for (const auto& v : j.at("views")) {
       ViewResult vr;
       vr.name = v.value("name", std::string());
-      vr.points = v.value("points", 0);
+      vr.points = IntField(v, "points", 0);
       vr.rms_px = v.at("rms_px").get<double>();
       vr.max_px = v.value("max_px", 0.0);
       r.views.push_back(vr);
@@ -133,6 +152,8 @@ Result<CalibrationResult> CalibrationResultFromJson(const nlohmann::json& j) {
       return InvalidInput("stored calibration has invalid intrinsics");
     return r;
   } catch (const nlohmann::json::exception& e) {
+    return InvalidInput(std::string("calibration JSON: ") + e.what());
+  } catch (const std::invalid_argument& e) {
     return InvalidInput(std::string("calibration JSON: ") + e.what());
   }
 }
