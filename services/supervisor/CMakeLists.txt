@@ -30,7 +30,8 @@ if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_co
   endif()
 endif()
 
-semvs_add_service_executable(supervisor SOURCES service/supervisor_service.cpp LIBS semvs_supervisor_core)
+semvs_add_service_executable(supervisor SOURCES service/supervisor_service.cpp service/supervisor_options.cpp
+  LIBS semvs_supervisor_core semvs_stage_core)
 
 if(TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET semvs-stage)
   semvs_add_service_test(semvs_supervisor_service_tests SOURCES tests/supervisor_service_test.cpp

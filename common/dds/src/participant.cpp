@@ -10,6 +10,7 @@
 
 #include "semvs/common/check.h"
 #include "semvs/common/yaml_options.h"
+#include "semvs/dds/identity.h"
 #include "semvs/security/documents.h"
 #include "semvs/security/pki.h"
 
@@ -94,15 +95,6 @@ void LoadQosLibrary() {
   SEMVS_THROW_UNLESS(error.empty(), error);
 }
 
-std::string HexPrefix(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix) {
-  std::string out;
-  char buf[3];
-  for (auto b : prefix.value) {
-    std::snprintf(buf, sizeof buf, "%02x", static_cast<unsigned>(b));
-    out += buf;
-  }
-  return out;
-}
 
 // Turns DDS-Security on: the builtin PKI-DH, Access-Permissions and
 // AES-GCM-GMAC plugins, fed with files checked first (a missing, expired or
@@ -172,7 +164,7 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
                              (options.security_dir.empty() ? std::string()
                                                            : " secured as '" + options.identity + "' from " +
                                                                  options.security_dir + " (see the log above)"));
-  guid_prefix_ = HexPrefix(participant_->guid().guidPrefix);
+  guid_prefix_ = HexGuidPrefix(participant_->guid().guidPrefix);
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   if (!publisher_ || !subscriber_) throw std::runtime_error("cannot create DDS publisher/subscriber");

@@ -35,6 +35,8 @@
 
 #include "report/report.h"
 #include "report/retention.h"
+#include "semvs/stage/motion.h"
+#include "supervisor_options.h"
 #include "semvs/common/log.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/convert.h"
@@ -51,115 +53,7 @@ using namespace std::chrono_literals;
 using Ms = std::chrono::duration<double, std::milli>;
 namespace topics = dds::topics;
 
-enum class Mode { kStep, kContinuous };
 
-bool ParseMode(const std::string& text, Mode* mode) {
-  if (text == "step") *mode = Mode::kStep;
-  else if (text == "continuous") *mode = Mode::kContinuous;
-  else return false;
-  return true;
-}
-const char* ToString(Mode m) { return m == Mode::kStep ? "step" : "continuous"; }
-
-struct Options {
-  std::vector<std::string> required{"stage", "imaging", "servo", "dfd"};
-  Mode mode = Mode::kStep;
-  std::string report_dir = "semvs-reports";
-  ReportRetention retention;            // newest runs kept in report_dir (count, total size)
-  std::string scenario;                 // a label for the report and the thesis figures
-  double aperture_radius_um = 90;       // column optics: α = R_a / W (depth of field)
-  int grab_retries = 5;                 // frames taken before the stage state reached imaging
-  double frame_timeout_s = 20;
-  double move_timeout_s = 60;
-  std::string autofocus_method = "closed-loop";
-  double calibration_timeout_s = 300;   // a calibration run, all views
-  // Continuous mode: the velocity watchdog is this many loop periods; the
-  // commanded velocity is scaled down (direction kept) to these rates.
-  double velocity_timeout_periods = 3;
-  // Aim each velocity at (frame pose + step) from where the stage is when it
-  // is sent, not at the step from the frame (see RunPosition).
-  bool latency_compensation = true;
-  double max_speed_um_s = 1000;
-  double max_rate_deg_s = 5;
-  // Teach: sample G at ±0.15 and ±0.3 depth of field about the goal (two
-  // frames each, the stage returns to the goal) and fit where G peaks; the
-  // law's z then aims at that peak minus the offset, not at the peak.
-  bool teach_g_peak = true;
-  double pose_gain = 0.8;               // pose law: step = −gain × pose error (x, y, θz)
-  HybridOptions hybrid;
-};
-
-Options ReadOptions(const YAML::Node& n) {
-  Options o;
-  RejectUnknownKeys(n, {"required", "mode", "report_dir", "scenario", "aperture_radius_um", "grab_retries",
-                        "frame_timeout_s", "move_timeout_s", "autofocus_method", "calibration_timeout_s",
-                        "velocity_timeout_periods", "report_keep_runs", "report_max_total_mb", "latency_compensation", "max_speed_um_s", "max_rate_deg_s", "max_iterations", "lambda",
-                        "lambda_z", "probe_step_um", "max_z_step_um", "coupling", "teach_g_peak", "z_refine_frames", "pose_gain"},
-                    "supervisor options");
-  ReadOpt(n, "required", &o.required);
-  std::string mode = ToString(o.mode);
-  ReadOpt(n, "mode", &mode);
-  SEMVS_THROW_UNLESS(ParseMode(mode, &o.mode), "mode must be step or continuous, not '" << mode << "'");
-  ReadOpt(n, "report_dir", &o.report_dir);
-  ReadOpt(n, "report_keep_runs", &o.retention.keep_runs);
-  ReadOpt(n, "report_max_total_mb", &o.retention.max_total_mb);
-  ReadOpt(n, "scenario", &o.scenario);
-  ReadOpt(n, "aperture_radius_um", &o.aperture_radius_um);
-  ReadOpt(n, "grab_retries", &o.grab_retries);
-  ReadOpt(n, "frame_timeout_s", &o.frame_timeout_s);
-  ReadOpt(n, "move_timeout_s", &o.move_timeout_s);
-  ReadOpt(n, "autofocus_method", &o.autofocus_method);
-  ReadOpt(n, "calibration_timeout_s", &o.calibration_timeout_s);
-  ReadOpt(n, "velocity_timeout_periods", &o.velocity_timeout_periods);
-  ReadOpt(n, "latency_compensation", &o.latency_compensation);
-  ReadOpt(n, "max_speed_um_s", &o.max_speed_um_s);
-  ReadOpt(n, "max_rate_deg_s", &o.max_rate_deg_s);
-  ReadOpt(n, "max_iterations", &o.hybrid.max_iterations);
-  ReadOpt(n, "lambda", &o.hybrid.lambda);
-  ReadOpt(n, "lambda_z", &o.hybrid.lambda_z);
-  ReadOpt(n, "probe_step_um", &o.hybrid.probe_step_um);
-  ReadOpt(n, "max_z_step_um", &o.hybrid.max_z_step_um);
-  ReadOpt(n, "coupling", &o.hybrid.coupling);
-  ReadOpt(n, "teach_g_peak", &o.teach_g_peak);
-  ReadOpt(n, "pose_gain", &o.pose_gain);
-  SEMVS_THROW_UNLESS(o.pose_gain > 0 && o.pose_gain <= 1, "pose_gain must be in (0, 1]");
-  ReadOpt(n, "z_refine_frames", &o.hybrid.z_refine_frames);
-  std::string why;
-  SEMVS_THROW_UNLESS(o.hybrid.IsValid(&why), why);
-  SEMVS_THROW_UNLESS(o.aperture_radius_um > 0 && o.grab_retries >= 1,
-                     "aperture_radius_um and grab_retries must be positive");
-  CheckDuration("frame_timeout_s", o.frame_timeout_s, 3600);
-  CheckDuration("move_timeout_s", o.move_timeout_s, 3600);
-  CheckDuration("calibration_timeout_s", o.calibration_timeout_s, 24 * 3600);
-  static const std::set<std::string> kServices{"stage", "imaging", "servo", "dfd", "autofocus", "calibration",
-                                               "tracker"};
-  for (const auto& r : o.required)
-    SEMVS_THROW_UNLESS(kServices.count(r), "required: unknown service '" << r
-                                               << "' (known: stage, imaging, servo, dfd, autofocus, calibration, tracker)");
-  CheckWritableDir("report_dir", o.report_dir);
-  SEMVS_THROW_UNLESS(o.retention.IsValid(&why), why);
-  SEMVS_THROW_UNLESS(o.velocity_timeout_periods >= 1.5 && o.velocity_timeout_periods <= 20,
-                     "velocity_timeout_periods must lie in [1.5, 20] (the watchdog must outlive one period)");
-  SEMVS_THROW_UNLESS(o.max_speed_um_s > 0 && o.max_rate_deg_s > 0, "max_speed_um_s and max_rate_deg_s must be > 0");
-  return o;
-}
-
-// The stage twist (docs/stage.md: the pivot's velocity and the plate's angular
-// velocity, base frame) whose coordinate rates are `qdot` at pose `q`:
-// ω = E(rx, ry, rz)·(ṙx, ṙy, ṙz) for R = Rz·Ry·Rx, with
-// E = [[cos rz cos ry, −sin rz, 0], [sin rz cos ry, cos rz, 0], [−sin ry, 0, 1]].
-// The law's step is a coordinate increment (step mode sends it as a relative
-// move), so its rate goes through E to become the stage's twist.
-Twist6 TwistFromCoordinateRates(const Vector6d& qdot, const Pose6& q) {
-  const double cz = std::cos(q.rz_rad), sz = std::sin(q.rz_rad);
-  const double cy = std::cos(q.ry_rad), sy = std::sin(q.ry_rad);
-  Eigen::Matrix3d e;
-  e << cz * cy, -sz, 0, sz * cy, cz, 0, -sy, 0, 1;
-  Twist6 t;
-  t.head<3>() = qdot.head<3>();
-  t.tail<3>() = e * qdot.tail<3>();
-  return t;
-}
 
 // What one acquisition brought back: the frame and both analyses of it.
 struct Acquired {
@@ -825,7 +719,7 @@ class SupervisorService : public dds::ManagedService {
       const double scale =
           std::min({1.0, o_.max_speed_um_s / std::max(lin, 1e-12), o_.max_rate_deg_s * kDegToRad / std::max(ang, 1e-12)});
       qdot *= scale;
-      SendVelocity(TwistFromCoordinateRates(qdot, at),
+      SendVelocity(stage::TwistFromCoordRates(qdot, at.AsVector()),
                    std::clamp(o_.velocity_timeout_periods * period_s, 0.05, 5.0));
     }
     const bool converged = hs.stage == Stage::kConverged;

@@ -1,0 +1,49 @@
+#pragma once
+// The supervisor service's options (YAML / --set; docs/supervisor.md): read,
+// refused when unknown or invalid, at configure time.
+#include <yaml-cpp/yaml.h>
+
+#include <string>
+#include <vector>
+
+#include "report/retention.h"
+#include "semvs/supervisor/hybrid.h"
+
+namespace semvs::supervisor {
+
+enum class Mode { kStep, kContinuous };
+bool ParseMode(const std::string& text, Mode* mode);
+const char* ToString(Mode m);
+
+struct Options {
+  std::vector<std::string> required{"stage", "imaging", "servo", "dfd"};
+  Mode mode = Mode::kStep;
+  std::string report_dir = "semvs-reports";
+  ReportRetention retention;            // newest runs kept in report_dir (count, total size)
+  std::string scenario;                 // a label for the report and the thesis figures
+  double aperture_radius_um = 90;       // column optics: α = R_a / W (depth of field)
+  int grab_retries = 5;                 // frames taken before the stage state reached imaging
+  double frame_timeout_s = 20;
+  double move_timeout_s = 60;
+  std::string autofocus_method = "closed-loop";
+  double calibration_timeout_s = 300;   // a calibration run, all views
+  // Continuous mode: the velocity watchdog is this many loop periods; the
+  // commanded velocity is scaled down (direction kept) to these rates.
+  double velocity_timeout_periods = 3;
+  // Aim each velocity at (frame pose + step) from where the stage is when it
+  // is sent, not at the step from the frame (see RunPosition).
+  bool latency_compensation = true;
+  double max_speed_um_s = 1000;
+  double max_rate_deg_s = 5;
+  // Teach: sample G at ±0.15 and ±0.3 depth of field about the goal (two
+  // frames each, the stage returns to the goal) and fit where G peaks; the
+  // law's z then aims at that peak minus the offset, not at the peak.
+  bool teach_g_peak = true;
+  double pose_gain = 0.8;               // pose law: step = −gain × pose error (x, y, θz)
+  HybridOptions hybrid;
+};
+
+// Throws InputError naming the option when a key is unknown or a value invalid.
+Options ReadOptions(const YAML::Node& n);
+
+}  // namespace semvs::supervisor
