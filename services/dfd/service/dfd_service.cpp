@@ -2,7 +2,9 @@
 // semvs::dfd::EstimateFrame (services/dfd/core). Topics and requests:
 // docs/dfd.md. Everything runs on the dispatcher thread except the training
 // sweep's worker, which talks to the stage and Post()s back.
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <future>
 #include <memory>
@@ -167,11 +169,16 @@ class DfdService : public dds::ManagedService {
     EstimatorOutput out = EstimateFrame(frame, state_, estimator_);
     state_ = std::move(out.next);
     estimates_->Write(ToMsg(out, frame));
-    if (capture_ && frame.seq >= capture_min_seq_) {
+    // A frame stamped with the stage's readback must show the stage where the
+    // sweep put it: under load the imaging side can scan once more at the old pose.
+    const bool at_pose = !capture_expect_z_ || !frame.stage_pose ||
+                         std::abs(frame.stage_pose->z_um - *capture_expect_z_) <= capture_tol_um_;
+    if (capture_ && frame.seq >= capture_min_seq_ && at_pose) {
       capture_->set_value({ref.Keep(), out.status.ok() ? std::optional<FrameEstimate>(out.estimate) : std::nullopt});
       capture_.reset();
     }
     last_seq_ = frame.seq;
+    last_stage_z_ = frame.stage_pose ? std::optional<double>(frame.stage_pose->z_um) : std::nullopt;
   }
 
   void OnRequest(const msg::DfdRequest& req, msg::DfdReply* rep) {
@@ -219,6 +226,8 @@ class DfdService : public dds::ManagedService {
     cancel_ = false;
     rep->status().code(msg::REPLY_ACCEPTED);
     rep->status().message("sweep of " + std::to_string(steps) + " steps started");
+    sweep_start_z_ = last_stage_z_;
+    capture_tol_um_ = std::max(0.5, 0.25 * req.z_step_um());
     worker_ = std::thread([this, req, steps] { RunSweep(req, steps); });
   }
 
@@ -247,12 +256,13 @@ class DfdService : public dds::ManagedService {
       if (done->phase() != msg::STAGE_REPLY_DONE) return Failed("stage move aborted: " + done->status().message());
       return Status::Ok();
     };
-    auto capture = [&]() -> Result<Captured> {
+    auto capture = [&](double offset_um) -> Result<Captured> {
       auto p = std::make_shared<std::promise<Captured>>();
       std::future<Captured> fut = p->get_future();
-      dispatcher().Post([this, p] {
+      dispatcher().Post([this, p, offset_um] {
         capture_ = p;
         capture_min_seq_ = last_seq_ + 2;  // skip a frame scanned during the move
+        capture_expect_z_ = sweep_start_z_ ? std::optional<double>(*sweep_start_z_ + offset_um) : std::nullopt;
       });
       if (fut.wait_for(frame_timeout) != std::future_status::ready) {
         dispatcher().Post([this] { capture_.reset(); });
@@ -268,7 +278,7 @@ class DfdService : public dds::ManagedService {
       status = move(z - at);
       if (!status.ok()) break;
       at = z;
-      auto c = capture();
+      auto c = capture(at);
       if (!c.ok()) {
         status = c.status();
         break;
@@ -332,6 +342,8 @@ class DfdService : public dds::ManagedService {
   std::optional<msg::DfdRequest> pending_reference_;
   std::shared_ptr<std::promise<Captured>> capture_;
   uint64_t capture_min_seq_ = 0, last_seq_ = 0;
+  std::optional<double> last_stage_z_, sweep_start_z_, capture_expect_z_;  // stage readback on frames
+  double capture_tol_um_ = 0.5;
   std::atomic<bool> training_{false}, cancel_{false};
   std::thread worker_;
   std::unique_ptr<dds::FrameInput> frames_;

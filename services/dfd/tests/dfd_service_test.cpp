@@ -1,6 +1,7 @@
 // Service-level tests of semvs-dfd: a real process on a private domain; the
 // test publishes frames and requests and waits on what crosses the wire, with
 // timeouts (never sleeps).
+#include <algorithm>
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
@@ -193,13 +194,17 @@ TEST(DfdServiceChain, TrainingSweepThroughTheStageGivesDepth) {
   while (!trained && model->WaitTake(&m, 10s)) trained = m.trained();
   ASSERT_TRUE(trained);
   EXPECT_NEAR(m.best_focus_z_um(), 0.0, 25.0);
-  // Back at the start pose (in focus): estimates now carry a depth.
+  // Back at the start pose (in focus): estimates now carry a depth. The
+  // median of five frames, as a user would read a noisy per-frame figure.
   msg::SharpnessEstimate e;
-  bool depth = false;
+  std::vector<double> depths;
   const auto deadline = dds::Clock::now() + 30s;
-  while (!depth && dds::Clock::now() < deadline && estimates->WaitTake(&e, 10s)) depth = e.depth_valid();
-  ASSERT_TRUE(depth) << dfd.Log();
-  EXPECT_NEAR(e.depth_um(), 0.0, 30.0);
+  while (depths.size() < 5 && dds::Clock::now() < deadline && estimates->WaitTake(&e, 10s))
+    if (e.depth_valid()) depths.push_back(e.depth_um());
+  ASSERT_EQ(depths.size(), 5u) << dfd.Log();
+  std::sort(depths.begin(), depths.end());
+  EXPECT_NEAR(depths[2], 0.0, 30.0) << "depths " << depths[0] << " .. " << depths[4] << ", best focus "
+                                    << m.best_focus_z_um();
   EXPECT_EQ(dfd.Stop(), 0) << dfd.Log();
   EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
   EXPECT_EQ(stage.Stop(), 0) << stage.Log();
