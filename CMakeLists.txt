@@ -70,3 +70,7 @@ add_subdirectory(tools/bench_real)  # `semvs bench real` (needs the service core
 if(SEMVS_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+
+# Every *_core library stays DDS-free: the configure fails otherwise.
+include(cmake/check_core_deps.cmake)
+semvs_check_cores_are_dds_free()

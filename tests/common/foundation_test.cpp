@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <iterator>
 #include <set>
 
 #include "semvs/dds/request_reply.h"
@@ -156,6 +157,10 @@ TEST(ManagedService, StaleShmOfAKilledServiceIsRemovedAtTheNextStart) {
   if (its.empty()) GTEST_SKIP() << "the echo service made no SHM segment here (SHM transport off?)";
   a.Kill();
   ASSERT_TRUE(t.health().WaitGone("echo", 10s));
+  // Other tests may run beside this one (ctest -j): a new name whose lock is
+  // still held after the kill is a live neighbour's, not the killed echo's.
+  for (auto it = its.begin(); it != its.end();) it = LockHeld("/dev/shm/" + *it) ? its.erase(it) : std::next(it);
+  ASSERT_FALSE(its.empty()) << "the killed echo left no unlocked SHM file to clean";
   // The cleaner leaves files younger than 1 s alone (a segment being made).
   for (const auto& n : its) {
     const auto p = std::filesystem::path("/dev/shm") / n;

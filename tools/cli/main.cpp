@@ -103,13 +103,6 @@ int main(int argc, char** argv) {
   }
   const std::string one = argv[1];
   if (Registry().count(one)) return RunCommand(one, argc, argv, 2);
-  if (one == "demo") {
-    std::fprintf(stderr,
-                 "semvs demo: the main job is not there yet: the supervisor service "
-                 "(services/supervisor) that composes imaging, stage, dfd, servo and "
-                 "autofocus into the hybrid 6-DoF positioning has not landed.\n");
-    return 3;
-  }
   if (one == "bench") {
     std::fprintf(stderr, "semvs bench: unknown benchmark '%s'. Available:\n", argc >= 3 ? argv[2] : "");
     for (const auto& [name, cmd] : Registry())
