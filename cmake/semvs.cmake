@@ -27,3 +27,15 @@ function(semvs_add_service_test name)
   endif()
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS service TIMEOUT 180)
 endfunction()
+
+# semvs_add_options_library(<svc> SOURCES a_options.cpp ...)
+#   → DDS-free library semvs_<svc>_options holding the service's OptionTable.
+#   Its sources define `semvs::OptionDoc semvs::OptionDocOf_<svc>()`;
+#   tests/options checks that Markdown against docs/<page>.md.
+function(semvs_add_options_library svc)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_library(semvs_${svc}_options STATIC ${A_SOURCES})
+  target_include_directories(semvs_${svc}_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/service)
+  target_link_libraries(semvs_${svc}_options PUBLIC semvs_common_core ${A_LIBS} PRIVATE semvs_warnings)
+  set_property(GLOBAL APPEND PROPERTY SEMVS_OPTION_DOCS ${svc})
+endfunction()

@@ -4,3 +4,4 @@ add_subdirectory(common)
 add_subdirectory(fuzz)
 add_subdirectory(security)  # DDS-Security (docs/security.md)
 add_subdirectory(layering)  # the *_core-is-DDS-free configure check
+add_subdirectory(options)   # docs/<service>.md option tables match the code

@@ -10,7 +10,8 @@ set_source_files_properties(src/yaml_options.cpp PROPERTIES
   COMPILE_DEFINITIONS SEMVS_SOURCE_ROOT="${SEMVS_SOURCE_ROOT}")
 
 if(SEMVS_BUILD_TESTS)
-  add_executable(semvs_common_core_tests tests/pose_test.cpp tests/status_test.cpp tests/lifecycle_test.cpp tests/shm_clean_test.cpp)
+  add_executable(semvs_common_core_tests tests/pose_test.cpp tests/status_test.cpp tests/lifecycle_test.cpp tests/shm_clean_test.cpp
+                                         tests/option_table_test.cpp)
   target_link_libraries(semvs_common_core_tests PRIVATE semvs_common_core semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_common_core_tests DISCOVERY_MODE PRE_TEST)
 endif()

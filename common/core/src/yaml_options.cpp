@@ -12,6 +12,10 @@ namespace semvs {
 
 void RejectUnknownKeys(const YAML::Node& node, std::initializer_list<const char*> known,
                        const std::string& where) {
+  RejectUnknownKeys(node, std::vector<std::string>(known.begin(), known.end()), where);
+}
+
+void RejectUnknownKeys(const YAML::Node& node, const std::vector<std::string>& known, const std::string& where) {
   if (!node || node.IsNull()) return;
   SEMVS_THROW_UNLESS(node.IsMap(), where << " must be a mapping of key: value, not a "
                                          << (node.IsSequence() ? "list" : "single value"));
@@ -20,7 +24,7 @@ void RejectUnknownKeys(const YAML::Node& node, std::initializer_list<const char*
     SEMVS_THROW_UNLESS(kv.first.IsScalar(), "a key in " << where << " is not a plain name");
     const std::string key = kv.first.as<std::string>();
     bool found = false;
-    for (const char* k : known) found = found || key == k;
+    for (const auto& k : known) found = found || key == k;
     SEMVS_THROW_UNLESS(found, "unknown option '" << key << "' in " << where);
     // yaml-cpp keeps both entries of a repeated key; which one wins would be
     // an accident of the reader, so a repeated key is an error.

@@ -138,8 +138,9 @@ void ApplyOverride(YAML::Node& config, const std::string& assignment) {
 }
 
 int ServiceMain(int argc, char** argv, const std::string& name, const std::string& summary,
-                const std::function<std::unique_ptr<ManagedService>()>& make) {
+                const std::function<std::unique_ptr<ManagedService>()>& make, const std::string& options_help) {
   CLI::App app{summary, "semvs-" + name};
+  if (!options_help.empty()) app.footer("\n" + options_help);
   std::string config_path;
   std::string profile = "semvs_loopback";
   std::string log_level = "info";

@@ -17,35 +17,12 @@
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
 #include "semvs/tracker/session.h"
+#include "tracker_options.h"
 
 namespace semvs::tracker {
 namespace {
 
 using TrackerServer = dds::Server<msg::TrackerRequest, msg::TrackerReply>;
-
-struct ServiceOptions {
-  int pyramid_levels = 3;
-  double min_quality = 0.35;
-  double tilt_prior_std_deg = 3.0;
-  double nominal_wd_mm = 10.0;        // reference depth of the template plane
-  bool use_dfd_depth = true;          // fuse the dfd service's depth of the same frame
-};
-
-ServiceOptions ReadOptions(const YAML::Node& n) {
-  ServiceOptions o;
-  RejectUnknownKeys(n, {"pyramid_levels", "min_quality", "tilt_prior_std_deg", "nominal_wd_mm", "use_dfd_depth"},
-                    "tracker config");
-  ReadOpt(n, "pyramid_levels", &o.pyramid_levels);
-  ReadOpt(n, "min_quality", &o.min_quality);
-  ReadOpt(n, "tilt_prior_std_deg", &o.tilt_prior_std_deg);
-  ReadOpt(n, "nominal_wd_mm", &o.nominal_wd_mm);
-  ReadOpt(n, "use_dfd_depth", &o.use_dfd_depth);
-  SEMVS_THROW_UNLESS(o.pyramid_levels >= 1 && o.pyramid_levels <= 5, "pyramid_levels must be in 1..5");
-  SEMVS_THROW_UNLESS(o.min_quality >= -1 && o.min_quality < 1, "min_quality must be in [-1, 1)");
-  SEMVS_THROW_UNLESS(o.tilt_prior_std_deg > 0, "tilt_prior_std_deg must be > 0");
-  SEMVS_THROW_UNLESS(o.nominal_wd_mm > 0, "nominal_wd_mm must be > 0");
-  return o;
-}
 
 class TrackerService : public dds::ManagedService {
  public:
@@ -53,7 +30,7 @@ class TrackerService : public dds::ManagedService {
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    options_ = ReadOptions(config);  // an InputError becomes InvalidInput in ManagedService::Configure
+    options_ = ServiceOptionTable().Parse(config);  // an InputError becomes InvalidInput in ManagedService::Configure
     calibration_ = participant().MakeReader<msg::CalibrationResult>(dds::topics::kCalibrationResult,
                                                                     dds::qos::kState);
     dfd_ = participant().MakeReader<msg::SharpnessEstimate>(dds::topics::kDfdEstimate, dds::qos::kImageReliable);
@@ -206,5 +183,6 @@ class TrackerService : public dds::ManagedService {
 
 int main(int argc, char** argv) {
   return semvs::dds::ServiceMain(argc, argv, "tracker", "template tracking and pose service",
-                                 [] { return std::make_unique<semvs::tracker::TrackerService>(); });
+                                 [] { return std::make_unique<semvs::tracker::TrackerService>(); },
+                                 semvs::tracker::ServiceOptionTable().Help());
 }

@@ -7,6 +7,7 @@
 
 #include <initializer_list>
 #include <string>
+#include <vector>
 
 #include "semvs/common/check.h"
 
@@ -29,6 +30,7 @@ void ReadOpt(const YAML::Node& node, const char* key, T* out) {
 // mapping (an absent or empty node is fine: all defaults).
 void RejectUnknownKeys(const YAML::Node& node, std::initializer_list<const char*> known,
                        const std::string& where);
+void RejectUnknownKeys(const YAML::Node& node, const std::vector<std::string>& known, const std::string& where);
 
 // Throws InputError unless 0 < seconds ≤ max_s and finite (a duration that
 // would overflow a millisecond cast, e.g. 1e300, is refused here, not later).

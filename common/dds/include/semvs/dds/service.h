@@ -87,8 +87,9 @@ class ManagedService {
 };
 
 // Entry point of a service executable.
+// `options_help` (the service's OptionTable::Help()) ends `--help`.
 int ServiceMain(int argc, char** argv, const std::string& name, const std::string& summary,
-                const std::function<std::unique_ptr<ManagedService>()>& make);
+                const std::function<std::unique_ptr<ManagedService>()>& make, const std::string& options_help = "");
 
 // Parses "--set a.b=value" overrides into `config` (dotted keys make maps).
 void ApplyOverride(YAML::Node& config, const std::string& assignment);

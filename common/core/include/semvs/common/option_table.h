@@ -1,0 +1,210 @@
+#pragma once
+// A service's options declared once. One table per options struct names each
+// key, its member, what values it allows and what it means; the same table
+// rejects unknown (or repeated) keys, reads a YAML mapping, validates every
+// field (defaults included), prints `--help` and the Markdown table that
+// docs/<service>.md carries (tests/options checks the two agree).
+//
+//   const OptionTable<Opts>& Table() {
+//     static const auto t = OptionTable<Opts>("tracker config")
+//         .Add("pyramid_levels", &Opts::pyramid_levels, InRange(1, 5), "levels of the image pyramid")
+//         .Add("use_dfd_depth", &Opts::use_dfd_depth, "fuse the dfd service's depth");
+//     return t;
+//   }
+//   Opts o = Table().Parse(node);   // throws InputError naming the key
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <functional>
+#include <sstream>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "semvs/common/check.h"
+#include "semvs/common/yaml_options.h"
+
+namespace semvs {
+
+// The values a number may take, with the text shown in help and docs.
+struct Allowed {
+  std::string text;
+  std::function<bool(double)> ok;
+};
+inline Allowed AnyNumber() { return {"any", [](double) { return true; }}; }
+inline Allowed InRange(double lo, double hi) {  // lo ≤ v ≤ hi
+  std::ostringstream s;
+  s << lo << " .. " << hi;
+  return {s.str(), [lo, hi](double v) { return v >= lo && v <= hi; }};
+}
+inline Allowed Above(double lo) {  // v > lo
+  std::ostringstream s;
+  s << "> " << lo;
+  return {s.str(), [lo](double v) { return v > lo; }};
+}
+inline Allowed AtLeast(double lo) {  // v ≥ lo
+  std::ostringstream s;
+  s << ">= " << lo;
+  return {s.str(), [lo](double v) { return v >= lo; }};
+}
+inline Allowed OpenClosed(double lo, double hi) {  // lo < v ≤ hi
+  std::ostringstream s;
+  s << "(" << lo << ", " << hi << "]";
+  return {s.str(), [lo, hi](double v) { return v > lo && v <= hi; }};
+}
+inline Allowed ClosedOpen(double lo, double hi) {  // lo ≤ v < hi
+  std::ostringstream s;
+  s << "[" << lo << ", " << hi << ")";
+  return {s.str(), [lo, hi](double v) { return v >= lo && v < hi; }};
+}
+// A duration in seconds that a millisecond cast can hold (CheckDuration's rule).
+inline Allowed Seconds(double max_s = 7 * 24 * 3600.0) { return OpenClosed(0, max_s); }
+
+// The names a string may take.
+struct OneOf {
+  std::vector<std::string> names;
+};
+
+// What tests/options compares with a service's docs page: the Markdown of
+// its option tables, between the markers in `doc_path` (from the source root).
+struct OptionDoc {
+  std::string service;
+  std::string doc_path;
+  std::string markdown;
+};
+
+namespace option_detail {
+inline std::string Show(bool v) { return v ? "true" : "false"; }
+inline std::string Show(const std::string& v) { return v.empty() ? "\"\"" : v; }
+template <typename V>
+std::string Show(const V& v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+inline std::string Join(const std::vector<std::string>& names, const char* sep) {
+  std::string out;
+  for (size_t i = 0; i < names.size(); ++i) out += (i ? sep : "") + names[i];
+  return out;
+}
+}  // namespace option_detail
+
+template <typename T>
+class OptionTable {
+ public:
+  struct Spec {
+    std::string key, allowed, doc;
+    std::function<void(const YAML::Node&, T*)> read;
+    std::function<std::string(const T&)> check;  // "" when the field is valid, else why
+    std::function<std::string(const T&)> show;
+  };
+
+  explicit OptionTable(std::string where) : where_(std::move(where)) {}
+
+  // A number (int, unsigned, double): finite and within `allowed`.
+  template <typename V, std::enable_if_t<std::is_arithmetic_v<V> && !std::is_same_v<V, bool>, int> = 0>
+  OptionTable&& Add(const char* key, V T::*member, Allowed allowed, std::string doc) && {
+    Spec s{key, allowed.text, std::move(doc), Reader(key, member), {}, Shower(member)};
+    s.check = [key = std::string(key), member, allowed](const T& o) -> std::string {
+      const double v = static_cast<double>(o.*member);
+      if (std::isfinite(v) && allowed.ok(v)) return "";
+      return key + " must be " + allowed.text + ", not " + option_detail::Show(o.*member);
+    };
+    specs_.push_back(std::move(s));
+    return std::move(*this);
+  }
+  // A flag.
+  OptionTable&& Add(const char* key, bool T::*member, std::string doc) && {
+    specs_.push_back({key, "true | false", std::move(doc), Reader(key, member),
+                      [](const T&) { return std::string(); }, Shower(member)});
+    return std::move(*this);
+  }
+  // A name out of a fixed set.
+  OptionTable&& Add(const char* key, std::string T::*member, OneOf names, std::string doc) && {
+    Spec s{key, option_detail::Join(names.names, " | "), std::move(doc), Reader(key, member), {}, Shower(member)};
+    s.check = [key = std::string(key), member, names](const T& o) -> std::string {
+      for (const auto& n : names.names)
+        if (o.*member == n) return "";
+      return key + " must be one of " + option_detail::Join(names.names, ", ") + ", not '" + o.*member + "'";
+    };
+    specs_.push_back(std::move(s));
+    return std::move(*this);
+  }
+  // Free text (a name, a path); `allowed` says what it must be, `check`
+  // returns "" or why a value is refused.
+  OptionTable&& Add(const char* key, std::string T::*member, std::string allowed,
+                    std::function<std::string(const std::string&)> check, std::string doc) && {
+    Spec s{key, std::move(allowed), std::move(doc), Reader(key, member), {}, Shower(member)};
+    s.check = [member, check](const T& o) { return check ? check(o.*member) : std::string(); };
+    specs_.push_back(std::move(s));
+    return std::move(*this);
+  }
+  // A rule across fields ("" or why), checked after every field's own.
+  OptionTable&& Rule(std::function<std::string(const T&)> rule) && {
+    rules_.push_back(std::move(rule));
+    return std::move(*this);
+  }
+
+  // Reads `node` over the defaults of `T{}`; throws InputError naming the
+  // first unknown or repeated key, wrongly typed value or refused value.
+  T Parse(const YAML::Node& node) const { return ParseOver(node, T{}); }
+  T ParseOver(const YAML::Node& node, T out) const {
+    RejectUnknownKeys(node, Keys(), where_);
+    for (const auto& s : specs_) s.read(node, &out);
+    std::string why;
+    SEMVS_THROW_UNLESS(Validate(out, &why), where_ << ": " << why);
+    return out;
+  }
+  // Every field and rule; the options struct's IsValid.
+  bool Validate(const T& o, std::string* why) const {
+    for (const auto& s : specs_)
+      if (std::string w = s.check(o); !w.empty()) return (why ? (*why = w, false) : false);
+    for (const auto& r : rules_)
+      if (std::string w = r(o); !w.empty()) return (why ? (*why = w, false) : false);
+    return true;
+  }
+
+  std::vector<std::string> Keys() const {
+    std::vector<std::string> k;
+    for (const auto& s : specs_) k.push_back(s.key);
+    return k;
+  }
+  const std::vector<Spec>& specs() const { return specs_; }
+  const std::string& where() const { return where_; }
+
+  // | option | default | allowed | meaning | — the block docs/<service>.md carries.
+  std::string Markdown(const T& defaults = T{}) const {
+    std::string out = "| option | default | allowed | meaning |\n|---|---|---|---|\n";
+    for (const auto& s : specs_)
+      out += "| `" + s.key + "` | `" + s.show(defaults) + "` | " + Cell(s.allowed) + " | " + Cell(s.doc) + " |\n";
+    return out;
+  }
+  // Plain text for `--help`.
+  std::string Help(const T& defaults = T{}) const {
+    std::string out = "Options (YAML keys of --config, or --set key=value):\n";
+    for (const auto& s : specs_)
+      out += "  " + s.key + " = " + s.show(defaults) + "    (allowed: " + s.allowed + ")\n      " + s.doc + "\n";
+    return out;
+  }
+
+ private:
+  static std::string Cell(const std::string& text) {  // a '|' would end the Markdown cell
+    std::string out;
+    for (char c : text) out += c == '|' ? std::string("\\|") : std::string(1, c);
+    return out;
+  }
+  template <typename V>
+  static std::function<void(const YAML::Node&, T*)> Reader(const char* key, V T::*member) {
+    return [key = std::string(key), member](const YAML::Node& n, T* o) { ReadOpt(n, key.c_str(), &(o->*member)); };
+  }
+  template <typename V>
+  static std::function<std::string(const T&)> Shower(V T::*member) {
+    return [member](const T& o) { return option_detail::Show(o.*member); };
+  }
+
+  std::string where_;
+  std::vector<Spec> specs_;
+  std::vector<std::function<std::string(const T&)>> rules_;
+};
+
+}  // namespace semvs
