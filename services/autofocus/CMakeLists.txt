@@ -38,7 +38,9 @@ endif()
 # DDS adapter semvs-autofocus, the `semvs autofocus` CLI and the service-level
 # tests (docs/adding-a-service.md).
 if(TARGET semvs_common_dds)
-  semvs_add_service_executable(autofocus SOURCES service/autofocus_service.cpp LIBS semvs_autofocus_core)
+  semvs_add_options_library(autofocus SOURCES service/autofocus_options.cpp)
+  semvs_add_service_executable(autofocus SOURCES service/autofocus_service.cpp
+                               LIBS semvs_autofocus_core semvs_autofocus_options)
   target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_autofocus.cpp)
   target_link_libraries(semvs PRIVATE semvs_autofocus_core semvs_common_dds)
   if(TARGET semvs_imaging_core)

@@ -25,6 +25,7 @@
 #include "AutofocusPubSubTypes.h"
 #include "Imaging.h"
 #include "ImagingPubSubTypes.h"
+#include "autofocus_options.h"
 #include "semvs/autofocus/autofocus.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/convert.h"
@@ -38,30 +39,6 @@ namespace {
 using Ms = std::chrono::milliseconds;
 using AfServer = dds::Server<msg::AutofocusRequest, msg::AutofocusReply>;
 
-struct ServiceOptions {
-  std::string method = "closed-loop";   // when the request leaves it empty
-  double aperture_radius_um = 90;       // α = R_a / W for the DoF (eq. 1.2)
-  double depth_of_field_um = 0;         // > 0 overrides the computed DoF
-  double default_range_mm = 1.0;        // ± around the current WD when the request gives none
-  double hysteresis_um = 0;             // lens hysteresis of the column (full width)
-  int max_images = 60;
-  int frame_timeout_ms = 10000;
-  int command_timeout_ms = 5000;
-
-  bool IsValid(std::string* why) const {
-    std::string w;
-    if (!ParseMethod(method).ok()) w = "method: " + ParseMethod(method).status().message();
-    else if (!(aperture_radius_um > 0)) w = "aperture_radius_um must be > 0";
-    else if (!(depth_of_field_um >= 0)) w = "depth_of_field_um must be >= 0";
-    else if (!(default_range_mm > 0)) w = "default_range_mm must be > 0";
-    else if (!(hysteresis_um >= 0)) w = "hysteresis_um must be >= 0";
-    else if (max_images < 3) w = "max_images must be >= 3";
-    else if (frame_timeout_ms < 10 || command_timeout_ms < 10) w = "timeouts must be >= 10 ms";
-    if (why) *why = w;
-    return w.empty();
-  }
-};
-
 class AutofocusService : public dds::ManagedService {
  public:
   AutofocusService() : ManagedService("autofocus") {}
@@ -69,20 +46,7 @@ class AutofocusService : public dds::ManagedService {
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    RejectUnknownKeys(config,
-                      {"method", "aperture_radius_um", "depth_of_field_um", "default_range_mm",
-                       "hysteresis_um", "max_images", "frame_timeout_ms", "command_timeout_ms"},
-                      "autofocus config");
-    ReadOpt(config, "method", &opt_.method);
-    ReadOpt(config, "aperture_radius_um", &opt_.aperture_radius_um);
-    ReadOpt(config, "depth_of_field_um", &opt_.depth_of_field_um);
-    ReadOpt(config, "default_range_mm", &opt_.default_range_mm);
-    ReadOpt(config, "hysteresis_um", &opt_.hysteresis_um);
-    ReadOpt(config, "max_images", &opt_.max_images);
-    ReadOpt(config, "frame_timeout_ms", &opt_.frame_timeout_ms);
-    ReadOpt(config, "command_timeout_ms", &opt_.command_timeout_ms);
-    std::string why;
-    if (!opt_.IsValid(&why)) return InvalidInput("autofocus options: " + why);
+    opt_ = ServiceOptionTable().Parse(config);  // an InputError becomes InvalidInput in Configure
 
     progress_ = participant().MakeWriter<msg::AutofocusProgress>(dds::topics::kAutofocusProgress,
                                                                  dds::qos::kCommand);
@@ -308,5 +272,6 @@ class AutofocusService : public dds::ManagedService {
 
 int main(int argc, char** argv) {
   return semvs::dds::ServiceMain(argc, argv, "autofocus", "autofocus service (thesis ch. 6)",
-                                 [] { return std::make_unique<semvs::autofocus::AutofocusService>(); });
+                                 [] { return std::make_unique<semvs::autofocus::AutofocusService>(); },
+                                 semvs::autofocus::ServiceOptionTable().Help());
 }

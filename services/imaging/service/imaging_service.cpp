@@ -21,6 +21,7 @@
 #include <optional>
 
 #include "imaging_msg.h"
+#include "imaging_options.h"
 #include "semvs/common/log.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/convert.h"
@@ -43,52 +44,6 @@ double WallS() {
 
 enum class Pacing { kFast, kRealtime };
 
-struct ServiceOptions {
-  std::string backend = "sim";
-  std::string scenario = "thesis-sem-1000x";
-  std::string initial_pose = "goal";  // sample pose until a stage state arrives: goal | start
-  bool follow_stage = true;
-  uint32_t device_id = 0;
-  bool streaming = false;             // start in stream mode
-  std::string pacing = "fast";        // fast | realtime
-  double stream_max_hz = 20;          // fast pacing: cap of the stream rate
-  bool publish_image_raw = false;     // mirror frames on rt/semvs/imaging/image_raw
-  uint32_t max_grab_count = 1000;
-  uint64_t seed = 0;                  // 0: the scenario's seed
-  RecordingOptions files;             // backend files: the recording (files: {dir: ...})
-
-  bool IsValid(std::string* why) const {
-    if (backend != "sim" && backend != "files")
-      return (*why = "backend '" + backend + "' is not built into semvs-imaging ('sim' or 'files'; cameras: semvs-bridge-camera)", false);
-    if (backend == "files" && !files.IsValid(why)) return false;
-    if (initial_pose != "goal" && initial_pose != "start") return (*why = "initial_pose must be 'goal' or 'start'", false);
-    if (pacing != "fast" && pacing != "realtime") return (*why = "pacing must be 'fast' or 'realtime'", false);
-    if (!(stream_max_hz > 0 && stream_max_hz <= 1000)) return (*why = "stream_max_hz must be in (0, 1000]", false);
-    if (max_grab_count < 1) return (*why = "max_grab_count must be >= 1", false);
-    return true;
-  }
-};
-
-ServiceOptions ReadOptions(const YAML::Node& node) {
-  ServiceOptions o;
-  RejectUnknownKeys(node, {"backend", "scenario", "initial_pose", "follow_stage", "device_id", "streaming", "pacing",
-                           "stream_max_hz", "publish_image_raw", "max_grab_count", "seed", "files"},
-                    "imaging config");
-  ReadOpt(node, "backend", &o.backend);
-  ReadOpt(node, "scenario", &o.scenario);
-  ReadOpt(node, "initial_pose", &o.initial_pose);
-  ReadOpt(node, "follow_stage", &o.follow_stage);
-  ReadOpt(node, "device_id", &o.device_id);
-  ReadOpt(node, "streaming", &o.streaming);
-  ReadOpt(node, "pacing", &o.pacing);
-  ReadOpt(node, "stream_max_hz", &o.stream_max_hz);
-  ReadOpt(node, "publish_image_raw", &o.publish_image_raw);
-  ReadOpt(node, "max_grab_count", &o.max_grab_count);
-  ReadOpt(node, "seed", &o.seed);
-  if (node && node["files"]) o.files = ReadRecordingOptions(node["files"]);
-  return o;
-}
-
 class ImagingService : public dds::ManagedService {
  public:
   ImagingService() : ManagedService("imaging") {}
@@ -102,12 +57,12 @@ class ImagingService : public dds::ManagedService {
  protected:
   Status OnConfigure(const YAML::Node& config) override {
     // an InputError becomes InvalidInput in ManagedService::Configure
-    options_ = ReadOptions(config);
+    options_ = ServiceOptionTable().Read(config);
     if (!cli_scenario_.empty()) options_.scenario = cli_scenario_;
     if (!cli_backend_.empty()) options_.backend = cli_backend_;
     if (!cli_files_dir_.empty()) options_.files.dir = cli_files_dir_;
     std::string why;
-    if (!options_.IsValid(&why)) return InvalidInput(why);
+    if (!ServiceOptionTable().Validate(options_, &why)) return InvalidInput("imaging config: " + why);
     scenario_ = sim::LoadScenario(options_.scenario);
     scope_ = std::make_unique<sim::Microscope>(scenario_);
     column_ = scenario_.column;
@@ -370,5 +325,6 @@ class ImagingService : public dds::ManagedService {
 
 int main(int argc, char** argv) {
   return semvs::dds::ServiceMain(argc, argv, "imaging", "SEM imaging service (embedded simulator, or recorded images with --backend files)",
-                                 [] { return std::make_unique<semvs::imaging::ImagingService>(); });
+                                 [] { return std::make_unique<semvs::imaging::ImagingService>(); },
+                                 semvs::imaging::ServiceOptionTable().Help());
 }

@@ -1,5 +1,7 @@
 #include "semvs/imaging/recording.h"
 
+#include "semvs/common/option_table.h"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -236,16 +238,31 @@ double PoseDistance(const Pose6& a, const Pose6& b, double w) {
 
 }  // namespace
 
+const OptionTable<RecordingOptions>& RecordingOptionTable() {
+  using O = RecordingOptions;
+  static const auto table =
+      OptionTable<O>("imaging config: files")
+          .Add("dir", &O::dir, "a directory", [](const std::string& d) {
+                 return d.empty() ? std::string("dir: the recording's directory is required") : std::string();
+               },
+               "the recording (required with backend files)")
+          .Add("sidecar", &O::sidecar, "a file name", {}, "path of the sidecar; \"\": `DIR/frames.csv` / `frames.yaml` if present")
+          .Add("order", &O::order, OneOf{{"sequence", "nearest_pose", "nearest_wd"}}, "which frame is served next")
+          .Add("loop", &O::loop, "sequence: start again after the last frame")
+          .Add("pixel_size_um", &O::pixel_size_um, Above(0), "of the recording (the YAML sidecar may set it)")
+          .Add("magnification", &O::magnification, Above(0), "when the sidecar has none")
+          .Add("working_distance_mm", &O::working_distance_mm, Above(0), "when the sidecar has none")
+          .Add("rotation_weight_um_per_rad", &O::rotation_weight_um_per_rad, AtLeast(0),
+               "nearest_pose: distance = |dt|_um + weight * |dr|_rad")
+          .Add("max_frames", &O::max_frames, InRange(1, 1e7), "all are decoded at load (refused early)");
+  return table;
+}
+
 bool RecordingOptions::IsValid(std::string* why) const {
-  if (dir.empty()) return (*why = "files.dir: the recording's directory is required", false);
-  if (order != "sequence" && order != "nearest_pose" && order != "nearest_wd")
-    return (*why = "files.order must be sequence, nearest_pose or nearest_wd, got '" + order + "'", false);
-  if (!(pixel_size_um > 0)) return (*why = "files.pixel_size_um must be > 0", false);
-  if (!(magnification > 0)) return (*why = "files.magnification must be > 0", false);
-  if (!(working_distance_mm > 0)) return (*why = "files.working_distance_mm must be > 0", false);
-  if (!(rotation_weight_um_per_rad >= 0)) return (*why = "files.rotation_weight_um_per_rad must be >= 0", false);
-  if (max_frames < 1) return (*why = "files.max_frames must be >= 1", false);
-  return true;
+  std::string w;
+  if (RecordingOptionTable().Validate(*this, &w)) return true;
+  if (why) *why = "files." + w;
+  return false;
 }
 
 RecordingOrder RecordingOptions::Order() const {
@@ -255,20 +272,7 @@ RecordingOrder RecordingOptions::Order() const {
 }
 
 RecordingOptions ReadRecordingOptions(const YAML::Node& node) {
-  RecordingOptions o;
-  RejectUnknownKeys(node, {"dir", "sidecar", "order", "loop", "pixel_size_um", "magnification", "working_distance_mm",
-                           "rotation_weight_um_per_rad", "max_frames"},
-                    "imaging config: files");
-  ReadOpt(node, "dir", &o.dir);
-  ReadOpt(node, "sidecar", &o.sidecar);
-  ReadOpt(node, "order", &o.order);
-  ReadOpt(node, "loop", &o.loop);
-  ReadOpt(node, "pixel_size_um", &o.pixel_size_um);
-  ReadOpt(node, "magnification", &o.magnification);
-  ReadOpt(node, "working_distance_mm", &o.working_distance_mm);
-  ReadOpt(node, "rotation_weight_um_per_rad", &o.rotation_weight_um_per_rad);
-  ReadOpt(node, "max_frames", &o.max_frames);
-  return o;
+  return RecordingOptionTable().Read(node);  // checked by IsValid at load (the CLI may still set dir)
 }
 
 Result<Recording> Recording::Load(const RecordingOptions& options) {

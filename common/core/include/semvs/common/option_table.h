@@ -26,6 +26,14 @@
 
 namespace semvs {
 
+// A bound as text: whole numbers in full (1000000, not 1e+06), others as %g.
+inline std::string BoundText(double v) {
+  std::ostringstream s;
+  if (std::abs(v) < 1e15 && v == std::floor(v)) s << static_cast<long long>(v);
+  else s << v;
+  return s.str();
+}
+
 // The values a number may take, with the text shown in help and docs.
 struct Allowed {
   std::string text;
@@ -34,27 +42,27 @@ struct Allowed {
 inline Allowed AnyNumber() { return {"any", [](double) { return true; }}; }
 inline Allowed InRange(double lo, double hi) {  // lo ≤ v ≤ hi
   std::ostringstream s;
-  s << lo << " .. " << hi;
+  s << BoundText(lo) << " .. " << BoundText(hi);
   return {s.str(), [lo, hi](double v) { return v >= lo && v <= hi; }};
 }
 inline Allowed Above(double lo) {  // v > lo
   std::ostringstream s;
-  s << "> " << lo;
+  s << "> " << BoundText(lo);
   return {s.str(), [lo](double v) { return v > lo; }};
 }
 inline Allowed AtLeast(double lo) {  // v ≥ lo
   std::ostringstream s;
-  s << ">= " << lo;
+  s << ">= " << BoundText(lo);
   return {s.str(), [lo](double v) { return v >= lo; }};
 }
 inline Allowed OpenClosed(double lo, double hi) {  // lo < v ≤ hi
   std::ostringstream s;
-  s << "(" << lo << ", " << hi << "]";
+  s << "(" << BoundText(lo) << ", " << BoundText(hi) << "]";
   return {s.str(), [lo, hi](double v) { return v > lo && v <= hi; }};
 }
 inline Allowed ClosedOpen(double lo, double hi) {  // lo ≤ v < hi
   std::ostringstream s;
-  s << "[" << lo << ", " << hi << ")";
+  s << "[" << BoundText(lo) << ", " << BoundText(hi) << ")";
   return {s.str(), [lo, hi](double v) { return v >= lo && v < hi; }};
 }
 // A duration in seconds that a millisecond cast can hold (CheckDuration's rule).
@@ -92,11 +100,15 @@ inline std::string Join(const std::vector<std::string>& names, const char* sep) 
 template <typename T>
 class OptionTable {
  public:
+  struct Row {  // one line of help / docs
+    std::string key, value, allowed, doc;
+  };
   struct Spec {
     std::string key, allowed, doc;
     std::function<void(const YAML::Node&, T*)> read;
     std::function<std::string(const T&)> check;  // "" when the field is valid, else why
     std::function<std::string(const T&)> show;
+    std::function<std::vector<Row>(const T&)> rows;  // a section's rows; empty: the one row of this spec
   };
 
   explicit OptionTable(std::string where) : where_(std::move(where)) {}
@@ -139,6 +151,30 @@ class OptionTable {
     specs_.push_back(std::move(s));
     return std::move(*this);
   }
+  // A nested mapping (`key: {sub: value}`) read by its own table; checked
+  // only while `active` holds (e.g. the backend that uses it is chosen).
+  template <typename S>
+  OptionTable&& Section(const char* key, S T::*member, const OptionTable<S>* sub, std::function<bool(const T&)> active,
+                        std::string doc) && {
+    Spec s{key, "mapping", std::move(doc), {}, {}, [](const T&) { return std::string("{...}"); }, {}};
+    s.read = [key = std::string(key), member, sub, where = where_](const YAML::Node& n, T* o) {
+      if (!n || !n[key]) return;
+      RejectUnknownKeys(n[key], sub->Keys(), where + ": " + key);
+      for (const auto& child : sub->specs()) child.read(n[key], &(o->*member));
+    };
+    s.check = [key = std::string(key), member, sub, active](const T& o) -> std::string {
+      std::string why;
+      if (active && !active(o)) return "";
+      return sub->Validate(o.*member, &why) ? "" : key + "." + why;
+    };
+    s.rows = [key = std::string(key), member, sub, doc = s.doc](const T& o) {
+      std::vector<Row> out{{key, "", "mapping", doc}};
+      for (const auto& r : sub->Rows(o.*member)) out.push_back({key + "." + r.key, r.value, r.allowed, r.doc});
+      return out;
+    };
+    specs_.push_back(std::move(s));
+    return std::move(*this);
+  }
   // A rule across fields ("" or why), checked after every field's own.
   OptionTable&& Rule(std::function<std::string(const T&)> rule) && {
     rules_.push_back(std::move(rule));
@@ -149,10 +185,16 @@ class OptionTable {
   // first unknown or repeated key, wrongly typed value or refused value.
   T Parse(const YAML::Node& node) const { return ParseOver(node, T{}); }
   T ParseOver(const YAML::Node& node, T out) const {
-    RejectUnknownKeys(node, Keys(), where_);
-    for (const auto& s : specs_) s.read(node, &out);
+    out = Read(node, std::move(out));
     std::string why;
     SEMVS_THROW_UNLESS(Validate(out, &why), where_ << ": " << why);
+    return out;
+  }
+  // Reads without the value checks (unknown keys and types still refused):
+  // for a caller that applies command-line overrides, then Validate()s.
+  T Read(const YAML::Node& node, T out = T{}) const {
+    RejectUnknownKeys(node, Keys(), where_);
+    for (const auto& s : specs_) s.read(node, &out);
     return out;
   }
   // Every field and rule; the options struct's IsValid.
@@ -172,18 +214,31 @@ class OptionTable {
   const std::vector<Spec>& specs() const { return specs_; }
   const std::string& where() const { return where_; }
 
+  std::vector<Row> Rows(const T& defaults) const {
+    std::vector<Row> out;
+    for (const auto& s : specs_) {
+      if (!s.rows) {
+        out.push_back({s.key, s.show(defaults), s.allowed, s.doc});
+        continue;
+      }
+      for (auto& r : s.rows(defaults)) out.push_back(std::move(r));
+    }
+    return out;
+  }
   // | option | default | allowed | meaning | — the block docs/<service>.md carries.
   std::string Markdown(const T& defaults = T{}) const {
     std::string out = "| option | default | allowed | meaning |\n|---|---|---|---|\n";
-    for (const auto& s : specs_)
-      out += "| `" + s.key + "` | `" + s.show(defaults) + "` | " + Cell(s.allowed) + " | " + Cell(s.doc) + " |\n";
+    for (const auto& r : Rows(defaults))
+      out += "| `" + r.key + "` | " + (r.value.empty() ? "" : "`" + r.value + "`") + " | " + Cell(r.allowed) + " | " +
+             Cell(r.doc) + " |\n";
     return out;
   }
   // Plain text for `--help`.
   std::string Help(const T& defaults = T{}) const {
-    std::string out = "Options (YAML keys of --config, or --set key=value):\n";
-    for (const auto& s : specs_)
-      out += "  " + s.key + " = " + s.show(defaults) + "    (allowed: " + s.allowed + ")\n      " + s.doc + "\n";
+    std::string out = "Options (YAML keys of --config, or --set key=value; dotted keys for sections):\n";
+    for (const auto& r : Rows(defaults))
+      out += "  " + r.key + (r.value.empty() ? "" : " = " + r.value) + "    (allowed: " + r.allowed + ")\n      " + r.doc +
+             "\n";
     return out;
   }
 

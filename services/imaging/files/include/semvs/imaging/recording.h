@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "semvs/common/frame.h"
+#include "semvs/common/option_table.h"
 #include "semvs/common/pose.h"
 #include "semvs/common/status.h"
 
@@ -49,6 +50,8 @@ struct RecordingOptions {
 
 // Reads the `files:` block of the imaging config (unknown keys refused).
 RecordingOptions ReadRecordingOptions(const YAML::Node& node);
+// The `files:` block's declared options (docs/imaging.md carries its table).
+const OptionTable<RecordingOptions>& RecordingOptionTable();
 
 struct RecordedFrame {
   std::string file;                  // path of the image
