@@ -19,9 +19,10 @@ target_link_libraries(semvs_stage_msg PUBLIC semvs_stage_core semvs_common_dds n
   PRIVATE semvs_warnings)
 
 # The adapter (stage_adapter.h) is shared with the hardware bridges (services/bridges/*).
+semvs_add_options_library(stage SOURCES service/stage_options.cpp LIBS semvs_stage_core)
 add_library(semvs_stage_adapter STATIC service/stage_service.cpp)
 target_include_directories(semvs_stage_adapter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/service)
-target_link_libraries(semvs_stage_adapter PUBLIC semvs_stage_msg PRIVATE semvs_warnings)
+target_link_libraries(semvs_stage_adapter PUBLIC semvs_stage_msg semvs_stage_options PRIVATE semvs_warnings)
 
 semvs_add_service_executable(stage SOURCES service/stage_main.cpp LIBS semvs_stage_adapter)
 

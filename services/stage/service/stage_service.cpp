@@ -18,6 +18,7 @@
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
 #include "semvs/stage/backend.h"
+#include "stage_options.h"
 #include "stage_adapter.h"
 #include "stage_msg.h"
 
@@ -28,37 +29,6 @@ namespace fdds = eprosima::fastdds::dds;
 
 double NowS() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-// Service options (YAML / --set). The backend's own options live under the
-// backend's section (spec.section: `sim` for the simulator).
-struct ServiceOptions {
-  double rate_hz = 100;           // state publication rate
-  uint32_t device_id = 0;         // key of the state and stop topics
-  std::string backend;            // must name the backend built into this executable
-  double watchdog_grace_s = 0.05; // second watchdog: stop if the backend's did not
-
-  bool IsValid(const StageBackendSpec& spec, std::string* why) const {
-    if (!(rate_hz >= 1 && rate_hz <= 1000)) return (*why = "rate_hz must lie in [1, 1000]", false);
-    if (backend != spec.name)
-      return (*why = "backend '" + backend + "' is not built into " + spec.executable + " (only '" + spec.name +
-                     "'; a bridge is its own process)",
-              false);
-    if (!(watchdog_grace_s >= 0 && watchdog_grace_s <= 1)) return (*why = "watchdog_grace_s must lie in [0, 1]", false);
-    return true;
-  }
-};
-
-ServiceOptions ReadServiceOptions(const YAML::Node& node, const StageBackendSpec& spec) {
-  ServiceOptions o;
-  o.backend = spec.name;
-  RejectUnknownKeys(node, {"rate_hz", "device_id", "backend", "watchdog_grace_s", spec.section.c_str()},
-                    "stage config");
-  ReadOpt(node, "rate_hz", &o.rate_hz);
-  ReadOpt(node, "device_id", &o.device_id);
-  ReadOpt(node, "backend", &o.backend);
-  ReadOpt(node, "watchdog_grace_s", &o.watchdog_grace_s);
-  return o;
 }
 
 // Sees the command writers of every requester: liveliness lost or unmatched
@@ -88,9 +58,9 @@ class StageService : public dds::ManagedService {
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    options_ = ReadServiceOptions(config, spec_);  // an InputError becomes InvalidInput in ManagedService::Configure
-    std::string why;
-    if (!options_.IsValid(spec_, &why)) return InvalidInput(why);
+    // an InputError becomes InvalidInput in ManagedService::Configure
+    options_ = AdapterOptionTable(spec_.name, spec_.section, spec_.executable).Parse(config);
+    if (options_.backend.empty()) options_.backend = spec_.name;
     // Bad backend options throw InputError (-> InvalidInput); a backend that
     // cannot start (e.g. its controller does not answer) throws anything else.
     try {
@@ -255,7 +225,7 @@ class StageService : public dds::ManagedService {
   }
 
   StageBackendSpec spec_;
-  ServiceOptions options_;
+  AdapterOptions options_;
   std::unique_ptr<StageBackend> backend_;
   std::unique_ptr<dds::Writer<msg::StageState>> state_;
   std::unique_ptr<dds::Reader<msg::StageStop>> stop_;

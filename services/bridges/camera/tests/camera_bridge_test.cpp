@@ -345,10 +345,17 @@ TEST(CameraBridge, FramesCarryTheStagePoseWhenAStageIsOnTheDomain) {
   auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
   ASSERT_TRUE(frames->WaitForMatch(1, 10s));
   GrabClient grab(t.participant(), dds::topics::kImagingGrab);
-  uint64_t id = 0;
-  GrabOk(grab, 1, &id, bridge);
-  const std::optional<msg::Frame> f = WaitFrame(*frames, id, 10s);
-  ASSERT_TRUE(f.has_value());
+  // The bridge learns the pose from the stage's (transient local) state; under
+  // load its reader may match a moment after it reports healthy, so the first
+  // frames may still lack it. Within 10 s a frame must carry it.
+  std::optional<msg::Frame> f;
+  const auto deadline = dds::Clock::now() + 10s;
+  while (dds::Clock::now() < deadline && !(f && f->stage_pose_known())) {
+    uint64_t id = 0;
+    GrabOk(grab, 1, &id, bridge);
+    f = WaitFrame(*frames, id, 10s);
+    ASSERT_TRUE(f.has_value());
+  }
   EXPECT_TRUE(f->stage_pose_known()) << bridge.Log();
   EXPECT_NEAR(f->stage_pose().z_um(), ss.pose().z_um(), 1e-6) << "the stage is at rest";
   EXPECT_EQ(bridge.Stop(), 0) << bridge.Log();

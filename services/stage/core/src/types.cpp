@@ -4,6 +4,7 @@
 #include <sstream>
 #include <vector>
 
+#include "semvs/common/option_table.h"
 #include "semvs/common/yaml_options.h"
 
 namespace semvs::stage {
@@ -83,10 +84,11 @@ std::array<double, 2> ReadPair(const YAML::Node& node, const std::string& key) {
   return {};
 }
 
-std::vector<double> ReadVector(const YAML::Node& node, const char* key, size_t n) {
+// `value` is the key's node: [a, b, ...] with exactly n numbers.
+std::vector<double> ReadVector(const YAML::Node& value, const char* key, size_t n) {
   std::vector<double> v;
   try {
-    v = node[key].as<std::vector<double>>();
+    v = value.as<std::vector<double>>();
   } catch (const YAML::Exception& e) {
     SEMVS_THROW_UNLESS(false, "option '" << key << "': " << e.what());
   }
@@ -96,69 +98,103 @@ std::vector<double> ReadVector(const YAML::Node& node, const char* key, size_t n
 
 }  // namespace
 
-StageOptions ReadStageOptions(const YAML::Node& node) {
-  StageOptions o;
-  if (!node || node.IsNull()) return o;
-  SEMVS_THROW_UNLESS(node.IsMap(), "stage options must be a map");
-  RejectUnknownKeys(node,
-                    {"travel", "max_linear_speed_um_s", "max_angular_speed_deg_s", "max_linear_accel_um_s2",
-                     "max_angular_accel_deg_s2", "brake_accel_factor", "min_velocity_timeout_s",
-                     "max_velocity_timeout_s", "absurd_factor", "resolution_um", "resolution_urad",
-                     "settle_time_s", "repeatability_um", "repeatability_urad", "pivot_um", "seed",
-                     "time_mode", "initial_pose"},
-                    "stage options");
-  Limits& l = o.limits;
-  if (const YAML::Node t = node["travel"]) {
-    static const char* kKeys[kNumAxes] = {"x_um", "y_um", "z_um", "rx_deg", "ry_deg", "rz_deg"};
-    RejectUnknownKeys(t, {"x_um", "y_um", "z_um", "rx_deg", "ry_deg", "rz_deg"}, "stage options travel");
-    for (int i = 0; i < kNumAxes; ++i) {
-      if (!t[kKeys[i]]) continue;
-      const auto pair = ReadPair(t[kKeys[i]], kKeys[i]);
-      const double scale = IsLinearAxis(i) ? 1.0 : kDegToRad;
-      l.travel[i] = {pair[0] * scale, pair[1] * scale};
-    }
-  }
-  double deg = l.max_angular_speed_rad_s * kRadToDeg;
-  ReadOpt(node, "max_angular_speed_deg_s", &deg);
-  l.max_angular_speed_rad_s = deg * kDegToRad;
-  deg = l.max_angular_accel_rad_s2 * kRadToDeg;
-  ReadOpt(node, "max_angular_accel_deg_s2", &deg);
-  l.max_angular_accel_rad_s2 = deg * kDegToRad;
-  ReadOpt(node, "max_linear_speed_um_s", &l.max_linear_speed_um_s);
-  ReadOpt(node, "max_linear_accel_um_s2", &l.max_linear_accel_um_s2);
-  ReadOpt(node, "brake_accel_factor", &l.brake_accel_factor);
-  ReadOpt(node, "min_velocity_timeout_s", &l.min_velocity_timeout_s);
-  ReadOpt(node, "max_velocity_timeout_s", &l.max_velocity_timeout_s);
-  ReadOpt(node, "absurd_factor", &l.absurd_factor);
-  ReadOpt(node, "resolution_um", &o.resolution_um);
-  double urad = o.resolution_rad * 1e6;
-  ReadOpt(node, "resolution_urad", &urad);
-  o.resolution_rad = urad * 1e-6;
-  ReadOpt(node, "settle_time_s", &o.settle_time_s);
-  ReadOpt(node, "repeatability_um", &o.repeatability_um);
-  urad = o.repeatability_rad * 1e6;
-  ReadOpt(node, "repeatability_urad", &urad);
-  o.repeatability_rad = urad * 1e-6;
-  if (node["pivot_um"]) {
-    const auto p = ReadVector(node, "pivot_um", 3);
-    o.pivot_um = Eigen::Vector3d(p[0], p[1], p[2]);
-  }
-  ReadOpt(node, "seed", &o.seed);
-  if (node["time_mode"]) {
-    std::string mode;
-    ReadOpt(node, "time_mode", &mode);
-    SEMVS_THROW_UNLESS(mode == "fast" || mode == "realtime",
-                       "time_mode must be 'fast' or 'realtime', got '" << mode << "'");
-    o.time_mode = mode == "fast" ? TimeMode::kFast : TimeMode::kRealTime;
-  }
-  if (node["initial_pose"]) {
-    const auto p = ReadVector(node, "initial_pose", 6);
-    o.initial_pose = {p[0], p[1], p[2], p[3] * kDegToRad, p[4] * kDegToRad, p[5] * kDegToRad};
-  }
-  std::string why;
-  SEMVS_THROW_UNLESS(o.IsValid(&why), "stage options: " << why);
-  return o;
+const OptionTable<StageOptions>& StageOptionTable() {
+  using O = StageOptions;
+  using L = Limits;
+  auto lim = [](double L::*m) { return std::function<double&(O&)>([m](O& o) -> double& { return o.limits.*m; }); };
+  auto own = [](double O::*m) { return std::function<double&(O&)>([m](O& o) -> double& { return o.*m; }); };
+  static const auto table =
+      OptionTable<O>("stage options")
+          .AddCustom("travel", "{x_um: [min, max], y_um, z_um, rx_deg, ry_deg, rz_deg}",
+                     "travel per axis; each range contains 0 (home); rx, ry inside ±86 deg",
+                     [](const YAML::Node& t, O* o) {
+                       static const char* kKeys[kNumAxes] = {"x_um", "y_um", "z_um", "rx_deg", "ry_deg", "rz_deg"};
+                       RejectUnknownKeys(t, {"x_um", "y_um", "z_um", "rx_deg", "ry_deg", "rz_deg"},
+                                         "stage options travel");
+                       for (int i = 0; i < kNumAxes; ++i) {
+                         if (!t[kKeys[i]]) continue;
+                         const auto pair = ReadPair(t[kKeys[i]], kKeys[i]);
+                         const double scale = IsLinearAxis(i) ? 1.0 : kDegToRad;
+                         o->limits.travel[i] = {pair[0] * scale, pair[1] * scale};
+                       }
+                     },
+                     [](const O& o) {
+                       std::ostringstream s;
+                       const char* k[kNumAxes] = {"x_um", "y_um", "z_um", "rx_deg", "ry_deg", "rz_deg"};
+                       for (int i = 0; i < kNumAxes; ++i) {
+                         const double f = IsLinearAxis(i) ? 1.0 : kRadToDeg;
+                         s << (i ? ", " : "") << k[i] << ": [" << o.limits.travel[i].min * f << ", "
+                           << o.limits.travel[i].max * f << "]";
+                       }
+                       return s.str();
+                     })
+          .AddVia<double>("max_linear_speed_um_s", lim(&L::max_linear_speed_um_s), Above(0), "x, y, z speed limit")
+          .AddVia<double>("max_angular_speed_deg_s", lim(&L::max_angular_speed_rad_s), Above(0),
+                          "rx, ry, rz speed limit", kDegToRad)
+          .AddVia<double>("max_linear_accel_um_s2", lim(&L::max_linear_accel_um_s2), Above(0), "trapezoid acceleration")
+          .AddVia<double>("max_angular_accel_deg_s2", lim(&L::max_angular_accel_rad_s2), Above(0),
+                          "trapezoid angular acceleration", kDegToRad)
+          .AddVia<double>("brake_accel_factor", lim(&L::brake_accel_factor), AtLeast(1),
+                          "stop, watchdog expiry and pre-emption brake this many times harder")
+          .AddVia<double>("min_velocity_timeout_s", lim(&L::min_velocity_timeout_s), Above(0),
+                          "shortest watchdog a velocity command may carry")
+          .AddVia<double>("max_velocity_timeout_s", lim(&L::max_velocity_timeout_s), Above(0),
+                          "longest watchdog a velocity command may carry")
+          .AddVia<double>("absurd_factor", lim(&L::absurd_factor), AtLeast(1),
+                          "a value this many times the travel half-span (or max speed) is refused as a unit error")
+          .AddVia<double>("resolution_um", own(&O::resolution_um), OpenClosed(0, 1),
+                          "closed-loop resolution: targets and reported poses lie on this grid")
+          .AddVia<double>("resolution_urad", own(&O::resolution_rad), OpenClosed(0, 1000), "angular resolution", 1e-6)
+          .AddVia<double>("settle_time_s", own(&O::settle_time_s), InRange(0, 3600),
+                          "time between the end of a profile and settled")
+          .AddVia<double>("repeatability_um", own(&O::repeatability_um), InRange(0, 10),
+                          "each move lands at target + N(0, σ²) per coordinate (seeded); 0: off")
+          .AddVia<double>("repeatability_urad", own(&O::repeatability_rad), InRange(0, 1000), "angular repeatability",
+                          1e-6)
+          .AddCustom("pivot_um", "[x, y, z] within 100 mm", "pivot in top-plate coordinates",
+                     [](const YAML::Node& n, O* o) {
+                       const auto p = ReadVector(n, "pivot_um", 3);
+                       o->pivot_um = Eigen::Vector3d(p[0], p[1], p[2]);
+                     },
+                     [](const O& o) {
+                       std::ostringstream s;
+                       s << "[" << o.pivot_um.x() << ", " << o.pivot_um.y() << ", " << o.pivot_um.z() << "]";
+                       return s.str();
+                     })
+          .Add("seed", &O::seed, AnyNumber(), "repeatability noise seed")
+          .AddCustom("time_mode", "fast | realtime", "fast: moves finish as fast as they are stepped (tests)",
+                     [](const YAML::Node& n, O* o) {
+                       std::string mode;
+                       try {
+                         mode = n.as<std::string>();
+                       } catch (const YAML::Exception& e) {
+                         SEMVS_THROW_UNLESS(false, "option 'time_mode': " << e.what());
+                       }
+                       SEMVS_THROW_UNLESS(mode == "fast" || mode == "realtime",
+                                          "time_mode must be 'fast' or 'realtime', got '" << mode << "'");
+                       o->time_mode = mode == "fast" ? TimeMode::kFast : TimeMode::kRealTime;
+                     },
+                     [](const O& o) { return std::string(ToString(o.time_mode)); })
+          .AddCustom("initial_pose", "[x_um, y_um, z_um, rx_deg, ry_deg, rz_deg] inside travel", "pose at start",
+                     [](const YAML::Node& n, O* o) {
+                       const auto p = ReadVector(n, "initial_pose", 6);
+                       o->initial_pose = {p[0], p[1], p[2], p[3] * kDegToRad, p[4] * kDegToRad, p[5] * kDegToRad};
+                     },
+                     [](const O& o) {
+                       std::ostringstream s;
+                       const Pose6& p = o.initial_pose;
+                       s << "[" << p.x_um << ", " << p.y_um << ", " << p.z_um << ", " << p.rx_rad * kRadToDeg << ", "
+                         << p.ry_rad * kRadToDeg << ", " << p.rz_rad * kRadToDeg << "]";
+                       return s.str();
+                     })
+          .Rule([](const O& o) {
+            std::string why;
+            return o.IsValid(&why) ? std::string() : why;
+          });
+  return table;
 }
+
+StageOptions ReadStageOptions(const YAML::Node& node) { return StageOptionTable().Parse(node); }
 
 const char* ToString(CommandKind kind) {
   switch (kind) {

@@ -151,6 +151,39 @@ class OptionTable {
     specs_.push_back(std::move(s));
     return std::move(*this);
   }
+  // A number kept elsewhere than a direct member, or in other units: `ref`
+  // reaches the field, which holds the YAML value × `scale` (deg → rad: π/180).
+  template <typename V>
+  OptionTable&& AddVia(const char* key, std::function<V&(T&)> ref, Allowed allowed, std::string doc,
+                       double scale = 1.0) && {
+    auto get = [ref, scale](const T& o) { return static_cast<double>(ref(const_cast<T&>(o))) / scale; };
+    Spec s{key, allowed.text, std::move(doc), {}, {}, {}, {}};
+    s.read = [key = std::string(key), ref, scale](const YAML::Node& n, T* o) {
+      if (!n || !n[key]) return;
+      double v = 0;
+      ReadOpt(n, key.c_str(), &v);
+      ref(*o) = static_cast<V>(v * scale);
+    };
+    s.check = [key = std::string(key), get, allowed](const T& o) -> std::string {
+      const double v = get(o);
+      if (std::isfinite(v) && allowed.ok(v)) return "";
+      return key + " must be " + allowed.text + ", not " + option_detail::Show(v);
+    };
+    s.show = [get](const T& o) { return option_detail::Show(get(o)); };
+    specs_.push_back(std::move(s));
+    return std::move(*this);
+  }
+  // Anything else (a list, a mapping of ranges): `read` gets the key's node
+  // when present and throws InputError on a bad value; checks go in a Rule.
+  OptionTable&& AddCustom(const char* key, std::string allowed, std::string doc,
+                          std::function<void(const YAML::Node&, T*)> read, std::function<std::string(const T&)> show) && {
+    Spec s{key, std::move(allowed), std::move(doc), {}, [](const T&) { return std::string(); }, std::move(show), {}};
+    s.read = [key = std::string(key), read](const YAML::Node& n, T* o) {
+      if (n && n[key]) read(n[key], o);
+    };
+    specs_.push_back(std::move(s));
+    return std::move(*this);
+  }
   // A nested mapping (`key: {sub: value}`) read by its own table; checked
   // only while `active` holds (e.g. the backend that uses it is chosen).
   template <typename S>
@@ -214,29 +247,30 @@ class OptionTable {
   const std::vector<Spec>& specs() const { return specs_; }
   const std::string& where() const { return where_; }
 
-  std::vector<Row> Rows(const T& defaults) const {
+  // `prefix` names a section the table is read under ("sim." for the stage's).
+  std::vector<Row> Rows(const T& defaults, const std::string& prefix = "") const {
     std::vector<Row> out;
     for (const auto& s : specs_) {
       if (!s.rows) {
-        out.push_back({s.key, s.show(defaults), s.allowed, s.doc});
+        out.push_back({prefix + s.key, s.show(defaults), s.allowed, s.doc});
         continue;
       }
-      for (auto& r : s.rows(defaults)) out.push_back(std::move(r));
+      for (auto& r : s.rows(defaults)) out.push_back({prefix + r.key, r.value, r.allowed, r.doc});
     }
     return out;
   }
   // | option | default | allowed | meaning | — the block docs/<service>.md carries.
-  std::string Markdown(const T& defaults = T{}) const {
-    std::string out = "| option | default | allowed | meaning |\n|---|---|---|---|\n";
-    for (const auto& r : Rows(defaults))
+  std::string Markdown(const T& defaults = T{}, const std::string& prefix = "", bool header = true) const {
+    std::string out = header ? "| option | default | allowed | meaning |\n|---|---|---|---|\n" : "";
+    for (const auto& r : Rows(defaults, prefix))
       out += "| `" + r.key + "` | " + (r.value.empty() ? "" : "`" + r.value + "`") + " | " + Cell(r.allowed) + " | " +
              Cell(r.doc) + " |\n";
     return out;
   }
   // Plain text for `--help`.
-  std::string Help(const T& defaults = T{}) const {
-    std::string out = "Options (YAML keys of --config, or --set key=value; dotted keys for sections):\n";
-    for (const auto& r : Rows(defaults))
+  std::string Help(const T& defaults = T{}, const std::string& prefix = "", bool header = true) const {
+    std::string out = header ? "Options (YAML keys of --config, or --set key=value; dotted keys for sections):\n" : "";
+    for (const auto& r : Rows(defaults, prefix))
       out += "  " + r.key + (r.value.empty() ? "" : " = " + r.value) + "    (allowed: " + r.allowed + ")\n      " + r.doc +
              "\n";
     return out;

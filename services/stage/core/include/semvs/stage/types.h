@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 #include <yaml-cpp/yaml.h>
 
+#include "semvs/common/option_table.h"
 #include "semvs/common/pose.h"
 #include "semvs/common/status.h"
 
@@ -116,6 +117,8 @@ struct StageOptions {
 //   settle_time_s, repeatability_um, repeatability_urad, pivot_um: [x, y, z],
 //   seed, time_mode: fast|realtime, initial_pose: [x_um, y_um, z_um, rx_deg, ry_deg, rz_deg]
 StageOptions ReadStageOptions(const YAML::Node& node);
+// The declared table behind ReadStageOptions (docs/stage.md carries it).
+const OptionTable<StageOptions>& StageOptionTable();
 
 enum class CommandKind { kMoveAbsolute, kMoveRelative, kVelocity, kStop };
 const char* ToString(CommandKind kind);
