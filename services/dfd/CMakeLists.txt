@@ -5,7 +5,8 @@ add_library(semvs_dfd_core STATIC
   core/src/fourier_blur.cpp
   core/src/depth.cpp
   core/src/particle_filter.cpp
-  core/src/estimator.cpp)
+  core/src/estimator.cpp
+  core/src/depth_map.cpp)
 target_include_directories(semvs_dfd_core PUBLIC core/include PRIVATE core/src)
 # find_package(VISP) in the root resets CMAKE_CXX_STANDARD to 17: the headers use std::span.
 target_compile_features(semvs_dfd_core PUBLIC cxx_std_20)
@@ -37,7 +38,9 @@ if(TARGET semvs_imaging_core)
   target_sources(semvs PRIVATE
     ${CMAKE_CURRENT_SOURCE_DIR}/cli_dfd.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/bench_dfd.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/tools/focus_sweep.cpp)
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/focus_sweep.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/cli_depth_map.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/depth_map_io.cpp)
   target_include_directories(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(semvs PRIVATE semvs_dfd_core semvs_imaging_core opencv_imgcodecs)
   if(SEMVS_BUILD_TESTS)
