@@ -50,6 +50,8 @@ std::vector<TopicAccess> MakeTable() {
       {t::kDfdEstimate, K::kPubSub, {"dfd"}, WithOperators({"supervisor", "tracker"}), ""},
       {t::kDfdModel, K::kPubSub, {"dfd"}, WithOperators({}), ""},
       {t::kDfdRequest, K::kRequestReply, {"dfd"}, WithOperators({}), ""},
+      {t::kDfdDepthMap, K::kPubSub, {"dfd"}, WithOperators({"servo", "supervisor"}),
+       "the height map of the taught view (DFD_DEPTH_MAP)"},
       {t::kServoOutput, K::kPubSub, {"servo"}, WithOperators({"supervisor"}), ""},
       {t::kServoDesired, K::kPubSub, {"servo"}, WithOperators({}), ""},
       {t::kServoRequest, K::kRequestReply, {"servo"}, WithOperators({"supervisor"}), ""},

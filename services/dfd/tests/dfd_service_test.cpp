@@ -6,11 +6,17 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <cmath>
+#include <filesystem>
 #include <functional>
+
+#include <opencv2/imgcodecs.hpp>
+#include <unistd.h>
 
 #include "semvs/dds/convert.h"
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/topics.h"
+#include "semvs/imaging/sim.h"
 #include "semvs/testing/harness.h"
 
 namespace semvs::testing {
@@ -156,6 +162,32 @@ TEST_F(DfdServiceTest, ModelStateIsTransientLocalAndSweepsAreValidated) {
   EXPECT_EQ(bad.status().code(), StatusCode::kRefused);
 }
 
+TEST_F(DfdServiceTest, DepthMapRequestsAreValidated) {
+  DfdClient client(t_.participant(), dds::topics::kDfdRequest);
+  msg::DfdRequest r;
+  r.kind(msg::DFD_DEPTH_MAP);
+  r.z_from_um(-20);
+  r.z_to_um(20);
+  r.z_step_um(4);
+  r.output_file("/tmp/depth.png");
+  auto png = client.Call(r, 10s);
+  ASSERT_FALSE(png.ok());
+  EXPECT_EQ(png.status().code(), StatusCode::kRefused);
+  EXPECT_NE(png.status().message().find(".tif"), std::string::npos) << png.status().message();
+  r.output_file("");
+  r.z_step_um(0.01);  // 4001 steps
+  auto many = client.Call(r, 10s);
+  ASSERT_FALSE(many.ok());
+  EXPECT_NE(many.status().message().find("steps"), std::string::npos) << many.status().message();
+  // Frames without a stage pose (this fixture's): no sweep can be taken.
+  Send(Texture(5, 1.0), 30);
+  ASSERT_TRUE(EstimateOf(30).has_value());
+  r.z_step_um(4);
+  auto no_pose = client.Call(r, 10s);
+  ASSERT_FALSE(no_pose.ok());
+  EXPECT_NE(no_pose.status().message().find("stage pose"), std::string::npos) << no_pose.status().message();
+}
+
 // The whole chain: semvs-stage moves, semvs-imaging renders the sample where
 // the stage is, semvs-dfd sweeps, trains and then publishes depth estimates.
 TEST(DfdServiceChain, TrainingSweepThroughTheStageGivesDepth) {
@@ -208,6 +240,102 @@ TEST(DfdServiceChain, TrainingSweepThroughTheStageGivesDepth) {
   EXPECT_EQ(dfd.Stop(), 0) << dfd.Log();
   EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
   EXPECT_EQ(stage.Stop(), 0) << stage.Log();
+}
+
+// DFD_DEPTH_MAP end to end: semvs-dfd sweeps semvs-stage, semvs-imaging renders
+// where the stage is; the map crosses the wire (transient local: a reader
+// created after the reply still gets it), is saved as a float TIFF, and the
+// stage is back at the start. The test alone reads the simulator's truth.
+TEST(DfdServiceChain, DepthMapSweepPublishesAndSavesTheHeightMap) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("semvs_depth_map_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string file = (dir / "height.tiff").string();
+  ServiceTest t;
+  auto& stage = t.Start("stage");
+  auto& imaging = t.Start("imaging", {"--set", "streaming=true", "--set", "pacing=fast"});
+  auto& dfd = t.Start("dfd", {"--set", "depth_map_file=" + file});
+  ASSERT_TRUE(t.WaitHealthy("stage")) << stage.Log();
+  ASSERT_TRUE(t.WaitHealthy("imaging")) << imaging.Log();
+  ASSERT_TRUE(t.WaitHealthy("dfd")) << dfd.Log();
+  auto stage_state = t.participant().MakeReader<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
+  msg::StageState st;
+  ASSERT_TRUE(stage_state->WaitTake(&st, 10s));
+  const Pose6 start = dds::FromMsg(st.pose());
+  // dfd must have seen a frame stamped with the stage pose before it can sweep.
+  auto estimates = t.participant().MakeReader<msg::SharpnessEstimate>(dds::topics::kDfdEstimate,
+                                                                      dds::qos::kImageReliable);
+  msg::SharpnessEstimate e;
+  ASSERT_TRUE(estimates->WaitTake(&e, 20s)) << dfd.Log();
+  DfdClient client(t.participant(), dds::topics::kDfdRequest);
+  msg::DfdRequest r;
+  r.kind(msg::DFD_DEPTH_MAP);
+  r.z_from_um(-80);
+  r.z_to_um(80);
+  r.z_step_um(4);
+  uint64_t id = 0;
+  auto accepted = client.Call(r, 10s, &id);
+  ASSERT_TRUE(accepted.ok()) << accepted.status().ToString() << dfd.Log();
+  auto done = client.WaitReply(id, 240s);
+  ASSERT_TRUE(done.ok()) << done.status().ToString() << "\n" << dfd.Log();
+  ASSERT_EQ(done->status().code(), msg::REPLY_OK) << done->status().message();
+
+  auto maps = t.participant().MakeReader<msg::DepthMap>(dds::topics::kDfdDepthMap, dds::qos::kState);
+  msg::DepthMap m;
+  ASSERT_TRUE(maps->WaitTake(&m, 20s)) << "late joiner got no depth map";
+  ASSERT_EQ(m.width(), 512u);
+  ASSERT_EQ(m.height(), 512u);
+  ASSERT_EQ(m.height_um().size(), 512u * 512u);
+  ASSERT_EQ(m.mask().size(), 512u * 512u);
+  EXPECT_EQ(m.frames(), 41u);
+  EXPECT_GE(m.coverage(), 0.9);
+  EXPECT_EQ(m.file(), file);
+  EXPECT_NEAR(m.start_z_um(), start.z_um, 0.01);
+
+  // Against the simulator's Z_c at the start pose, mean difference removed.
+  const sim::Scenario sc = sim::LoadScenario("thesis-sem-1000x");
+  const cv::Mat truth = sim::Microscope(sc).RenderNoiseFree(start, sc.column).depth_um;
+  double sum = 0, sum_sq = 0;
+  long n = 0;
+  for (size_t i = 0; i < m.mask().size(); ++i) {
+    if (!m.mask()[i]) {
+      EXPECT_TRUE(std::isnan(m.height_um()[i]));
+      continue;
+    }
+    const double zc = m.working_distance_mm() * 1000.0 + m.best_focus_z_um() - m.height_um()[i];
+    const double d = zc - truth.at<float>(static_cast<int>(i / 512), static_cast<int>(i % 512));
+    sum += d;
+    sum_sq += d * d;
+    ++n;
+  }
+  ASSERT_GT(n, 0);
+  const double rmse = std::sqrt(sum_sq / n - (sum / n) * (sum / n));
+  EXPECT_LT(rmse, 1.5) << "offset " << sum / n;
+
+  // The TIFF: one 32-bit float page, the same values as the topic.
+  const cv::Mat tiff = cv::imread(file, cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(tiff.empty());
+  EXPECT_EQ(tiff.type(), CV_32FC1);
+  ASSERT_EQ(tiff.size(), cv::Size(512, 512));
+  int differ = 0;
+  for (size_t i = 0; i < m.height_um().size(); ++i) {
+    const float a = tiff.at<float>(static_cast<int>(i / 512), static_cast<int>(i % 512)), b = m.height_um()[i];
+    differ += (std::isnan(a) != std::isnan(b)) || (!std::isnan(a) && a != b);
+  }
+  EXPECT_EQ(differ, 0);
+  EXPECT_TRUE(std::filesystem::exists(dir / "height_confidence.tiff"));
+
+  // The stage is back where the sweep started.
+  bool back = false;
+  const auto deadline = dds::Clock::now() + 10s;
+  while (!back && dds::Clock::now() < deadline && stage_state->WaitTake(&st, 2s))
+    back = std::abs(st.pose().z_um() - start.z_um) < 0.01;
+  if (!back) back = std::abs(st.pose().z_um() - start.z_um) < 0.01;
+  EXPECT_TRUE(back) << "stage z " << st.pose().z_um() << ", started at " << start.z_um;
+  EXPECT_EQ(dfd.Stop(), 0) << dfd.Log();
+  EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
+  EXPECT_EQ(stage.Stop(), 0) << stage.Log();
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -24,6 +24,7 @@ inline constexpr char kStageStop[] = "rt/semvs/stage/stop";                 // S
 inline constexpr char kDfdEstimate[] = "rt/semvs/dfd/estimate";             // SharpnessEstimate, "image_reliable"
 inline constexpr char kDfdModel[] = "rt/semvs/dfd/model";                   // DfdModel, "state"
 inline constexpr char kDfdRequest[] = "rt/semvs/dfd/request";               // DfdRequest / DfdReply
+inline constexpr char kDfdDepthMap[] = "rt/semvs/dfd/depth_map";            // DepthMap, "state"
 
 inline constexpr char kServoOutput[] = "rt/semvs/servo/output";             // ServoOutput, "image_reliable"
 inline constexpr char kServoDesired[] = "rt/semvs/servo/desired";           // ServoDesired, "state"

@@ -50,6 +50,7 @@ SEMVS_DDS_TYPE(semvs::msg::SharpnessEstimate);
 SEMVS_DDS_TYPE(semvs::msg::DfdRequest);
 SEMVS_DDS_TYPE(semvs::msg::DfdReply);
 SEMVS_DDS_TYPE(semvs::msg::DfdModel);
+SEMVS_DDS_TYPE(semvs::msg::DepthMap);
 SEMVS_DDS_TYPE(semvs::msg::ServoOutput);
 SEMVS_DDS_TYPE(semvs::msg::ServoRequest);
 SEMVS_DDS_TYPE(semvs::msg::ServoReply);
