@@ -23,11 +23,12 @@ if(SEMVS_BUILD_TESTS)
     core/tests/gradient_test.cpp
     core/tests/fourier_blur_test.cpp
     core/tests/depth_test.cpp
-    core/tests/particle_filter_test.cpp)
+    core/tests/particle_filter_test.cpp
+    core/tests/depth_map_unit_test.cpp)
   target_link_libraries(semvs_dfd_core_tests PRIVATE semvs_dfd_core semvs_warnings GTest::gtest_main)
   if(TARGET semvs_imaging_core)
     # Jacobians against finite differences on simulator renders.
-    target_sources(semvs_dfd_core_tests PRIVATE core/tests/sim_jacobian_test.cpp)
+    target_sources(semvs_dfd_core_tests PRIVATE core/tests/sim_jacobian_test.cpp core/tests/depth_map_sim_test.cpp)
     target_link_libraries(semvs_dfd_core_tests PRIVATE semvs_imaging_core)
   endif()
   gtest_discover_tests(semvs_dfd_core_tests DISCOVERY_MODE PRE_TEST)
