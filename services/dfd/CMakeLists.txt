@@ -54,6 +54,13 @@ if(TARGET semvs_imaging_core)
     add_test(NAME DfdFocusCurveBadInput
       COMMAND $<TARGET_FILE:semvs> focus-curve --scenario thesis-sem-1000x --z-from-um 0 --z-to-um -10 --step-um 1)
     set_tests_properties(DfdFocusCurveBadInput PROPERTIES WILL_FAIL TRUE)
+    # The figure of docs/depth-map.md: rmse_um <= 1.0 on the 9.4 um relief, coverage >= 0.9.
+    add_test(NAME DfdDepthMapCli
+      COMMAND python3 -c "import json,subprocess,sys; o=json.loads(subprocess.run(sys.argv[1:],check=True,capture_output=True,text=True).stdout); assert all(k in o for k in ('rmse_um','coverage','sweep_frames','ms')), o.keys(); assert o['sweep_frames']==41 and o['rmse_um']<=1.0 and o['coverage']>=0.9 and o['relief_true_um']>9, o; print('ok', o['rmse_um'], o['coverage'])"
+              $<TARGET_FILE:semvs> depth-map --scenario thesis-sem-1000x --json)
+    add_test(NAME DfdDepthMapBadInput COMMAND $<TARGET_FILE:semvs> depth-map --scenario thesis-sem-1000x --step-um 0)
+    add_test(NAME DfdDepthMapTexturelessRefused COMMAND $<TARGET_FILE:semvs> depth-map --scenario textureless --json)
+    set_tests_properties(DfdDepthMapBadInput DfdDepthMapTexturelessRefused PROPERTIES WILL_FAIL TRUE)
   endif()
 endif()
 
