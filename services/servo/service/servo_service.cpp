@@ -23,6 +23,7 @@
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
 #include "semvs/servo/photometric.h"
+#include "depth_map_input.h"
 
 #include <cmath>
 
@@ -47,6 +48,10 @@ struct ServiceOptions {
   // model; without it every pixel gets the nominal depth.
   cv::Mat height_map_um;
   std::string height_map_path;
+  // Where the desired view's depth comes from: "file" (height_map), "topic"
+  // (the latest rt/semvs/dfd/depth_map when one has arrived; planar before),
+  // "none" (planar). "auto": file when height_map is given, else none.
+  std::string height_map_source = "auto";
 };
 
 ServiceOptions ReadServiceOptions(const YAML::Node& config) {
@@ -55,7 +60,7 @@ ServiceOptions ReadServiceOptions(const YAML::Node& config) {
   RejectUnknownKeys(config,
                     {"law", "jacobian", "gain", "mu", "dof_mask", "projection", "border_px", "blur_sigma_px",
                      "focal_px", "reference_point_stage_um", "nominal_wd_mm", "coarse", "period_s",
-                     "tikhonov_relative", "weak_dof_ratio", "height_map"},
+                     "tikhonov_relative", "weak_dof_ratio", "height_map", "height_map_source"},
                     "servo");
   std::string law = ToString(o.servo.law), jac = ToString(o.servo.jacobian), proj = ToString(o.feature.projection);
   ReadOpt(config, "law", &law);
@@ -86,6 +91,13 @@ ServiceOptions ReadServiceOptions(const YAML::Node& config) {
   }
   SEMVS_THROW_UNLESS(o.nominal_wd_mm > 0, "nominal_wd_mm must be > 0");
   ReadOpt(config, "height_map", &o.height_map_path);
+  ReadOpt(config, "height_map_source", &o.height_map_source);
+  if (o.height_map_source == "auto") o.height_map_source = o.height_map_path.empty() ? "none" : "file";
+  SEMVS_THROW_UNLESS(o.height_map_source == "file" || o.height_map_source == "topic" || o.height_map_source == "none",
+                     "height_map_source must be auto, file, topic or none, not '" << o.height_map_source << "'");
+  SEMVS_THROW_UNLESS((o.height_map_source == "file") == !o.height_map_path.empty(),
+                     "height_map_source " << o.height_map_source
+                                          << (o.height_map_path.empty() ? " needs" : " conflicts with") << " height_map");
   if (!o.height_map_path.empty()) {
     o.height_map_um = cv::imread(o.height_map_path, cv::IMREAD_UNCHANGED);
     SEMVS_THROW_UNLESS(!o.height_map_um.empty(), "height_map: cannot read '" << o.height_map_path << "'");
@@ -120,6 +132,15 @@ class ServoService : public dds::ManagedService {
         participant(), dispatcher(), dds::topics::kServoRequest,
         [this](const msg::ServoRequest& req, msg::ServoReply* rep) { OnRequest(req, rep); });
     PublishDesired();  // is_set = false, for late joiners
+    if (options_.height_map_source == "topic") {
+      depth_maps_ = participant().MakeReader<msg::DepthMap>(dds::topics::kDfdDepthMap, dds::qos::kState);
+      dispatcher().On<msg::DepthMap>(*depth_maps_, [this](const msg::DepthMap& m, const dds::SampleInfo&) {
+        auto d = DesiredDepthFromMsg(m);
+        if (!d.ok()) return ReportError("depth map refused: " + d.status().message());
+        topic_depth_ = std::move(d).value();
+        spdlog::info("servo: depth map from {}", topic_depth_->Describe());
+      });
+    }
     spdlog::info("servo: {} model, law {} (L at {}), gain {}, mu {}", ToString(options_.feature.projection),
                  ToString(options_.servo.law), ToString(options_.servo.jacobian), options_.servo.gain,
                  options_.servo.mu);
@@ -127,6 +148,7 @@ class ServoService : public dds::ManagedService {
   }
 
   void OnShutdown() override {
+    depth_maps_.reset();
     server_.reset();
     frames_.reset();
     desired_topic_.reset();
@@ -140,9 +162,9 @@ class ServoService : public dds::ManagedService {
         if (req.use_frame()) {
           auto frame = dds::FromMsg(req.desired());
           SEMVS_THROW_UNLESS(frame.ok(), "desired frame: " << frame.status().message());
-          SetDesired(*frame);
+          const std::string depth = SetDesired(*frame);
           rep->status().message("desired image set from the request (" + std::to_string(frame->image.cols) + "x" +
-                                std::to_string(frame->image.rows) + ")");
+                                std::to_string(frame->image.rows) + "); depth: " + depth);
         } else {
           take_next_ = true;
           rep->status().message("the next frame becomes the desired image");
@@ -188,21 +210,38 @@ class ServoService : public dds::ManagedService {
     SEMVS_THROW_UNLESS(false, "unknown request kind " << int(req.kind()));
   }
 
-  void SetDesired(const Frame& frame) {
-    cv::Mat depth;
+  // Makes the desired image with the configured depth source; returns which depth it used.
+  std::string SetDesired(const Frame& frame) {
+    cv::Mat depth, mask;
+    std::string source = "planar (no height map)";
+    if (options_.height_map_source == "topic") {
+      if (topic_depth_) {
+        SEMVS_THROW_UNLESS(topic_depth_->depth_um.size() == frame.image.size(),
+                           "depth map from the topic is " << topic_depth_->depth_um.cols << "x"
+                                                          << topic_depth_->depth_um.rows << ", the desired frame "
+                                                          << frame.image.cols << "x" << frame.image.rows);
+        depth = topic_depth_->depth_um;
+        mask = topic_depth_->mask;
+        source = topic_depth_->Describe();
+      } else {
+        source = "planar (no depth map on rt/semvs/dfd/depth_map yet)";
+      }
+    }
     if (!options_.height_map_um.empty()) {
       SEMVS_THROW_UNLESS(options_.height_map_um.cols == frame.image.cols && options_.height_map_um.rows == frame.image.rows,
                          "height_map '" << options_.height_map_path << "' is " << options_.height_map_um.cols << "x"
                                         << options_.height_map_um.rows << ", the desired frame " << frame.image.cols
                                         << "x" << frame.image.rows);
       depth = options_.height_map_um;
+      source = options_.height_map_path;
     }
-    auto d = DesiredImage::Make(frame, options_.feature, depth);
+    auto d = DesiredImage::Make(frame, options_.feature, depth, mask);
     SEMVS_THROW_UNLESS(d.ok(), d.status().message());
     desired_ = std::make_unique<DesiredImage>(*d);
     state_ = ServoState{};
     PublishDesired();
-    ReportOk("desired image set");
+    ReportOk("desired image set; depth: " + source);
+    return source;
   }
 
   void PublishDesired() {
@@ -276,6 +315,8 @@ class ServoService : public dds::ManagedService {
   std::unique_ptr<dds::Writer<msg::ServoOutput>> output_;
   std::unique_ptr<dds::Writer<msg::ServoDesired>> desired_topic_;
   std::unique_ptr<dds::FrameInput> frames_;
+  std::unique_ptr<dds::Reader<msg::DepthMap>> depth_maps_;
+  std::optional<DesiredDepth> topic_depth_;
   std::unique_ptr<dds::Server<msg::ServoRequest, msg::ServoReply>> server_;
 };
 
