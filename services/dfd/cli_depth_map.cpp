@@ -9,6 +9,8 @@
 #include <cstdio>
 #include <iostream>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "semvs/cli/command.h"
 #include "semvs/common/check.h"
 #include "semvs/dfd/depth_map.h"
@@ -80,13 +82,16 @@ void PrintText(const nlohmann::json& o) {
 int RunDepthMap(int argc, char** argv) {
   CLI::App app{"Height map of a simulated goal view from a focus sweep (shape from focus), scored against the "
                "simulator's truth."};
-  std::string scenario_name, out_path, function = "tenengrad", prefilter = "median3", fit = "gaussian";
+  std::string scenario_name, out_path, out_zc_path, function = "tenengrad", prefilter = "median3", fit = "gaussian";
   DepthMapOptions o;
   double z_from = -80, z_to = 80, step = 4;
   uint64_t seed = 1;
   bool json = false;
   app.add_option("--scenario", scenario_name, "simulated scenario (deploy/scenarios) or .yaml path")->required();
   app.add_option("--out", out_path, "save the height map as a 32-bit float TIFF (and <stem>_confidence.tiff)");
+  app.add_option("--out-zc", out_zc_path,
+                 "save Z_c = W + z_peak (um) as a 32-bit float TIFF for the servo's height_map; masked pixels get "
+                 "the median measured Z_c");
   app.add_option("--z-from-um", z_from, "first stage z offset from the goal (um)");
   app.add_option("--z-to-um", z_to, "last stage z offset from the goal (um)");
   app.add_option("--step-um", step, "z step (um, > 0)");
@@ -142,6 +147,14 @@ int RunDepthMap(int argc, char** argv) {
       SEMVS_THROW_UNLESS(s.ok(), s.message());
       out["out"] = out_path;
       out["confidence_out"] = tools::ConfidencePathFor(out_path);
+    }
+    if (!out_zc_path.empty()) {
+      int filled = 0;
+      auto zc = tools::CameraDepthFilled(*map, sc.column.working_distance_mm * 1000.0, &filled);
+      SEMVS_THROW_UNLESS(zc.ok(), zc.status().message());
+      SEMVS_THROW_UNLESS(cv::imwrite(out_zc_path, *zc), "cannot write '" << out_zc_path << "'");
+      out["out_zc"] = out_zc_path;
+      out["zc_filled_pixels"] = filled;
     }
     if (json) {
       std::cout << out.dump(2) << "\n";

@@ -17,4 +17,10 @@ std::string ConfidencePathFor(const std::string& height_path);
 // Failed when a file cannot be written.
 Status SaveDepthMapTiff(const DepthMap& map, const std::string& height_path);
 
+// Z_c (µm) per pixel at the sweep's offset 0, W + best_focus_z_um − h, for a
+// consumer that needs a depth everywhere (the servo's `height_map` file):
+// masked pixels take the median Z_c of the measured ones; *filled counts
+// them. InvalidInput without measured pixels or W ≤ 0.
+Result<cv::Mat> CameraDepthFilled(const DepthMap& map, double working_distance_um, int* filled);
+
 }  // namespace semvs::dfd::tools
