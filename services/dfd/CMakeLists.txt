@@ -70,5 +70,5 @@ if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
     LIBS semvs_dfd_core opencv_imgcodecs)
   target_include_directories(semvs-dfd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   semvs_add_service_test(semvs_dfd_service_tests SOURCES tests/dfd_service_test.cpp
-    LIBS opencv_imgproc opencv_imgcodecs semvs_imaging_core DEPENDS semvs-dfd semvs-stage semvs-imaging)
+    LIBS opencv_imgproc opencv_imgcodecs semvs_imaging_core DEPENDS semvs-dfd semvs-stage semvs-imaging semvs-servo)
 endif()

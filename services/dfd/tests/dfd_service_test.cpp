@@ -24,6 +24,7 @@ namespace {
 
 using namespace std::chrono_literals;
 using DfdClient = dds::Client<msg::DfdRequest, msg::DfdReply>;
+using ServoClient = dds::Client<msg::ServoRequest, msg::ServoReply>;
 
 cv::Mat Texture(uint64_t seed, double blur_px) {
   cv::RNG rng(seed);
@@ -336,6 +337,54 @@ TEST(DfdServiceChain, DepthMapSweepPublishesAndSavesTheHeightMap) {
   EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
   EXPECT_EQ(stage.Stop(), 0) << stage.Log();
   std::filesystem::remove_all(dir);
+}
+
+// Teach without truth: dfd measures the height map through the stage, the
+// servo (height_map_source=topic) takes it for the desired image of the same view.
+TEST(DfdServiceChain, ServoTakesTheMeasuredDepthMap) {
+  ServiceTest t;
+  auto& stage = t.Start("stage");
+  auto& imaging = t.Start("imaging", {"--set", "streaming=true", "--set", "pacing=fast"});
+  auto& dfd = t.Start("dfd");
+  auto& servo = t.Start("servo", {"--set", "height_map_source=topic"});
+  for (const char* s : {"stage", "imaging", "dfd", "servo"}) ASSERT_TRUE(t.WaitHealthy(s)) << s;
+  auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+  auto estimates = t.participant().MakeReader<msg::SharpnessEstimate>(dds::topics::kDfdEstimate,
+                                                                      dds::qos::kImageReliable);
+  msg::SharpnessEstimate e;
+  ASSERT_TRUE(estimates->WaitTake(&e, 20s)) << dfd.Log();
+  DfdClient client(t.participant(), dds::topics::kDfdRequest);
+  msg::DfdRequest r;
+  r.kind(msg::DFD_DEPTH_MAP);
+  r.z_from_um(-80);
+  r.z_to_um(80);
+  r.z_step_um(8);
+  uint64_t id = 0;
+  ASSERT_TRUE(client.Call(r, 10s, &id).ok()) << dfd.Log();
+  auto done = client.WaitReply(id, 240s);
+  ASSERT_TRUE(done.ok()) << done.status().ToString() << "\n" << dfd.Log();
+  ASSERT_EQ(done->status().code(), msg::REPLY_OK) << done->status().message();
+  // The desired image: a frame of the view the map was taken of (the stage is back).
+  msg::Frame f;
+  ASSERT_TRUE(frames->WaitTake(&f, 10s));
+  ServoClient servo_client(t.participant(), dds::topics::kServoRequest);
+  msg::ServoRequest req;
+  req.kind(msg::SERVO_SET_DESIRED);
+  req.use_frame(true);
+  req.desired(f);
+  // The map reaches the servo asynchronously (transient local): ask until it is used.
+  std::string message;
+  const auto deadline = dds::Clock::now() + 20s;
+  while (message.find("rt/semvs/dfd/depth_map") == std::string::npos && dds::Clock::now() < deadline) {
+    auto rep = servo_client.Call(req, 10s);
+    ASSERT_TRUE(rep.ok()) << rep.status().ToString() << servo.Log();
+    message = rep->status().message();
+  }
+  EXPECT_NE(message.find("depth: rt/semvs/dfd/depth_map (frame "), std::string::npos) << message;
+  EXPECT_EQ(servo.Stop(), 0) << servo.Log();
+  EXPECT_EQ(dfd.Stop(), 0) << dfd.Log();
+  EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
+  EXPECT_EQ(stage.Stop(), 0) << stage.Log();
 }
 
 }  // namespace
