@@ -47,7 +47,8 @@ const EnumNames<msg::ProjectionModel, 2> kProjection{{"PROJECTION_PARALLEL", "PR
 const EnumNames<msg::ColumnCommandKind, 5> kColumnKind{
     {"COLUMN_SET_WORKING_DISTANCE", "COLUMN_SET_MAGNIFICATION", "COLUMN_SET_DWELL_TIME", "COLUMN_SET_AVERAGING",
      "COLUMN_SET_STREAMING"}};
-const EnumNames<msg::DfdRequestKind, 4> kDfdKind{{"DFD_SET_REFERENCE", "DFD_SET_FUNCTION", "DFD_TRAIN_SWEEP", "DFD_RESET"}};
+const EnumNames<msg::DfdRequestKind, 5> kDfdKind{
+    {"DFD_SET_REFERENCE", "DFD_SET_FUNCTION", "DFD_TRAIN_SWEEP", "DFD_RESET", "DFD_DEPTH_MAP"}};
 const EnumNames<msg::ServoRequestKind, 4> kServoKind{
     {"SERVO_SET_DESIRED", "SERVO_SET_GAINS", "SERVO_SET_LAW", "SERVO_CLEAR"}};
 const EnumNames<msg::TrackStatus, 3> kTrack{{"TRACK_IDLE", "TRACK_OK", "TRACK_LOST"}};
@@ -245,7 +246,7 @@ json ToJson(const msg::ColumnCommand& m) { return {{"kind", kColumnKind.Name(m.k
 json ToJson(const msg::GrabRequest& m) { return {{"count", m.count()}}; }
 json ToJson(const msg::DfdRequest& m) {
   return {{"kind", kDfdKind.Name(m.kind())}, {"function", m.function()}, {"z_from_um", m.z_from_um()},
-          {"z_to_um", m.z_to_um()}, {"z_step_um", m.z_step_um()}};
+          {"z_to_um", m.z_to_um()}, {"z_step_um", m.z_step_um()}, {"output_file", m.output_file()}};
 }
 json ToJson(const msg::ServoRequest& m) {
   json j = {{"kind", kServoKind.Name(m.kind())}};
@@ -314,6 +315,7 @@ void FromJson(const json& j, msg::DfdRequest* m) {
   CheckObject(j, "dfd");
   if (j.contains("kind")) m->kind(kDfdKind.Parse(j["kind"], "kind"));
   SEMVS_READ(j, m, function); SEMVS_READ(j, m, z_from_um); SEMVS_READ(j, m, z_to_um); SEMVS_READ(j, m, z_step_um);
+  SEMVS_READ(j, m, output_file);
 }
 void FromJson(const json& j, msg::ServoRequest* m) {
   CheckObject(j, "servo");
