@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 
 #include <opencv2/imgcodecs.hpp>
@@ -71,6 +72,41 @@ nlohmann::json CompareWithTruth(const DepthMap& map, const sim::Microscope& scop
   return j;
 }
 
+// The names given on the command line into the options (throws InputError).
+void ApplyNames(const std::string& function, const std::string& prefilter, const std::string& fit,
+                DepthMapOptions* o) {
+  auto f = ParseSharpnessFunction(function);
+  SEMVS_THROW_UNLESS(f.ok(), f.status().message());
+  o->function = *f;
+  auto pf = ParsePreFilter(prefilter);
+  SEMVS_THROW_UNLESS(pf.ok(), pf.status().message());
+  o->sharpness.prefilter.filter = *pf;
+  auto pk = ParsePeakFit(fit);
+  SEMVS_THROW_UNLESS(pk.ok(), pk.status().message());
+  o->fit = *pk;
+  std::string why;
+  SEMVS_THROW_UNLESS(o->IsValid(&why), why);
+}
+
+// --out (height + confidence) and --out-zc (Z_c for the servo), when given.
+void SaveOutputs(const DepthMap& map, double working_distance_um, const std::string& out_path,
+                 const std::string& out_zc_path, nlohmann::json* out) {
+  if (!out_path.empty()) {
+    const Status s = tools::SaveDepthMapTiff(map, out_path);
+    SEMVS_THROW_UNLESS(s.ok(), s.message());
+    (*out)["out"] = out_path;
+    (*out)["confidence_out"] = tools::ConfidencePathFor(out_path);
+  }
+  if (!out_zc_path.empty()) {
+    int filled = 0;
+    auto zc = tools::CameraDepthFilled(map, working_distance_um, &filled);
+    SEMVS_THROW_UNLESS(zc.ok(), zc.status().message());
+    SEMVS_THROW_UNLESS(cv::imwrite(out_zc_path, *zc), "cannot write '" << out_zc_path << "'");
+    (*out)["out_zc"] = out_zc_path;
+    (*out)["zc_filled_pixels"] = filled;
+  }
+}
+
 void PrintText(const nlohmann::json& o) {
   std::printf("scenario %s: %d frames, coverage %.3f, rmse %.3f um (relief %.2f um, offset %.3f um), %.0f ms\n",
               o["scenario"].get<std::string>().c_str(), o["sweep_frames"].get<int>(), o["coverage"].get<double>(),
@@ -110,17 +146,11 @@ int RunDepthMap(int argc, char** argv) {
     SEMVS_THROW_UNLESS(std::isfinite(z_from) && std::isfinite(z_to) && z_to > z_from,
                        "--z-to-um must be > --z-from-um");
     SEMVS_THROW_UNLESS((z_to - z_from) / step + 1 <= 256, "too many frames (> 256)");
-    auto f = ParseSharpnessFunction(function);
-    SEMVS_THROW_UNLESS(f.ok(), f.status().message());
-    o.function = *f;
-    auto pf = ParsePreFilter(prefilter);
-    SEMVS_THROW_UNLESS(pf.ok(), pf.status().message());
-    o.sharpness.prefilter.filter = *pf;
-    auto pk = ParsePeakFit(fit);
-    SEMVS_THROW_UNLESS(pk.ok(), pk.status().message());
-    o.fit = *pk;
-    std::string why;
-    SEMVS_THROW_UNLESS(o.IsValid(&why), why);
+    ApplyNames(function, prefilter, fit, &o);
+    for (const std::string& p : {out_path, out_zc_path}) {
+      const std::string ext = std::filesystem::path(p).extension().string();
+      SEMVS_THROW_UNLESS(p.empty() || ext == ".tif" || ext == ".tiff", "'" << p << "' must end in .tif or .tiff");
+    }
     const sim::Scenario sc = sim::LoadScenario(scenario_name);
     const sim::Microscope scope(sc);
     auto t0 = std::chrono::steady_clock::now();
@@ -142,20 +172,7 @@ int RunDepthMap(int argc, char** argv) {
     out["options"] = {{"z_from_um", z_from}, {"z_to_um", z_to}, {"step_um", step}, {"window_px", o.window_px},
                       {"function", function}, {"prefilter", prefilter}, {"fit", fit},
                       {"fit_half_width_frames", o.fit_half_width_frames}, {"min_snr", o.min_snr}};
-    if (!out_path.empty()) {
-      const Status s = tools::SaveDepthMapTiff(*map, out_path);
-      SEMVS_THROW_UNLESS(s.ok(), s.message());
-      out["out"] = out_path;
-      out["confidence_out"] = tools::ConfidencePathFor(out_path);
-    }
-    if (!out_zc_path.empty()) {
-      int filled = 0;
-      auto zc = tools::CameraDepthFilled(*map, sc.column.working_distance_mm * 1000.0, &filled);
-      SEMVS_THROW_UNLESS(zc.ok(), zc.status().message());
-      SEMVS_THROW_UNLESS(cv::imwrite(out_zc_path, *zc), "cannot write '" << out_zc_path << "'");
-      out["out_zc"] = out_zc_path;
-      out["zc_filled_pixels"] = filled;
-    }
+    SaveOutputs(*map, sc.column.working_distance_mm * 1000.0, out_path, out_zc_path, &out);
     if (json) {
       std::cout << out.dump(2) << "\n";
     } else {
