@@ -348,7 +348,6 @@ TEST(DfdServiceChain, ServoTakesTheMeasuredDepthMap) {
   auto& dfd = t.Start("dfd");
   auto& servo = t.Start("servo", {"--set", "height_map_source=topic"});
   for (const char* s : {"stage", "imaging", "dfd", "servo"}) ASSERT_TRUE(t.WaitHealthy(s)) << s;
-  auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
   auto estimates = t.participant().MakeReader<msg::SharpnessEstimate>(dds::topics::kDfdEstimate,
                                                                       dds::qos::kImageReliable);
   msg::SharpnessEstimate e;
@@ -364,7 +363,9 @@ TEST(DfdServiceChain, ServoTakesTheMeasuredDepthMap) {
   auto done = client.WaitReply(id, 240s);
   ASSERT_TRUE(done.ok()) << done.status().ToString() << "\n" << dfd.Log();
   ASSERT_EQ(done->status().code(), msg::REPLY_OK) << done->status().message();
-  // The desired image: a frame of the view the map was taken of (the stage is back).
+  // The desired image: a frame of the view the map was taken of (the stage is
+  // back; a reader made now gets no frame scanned during the sweep).
+  auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
   msg::Frame f;
   ASSERT_TRUE(frames->WaitTake(&f, 10s));
   ServoClient servo_client(t.participant(), dds::topics::kServoRequest);
