@@ -5,7 +5,8 @@ add_library(semvs_dfd_core STATIC
   core/src/fourier_blur.cpp
   core/src/depth.cpp
   core/src/particle_filter.cpp
-  core/src/estimator.cpp)
+  core/src/estimator.cpp
+  core/src/depth_map.cpp)
 target_include_directories(semvs_dfd_core PUBLIC core/include PRIVATE core/src)
 # find_package(VISP) in the root resets CMAKE_CXX_STANDARD to 17: the headers use std::span.
 target_compile_features(semvs_dfd_core PUBLIC cxx_std_20)
@@ -22,11 +23,12 @@ if(SEMVS_BUILD_TESTS)
     core/tests/gradient_test.cpp
     core/tests/fourier_blur_test.cpp
     core/tests/depth_test.cpp
-    core/tests/particle_filter_test.cpp)
+    core/tests/particle_filter_test.cpp
+    core/tests/depth_map_unit_test.cpp)
   target_link_libraries(semvs_dfd_core_tests PRIVATE semvs_dfd_core semvs_warnings GTest::gtest_main)
   if(TARGET semvs_imaging_core)
     # Jacobians against finite differences on simulator renders.
-    target_sources(semvs_dfd_core_tests PRIVATE core/tests/sim_jacobian_test.cpp)
+    target_sources(semvs_dfd_core_tests PRIVATE core/tests/sim_jacobian_test.cpp core/tests/depth_map_sim_test.cpp)
     target_link_libraries(semvs_dfd_core_tests PRIVATE semvs_imaging_core)
   endif()
   gtest_discover_tests(semvs_dfd_core_tests DISCOVERY_MODE PRE_TEST)
@@ -37,7 +39,9 @@ if(TARGET semvs_imaging_core)
   target_sources(semvs PRIVATE
     ${CMAKE_CURRENT_SOURCE_DIR}/cli_dfd.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/bench_dfd.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/tools/focus_sweep.cpp)
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/focus_sweep.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/cli_depth_map.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/depth_map_io.cpp)
   target_include_directories(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(semvs PRIVATE semvs_dfd_core semvs_imaging_core opencv_imgcodecs)
   if(SEMVS_BUILD_TESTS)
@@ -50,12 +54,21 @@ if(TARGET semvs_imaging_core)
     add_test(NAME DfdFocusCurveBadInput
       COMMAND $<TARGET_FILE:semvs> focus-curve --scenario thesis-sem-1000x --z-from-um 0 --z-to-um -10 --step-um 1)
     set_tests_properties(DfdFocusCurveBadInput PROPERTIES WILL_FAIL TRUE)
+    # The figure of docs/depth-map.md: rmse_um <= 1.0 on the 9.4 um relief, coverage >= 0.9.
+    add_test(NAME DfdDepthMapCli
+      COMMAND python3 -c "import json,subprocess,sys; o=json.loads(subprocess.run(sys.argv[1:],check=True,capture_output=True,text=True).stdout); assert all(k in o for k in ('rmse_um','coverage','sweep_frames','ms')), o.keys(); assert o['sweep_frames']==41 and o['rmse_um']<=1.0 and o['coverage']>=0.9 and o['relief_true_um']>9, o; print('ok', o['rmse_um'], o['coverage'])"
+              $<TARGET_FILE:semvs> depth-map --scenario thesis-sem-1000x --json)
+    add_test(NAME DfdDepthMapBadInput COMMAND $<TARGET_FILE:semvs> depth-map --scenario thesis-sem-1000x --step-um 0)
+    add_test(NAME DfdDepthMapTexturelessRefused COMMAND $<TARGET_FILE:semvs> depth-map --scenario textureless --json)
+    set_tests_properties(DfdDepthMapBadInput DfdDepthMapTexturelessRefused PROPERTIES WILL_FAIL TRUE)
   endif()
 endif()
 
 # DDS adapter semvs-dfd and its service-level tests (docs/adding-a-service.md).
 if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
-  semvs_add_service_executable(dfd SOURCES service/dfd_service.cpp LIBS semvs_dfd_core)
+  semvs_add_service_executable(dfd SOURCES service/dfd_service.cpp tools/depth_map_io.cpp
+    LIBS semvs_dfd_core opencv_imgcodecs)
+  target_include_directories(semvs-dfd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   semvs_add_service_test(semvs_dfd_service_tests SOURCES tests/dfd_service_test.cpp
-    LIBS opencv_imgproc DEPENDS semvs-dfd semvs-stage semvs-imaging)
+    LIBS opencv_imgproc opencv_imgcodecs semvs_imaging_core DEPENDS semvs-dfd semvs-stage semvs-imaging semvs-servo)
 endif()
