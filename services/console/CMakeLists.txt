@@ -11,6 +11,7 @@ target_include_directories(semvs_console_core PUBLIC core/include)
 target_link_libraries(semvs_console_core PUBLIC semvs_common_core opencv_core opencv_imgproc opencv_imgcodecs
   PRIVATE nlohmann_json::nlohmann_json semvs_warnings)
 
+semvs_add_options_library(console SOURCES service/console_options_doc.cpp LIBS semvs_console_core)
 if(SEMVS_BUILD_TESTS)
   add_executable(semvs_console_core_tests core/tests/protocol_test.cpp core/tests/preview_test.cpp)
   target_link_libraries(semvs_console_core_tests PRIVATE semvs_console_core nlohmann_json::nlohmann_json semvs_warnings GTest::gtest_main)

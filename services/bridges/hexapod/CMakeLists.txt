@@ -7,6 +7,8 @@ add_library(semvs_bridge_hexapod_core STATIC
 target_include_directories(semvs_bridge_hexapod_core PUBLIC core/include)
 target_link_libraries(semvs_bridge_hexapod_core PUBLIC semvs_stage_core PRIVATE semvs_warnings)
 
+semvs_add_options_library(bridge_hexapod SOURCES service/bridge_hexapod_options_doc.cpp
+  LIBS semvs_bridge_hexapod_core semvs_stage_options)
 semvs_add_service_executable(bridge-hexapod SOURCES service/bridge_hexapod_main.cpp
   LIBS semvs_stage_adapter semvs_bridge_hexapod_core)
 

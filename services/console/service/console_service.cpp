@@ -438,5 +438,6 @@ class ConsoleService : public dds::ManagedService {
 
 int main(int argc, char** argv) {
   return semvs::dds::ServiceMain(argc, argv, "console", "operator console and Foxglove WebSocket gateway",
-                                 [] { return std::make_unique<semvs::console::ConsoleService>(); });
+                                 [] { return std::make_unique<semvs::console::ConsoleService>(); },
+                                 semvs::console::ConsoleOptionTable().Help());
 }

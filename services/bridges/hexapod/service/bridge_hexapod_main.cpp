@@ -4,6 +4,7 @@
 // stage service's own (services/stage/service/stage_adapter.h).
 #include "semvs/bridges/gcs_hexapod.h"
 #include "stage_adapter.h"
+#include "stage_options.h"
 
 int main(int argc, char** argv) {
   using namespace semvs;
@@ -13,5 +14,7 @@ int main(int argc, char** argv) {
             std::make_unique<bridges::GcsHexapod>(bridges::ReadGcsHexapodOptions(section), now_s));
       }};
   return semvs::dds::ServiceMain(argc, argv, "stage", "6-DoF stage service bridged to a PI GCS 2.0 hexapod controller (TCP)",
-                          [&] { return stage::MakeStageService(spec); });
+                          [&] { return stage::MakeStageService(spec); },
+                          stage::AdapterOptionTable("gcs", "gcs", "semvs-bridge-hexapod").Help({.backend = "gcs"}) +
+                              bridges::GcsHexapodOptionTable().Help(bridges::DefaultGcsHexapodOptions(), "gcs.", false));
 }

@@ -4,6 +4,7 @@
 
 #include <cstring>
 
+#include "semvs/common/option_table.h"
 #include "semvs/common/yaml_options.h"
 
 namespace semvs::console {
@@ -20,52 +21,60 @@ bool IsLoopback(const std::string& a) {
   return a == "::1";
 }
 
-bool ConsoleOptions::IsValid(std::string* why) const {
-  std::string w;
-  if (!IsIpLiteral(bind)) w = "bind must be an IPv4 or IPv6 address literal, not '" + bind + "'";
-  else if (port < 0 || port > 65535) w = "port must lie in [0, 65535]";
-  else if (!token.empty() && token.size() < 16) w = "token must be at least 16 characters (or empty: generated)";
-  else if (token.find_first_of("&=?#% ") != std::string::npos) w = "token must not contain & = ? # % or spaces";
-  else if (max_clients < 1 || max_clients > 256) w = "max_clients must lie in [1, 256]";
-  else if (max_message_bytes < 1024 || max_message_bytes > 16 * 1024 * 1024) w = "max_message_bytes must lie in [1024, 16 MiB]";
-  else if (reports_dir.empty()) w = "reports_dir must not be empty";
-  else if (health_period_ms < 50 || health_period_ms > 60000) w = "health_period_ms must lie in [50, 60000]";
-  else if (!(call_timeout_s > 0 && call_timeout_s <= 600)) w = "call_timeout_s must lie in (0, 600]";
-  else if (!(run_timeout_s >= call_timeout_s)) w = "run_timeout_s must be >= call_timeout_s";
-  else if (!preview.IsValid(&w)) {
-  } else if (!delivery.IsValid(&w)) {
-  }
-  if (why) *why = w;
-  return w.empty();
+const OptionTable<PreviewOptions>& PreviewOptionTable() {
+  using P = PreviewOptions;
+  static const auto table = OptionTable<P>("console config: preview")
+                                .Add("max_width_px", &P::max_width_px, InRange(16, 8192),
+                                     "wider frames are downsampled (area) to this width")
+                                .Add("format", &P::format, OneOf{{"jpeg", "png"}}, "encoding of the frame channel")
+                                .Add("jpeg_quality", &P::jpeg_quality, InRange(1, 100), "JPEG quality");
+  return table;
 }
 
-ConsoleOptions ReadConsoleOptions(const YAML::Node& n) {
-  ConsoleOptions o;
-  RejectUnknownKeys(n, {"bind", "port", "token", "view_without_token", "max_clients", "max_message_bytes",
-                        "reports_dir", "preview", "frame_queue_bytes", "small_queue_bytes", "health_period_ms",
-                        "call_timeout_s", "run_timeout_s", "device_id"},
-                    "console config");
-  ReadOpt(n, "bind", &o.bind);
-  ReadOpt(n, "port", &o.port);
-  ReadOpt(n, "token", &o.token);
-  ReadOpt(n, "view_without_token", &o.view_without_token);
-  ReadOpt(n, "max_clients", &o.max_clients);
-  ReadOpt(n, "max_message_bytes", &o.max_message_bytes);
-  ReadOpt(n, "reports_dir", &o.reports_dir);
-  ReadOpt(n, "frame_queue_bytes", &o.delivery.frame_queue_bytes);
-  ReadOpt(n, "small_queue_bytes", &o.delivery.small_queue_bytes);
-  ReadOpt(n, "health_period_ms", &o.health_period_ms);
-  ReadOpt(n, "call_timeout_s", &o.call_timeout_s);
-  ReadOpt(n, "run_timeout_s", &o.run_timeout_s);
-  ReadOpt(n, "device_id", &o.device_id);
-  if (n && n["preview"]) {
-    const YAML::Node p = n["preview"];
-    RejectUnknownKeys(p, {"max_width_px", "format", "jpeg_quality"}, "console config: preview");
-    ReadOpt(p, "max_width_px", &o.preview.max_width_px);
-    ReadOpt(p, "format", &o.preview.format);
-    ReadOpt(p, "jpeg_quality", &o.preview.jpeg_quality);
-  }
-  return o;
+const OptionTable<ConsoleOptions>& ConsoleOptionTable() {
+  using O = ConsoleOptions;
+  using Bytes = std::function<size_t&(O&)>;
+  static const auto table =
+      OptionTable<O>("console config")
+          .Add("bind", &O::bind, "an IPv4 or IPv6 literal",
+               [](const std::string& a) {
+                 return IsIpLiteral(a) ? std::string()
+                                       : "bind must be an IPv4 or IPv6 address literal, not '" + a + "'";
+               },
+               "address to listen on (loopback unless told otherwise; `--bind`)")
+          .Add("port", &O::port, InRange(0, 65535), "TCP port of the page and the WebSocket (0: any free port; `--port`)")
+          .Add("token", &O::token, "empty, or >= 16 characters without & = ? # % or spaces",
+               [](const std::string& t) {
+                 if (!t.empty() && t.size() < 16) return std::string("token must be at least 16 characters (or empty: generated)");
+                 if (t.find_first_of("&=?#% ") != std::string::npos)
+                   return std::string("token must not contain & = ? # % or spaces");
+                 return std::string();
+               },
+               "access token for commands; empty: a fresh 128-bit one per start (`--token`)")
+          .Add("view_without_token", &O::view_without_token, "accept connections without the token, view only")
+          .Add("max_clients", &O::max_clients, InRange(1, 256), "concurrent WebSocket clients")
+          .Add("max_message_bytes", &O::max_message_bytes, InRange(1024, 16 * 1024 * 1024),
+               "largest client message accepted (bigger: refused)")
+          .Add("reports_dir", &O::reports_dir, "a directory",
+               [](const std::string& d) { return d.empty() ? std::string("reports_dir must not be empty") : std::string(); },
+               "run reports listed and served (the supervisor's report_dir; `--reports-dir`)")
+          .Section("preview", &O::preview, &PreviewOptionTable(), {}, "the compressed frame channel")
+          .AddVia<size_t>("frame_queue_bytes", Bytes([](O& o) -> size_t& { return o.delivery.frame_queue_bytes; }),
+                          AtLeast(1024), "a frame waits (latest only) while more than this is queued to a client")
+          .AddVia<size_t>("small_queue_bytes", Bytes([](O& o) -> size_t& { return o.delivery.small_queue_bytes; }),
+                          AtLeast(1024), "a small message waits (latest per channel) while more is queued")
+          .Add("health_period_ms", &O::health_period_ms, InRange(50, 60000), "service table publication period")
+          .Add("call_timeout_s", &O::call_timeout_s, OpenClosed(0, 600), "first reply of a service call")
+          .Add("run_timeout_s", &O::run_timeout_s, Seconds(), "later replies of a long call (a positioning run)")
+          .Add("device_id", &O::device_id, AnyNumber(), "stage device of STAGE STOP")
+          .Rule([](const O& o) {
+            return o.run_timeout_s >= o.call_timeout_s ? std::string() : std::string("run_timeout_s must be >= call_timeout_s");
+          });
+  return table;
 }
+
+bool ConsoleOptions::IsValid(std::string* why) const { return ConsoleOptionTable().Validate(*this, why); }
+
+ConsoleOptions ReadConsoleOptions(const YAML::Node& n) { return ConsoleOptionTable().Read(n); }
 
 }  // namespace semvs::console

@@ -3,6 +3,7 @@
 #include <set>
 
 #include "semvs/bridges/gcs_hexapod.h"
+#include "semvs/common/option_table.h"
 #include "semvs/common/yaml_options.h"
 
 namespace semvs::bridges {
@@ -54,42 +55,78 @@ bool GcsHexapodOptions::IsValid(std::string* why) const {
   return true;
 }
 
-GcsHexapodOptions ReadGcsHexapodOptions(const YAML::Node& node) {
+const OptionTable<GcsHexapodOptions>& GcsHexapodOptionTable() {
+  using O = GcsHexapodOptions;
+  auto names = [](std::vector<std::string> O::*m, const char* key) {
+    return [m, key](const YAML::Node& n, O* o) {
+      try {
+        o->*m = n.as<std::vector<std::string>>();
+      } catch (const YAML::Exception& e) {
+        SEMVS_THROW_UNLESS(false, "option '" << key << "': " << e.what());
+      }
+    };
+  };
+  auto show = [](std::vector<std::string> O::*m) {
+    return [m](const O& o) {
+      std::string s = "[";
+      for (size_t i = 0; i < (o.*m).size(); ++i) s += (i ? ", " : "") + (o.*m)[i];
+      return s + "]";
+    };
+  };
+  static const auto table =
+      OptionTable<O>("gcs options")
+          .Add("host", &O::host, "a host name or address",
+               [](const std::string& h) {
+                 return h.empty() || h.find_first_of(" \t\n") != std::string::npos
+                            ? std::string("host must be a host name or address")
+                            : std::string();
+               },
+               "controller address or name")
+          .Add("port", &O::port, InRange(1, 65535), "TCP port")
+          .Add("connect_timeout_s", &O::connect_timeout_s, InRange(0.05, 60), "blocking connect at start, and each reconnect attempt")
+          .Add("reply_timeout_s", &O::reply_timeout_s, InRange(0.005, 10), "a reply later than this = the link is lost")
+          .Add("poll_hz", &O::poll_hz, InRange(1, 1000), "POS? / #5 / ERR? rate when idle or moving point-to-point (every tick during velocity motion)")
+          .Add("reconnect_interval_s", &O::reconnect_interval_s, InRange(0.05, 60), "between reconnect attempts")
+          .AddCustom("axes", "6 axis names (1-8 letters/digits)", "the controller's names of x, y, z, rx, ry, rz (six distinct)",
+                     names(&O::axes, "axes"), show(&O::axes))
+          .AddCustom("pivot_axes", "3 axis names", "the pivot coordinates of `SPI` (not motion axes)", names(&O::pivot_axes, "pivot_axes"),
+                     show(&O::pivot_axes))
+          .Add("set_pivot", &O::set_pivot, "send `SPI` with `limits.pivot_um` at connect")
+          .Add("move_velocity", &O::move_velocity, OpenClosed(0, 1000),
+               "`VLS` for point-to-point moves (mm/s; deg/s for rotations)")
+          .Add("velocity_lead_s", &O::velocity_lead_s, InRange(0.005, 1), "velocity mode: how far each `MOV` target leads the commanded path")
+          .Add("halt_timeout_s", &O::halt_timeout_s, InRange(0.05, 30), "still moving this long after `HLT`: `STP`; off target this long after motion: ABORTED")
+          .Add("enable_servo", &O::enable_servo, "`SVO <axes> 1` at connect if `SVO?` reports a servo off")
+          .Add("reference_on_start", &O::reference_on_start, "`FRF` at connect if `FRF?` reports unreferenced — **referencing moves the stage**, so it is opt-in; otherwise the bridge refuses to start and says so")
+          .Add("reference_timeout_s", &O::reference_timeout_s, InRange(1, 600), "`FRF` must finish (`#7` ready) within this")
+          .AddCustom("limits", "the stage keys of docs/stage.md (`sim.` there) but the simulator-only ones",
+                     "what `Validate()` uses: `travel`, speeds, accelerations, watchdog bounds, `absurd_factor`, `resolution_um`/`_urad`, `pivot_um`; simulator-only keys (`time_mode`, `repeatability_*`, `seed`, `initial_pose`, `settle_time_s`) are refused",
+                     [](const YAML::Node& limits, O* o) {
+                       for (const char* k :
+                            {"time_mode", "repeatability_um", "repeatability_urad", "seed", "initial_pose", "settle_time_s"})
+                         SEMVS_THROW_UNLESS(!limits[k],
+                                            "gcs options limits." << k << " is a simulator option; the controller decides it");
+                       o->stage = stage::ReadStageOptions(limits);
+                       o->stage.repeatability_um = 0;  // the controller lands where it lands: nothing is drawn
+                       o->stage.repeatability_rad = 0;
+                     },
+                     [](const O&) { return std::string("Table 5.1"); })
+          .Rule([](const O& o) {
+            std::string why;
+            return o.IsValid(&why) ? std::string() : why;
+          });
+  return table;
+}
+
+GcsHexapodOptions DefaultGcsHexapodOptions() {
   GcsHexapodOptions o;
   o.stage.repeatability_um = 0;  // the controller lands where it lands: nothing is drawn
   o.stage.repeatability_rad = 0;
-  if (!node || node.IsNull()) return o;
-  SEMVS_THROW_UNLESS(node.IsMap(), "gcs options must be a map");
-  RejectUnknownKeys(node,
-                    {"host", "port", "connect_timeout_s", "reply_timeout_s", "poll_hz", "reconnect_interval_s", "axes",
-                     "pivot_axes", "set_pivot", "move_velocity", "velocity_lead_s", "halt_timeout_s", "enable_servo",
-                     "reference_on_start", "reference_timeout_s", "limits"},
-                    "gcs options");
-  ReadOpt(node, "host", &o.host);
-  ReadOpt(node, "port", &o.port);
-  ReadOpt(node, "connect_timeout_s", &o.connect_timeout_s);
-  ReadOpt(node, "reply_timeout_s", &o.reply_timeout_s);
-  ReadOpt(node, "poll_hz", &o.poll_hz);
-  ReadOpt(node, "reconnect_interval_s", &o.reconnect_interval_s);
-  ReadOpt(node, "axes", &o.axes);
-  ReadOpt(node, "pivot_axes", &o.pivot_axes);
-  ReadOpt(node, "set_pivot", &o.set_pivot);
-  ReadOpt(node, "move_velocity", &o.move_velocity);
-  ReadOpt(node, "velocity_lead_s", &o.velocity_lead_s);
-  ReadOpt(node, "halt_timeout_s", &o.halt_timeout_s);
-  ReadOpt(node, "enable_servo", &o.enable_servo);
-  ReadOpt(node, "reference_on_start", &o.reference_on_start);
-  ReadOpt(node, "reference_timeout_s", &o.reference_timeout_s);
-  if (const YAML::Node limits = node["limits"]) {
-    for (const char* k : {"time_mode", "repeatability_um", "repeatability_urad", "seed", "initial_pose", "settle_time_s"})
-      SEMVS_THROW_UNLESS(!limits[k], "gcs options limits." << k << " is a simulator option; the controller decides it");
-    o.stage = stage::ReadStageOptions(limits);
-    o.stage.repeatability_um = 0;
-    o.stage.repeatability_rad = 0;
-  }
-  std::string why;
-  SEMVS_THROW_UNLESS(o.IsValid(&why), "gcs options: " << why);
   return o;
+}
+
+GcsHexapodOptions ReadGcsHexapodOptions(const YAML::Node& node) {
+  return GcsHexapodOptionTable().ParseOver(node, DefaultGcsHexapodOptions());
 }
 
 }  // namespace semvs::bridges

@@ -39,6 +39,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "semvs/common/option_table.h"
 #include "semvs/bridges/gcs_connection.h"
 #include "semvs/stage/backend.h"
 
@@ -68,12 +69,11 @@ struct GcsHexapodOptions {
 };
 
 // Reads the `gcs` section; absent keys keep defaults; unknown keys and bad
-// values throw InputError. Keys: host, port, connect_timeout_s,
-// reply_timeout_s, poll_hz, reconnect_interval_s, axes [6 names],
-// pivot_axes [3 names], set_pivot, move_velocity, velocity_lead_s,
-// halt_timeout_s, enable_servo, reference_on_start, reference_timeout_s,
-// limits {travel, max_linear_speed_um_s, ..., resolution_um, resolution_urad, pivot_um}.
+// values throw InputError. The keys are GcsHexapodOptionTable()'s
+// (docs/bridge-hexapod.md carries the table, generated).
 GcsHexapodOptions ReadGcsHexapodOptions(const YAML::Node& node);
+const OptionTable<GcsHexapodOptions>& GcsHexapodOptionTable();
+GcsHexapodOptions DefaultGcsHexapodOptions();  // repeatability 0: the controller decides
 
 class GcsHexapod final : public stage::StageBackend {
  public:
