@@ -10,17 +10,19 @@ add_library(semvs_calibration_core STATIC
   core/src/synthetic.cpp
   core/src/rig.cpp
   core/src/image_views.cpp
-  core/src/json.cpp)
+  core/src/json.cpp
+  core/src/hand_eye.cpp
+  core/src/registration.cpp)
 target_include_directories(semvs_calibration_core PUBLIC core/include)
 target_link_libraries(semvs_calibration_core
   PUBLIC semvs_common_core Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs
-         nlohmann_json::nlohmann_json
+         opencv_video nlohmann_json::nlohmann_json
   PRIVATE semvs_warnings)
 
 # Views rendered by the embedded simulator (links the imaging core; the
 # calibration core above stays independent of the simulator it is tested on).
 if(TARGET semvs_imaging_core)
-  add_library(semvs_calibration_sim STATIC core/src/sim_capture.cpp)
+  add_library(semvs_calibration_sim STATIC core/src/sim_capture.cpp core/src/sim_hand_eye.cpp)
   target_link_libraries(semvs_calibration_sim PUBLIC semvs_calibration_core semvs_imaging_core PRIVATE semvs_warnings)
   if(SEMVS_BUILD_TESTS)
     add_executable(semvs_calibration_sim_tests core/tests/sim_calibration_test.cpp)
@@ -35,7 +37,8 @@ if(SEMVS_BUILD_TESTS)
     core/tests/calibrate_test.cpp
     core/tests/detect_test.cpp
     core/tests/sweep_test.cpp
-    core/tests/rig_test.cpp)
+    core/tests/rig_test.cpp
+    core/tests/hand_eye_test.cpp)
   target_link_libraries(semvs_calibration_core_tests PRIVATE semvs_calibration_core semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_calibration_core_tests DISCOVERY_MODE PRE_TEST)
 endif()

@@ -1,0 +1,121 @@
+// Translation registration of two frames for the hand-eye moves
+// (hand_eye.h): phase correlation, then ECC refinement.
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "semvs/calibration/hand_eye.h"
+
+namespace semvs::calibration {
+namespace {
+
+cv::Mat ToFloat(const cv::Mat& in) {
+  cv::Mat f;
+  in.convertTo(f, CV_32F);
+  return f;
+}
+
+// 1 inside, a raised cosine to 0 over the outer `edge` px (a full Hanning
+// window would weight down the overlap of a large shift, at the frame edges).
+cv::Mat BorderTaper(cv::Size size, int edge) {
+  auto ramp = [edge](int i, int n) {
+    const int d = std::min(i, n - 1 - i);
+    return d >= edge ? 1.0f : static_cast<float>(0.5 - 0.5 * std::cos(M_PI * (d + 0.5) / edge));
+  };
+  cv::Mat t(size, CV_32F);
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x) t.at<float>(y, x) = ramp(x, size.width) * ramp(y, size.height);
+  return t;
+}
+
+// Zero-padded to twice the size, so shifts up to the frame size do not wrap.
+cv::Mat PaddedSpectrum(const cv::Mat& img, const cv::Mat& taper) {
+  cv::Mat padded = cv::Mat::zeros(cv::getOptimalDFTSize(2 * img.rows), cv::getOptimalDFTSize(2 * img.cols), CV_32F);
+  cv::Mat x = (img - cv::mean(img)[0]).mul(taper);
+  x.copyTo(padded(cv::Rect(0, 0, img.cols, img.rows)));
+  cv::Mat spec;
+  cv::dft(padded, spec, cv::DFT_COMPLEX_OUTPUT);
+  return spec;
+}
+
+// Integer shift d maximising the phase correlation of mov(x + d) with ref(x),
+// and the peak height (0..1).
+cv::Point2d PhaseCorrelationShift(const cv::Mat& ref, const cv::Mat& mov, double* peak) {
+  const cv::Mat taper = BorderTaper(ref.size(), std::max(4, std::min(ref.cols, ref.rows) / 16));
+  cv::Mat cross;
+  cv::mulSpectrums(PaddedSpectrum(mov, taper), PaddedSpectrum(ref, taper), cross, 0, /*conjB=*/true);
+  std::vector<cv::Mat> planes;
+  cv::split(cross, planes);
+  cv::Mat mag;
+  cv::magnitude(planes[0], planes[1], mag);
+  mag += 1e-12f;
+  cv::divide(planes[0], mag, planes[0]);
+  cv::divide(planes[1], mag, planes[1]);
+  cv::merge(planes, cross);
+  cv::Mat surface;
+  cv::idft(cross, surface, cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+  cv::Point at;
+  cv::minMaxLoc(surface, nullptr, peak, nullptr, &at);
+  auto signed_of = [](int i, int n) { return i >= n / 2 ? i - n : i; };
+  return {double(signed_of(at.x, surface.cols)), double(signed_of(at.y, surface.rows))};
+}
+
+}  // namespace
+
+bool RegistrationOptions::IsValid(std::string* why) const {
+  auto fail = [why](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(max_shift_fraction > 0 && max_shift_fraction < 0.5)) return fail("max_shift_fraction must be in (0, 0.5)");
+  if (!(min_correlation > 0 && min_correlation < 1)) return fail("min_correlation must be in (0, 1)");
+  if (ecc_iterations < 1) return fail("ecc_iterations must be >= 1");
+  if (!(ecc_epsilon > 0)) return fail("ecc_epsilon must be > 0");
+  if (gauss_filter_px < 0 || (gauss_filter_px > 0 && gauss_filter_px % 2 == 0))
+    return fail("gauss_filter_px must be 0 or odd");
+  return true;
+}
+
+Result<Registration> RegisterTranslation(const cv::Mat& reference, const cv::Mat& moved,
+                                         const RegistrationOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) return InvalidInput("registration options: " + why);
+  if (reference.empty() || moved.empty() || reference.size() != moved.size() || reference.channels() != 1 ||
+      moved.channels() != 1)
+    return InvalidInput("registration: two one-channel frames of the same size are needed");
+  const cv::Mat ref = ToFloat(reference), mov = ToFloat(moved);
+  cv::Scalar mean, sd_ref, sd_mov;
+  cv::meanStdDev(ref, mean, sd_ref);
+  cv::meanStdDev(mov, mean, sd_mov);
+  if (!(sd_ref[0] > 1.0 && sd_mov[0] > 1.0))
+    return Refused("registration: the frames have no texture (grey-level sd " + std::to_string(sd_ref[0]) + ", " +
+                   std::to_string(sd_mov[0]) + ")");
+  Registration r;
+  const cv::Point2d pc = PhaseCorrelationShift(ref, mov, &r.phase_peak);
+  const double max_x = o.max_shift_fraction * ref.cols, max_y = o.max_shift_fraction * ref.rows;
+  if (std::abs(pc.x) > max_x || std::abs(pc.y) > max_y)
+    return Refused("registration: shift (" + std::to_string(pc.x) + ", " + std::to_string(pc.y) +
+                   ") px exceeds " + std::to_string(o.max_shift_fraction) + " of the frame");
+  // ECC: mov(x + t) ≈ ref(x) over the overlap (OpenCV masks what falls outside).
+  cv::Mat warp = (cv::Mat_<float>(2, 3) << 1, 0, static_cast<float>(pc.x), 0, 1, static_cast<float>(pc.y));
+  try {
+    r.correlation = cv::findTransformECC(
+        ref, mov, warp, cv::MOTION_TRANSLATION,
+        cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, o.ecc_iterations, o.ecc_epsilon), cv::noArray(),
+        o.gauss_filter_px);
+  } catch (const cv::Exception& e) {
+    return Refused(std::string("registration: ECC did not converge: ") + e.what());
+  }
+  r.shift_px = Eigen::Vector2d(warp.at<float>(0, 2), warp.at<float>(1, 2));
+  if (!r.shift_px.allFinite() || std::abs(r.shift_px.x()) > max_x || std::abs(r.shift_px.y()) > max_y)
+    return Refused("registration: ECC left the frame");
+  if (!(r.correlation >= o.min_correlation))
+    return Refused("registration: correlation " + std::to_string(r.correlation) + " < " +
+                   std::to_string(o.min_correlation) + " (frames do not show the same scene)");
+  return r;
+}
+
+}  // namespace semvs::calibration
