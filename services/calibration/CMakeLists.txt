@@ -12,7 +12,8 @@ add_library(semvs_calibration_core STATIC
   core/src/image_views.cpp
   core/src/json.cpp
   core/src/hand_eye.cpp
-  core/src/registration.cpp)
+  core/src/registration.cpp
+  core/src/hand_eye_json.cpp)
 target_include_directories(semvs_calibration_core PUBLIC core/include)
 target_link_libraries(semvs_calibration_core
   PUBLIC semvs_common_core Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs
@@ -51,6 +52,30 @@ if(TARGET semvs_calibration_sim)
     ${CMAKE_CURRENT_SOURCE_DIR}/bench_calibration.cpp)
   target_include_directories(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(semvs PRIVATE semvs_calibration_sim nlohmann_json::nlohmann_json)
+endif()
+
+# Hand-eye on the simulator, and the servo with the nominal vs the calibrated
+# camera_T_stage: `semvs hand-eye` and the hand-eye section of the benchmark.
+if(TARGET semvs_calibration_sim AND TARGET semvs_servo_sim)
+  add_library(semvs_calibration_hand_eye_run STATIC run_hand_eye.cpp)
+  target_include_directories(semvs_calibration_hand_eye_run PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(semvs_calibration_hand_eye_run PUBLIC semvs_calibration_sim semvs_servo_sim
+                        nlohmann_json::nlohmann_json PRIVATE semvs_warnings)
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_hand_eye.cpp)
+  target_link_libraries(semvs PRIVATE semvs_calibration_hand_eye_run)
+  if(SEMVS_BUILD_TESTS)
+    add_executable(semvs_calibration_hand_eye_sim_tests core/tests/sim_hand_eye_test.cpp)
+    target_link_libraries(semvs_calibration_hand_eye_sim_tests PRIVATE semvs_calibration_hand_eye_run semvs_warnings
+                          GTest::gtest_main)
+    gtest_discover_tests(semvs_calibration_hand_eye_sim_tests DISCOVERY_MODE PRE_TEST
+                         PROPERTIES LABELS hand_eye TIMEOUT 600)
+    add_test(NAME CalibrationHandEyeCliJson
+      COMMAND python3 -c "import json,subprocess,sys; j=json.loads(subprocess.run(sys.argv[1:],check=True,capture_output=True,text=True).stdout); assert j['handeye_rotation_error_deg']<0.1, j['handeye_rotation_error_deg']; assert j['handeye_scale_error']<0.01, j['handeye_scale_error']; assert abs(j['truth']['scale_vs_nominal'])>0.029 and j['truth']['error_vs_nominal']['angle_deg']>=2, j['truth']; assert j['uses_truth']==[]; [j['hand_eye'][k] for k in ('camera_R_stage','px_per_um','rotation_sigma_deg','covariance')]"
+              $<TARGET_FILE:semvs> hand-eye --scenario handeye-sem-1000x --json)
+    add_test(NAME CalibrationHandEyeCliNoTexture COMMAND $<TARGET_FILE:semvs> hand-eye --scenario textureless)
+    set_tests_properties(CalibrationHandEyeCliNoTexture PROPERTIES WILL_FAIL TRUE)
+    set_tests_properties(CalibrationHandEyeCliJson CalibrationHandEyeCliNoTexture PROPERTIES LABELS hand_eye)
+  endif()
 endif()
 
 if(SEMVS_BUILD_TESTS AND TARGET semvs_calibration_sim)

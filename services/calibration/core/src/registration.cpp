@@ -72,6 +72,7 @@ bool RegistrationOptions::IsValid(std::string* why) const {
   };
   if (!(max_shift_fraction > 0 && max_shift_fraction < 0.5)) return fail("max_shift_fraction must be in (0, 0.5)");
   if (!(min_correlation > 0 && min_correlation < 1)) return fail("min_correlation must be in (0, 1)");
+  if (!(min_texture_sd >= 0)) return fail("min_texture_sd must be >= 0");
   if (ecc_iterations < 1) return fail("ecc_iterations must be >= 1");
   if (!(ecc_epsilon > 0)) return fail("ecc_epsilon must be > 0");
   if (gauss_filter_px < 0 || (gauss_filter_px > 0 && gauss_filter_px % 2 == 0))
@@ -87,12 +88,19 @@ Result<Registration> RegisterTranslation(const cv::Mat& reference, const cv::Mat
       moved.channels() != 1)
     return InvalidInput("registration: two one-channel frames of the same size are needed");
   const cv::Mat ref = ToFloat(reference), mov = ToFloat(moved);
-  cv::Scalar mean, sd_ref, sd_mov;
-  cv::meanStdDev(ref, mean, sd_ref);
-  cv::meanStdDev(mov, mean, sd_mov);
-  if (!(sd_ref[0] > 1.0 && sd_mov[0] > 1.0))
-    return Refused("registration: the frames have no texture (grey-level sd " + std::to_string(sd_ref[0]) + ", " +
-                   std::to_string(sd_mov[0]) + ")");
+  // Texture, not noise: the grey-level spread after a σ = 2 px blur.
+  auto texture_sd = [](const cv::Mat& f) {
+    cv::Mat b;
+    cv::GaussianBlur(f, b, cv::Size(0, 0), 2.0);
+    cv::Scalar mean, sd;
+    cv::meanStdDev(b, mean, sd);
+    return sd[0];
+  };
+  const double sd_ref = texture_sd(ref), sd_mov = texture_sd(mov);
+  if (!(sd_ref >= o.min_texture_sd && sd_mov >= o.min_texture_sd))
+    return Refused("registration: the frames have no texture (grey-level sd after a 2 px blur " +
+                   std::to_string(sd_ref) + ", " + std::to_string(sd_mov) + " < " + std::to_string(o.min_texture_sd) +
+                   ")");
   Registration r;
   const cv::Point2d pc = PhaseCorrelationShift(ref, mov, &r.phase_peak);
   const double max_x = o.max_shift_fraction * ref.cols, max_y = o.max_shift_fraction * ref.rows;

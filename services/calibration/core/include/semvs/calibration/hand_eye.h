@@ -102,6 +102,7 @@ Pose6 RotationErrorVsNominal(const Eigen::Matrix3d& nominal, const Eigen::Matrix
 struct RegistrationOptions {
   double max_shift_fraction = 0.35;  // |shift| per axis, share of the frame
   double min_correlation = 0.6;      // ECC correlation coefficient at the end
+  double min_texture_sd = 2.0;       // grey levels, after a σ = 2 px blur (noise alone stays below)
   int ecc_iterations = 100;
   double ecc_epsilon = 1e-5;         // px
   int gauss_filter_px = 5;           // ECC pre-smoothing (odd, 0 = off)
