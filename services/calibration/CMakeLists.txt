@@ -101,7 +101,8 @@ endif()
 
 # The DDS adapter semvs-calibration and its service-level tests.
 if(TARGET semvs_common_dds AND TARGET semvs_calibration_sim)
-  semvs_add_service_executable(calibration SOURCES service/calibration_service.cpp LIBS semvs_calibration_sim)
+  semvs_add_service_executable(calibration SOURCES service/calibration_service.cpp service/hand_eye_msg.cpp
+    LIBS semvs_calibration_sim)
   semvs_add_service_test(semvs_calibration_service_tests SOURCES tests/calibration_service_test.cpp
     DEPENDS semvs-calibration)
   if(TARGET semvs_calibration_service_tests)

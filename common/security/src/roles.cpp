@@ -57,6 +57,8 @@ std::vector<TopicAccess> MakeTable() {
       {t::kAutofocusProgress, K::kPubSub, {"autofocus"}, WithOperators({}), ""},
       {t::kCalibrationRequest, K::kRequestReply, {"calibration"}, WithOperators({"supervisor"}), ""},
       {t::kCalibrationResult, K::kPubSub, {"calibration"}, WithOperators({"tracker"}), ""},
+      {t::kCalibrationHandEye, K::kPubSub, {"calibration"}, WithOperators({"servo", "supervisor", "tracker"}),
+       "the calibrated camera-to-stage rotation the servo uses"},
       {t::kTrackerRequest, K::kRequestReply, {"tracker"}, WithOperators({"supervisor"}), ""},
       {t::kTrackerState, K::kPubSub, {"tracker"}, WithOperators({"supervisor"}), ""},
       {t::kSupervisorRequest, K::kRequestReply, {"supervisor"}, WithOperators({}), "runs start and stop here"},

@@ -34,6 +34,7 @@ inline constexpr char kAutofocusProgress[] = "rt/semvs/autofocus/progress"; // A
 
 inline constexpr char kCalibrationRequest[] = "rt/semvs/calibration/request";  // CalibrationRequest / CalibrationReply
 inline constexpr char kCalibrationResult[] = "rt/semvs/calibration/result";    // CalibrationResult, "state"
+inline constexpr char kCalibrationHandEye[] = "rt/semvs/calibration/hand_eye"; // HandEyeResult, "state"
 
 inline constexpr char kTrackerRequest[] = "rt/semvs/tracker/request";       // TrackerRequest / TrackerReply
 inline constexpr char kTrackerState[] = "rt/semvs/tracker/state";           // TrackerState, "image_reliable"

@@ -58,6 +58,7 @@ SEMVS_DDS_TYPE(semvs::msg::AutofocusRequest);
 SEMVS_DDS_TYPE(semvs::msg::AutofocusProgress);
 SEMVS_DDS_TYPE(semvs::msg::AutofocusReply);
 SEMVS_DDS_TYPE(semvs::msg::CalibrationRequest);
+SEMVS_DDS_TYPE(semvs::msg::HandEyeResult);
 SEMVS_DDS_TYPE(semvs::msg::CalibrationResult);
 SEMVS_DDS_TYPE(semvs::msg::CalibrationReply);
 SEMVS_DDS_TYPE(semvs::msg::TrackerRequest);
