@@ -109,4 +109,9 @@ if(TARGET semvs_common_dds AND TARGET semvs_calibration_sim)
     target_compile_definitions(semvs_calibration_service_tests PRIVATE
       SEMVS_CALIBRATION_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/core/tests/data")
   endif()
+  # Hand-eye through DDS: calibration publishes, the servo uses it.
+  if(TARGET semvs-servo)
+    semvs_add_service_test(semvs_calibration_hand_eye_service_tests SOURCES tests/hand_eye_service_test.cpp
+      LIBS opencv_imgproc DEPENDS semvs-calibration semvs-servo)
+  endif()
 endif()

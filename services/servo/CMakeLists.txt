@@ -55,7 +55,8 @@ endif()
 
 # DDS adapter semvs-servo and its service-level test (docs/adding-a-service.md).
 if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
-  semvs_add_service_executable(servo SOURCES service/servo_service.cpp LIBS semvs_servo_core opencv_imgcodecs)
+  semvs_add_service_executable(servo SOURCES service/servo_service.cpp service/hand_eye_input.cpp
+    LIBS semvs_servo_core opencv_imgcodecs)
   semvs_add_service_test(semvs_servo_service_tests SOURCES tests/servo_service_test.cpp
     LIBS semvs_servo_core opencv_imgproc DEPENDS semvs-servo)
 endif()

@@ -5,6 +5,11 @@
 //                                     with the frame's seq (image_reliable)
 //  out  rt/semvs/servo/desired        ServoDesired (state: transient local)
 //  req  rt/semvs/servo/request_*      ServoRequest / ServoReply
+//  in   rt/semvs/calibration/hand_eye HandEyeResult (state): with
+//                                     camera_T_stage=calibrated (default) the
+//                                     desired image is built with the
+//                                     calibrated c_R_F when one was published
+//                                     (hand_eye_input.h), else the nominal one
 //
 // A frame that cannot be served (wrong size, bad encoding, servo refusal)
 // gives a ServoOutput with status REPLY_ERROR, a zero twist and dof_mask 0 —
@@ -23,6 +28,7 @@
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
 #include "semvs/servo/photometric.h"
+#include "hand_eye_input.h"
 
 #include <cmath>
 
@@ -47,6 +53,7 @@ struct ServiceOptions {
   // model; without it every pixel gets the nominal depth.
   cv::Mat height_map_um;
   std::string height_map_path;
+  bool calibrated_camera_T_stage = true;  // camera_T_stage: calibrated | nominal
 };
 
 ServiceOptions ReadServiceOptions(const YAML::Node& config) {
@@ -55,7 +62,7 @@ ServiceOptions ReadServiceOptions(const YAML::Node& config) {
   RejectUnknownKeys(config,
                     {"law", "jacobian", "gain", "mu", "dof_mask", "projection", "border_px", "blur_sigma_px",
                      "focal_px", "reference_point_stage_um", "nominal_wd_mm", "coarse", "period_s",
-                     "tikhonov_relative", "weak_dof_ratio", "height_map"},
+                     "tikhonov_relative", "weak_dof_ratio", "height_map", "camera_T_stage"},
                     "servo");
   std::string law = ToString(o.servo.law), jac = ToString(o.servo.jacobian), proj = ToString(o.feature.projection);
   ReadOpt(config, "law", &law);
@@ -97,6 +104,11 @@ ServiceOptions ReadServiceOptions(const YAML::Node& config) {
                        "height_map: depths must be finite and > 0 um (Z_c of each pixel), got [" << lo << ", " << hi << "]");
   }
   o.feature.camera_T_stage = DefaultCameraTStage(o.nominal_wd_mm);
+  std::string cts = "calibrated";
+  ReadOpt(config, "camera_T_stage", &cts);
+  SEMVS_THROW_UNLESS(cts == "calibrated" || cts == "nominal",
+                     "camera_T_stage must be calibrated or nominal, not '" << cts << "'");
+  o.calibrated_camera_T_stage = cts == "calibrated";
   return o;
 }
 
@@ -119,6 +131,9 @@ class ServoService : public dds::ManagedService {
     server_ = std::make_unique<dds::Server<msg::ServoRequest, msg::ServoReply>>(
         participant(), dispatcher(), dds::topics::kServoRequest,
         [this](const msg::ServoRequest& req, msg::ServoReply* rep) { OnRequest(req, rep); });
+    if (options_.calibrated_camera_T_stage)
+      hand_eye_ = std::make_unique<HandEyeInput>(participant(), dispatcher(),
+                                                 [this](const std::string& why) { ReportError(why); });
     PublishDesired();  // is_set = false, for late joiners
     spdlog::info("servo: {} model, law {} (L at {}), gain {}, mu {}", ToString(options_.feature.projection),
                  ToString(options_.servo.law), ToString(options_.servo.jacobian), options_.servo.gain,
@@ -127,6 +142,7 @@ class ServoService : public dds::ManagedService {
   }
 
   void OnShutdown() override {
+    hand_eye_.reset();
     server_.reset();
     frames_.reset();
     desired_topic_.reset();
@@ -142,7 +158,7 @@ class ServoService : public dds::ManagedService {
           SEMVS_THROW_UNLESS(frame.ok(), "desired frame: " << frame.status().message());
           SetDesired(*frame);
           rep->status().message("desired image set from the request (" + std::to_string(frame->image.cols) + "x" +
-                                std::to_string(frame->image.rows) + ")");
+                                std::to_string(frame->image.rows) + "), camera_T_stage " + CameraTStageSource());
         } else {
           take_next_ = true;
           rep->status().message("the next frame becomes the desired image");
@@ -197,12 +213,19 @@ class ServoService : public dds::ManagedService {
                                         << "x" << frame.image.rows);
       depth = options_.height_map_um;
     }
-    auto d = DesiredImage::Make(frame, options_.feature, depth);
+    FeatureOptions feature = options_.feature;
+    if (hand_eye_ && hand_eye_->camera_R_stage()) feature.camera_T_stage.linear() = *hand_eye_->camera_R_stage();
+    auto d = DesiredImage::Make(frame, feature, depth);
     SEMVS_THROW_UNLESS(d.ok(), d.status().message());
     desired_ = std::make_unique<DesiredImage>(*d);
     state_ = ServoState{};
     PublishDesired();
-    ReportOk("desired image set");
+    ReportOk("desired image set, camera_T_stage " + CameraTStageSource());
+  }
+
+  // Where the desired image's cM_F comes from (taken when it is set).
+  std::string CameraTStageSource() const {
+    return hand_eye_ ? hand_eye_->Describe() : std::string("nominal (camera_T_stage=nominal)");
   }
 
   void PublishDesired() {
@@ -277,6 +300,7 @@ class ServoService : public dds::ManagedService {
   std::unique_ptr<dds::Writer<msg::ServoDesired>> desired_topic_;
   std::unique_ptr<dds::FrameInput> frames_;
   std::unique_ptr<dds::Server<msg::ServoRequest, msg::ServoReply>> server_;
+  std::unique_ptr<HandEyeInput> hand_eye_;
 };
 
 }  // namespace

@@ -29,7 +29,9 @@ sim::ColumnState LoopColumn(const sim::Microscope& microscope, const Pose6& goal
 FeatureOptions FeatureOptionsFor(const sim::Microscope& microscope, const Pose6& goal) {
   const sim::Scenario& sc = microscope.scenario();
   FeatureOptions f;
-  f.camera_T_stage = sc.camera_T_stage;
+  // The nominal cM_F, as a lab has it before a hand-eye calibration: the
+  // scenario's truth (camera_T_stage_error) is never handed to the servo.
+  f.camera_T_stage = DefaultCameraTStage(sc.physics.nominal_wd_mm);
   f.reference_point_stage_um = StageTPlate(goal, sc.pivot_um) * sc.pivot_um;
   if (sc.column.projection == sim::Projection::kPerspective) {
     f.projection = ProjectionModel::kPerspective;

@@ -58,7 +58,8 @@ struct ClosedLoopResult {
 };
 
 // The servo geometry of a scenario: projection and focal length from the
-// column, cM_F = the scenario's truth, P_ref = the pivot at the goal pose.
+// column, cM_F = the nominal DefaultCameraTStage(W0) (not the scenario's
+// truth: set a calibrated one from semvs hand-eye), P_ref = the pivot at the goal pose.
 FeatureOptions FeatureOptionsFor(const sim::Microscope& microscope, const Pose6& goal);
 
 // The column the loop renders with: the scenario's, focused on the goal.
