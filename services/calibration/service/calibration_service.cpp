@@ -188,6 +188,7 @@ class CalibrationService : public dds::ManagedService {
         participant(), dispatcher(), dds::topics::kCalibrationRequest,
         [this](const msg::CalibrationRequest& req, msg::CalibrationReply* rep) { OnRequest(req, rep); });
     RestoreStored();
+    RestoreStoredHandEye();
     return Status::Ok();
   }
 
@@ -224,7 +225,6 @@ class CalibrationService : public dds::ManagedService {
     } catch (const std::exception& e) {
       ReportError("stored calibration " + options_.store + " unreadable: " + e.what());
     }
-    RestoreStoredHandEye();
   }
 
   void RestoreStoredHandEye() {
