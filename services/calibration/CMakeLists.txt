@@ -63,6 +63,7 @@ if(TARGET semvs_calibration_sim AND TARGET semvs_servo_sim)
                         nlohmann_json::nlohmann_json PRIVATE semvs_warnings)
   target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_hand_eye.cpp)
   target_link_libraries(semvs PRIVATE semvs_calibration_hand_eye_run)
+  target_compile_definitions(semvs PRIVATE SEMVS_HAVE_HAND_EYE_RUN=1)
   if(SEMVS_BUILD_TESTS)
     add_executable(semvs_calibration_hand_eye_sim_tests core/tests/sim_hand_eye_test.cpp)
     target_link_libraries(semvs_calibration_hand_eye_sim_tests PRIVATE semvs_calibration_hand_eye_run semvs_warnings
@@ -81,7 +82,7 @@ endif()
 if(SEMVS_BUILD_TESTS AND TARGET semvs_calibration_sim)
   # The benchmark's smoke run prints parseable JSON with the issue's figures.
   add_test(NAME CalibrationBenchSmoke
-    COMMAND python3 -c "import json,subprocess,sys; j=json.loads(subprocess.run(sys.argv[1:],check=True,capture_output=True,text=True).stdout); [j[k] for k in ('sweep','noise','distortion_none_simulated','distortion_recovered','perspective_ambiguity','real_images')]; s=j['sweep']; assert s['points'] and 'kx' in s['k'] and 'worst_p_err_rel' in s, s; r=j['real_images']; assert (not r['available']) or ('rms_px' in r['ours'] and 'rms_px' in r['opencv']), r"
+    COMMAND python3 -c "import json,subprocess,sys; j=json.loads(subprocess.run(sys.argv[1:],check=True,capture_output=True,text=True).stdout); [j[k] for k in ('sweep','noise','distortion_none_simulated','distortion_recovered','perspective_ambiguity','real_images')]; s=j['sweep']; assert s['points'] and 'kx' in s['k'] and 'worst_p_err_rel' in s, s; r=j['real_images']; assert (not r['available']) or ('rms_px' in r['ours'] and 'rms_px' in r['opencv']), r; h=j.get('hand_eye'); assert h is None or (h['handeye_rotation_error_deg']<0.1 and h['handeye_scale_error']<0.01 and len(h['runs'])==2), h"
             $<TARGET_FILE:semvs> bench calibration --smoke --json)
   set_tests_properties(CalibrationBenchSmoke PROPERTIES TIMEOUT 300)
   # CLI: JSON keys on a scenario; bad input -> message and non-zero exit.

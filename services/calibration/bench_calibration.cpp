@@ -6,7 +6,11 @@
 //  - perspective_ambiguity: perspective renders fitted with the perspective
 //    model (Tables 2.1/2.2): p and Z drift, p/(Z·M) stays;
 //  - real_images: OpenCV's left01..14, perspective + k1, ours vs
-//    cv::calibrateCamera on the same corners, solve time for both.
+//    cv::calibrateCamera on the same corners, solve time for both;
+//  - hand_eye: camera-to-stage rotation and pixel size from stage moves on
+//    the scenarios with camera_T_stage error (issue #15): error vs the
+//    simulator's truth over seeds, and (full run) the servo with the nominal
+//    vs the calibrated transform.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
@@ -20,6 +24,9 @@
 #include <thread>
 
 #include "run_scenario.h"
+#ifdef SEMVS_HAVE_HAND_EYE_RUN
+#include "run_hand_eye.h"
+#endif
 #include "semvs/calibration/calibrate.h"
 #include "semvs/calibration/image_views.h"
 #include "semvs/calibration/json.h"
@@ -268,6 +275,47 @@ json RealImages(int repeats) {
   return out;
 }
 
+#ifdef SEMVS_HAVE_HAND_EYE_RUN
+json HandEye(bool smoke) {
+  json rows = json::array();
+  double worst_rot = 0, worst_scale = 0;
+  for (const char* name : {"handeye-sem-1000x", "handeye-sem-1000x-rz5"}) {
+    const sim::Microscope mic(sim::LoadScenario(name));
+    for (uint64_t seed = 1; seed <= (smoke ? 1u : 5u); ++seed) {
+      HandEyeCaptureOptions cap;
+      cap.seed = seed;
+      const HandEyeRun run = Unwrap(RunScenarioHandEye(mic, cap, HandEyeOptions{}), std::string("hand-eye ") + name);
+      const json& j = run.json;
+      rows.push_back({{"scenario", name},
+                      {"seed", seed},
+                      {"handeye_rotation_error_deg", run.rotation_error_deg},
+                      {"handeye_scale_error", run.scale_error},
+                      {"estimate_vs_nominal", j["hand_eye"]["error_vs_nominal"]},
+                      {"truth_vs_nominal", j["truth"]["error_vs_nominal"]},
+                      {"rotation_sigma_deg", j["hand_eye"]["rotation_sigma_deg"]},
+                      {"px_per_um", j["hand_eye"]["px_per_um"]},
+                      {"truth_px_per_um", j["truth"]["px_per_um"]},
+                      {"scale_vs_nominal", j["scale_vs_nominal"]},
+                      {"rms_px", j["hand_eye"]["rms_px"]},
+                      {"moves_used", j["hand_eye"]["moves_used"]},
+                      {"ms", j["ms"]}});
+      worst_rot = std::max(worst_rot, run.rotation_error_deg);
+      worst_scale = std::max(worst_scale, run.scale_error);
+    }
+  }
+  json out = {{"runs", rows}, {"handeye_rotation_error_deg", worst_rot}, {"handeye_scale_error", worst_scale},
+              {"target_rotation_deg", 0.1}, {"uses_truth", json::array()}};
+  if (!smoke) {
+    const sim::Microscope mic(sim::LoadScenario("handeye-sem-1000x-rz5"));
+    const HandEyeRun run = Unwrap(RunScenarioHandEye(mic, HandEyeCaptureOptions{}, HandEyeOptions{}), "hand-eye");
+    out["servo"] = {{"scenario", "handeye-sem-1000x-rz5"},
+                    {"nominal", ServoWithCameraTStage(mic, run.nominal_camera_T_stage, ServoCase{})},
+                    {"calibrated", ServoWithCameraTStage(mic, run.calibrated_camera_T_stage, ServoCase{})}};
+  }
+  return out;
+}
+#endif
+
 int RunBench(int argc, char** argv) {
   CLI::App app{"Calibration figures (issue #8): simulated truth, synthetic noise and distortion, "
                "perspective ambiguity, OpenCV's samples vs cv::calibrateCamera."};
@@ -295,6 +343,9 @@ int RunBench(int argc, char** argv) {
   out["perspective_ambiguity"] = PerspectiveAmbiguity(
       sc, smoke ? std::vector<double>{2000} : std::vector<double>{500, 1000, 2000, 5000}, views);
   out["real_images"] = RealImages(smoke ? 1 : 5);
+#ifdef SEMVS_HAVE_HAND_EYE_RUN
+  out["hand_eye"] = HandEye(smoke);
+#endif
   out["total_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   if (json_out) {
