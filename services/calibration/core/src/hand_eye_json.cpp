@@ -50,7 +50,10 @@ Result<HandEyeResult> HandEyeFromJson(const nlohmann::json& j) {
     r.rms_px = j.at("rms_px").get<double>();
     r.max_px = j.value("max_px", 0.0);
     r.skew_rad = j.value("skew_deg", 0.0) * kDegToRad;
-    r.moves_used = j.at("moves_used").get<int>();
+    const auto& moves = j.at("moves_used");
+    if (!moves.is_number_integer() || moves.get<int64_t>() < 0 || moves.get<int64_t>() > 100000)
+      return InvalidInput("hand-eye JSON: moves_used must be an integer in [0, 100000]");
+    r.moves_used = static_cast<int>(moves.get<int64_t>());
     r.rejected = j.value("rejected", std::vector<std::string>{});
     return r;
   } catch (const nlohmann::json::exception& e) {

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "semvs/calibration/hand_eye.h"
+#include "semvs/calibration/hand_eye_json.h"
 
 namespace semvs::calibration {
 namespace {
@@ -168,6 +169,28 @@ TEST(Registration, FlatOrMismatchedFramesRefused) {
   r = RegisterTranslation(tex, Texture(128, 77));
   ASSERT_FALSE(r.ok()) << "unrelated frames registered with rho " << r->correlation;
   EXPECT_EQ(r.status().code(), StatusCode::kRefused);
+}
+
+TEST(HandEyeJson, RoundTripsAndRefusesBadFiles) {
+  const Eigen::Matrix3d r = TruthRotation(0.6, -0.4, 2.5);
+  auto res = EstimateHandEye(Synthetic(r, {4.62, 4.6}, 0.03, HandEyeMoveSet(17, 17)));
+  ASSERT_TRUE(res.ok());
+  const nlohmann::json j = HandEyeToJson(*res, Eigen::Vector3d(1, -1, -1).asDiagonal());
+  EXPECT_NEAR(j["error_vs_nominal"]["rz_deg"].get<double>(), 2.5, 0.05);
+  auto back = HandEyeFromJson(j);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_LT(RotationAngleDeg(back->camera_R_stage, res->camera_R_stage), 1e-9);
+  EXPECT_DOUBLE_EQ(back->px_per_um.x(), res->px_per_um.x());
+  EXPECT_DOUBLE_EQ(back->covariance(4, 4), res->covariance(4, 4));
+  nlohmann::json bad = j;
+  bad["camera_R_stage"][0][0] = 2.0;  // not a rotation
+  EXPECT_FALSE(HandEyeFromJson(bad).ok());
+  bad = j;
+  bad["moves_used"] = 4e30;  // a float where an integer belongs
+  EXPECT_FALSE(HandEyeFromJson(bad).ok());
+  bad = j;
+  bad.erase("px_per_um");
+  EXPECT_FALSE(HandEyeFromJson(bad).ok());
 }
 
 }  // namespace
