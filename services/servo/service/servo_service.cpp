@@ -5,6 +5,11 @@
 //                                     with the frame's seq (image_reliable)
 //  out  rt/semvs/servo/desired        ServoDesired (state: transient local)
 //  req  rt/semvs/servo/request_*      ServoRequest / ServoReply
+//  in   rt/semvs/calibration/hand_eye HandEyeResult (state): with
+//                                     camera_T_stage=calibrated (default) the
+//                                     desired image is built with the
+//                                     calibrated c_R_F when one was published
+//                                     (hand_eye_input.h), else the nominal one
 //
 // A frame that cannot be served (wrong size, bad encoding, servo refusal)
 // gives a ServoOutput with status REPLY_ERROR, a zero twist and dof_mask 0 —
@@ -24,6 +29,7 @@
 #include "semvs/dds/topics.h"
 #include "semvs/servo/photometric.h"
 #include "depth_map_input.h"
+#include "hand_eye_input.h"
 
 #include <cmath>
 
@@ -52,6 +58,7 @@ struct ServiceOptions {
   // (the latest rt/semvs/dfd/depth_map when one has arrived; planar before),
   // "none" (planar). "auto": file when height_map is given, else none.
   std::string height_map_source = "auto";
+  bool calibrated_camera_T_stage = true;  // camera_T_stage: calibrated | nominal
 };
 
 ServiceOptions ReadServiceOptions(const YAML::Node& config) {
@@ -60,7 +67,8 @@ ServiceOptions ReadServiceOptions(const YAML::Node& config) {
   RejectUnknownKeys(config,
                     {"law", "jacobian", "gain", "mu", "dof_mask", "projection", "border_px", "blur_sigma_px",
                      "focal_px", "reference_point_stage_um", "nominal_wd_mm", "coarse", "period_s",
-                     "tikhonov_relative", "weak_dof_ratio", "height_map", "height_map_source"},
+                     "tikhonov_relative", "weak_dof_ratio", "height_map", "height_map_source",
+                     "camera_T_stage"},
                     "servo");
   std::string law = ToString(o.servo.law), jac = ToString(o.servo.jacobian), proj = ToString(o.feature.projection);
   ReadOpt(config, "law", &law);
@@ -109,6 +117,11 @@ ServiceOptions ReadServiceOptions(const YAML::Node& config) {
                        "height_map: depths must be finite and > 0 um (Z_c of each pixel), got [" << lo << ", " << hi << "]");
   }
   o.feature.camera_T_stage = DefaultCameraTStage(o.nominal_wd_mm);
+  std::string cts = "calibrated";
+  ReadOpt(config, "camera_T_stage", &cts);
+  SEMVS_THROW_UNLESS(cts == "calibrated" || cts == "nominal",
+                     "camera_T_stage must be calibrated or nominal, not '" << cts << "'");
+  o.calibrated_camera_T_stage = cts == "calibrated";
   return o;
 }
 
@@ -131,6 +144,9 @@ class ServoService : public dds::ManagedService {
     server_ = std::make_unique<dds::Server<msg::ServoRequest, msg::ServoReply>>(
         participant(), dispatcher(), dds::topics::kServoRequest,
         [this](const msg::ServoRequest& req, msg::ServoReply* rep) { OnRequest(req, rep); });
+    if (options_.calibrated_camera_T_stage)
+      hand_eye_ = std::make_unique<HandEyeInput>(participant(), dispatcher(),
+                                                 [this](const std::string& why) { ReportError(why); });
     PublishDesired();  // is_set = false, for late joiners
     if (options_.height_map_source == "topic") {
       depth_maps_ = participant().MakeReader<msg::DepthMap>(dds::topics::kDfdDepthMap, dds::qos::kState);
@@ -149,6 +165,7 @@ class ServoService : public dds::ManagedService {
 
   void OnShutdown() override {
     depth_maps_.reset();
+    hand_eye_.reset();
     server_.reset();
     frames_.reset();
     desired_topic_.reset();
@@ -164,7 +181,8 @@ class ServoService : public dds::ManagedService {
           SEMVS_THROW_UNLESS(frame.ok(), "desired frame: " << frame.status().message());
           const std::string depth = SetDesired(*frame);
           rep->status().message("desired image set from the request (" + std::to_string(frame->image.cols) + "x" +
-                                std::to_string(frame->image.rows) + "); depth: " + depth);
+                                std::to_string(frame->image.rows) + "); depth: " + depth +
+                                ", camera_T_stage " + CameraTStageSource());
         } else {
           take_next_ = true;
           rep->status().message("the next frame becomes the desired image");
@@ -235,13 +253,20 @@ class ServoService : public dds::ManagedService {
       depth = options_.height_map_um;
       source = options_.height_map_path;
     }
-    auto d = DesiredImage::Make(frame, options_.feature, depth, mask);
+    FeatureOptions feature = options_.feature;
+    if (hand_eye_ && hand_eye_->camera_R_stage()) feature.camera_T_stage.linear() = *hand_eye_->camera_R_stage();
+    auto d = DesiredImage::Make(frame, feature, depth, mask);
     SEMVS_THROW_UNLESS(d.ok(), d.status().message());
     desired_ = std::make_unique<DesiredImage>(*d);
     state_ = ServoState{};
     PublishDesired();
-    ReportOk("desired image set; depth: " + source);
+    ReportOk("desired image set; depth: " + source + ", camera_T_stage " + CameraTStageSource());
     return source;
+  }
+
+  // Where the desired image's cM_F comes from (taken when it is set).
+  std::string CameraTStageSource() const {
+    return hand_eye_ ? hand_eye_->Describe() : std::string("nominal (camera_T_stage=nominal)");
   }
 
   void PublishDesired() {
@@ -318,6 +343,7 @@ class ServoService : public dds::ManagedService {
   std::unique_ptr<dds::Reader<msg::DepthMap>> depth_maps_;
   std::optional<DesiredDepth> topic_depth_;
   std::unique_ptr<dds::Server<msg::ServoRequest, msg::ServoReply>> server_;
+  std::unique_ptr<HandEyeInput> hand_eye_;
 };
 
 }  // namespace
