@@ -1,11 +1,11 @@
 # supervisor: composes the services into the hybrid 6-DoF pipeline (thesis ch. 5).
-add_library(semvs_supervisor_core STATIC core/src/hybrid.cpp core/src/mission.cpp report/report.cpp
+add_library(semvs_supervisor_core STATIC core/src/hybrid.cpp core/src/position_loop.cpp report/report.cpp
   report/retention.cpp)
 target_include_directories(semvs_supervisor_core PUBLIC core/include ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(semvs_supervisor_core PUBLIC semvs_common_core opencv_imgproc opencv_imgcodecs PRIVATE semvs_warnings)
+target_link_libraries(semvs_supervisor_core PUBLIC semvs_common_core semvs_stage_core opencv_imgproc opencv_imgcodecs PRIVATE semvs_warnings)
 
 if(SEMVS_BUILD_TESTS)
-  add_executable(semvs_supervisor_core_tests core/tests/hybrid_test.cpp core/tests/mission_test.cpp
+  add_executable(semvs_supervisor_core_tests core/tests/hybrid_test.cpp core/tests/position_loop_test.cpp
     core/tests/retention_test.cpp)
   target_link_libraries(semvs_supervisor_core_tests PRIVATE semvs_supervisor_core semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_supervisor_core_tests DISCOVERY_MODE PRE_TEST)
@@ -13,7 +13,7 @@ endif()
 
 # The in-process loop (simulator + servo + dfd cores + this core): benchmarks and tools.
 if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_core)
-  add_library(semvs_supervisor_sim STATIC sim/sim_position.cpp)
+  add_library(semvs_supervisor_sim STATIC sim/sim_position.cpp sim/sim_io.cpp)
   target_include_directories(semvs_supervisor_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(semvs_supervisor_sim PUBLIC semvs_supervisor_core semvs_imaging_core semvs_servo_core
     semvs_dfd_core semvs_stage_core PRIVATE semvs_warnings)

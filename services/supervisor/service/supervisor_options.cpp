@@ -7,14 +7,6 @@
 
 namespace semvs::supervisor {
 
-bool ParseMode(const std::string& text, Mode* mode) {
-  if (text == "step") *mode = Mode::kStep;
-  else if (text == "continuous") *mode = Mode::kContinuous;
-  else return false;
-  return true;
-}
-const char* ToString(Mode m) { return m == Mode::kStep ? "step" : "continuous"; }
-
 Options ReadOptions(const YAML::Node& n) {
   Options o;
   RejectUnknownKeys(n, {"required", "mode", "report_dir", "scenario", "aperture_radius_um", "grab_retries",

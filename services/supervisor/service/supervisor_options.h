@@ -8,12 +8,9 @@
 
 #include "report/retention.h"
 #include "semvs/supervisor/hybrid.h"
+#include "semvs/supervisor/position_loop.h"
 
 namespace semvs::supervisor {
-
-enum class Mode { kStep, kContinuous };
-bool ParseMode(const std::string& text, Mode* mode);
-const char* ToString(Mode m);
 
 struct Options {
   std::vector<std::string> required{"stage", "imaging", "servo", "dfd"};

@@ -44,7 +44,6 @@
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
 #include "semvs/supervisor/hybrid.h"
-#include "semvs/supervisor/mission.h"
 
 namespace semvs::supervisor {
 namespace {

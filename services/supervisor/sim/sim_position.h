@@ -1,8 +1,10 @@
 #pragma once
-// The hybrid positioning loop in one process, against the simulator: what
-// `semvs bench position` measures (compute per iteration, accuracy, success
-// rate) without DDS in the way. Step mode: render at the stage pose, servo
-// (5 DoF by intensity) + gradient G, hybrid step, move the (kinematic) stage.
+// The shipped positioning loop (RunPosition, position_loop.h) in one process
+// against the simulator: what `semvs bench position` and `semvs position-sim`
+// measure (compute per iteration, accuracy, success rate) without DDS in the
+// way. The port is SimIo (sim_io.h): the renderer, the servo / dfd / tracker
+// cores and the stage core's motion model. Like the service: teach at the
+// goal, G peak about it, move to the start offset, then the loop.
 //
 // What it assumes, stated: autofocus is ideal here (the column is set to the
 // simulator's in-focus WD at the goal; the demo runs the real autofocus
@@ -18,6 +20,7 @@
 #include "semvs/common/status.h"
 #include "report/report.h"
 #include "semvs/supervisor/hybrid.h"
+#include "semvs/supervisor/position_loop.h"
 
 namespace semvs::supervisor {
 
@@ -32,7 +35,7 @@ struct SimPositionOptions {
   bool teach_g_peak = true;
   // Continuous mode: velocity streaming; each frame is scanned while the
   // stage moves (rendered in `motion_bands` bands at their own scan time)
-  // and stamped with the stage pose at scan start. Step mode (default):
+  // and stamped with the stage readback at scan start. Step mode (default):
   // move, settle, scan.
   bool continuous = false;
   int motion_bands = 8;
@@ -74,6 +77,9 @@ struct SimPositionResult {
   double g_peak_offset_um = 0;  // measured at teach
   double sim_time_s = 0;        // simulated lab time: scans + compute (+ moves and settling in step mode)
   double compute_ms_mean = 0;   // servo + dfd + supervisor per iteration
+  double period_s = 0;          // continuous: the loop period the loop measured
+  std::vector<StageVisit> stages;  // the law's stage sequence (ends with the outcome)
+  static constexpr const char* kActuator = "stage core";  // what moved: semvs_stage_core's motion model
 };
 
 Result<SimPositionResult> RunSimPosition(const SimPositionOptions& options);
