@@ -254,6 +254,10 @@ class ServoService : public dds::ManagedService {
     out.weak_dof_mask(d.weak_dof_mask);
     out.status(msg::REPLY_OK);
     out.message(r.phase == ServoPhase::kCoarse ? "coarse" : "");
+    out.phase(r.phase == ServoPhase::kCoarse ? msg::SERVO_PHASE_COARSE : msg::SERVO_PHASE_FINE);
+    out.held_dof_mask(d.held_dof_mask);
+    out.dofs_pending(options_.servo.staged_weak_dofs && !r.next_state.weak_released && d.held_dof_mask != 0);
+    out.period_s(options_.servo.period_s);
     output_->Write(out);
   }
 

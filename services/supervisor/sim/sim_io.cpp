@@ -115,6 +115,7 @@ Result<Acquired> SimIo::Acquire(const AcquireRequest& req) {
   a.frame_seq = frames_;
   a.image = cur.frame.image;
   a.stage_pose = cur.frame.stage_pose;
+  a.scan_s = column_.FrameTimeS();
   if (req.with_servo) {
     if (!desired_) return Failed("no desired image: teach first");
     ServoOn(cur, &a);

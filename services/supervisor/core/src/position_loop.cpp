@@ -88,6 +88,10 @@ VelocityCommand ContinuousVelocity(const Pose6& frame_pose, const Pose6& stage_n
   return v;
 }
 
+Pose6 MidScanPose(const Pose6& scan_start, const Vector6d& rates_in_force, double scan_s) {
+  return Pose6::FromVector(scan_start.AsVector() + 0.5 * scan_s * rates_in_force);
+}
+
 Observation MakeObservation(const Acquired& a, const Teach& teach, const ObservationContext& ctx) {
   Observation obs;
   obs.g = a.g_ok ? a.g : 0;
@@ -127,6 +131,7 @@ struct Loop {
   bool tracking = false;
   bool coarse_passed = false;         // pose law: the servo's coarse steps are over
   bool streaming = false;             // a velocity may be in force
+  Vector6d rates_in_force = Vector6d::Zero();  // continuous: the last commanded coordinate rates
   std::optional<Pose6> last_frame_pose;
   double compute_sum_ms = 0;
   RunSummary sum;
@@ -155,11 +160,13 @@ Status Prepare(Loop& l) {
 // Continuous mode: the frame's z relative to the run's first frame, and the
 // loop period (frame to frame, smoothed; the first iteration's own duration
 // until a second frame gives a measurement, see Actuate).
-Status TrackTiming(Loop& l, const Acquired& a, double frame_start_s, std::optional<double>* z_measured) {
+Status TrackTiming(Loop& l, const Acquired& a, double frame_start_s, std::optional<double>* z_measured,
+                   std::optional<Pose6>* mid) {
   if (!Continuous(l)) return Status::Ok();
   if (!a.stage_pose) return InvalidInput("continuous mode needs frames that carry the stage pose");
-  if (!l.z_start_um) l.z_start_um = a.stage_pose->z_um;
-  *z_measured = a.stage_pose->z_um - *l.z_start_um;
+  *mid = MidScanPose(*a.stage_pose, l.rates_in_force, a.scan_s);
+  if (!l.z_start_um) l.z_start_um = (*mid)->z_um;
+  *z_measured = (*mid)->z_um - *l.z_start_um;
   if (l.last_frame_s) l.period_s += l.o.period_smoothing * ((frame_start_s - *l.last_frame_s) - l.period_s);
   l.last_frame_s = frame_start_s;
   return Status::Ok();
@@ -200,12 +207,14 @@ void Record(Loop& l, int it, Stage before, const Acquired& a, const Observation&
 // Applies the step: a relative move (step mode, or a coarse relocation in
 // continuous mode — a rate-limited velocity would not reach it before the
 // next frame's fine step replaced the target), else a velocity.
-Status Actuate(Loop& l, const Acquired& a, const HybridCommand& cmd, double frame_start_s) {
+Status Actuate(Loop& l, const Acquired& a, const std::optional<Pose6>& mid, const HybridCommand& cmd,
+               double frame_start_s) {
   const bool coarse_step = a.servo.ok && a.servo.phase == ServoPhase::kCoarse && l.hs.stage != Stage::kDepth;
   if (!Continuous(l) || coarse_step) {
     if (Continuous(l) && l.streaming) {
       l.io.StopStage("coarse step: point-to-point move");
       l.streaming = false;
+      l.rates_in_force.setZero();
     }
     auto p = l.io.MoveRelative(Pose6::FromVector(cmd.step));
     if (!p.ok()) return p.status();
@@ -213,13 +222,14 @@ Status Actuate(Loop& l, const Acquired& a, const HybridCommand& cmd, double fram
     return Status::Ok();
   }
   if (l.period_s <= 0) l.period_s = std::max(l.io.NowS() - frame_start_s, 1e-3);
-  Pose6 now = *a.stage_pose;
+  Pose6 now = *mid;
   if (l.o.latency_compensation) {
     auto p = l.io.StagePose();
     if (!p.ok()) return p.status();
     now = *p;
   }
-  const VelocityCommand v = ContinuousVelocity(*a.stage_pose, now, cmd.step, l.period_s, l.o);
+  const VelocityCommand v = ContinuousVelocity(*mid, now, cmd.step, l.period_s, l.o);
+  l.rates_in_force = v.coord_rates;
   l.streaming = true;  // from the send on: a refusal may still follow a motion in force
   return l.io.SendVelocity(v.twist, v.watchdog_s);
 }
@@ -239,7 +249,8 @@ Status Iterate(Loop& l, int it, bool* done) {
   const Acquired& a = *acq;
   const auto t0 = std::chrono::steady_clock::now();
   ObservationContext ctx{l.hs.stage, l.o.law, l.tracking, l.o.pose_gain, l.teach.goal_pose, std::nullopt};
-  if (Status s = TrackTiming(l, a, frame_start_s, &ctx.z_measured_um); !s.ok()) return s;
+  std::optional<Pose6> mid;  // continuous: the pose the image shows
+  if (Status s = TrackTiming(l, a, frame_start_s, &ctx.z_measured_um, &mid); !s.ok()) return s;
   if (l.o.law == Law::kPose && l.hs.stage != Stage::kDepth &&
       !(a.servo.ok && a.servo.phase == ServoPhase::kCoarse))
     l.coarse_passed = true;
@@ -254,7 +265,7 @@ Status Iterate(Loop& l, int it, bool* done) {
   // The in-plane stages begin: the coarse alignment may run from now on.
   if (before == Stage::kDepth && l.hs.stage != Stage::kDepth)
     if (Status s = l.io.SetServoCoarse(l.o.coarse); !s.ok()) return s;
-  return Actuate(l, a, cmd, frame_start_s);
+  return Actuate(l, a, mid, cmd, frame_start_s);
 }
 
 void Finish(Loop& l) {
@@ -280,7 +291,9 @@ void Finish(Loop& l) {
 }  // namespace
 
 Result<RunSummary> RunPosition(PositionIo& io, const PositionOptions& options, const Teach& teach) {
-  Loop l{io, options, teach, options.hybrid, {}, {}, {}, 0, {}, false, !options.coarse, false, {}, 0, {}};
+  Loop l{io, options, teach};
+  l.ho = options.hybrid;
+  l.coarse_passed = !options.coarse;
   l.ho.depth_of_field_um = teach.depth_of_field_um;
   l.ho.g_peak_offset_um = teach.g_peak_offset_um;
   if (std::string why; !options.IsValid(&why) || !l.ho.IsValid(&why))

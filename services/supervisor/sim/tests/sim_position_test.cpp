@@ -62,7 +62,23 @@ TEST(SimPosition, PoseBasedModeFromTheTrackerReachesXYAndRz) {
   EXPECT_LT(std::abs(r->final_error.y_um), 0.1);
   EXPECT_LT(std::abs(r->final_error.z_um), 2.0);
   EXPECT_LT(std::abs(r->final_error.rz_rad), 0.02 * kDegToRad);
-  EXPECT_NEAR(r->final_error.rx_rad, r->start_error.rx_rad, 1e-9) << "tilt is held in this mode";
+  // Held: only the stage core's resolution and repeatability (1 urad each) move it.
+  EXPECT_NEAR(r->final_error.rx_rad, r->start_error.rx_rad, 5e-6) << "tilt is held in this mode";
+}
+
+// The in-process run goes through the shipped loop and the stage core: the
+// law's stage sequence is the three-stage schedule, and what moved was the
+// stage core's model (its lab time includes the moves and settling).
+TEST(SimPosition, RunsTheShippedLoopOnTheStageCore) {
+  auto r = RunSimPosition(Small(false));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_GE(r->stages.size(), 4u);
+  EXPECT_EQ(r->stages[0].stage, Stage::kDepth);
+  EXPECT_EQ(r->stages[1].stage, Stage::kInPlane);
+  EXPECT_EQ(r->stages[2].stage, Stage::kAll);
+  EXPECT_EQ(r->stages.back().stage, Stage::kConverged);
+  EXPECT_EQ(r->stages.back().first_iteration, r->iterations);
+  EXPECT_STREQ(SimPositionResult::kActuator, "stage core");
 }
 
 TEST(SimPosition, BadOptionsAreRefused) {

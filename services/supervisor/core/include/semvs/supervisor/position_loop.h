@@ -66,6 +66,7 @@ struct Acquired {
   uint64_t frame_seq = 0;
   cv::Mat image;                      // 8-bit grey
   std::optional<Pose6> stage_pose;    // the stage readback stamped on the frame (scan start)
+  double scan_s = 0;                  // the frame's scan time (continuous mode: the image shows mid-scan)
   bool g_ok = false;
   double g = 0;                       // gradient feature per pixel
   std::string g_message;              // why G is missing
@@ -196,6 +197,12 @@ struct GPeak {
 Result<GPeak> MeasureGPeak(PositionIo& io, double depth_of_field_um, const GPeakOptions& options = {});
 
 // --- pure helpers (unit-tested) ---
+
+// Where the stage was at mid-scan: the frame's stamp (scan start) moved on by
+// the coordinate rates in force for half the scan. The image shows this pose,
+// so the step is from it (the frame's stamp alone leaves a period-2
+// oscillation of the continuous loop: measured, with the stage core).
+Pose6 MidScanPose(const Pose6& scan_start, const Vector6d& rates_in_force, double scan_s);
 
 struct ObservationContext {
   Stage stage = Stage::kDepth;        // the law's stage before this frame
