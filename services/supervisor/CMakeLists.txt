@@ -31,6 +31,7 @@ if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_co
 endif()
 
 semvs_add_service_executable(supervisor SOURCES service/supervisor_service.cpp service/supervisor_options.cpp
+  service/position_io_dds.cpp
   LIBS semvs_supervisor_core semvs_stage_core)
 
 if(TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET semvs-stage)

@@ -21,7 +21,7 @@ Acquired ToAcquired(const AcquiredMsg& m, bool with_servo, bool with_tracker) {
                 .clone();
   if (m.frame.stage_pose_known()) a.stage_pose = dds::FromMsg(m.frame.stage_pose());
   // The scan: dwell × pixels (the line flyback is not on the wire; it is small).
-  a.scan_s = m.frame.dwell_time_us * 1e-6 * m.frame.width() * m.frame.height();
+  a.scan_s = m.frame.dwell_time_us() * 1e-6 * m.frame.width() * m.frame.height();
   a.g_ok = m.dfd.status() == msg::REPLY_OK || m.dfd.status() == msg::REPLY_ACCEPTED;
   a.g = m.dfd.gradient_g();
   a.g_message = m.dfd.message();
