@@ -44,12 +44,16 @@ if(TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET s
       DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage semvs-tracker)
   endif()
 endif()
+if(TARGET semvs_supervisor_sim AND TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET semvs-stage)
+  semvs_add_service_test(semvs_supervisor_equivalence_tests SOURCES tests/supervisor_equivalence_test.cpp
+    LIBS semvs_supervisor_sim DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
+endif()
 if(TARGET semvs-calibration AND TARGET semvs-imaging AND TARGET semvs-stage)
   semvs_add_service_test(semvs_supervisor_calibrate_tests SOURCES tests/supervisor_calibrate_test.cpp
     DEPENDS semvs-supervisor semvs-calibration semvs-imaging semvs-stage)
 endif()
 if(SEMVS_BUILD_TESTS AND TARGET semvs_supervisor_sim)
   add_test(NAME Supervisor.BenchPositionSmoke
-    COMMAND sh -c "$<TARGET_FILE:semvs> bench position --smoke --json | python3 -c \"import json,sys; j=json.load(sys.stdin); assert j['scenarios'] and 'success_rate' in j and 'compute_ms_per_iteration' in j and 'final_error' in j['scenarios'][0]\"")
+    COMMAND sh -c "$<TARGET_FILE:semvs> bench position --smoke --json | python3 -c \"import json,sys; j=json.load(sys.stdin); assert j['scenarios'] and 'success_rate' in j and 'compute_ms_per_iteration' in j and 'final_error' in j['scenarios'][0] and j['loop'] == 'semvs::supervisor::RunPosition' and j['actuator'] == 'stage core'\"")
   set_tests_properties(Supervisor.BenchPositionSmoke PROPERTIES TIMEOUT 300 ENVIRONMENT SEMVS_ROOT=${SEMVS_SOURCE_ROOT})
 endif()

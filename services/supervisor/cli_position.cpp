@@ -15,6 +15,13 @@
 namespace semvs::supervisor {
 namespace {
 
+// The law's stage sequence: [{"stage": name, "from": first iteration}, ...].
+nlohmann::json StagesJson(const std::vector<StageVisit>& stages) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const StageVisit& v : stages) j.push_back({{"stage", ToString(v.stage)}, {"from", v.first_iteration}});
+  return j;
+}
+
 int RunPositionSim(int argc, char** argv) {
   CLI::App app{"hybrid 6-DoF positioning against the simulator, in-process (no DDS)", "semvs position-sim"};
   SimPositionOptions o;
@@ -79,7 +86,9 @@ int RunPositionSim(int argc, char** argv) {
     nlohmann::json j{{"converged", r->converged}, {"stage", r->final_stage}, {"iterations", r->iterations},
                      {"final_error", PoseJson(r->final_error)}, {"final_error_stage_frame", PoseJson(r->final_error_stage)}, {"compute_ms_per_iteration", r->compute_ms_mean},
                      {"g_peak_offset_um", r->g_peak_offset_um}, {"sim_time_s", r->sim_time_s},
-                     {"report", report_path}};
+                     {"report", report_path}, {"loop", RunSummary::kLoop}, {"actuator", SimPositionResult::kActuator},
+                     {"stages", StagesJson(r->stages)}};
+    if (o.continuous) j["loop_period_s"] = r->period_s;
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     for (const auto& h : r->history)
@@ -114,8 +123,12 @@ int RunBenchPosition(int argc, char** argv) {
   app.add_option("--only", only, "run only these variants (by name; skips the success rate)")->delimiter(',');
   CLI11_PARSE(app, argc, argv);
   nlohmann::json out;
-  out["method"] = "in-process step mode: simulator render -> servo core (5 DoF, LM) + dfd G -> HybridStep -> "
-                  "kinematic stage; ideal autofocus at the goal; seeded noise";
+  out["method"] = "in-process, the shipped loop (RunPosition over SimIo): teach at the goal, G peak about it, move "
+                  "to the start offset; simulator render -> servo core (5 DoF, LM) + dfd G -> HybridStep -> the "
+                  "stage core's motion model (trapezoid, settle, repeatability); ideal autofocus at the goal; "
+                  "seeded noise";
+  out["loop"] = RunSummary::kLoop;
+  out["actuator"] = SimPositionResult::kActuator;
   out["machine"] = "this 2-core machine";
   out["scenarios"] = nlohmann::json::array();
   // The thesis experiments. Relief samples get the servo the sample's height
@@ -203,6 +216,7 @@ int RunBenchPosition(int argc, char** argv) {
       s["g_peak_offset_um"] = r->g_peak_offset_um;
       s["sim_time_s"] = r->sim_time_s;
       s["compute_ms_per_iteration"] = r->compute_ms_mean;
+      s["stages"] = StagesJson(r->stages);
       const ThesisFigures t = ThesisFiguresFor(v.scenario);
       if (t.present) s["thesis"] = {{"source", t.source}, {"final_error", PoseJson(t.final_error)}};
       compute_sum += r->compute_ms_mean * r->iterations;

@@ -20,8 +20,11 @@ Acquired ToAcquired(const AcquiredMsg& m, bool with_servo, bool with_tracker) {
                     const_cast<uint8_t*>(m.frame.pixels().data()))
                 .clone();
   if (m.frame.stage_pose_known()) a.stage_pose = dds::FromMsg(m.frame.stage_pose());
-  // The scan: dwell × pixels (the line flyback is not on the wire; it is small).
-  a.scan_s = m.frame.dwell_time_us() * 1e-6 * m.frame.width() * m.frame.height();
+  // semvs-imaging renders a frame at the stage pose of its scan start (and
+  // stamps that pose): the image shows the stamp, not a mid-scan pose. A
+  // bridge to a column that scans while the stage moves would report its
+  // scan time here (the Frame does not carry it yet).
+  a.scan_s = 0;
   a.g_ok = m.dfd.status() == msg::REPLY_OK || m.dfd.status() == msg::REPLY_ACCEPTED;
   a.g = m.dfd.gradient_g();
   a.g_message = m.dfd.message();
