@@ -1,6 +1,7 @@
 // semvs-supervisor: composes the services into the hybrid 6-DoF positioning
-// of thesis ch. 5 (the law is semvs::supervisor::HybridStep; this adapter
-// moves data between it and the other services' topics).
+// of thesis ch. 5. The loop is semvs::supervisor::RunPosition (the core,
+// position_loop.h); this adapter serves the requests and gives the loop its
+// port over DDS (DdsPositionIo, position_io_dds.cpp).
 //
 // Serves rt/semvs/supervisor/request (SupervisorRequest → SupervisorReply):
 //  - SUP_AUTOFOCUS, SUP_TEACH, SUP_POSITION, SUP_CALIBRATE: answered
@@ -9,33 +10,17 @@
 //    semvs-autofocus and semvs-calibration;
 //  - SUP_ABORT: stops the run in progress (stage stopped), reply OK.
 // Publishes SupervisorStatus on rt/semvs/supervisor/status every iteration.
-// Step mode: grab a frame (imaging) → the servo's twist and the dfd's G for
-// that frame → HybridStep → relative stage move, wait until settled → again.
-// Continuous mode: the same per frame, but the step becomes a stage velocity
-// (aimed at frame pose + step from the stage's current pose, over one loop
-// period; watchdog a few periods) and nothing waits for the stage; z is the
-// frame's measured stage z. On every exit the stage gets a zero velocity and
-// a stop.
-// The servo's coarse alignment (request `coarse`) is switched on only once
-// the law has left the depth stage (SERVO_SET_LAW then).
+// Step and continuous mode, the coarse switch, the stop on every exit: see
+// position_loop.h.
 // A required service that disappears mid-run stops the stage; the reply names
 // it and the time to halt. Every POSITION run writes a report (report/).
-#include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <deque>
-#include <cmath>
-#include <filesystem>
-#include <limits>
-#include <mutex>
-#include <set>
+#include <cstdio>
 #include <thread>
-
-#include <opencv2/imgproc.hpp>
 
 #include "report/report.h"
 #include "report/retention.h"
-#include "semvs/stage/motion.h"
 #include "position_io_dds.h"
 #include "supervisor_options.h"
 #include "semvs/common/log.h"
@@ -50,10 +35,7 @@ namespace semvs::supervisor {
 namespace {
 
 using namespace std::chrono_literals;
-using Ms = std::chrono::duration<double, std::milli>;
 namespace topics = dds::topics;
-
-
 
 class SupervisorService : public dds::ManagedService {
  public:
