@@ -1,11 +1,11 @@
 # supervisor: composes the services into the hybrid 6-DoF pipeline (thesis ch. 5).
-add_library(semvs_supervisor_core STATIC core/src/hybrid.cpp core/src/mission.cpp report/report.cpp
+add_library(semvs_supervisor_core STATIC core/src/hybrid.cpp core/src/position_loop.cpp report/report.cpp
   report/retention.cpp)
 target_include_directories(semvs_supervisor_core PUBLIC core/include ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(semvs_supervisor_core PUBLIC semvs_common_core opencv_imgproc opencv_imgcodecs PRIVATE semvs_warnings)
+target_link_libraries(semvs_supervisor_core PUBLIC semvs_common_core semvs_stage_core opencv_imgproc opencv_imgcodecs PRIVATE semvs_warnings)
 
 if(SEMVS_BUILD_TESTS)
-  add_executable(semvs_supervisor_core_tests core/tests/hybrid_test.cpp core/tests/mission_test.cpp
+  add_executable(semvs_supervisor_core_tests core/tests/hybrid_test.cpp core/tests/position_loop_test.cpp
     core/tests/retention_test.cpp)
   target_link_libraries(semvs_supervisor_core_tests PRIVATE semvs_supervisor_core semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_supervisor_core_tests DISCOVERY_MODE PRE_TEST)
@@ -13,7 +13,7 @@ endif()
 
 # The in-process loop (simulator + servo + dfd cores + this core): benchmarks and tools.
 if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_core)
-  add_library(semvs_supervisor_sim STATIC sim/sim_position.cpp)
+  add_library(semvs_supervisor_sim STATIC sim/sim_position.cpp sim/sim_io.cpp)
   target_include_directories(semvs_supervisor_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(semvs_supervisor_sim PUBLIC semvs_supervisor_core semvs_imaging_core semvs_servo_core
     semvs_dfd_core semvs_stage_core PRIVATE semvs_warnings)
@@ -31,6 +31,7 @@ if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_co
 endif()
 
 semvs_add_service_executable(supervisor SOURCES service/supervisor_service.cpp service/supervisor_options.cpp
+  service/position_io_dds.cpp
   LIBS semvs_supervisor_core semvs_stage_core)
 
 if(TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET semvs-stage)
@@ -43,12 +44,16 @@ if(TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET s
       DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage semvs-tracker)
   endif()
 endif()
+if(TARGET semvs_supervisor_sim AND TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET semvs-stage)
+  semvs_add_service_test(semvs_supervisor_equivalence_tests SOURCES tests/supervisor_equivalence_test.cpp
+    LIBS semvs_supervisor_sim DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
+endif()
 if(TARGET semvs-calibration AND TARGET semvs-imaging AND TARGET semvs-stage)
   semvs_add_service_test(semvs_supervisor_calibrate_tests SOURCES tests/supervisor_calibrate_test.cpp
     DEPENDS semvs-supervisor semvs-calibration semvs-imaging semvs-stage)
 endif()
 if(SEMVS_BUILD_TESTS AND TARGET semvs_supervisor_sim)
   add_test(NAME Supervisor.BenchPositionSmoke
-    COMMAND sh -c "$<TARGET_FILE:semvs> bench position --smoke --json | python3 -c \"import json,sys; j=json.load(sys.stdin); assert j['scenarios'] and 'success_rate' in j and 'compute_ms_per_iteration' in j and 'final_error' in j['scenarios'][0]\"")
+    COMMAND sh -c "$<TARGET_FILE:semvs> bench position --smoke --json | python3 -c \"import json,sys; j=json.load(sys.stdin); assert j['scenarios'] and 'success_rate' in j and 'compute_ms_per_iteration' in j and 'final_error' in j['scenarios'][0] and j['loop'] == 'semvs::supervisor::RunPosition' and j['actuator'] == 'stage core'\"")
   set_tests_properties(Supervisor.BenchPositionSmoke PROPERTIES TIMEOUT 300 ENVIRONMENT SEMVS_ROOT=${SEMVS_SOURCE_ROOT})
 endif()
