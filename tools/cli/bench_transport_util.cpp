@@ -72,8 +72,15 @@ nlohmann::json RunPair(const PairSpec& spec, const std::string& dir) {
 }
 
 nlohmann::json MakeRow(const Size& s, const std::string& transport, double rate_hz, double seconds,
-                       const nlohmann::json& pub, const nlohmann::json& sub) {
+                       const nlohmann::json& pub_result, const nlohmann::json& sub_result) {
   nlohmann::json r;
+  // A peer that wrote no result line (crashed, or never matched) counts as
+  // nothing sent / received, and the row says which one it was.
+  const nlohmann::json pub = pub_result.is_object() ? pub_result : nlohmann::json::object();
+  const nlohmann::json sub = sub_result.is_object() ? sub_result : nlohmann::json::object();
+  if (!pub_result.is_object() || !sub_result.is_object())
+    r["error"] = std::string(!pub_result.is_object() ? "the publisher" : "the subscriber") +
+                 " peer wrote no result line (see its log)";
   r["size"] = SizeName(s);
   r["transport"] = transport;
   r["rate_hz"] = rate_hz;
