@@ -6,7 +6,8 @@ add_library(semvs_dfd_core STATIC
   core/src/depth.cpp
   core/src/particle_filter.cpp
   core/src/estimator.cpp
-  core/src/depth_map.cpp)
+  core/src/depth_map.cpp
+  core/src/optics.cpp)
 target_include_directories(semvs_dfd_core PUBLIC core/include PRIVATE core/src)
 # find_package(VISP) in the root resets CMAKE_CXX_STANDARD to 17: the headers use std::span.
 target_compile_features(semvs_dfd_core PUBLIC cxx_std_20)
@@ -28,7 +29,8 @@ if(SEMVS_BUILD_TESTS)
   target_link_libraries(semvs_dfd_core_tests PRIVATE semvs_dfd_core semvs_warnings GTest::gtest_main)
   if(TARGET semvs_imaging_core)
     # Jacobians against finite differences on simulator renders.
-    target_sources(semvs_dfd_core_tests PRIVATE core/tests/sim_jacobian_test.cpp core/tests/depth_map_sim_test.cpp)
+    target_sources(semvs_dfd_core_tests PRIVATE core/tests/sim_jacobian_test.cpp core/tests/depth_map_sim_test.cpp
+      core/tests/optics_sim_test.cpp)
     target_link_libraries(semvs_dfd_core_tests PRIVATE semvs_imaging_core)
   endif()
   gtest_discover_tests(semvs_dfd_core_tests DISCOVERY_MODE PRE_TEST)

@@ -1,0 +1,88 @@
+// The optics learner on simulator sweeps (issue 15, item 2): the stage moves
+// the goal view in z, the slope σ/µm, z0 and the aperture are learned from the
+// frames alone; the scenario's aperture is read only to score the result.
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "semvs/dfd/optics.h"
+#include "semvs/imaging/sim.h"
+
+namespace semvs::dfd {
+namespace {
+
+struct Learned {
+  LearnedOptics optics;
+  double true_aperture_um = 0, true_dof_um = 0;
+};
+
+// A sweep of ±span_dof depths of field in steps of D/4 around focus (the span
+// is chosen from the nominal magnification only: D is not known to the learner).
+Learned LearnAt(const std::string& scenario, double magnification, double z_offset_um, double span_um) {
+  sim::Scenario sc = sim::LoadScenario(scenario);
+  sc.column.magnification = magnification;
+  const sim::Microscope scope(sc);
+  std::vector<SweepImage> sweep;
+  const int n = 33;
+  for (int i = 0; i < n; ++i) {
+    const double z = -span_um + 2 * span_um * i / (n - 1);
+    Pose6 pose = sc.goal_pose;
+    pose.z_um += z_offset_um + z;
+    sweep.push_back({z, scope.Render(pose, sc.column, 900 + i).frame.image});
+  }
+  const double pixel_um = 1.0 / scope.PixelsPerUm(sc.column);
+  auto o = LearnOpticsFromSweep(sweep, sc.column.working_distance_mm, pixel_um);
+  EXPECT_TRUE(o.ok()) << o.status().ToString();
+  Learned l;
+  if (o.ok()) l.optics = *o;
+  l.true_aperture_um = sc.physics.aperture_radius_um;
+  l.true_dof_um = scope.DepthOfFieldUm(sc.column);
+  std::printf("optics %s %5.0fx: aperture %.2f +- %.2f um (true %.1f, error %.2f %%), D %.1f um (true %.1f), "
+              "z0 %.1f +- %.1f um, G-peak offset %.1f +- %.1f um, %d samples\n",
+              scenario.c_str(), magnification, l.optics.aperture_radius_um, l.optics.aperture_radius_std_um, l.true_aperture_um,
+              100 * (l.optics.aperture_radius_um / l.true_aperture_um - 1), l.optics.depth_of_field_um,
+              l.true_dof_um, l.optics.focus_z_um, l.optics.focus_z_std_um, l.optics.g_peak_offset_um,
+              l.optics.g_peak_offset_std_um, l.optics.samples_used);
+  return l;
+}
+
+// The calibration rig (chessboard, as a lab calibrates on a target), at the two
+// ends of its magnification range in the autofocus benchmark.
+TEST(OpticsSim, RecoversApertureAt1200x) {
+  // Focus 40 µm above the sweep's start: z0 must come out near +40.
+  const Learned l = LearnAt("calibration-rig", 1200, -40, 150);
+  EXPECT_NEAR(l.optics.aperture_radius_um, l.true_aperture_um, 0.05 * l.true_aperture_um);
+  EXPECT_NEAR(l.optics.depth_of_field_um, l.true_dof_um, 0.05 * l.true_dof_um);
+  EXPECT_NEAR(l.optics.focus_z_um, 40, 0.25 * l.true_dof_um);
+  EXPECT_EQ(l.optics.SideOf(0), DefocusSide::kBelowFocus);
+  EXPECT_GT(l.optics.aperture_radius_std_um, 0);
+  EXPECT_LT(l.optics.aperture_radius_std_um, 0.05 * l.true_aperture_um);
+}
+
+TEST(OpticsSim, RecoversApertureAt600x) {
+  // Focus 60 µm below the start: the other side.
+  const Learned l = LearnAt("calibration-rig", 600, 60, 300);
+  EXPECT_NEAR(l.optics.aperture_radius_um, l.true_aperture_um, 0.05 * l.true_aperture_um);
+  EXPECT_NEAR(l.optics.depth_of_field_um, l.true_dof_um, 0.05 * l.true_dof_um);
+  EXPECT_NEAR(l.optics.focus_z_um, -60, 0.25 * l.true_dof_um);
+  EXPECT_EQ(l.optics.SideOf(0), DefocusSide::kAboveFocus);
+}
+
+TEST(OpticsSim, RefusesASweepThatDoesNotCrossFocus) {
+  // Too few frames to fit: refused with a reason, not a made-up aperture.
+  std::vector<OpticsSample> s = {{0, 1, true, 0.1}, {1, 2, true, 0.2}, {2, 3, true, 0.3}};
+  auto o = LearnOptics(s, 10, 0.2);
+  ASSERT_FALSE(o.ok());
+  EXPECT_EQ(o.status().code(), StatusCode::kRefused);
+  // Linear σ² (no curvature): refused.
+  s.clear();
+  for (int i = 0; i < 10; ++i) s.push_back({double(i), double(i), true, 0.5 * i});
+  o = LearnOptics(s, 10, 0.2);
+  ASSERT_FALSE(o.ok());
+  EXPECT_FALSE(LearnOptics(s, 0, 0.2).ok());  // no working distance
+}
+
+}  // namespace
+}  // namespace semvs::dfd
