@@ -22,6 +22,7 @@
 #include "semvs/dds/topics.h"
 #include "semvs/dfd/depth_map.h"
 #include "semvs/dfd/estimator.h"
+#include "semvs/dfd/optics.h"
 #include "tools/depth_map_io.h"
 
 namespace semvs::dfd {
@@ -158,6 +159,25 @@ msg::SharpnessEstimate ToMsg(const EstimatorOutput& out, const Frame& frame) {
     m.message(out.status.message());
   }
   return m;
+}
+
+// The learned optics into the model message (idl/Dfd.idl, DfdModel).
+void OpticsToMsg(const LearnedOptics& o, msg::DfdModel* m) {
+  m->optics_valid(true);
+  m->sigma_per_um_px(o.slope_px_per_um);
+  m->sigma_per_um_std_px(o.slope_std_px_per_um);
+  m->depth_of_field_um(o.depth_of_field_um);
+  m->depth_of_field_std_um(o.depth_of_field_std_um);
+  m->aperture_radius_um(o.aperture_radius_um);
+  m->aperture_radius_std_um(o.aperture_radius_std_um);
+  m->focus_z_um(o.focus_z_um);
+  m->focus_z_std_um(o.focus_z_std_um);
+  m->g_peak_offset_um(o.g_peak_offset_um);
+  m->g_peak_offset_std_um(o.g_peak_offset_std_um);
+  m->start_below_focus(o.SideOf(0) == DefocusSide::kBelowFocus);
+  m->side_significance(o.SideSignificance(0));
+  m->optics_working_distance_mm(o.working_distance_mm);
+  m->optics_pixel_size_um(o.pixel_size_um);
 }
 
 // The height map as published on rt/semvs/dfd/depth_map (idl/Dfd.idl).
@@ -389,9 +409,17 @@ class DfdService : public dds::ManagedService {
     return {status, at != 0 ? MoveZ(-at) : Status::Ok()};
   }
 
+  // DFD_TRAIN_SWEEP: the depth models (TrainDepthModel) and the optics
+  // (LearnOpticsFromSweep: slope, DoF, aperture, side of focus, G-peak offset)
+  // from the same frames. The optics are published only when they could be
+  // learned; a sweep that does not cross focus leaves the previous optics.
   void RunTraining(msg::DfdRequest req, int steps) {
     std::vector<TrainingSample> samples;
+    std::vector<SweepImage> images;
+    Frame first;
     const SweepResult run = DriveSweep(req, steps, [&](double z, Captured&& c) {
+      if (images.empty()) first = c.frame;
+      images.push_back({z, c.frame.image});
       if (!c.estimate) return;  // texture-less at this depth: no sample
       TrainingSample t;
       t.z_um = z;
@@ -404,8 +432,18 @@ class DfdService : public dds::ManagedService {
     Result<DepthModel> model = run.status.ok()
                                    ? TrainDepthModel(samples, DepthTrainingOptions{.side = estimator_.side})
                                    : Result<DepthModel>(run.status);
-    dispatcher().Post([this, req, model, back] {
+    Result<LearnedOptics> optics =
+        run.status.ok() ? LearnOpticsFromSweep(images, first.working_distance_mm, first.pixel_size_um)
+                        : Result<LearnedOptics>(run.status);
+    images.clear();
+    dispatcher().Post([this, req, model, optics, back] {
       msg::DfdReply rep;
+      if (optics.ok()) optics_ = *optics;
+      const std::string optics_note =
+          optics.ok() ? "; optics: D " + std::to_string(optics->depth_of_field_um) + " um, aperture " +
+                            std::to_string(optics->aperture_radius_um) + " +- " +
+                            std::to_string(optics->aperture_radius_std_um) + " um"
+                      : "; optics not learned: " + optics.status().message();
       if (model.ok()) {
         auto next = SetModel(*model, state_, estimator_);
         if (next.ok()) {
@@ -413,14 +451,16 @@ class DfdService : public dds::ManagedService {
           PublishModel();
           rep.status().code(msg::REPLY_OK);
           rep.status().message("trained: best focus at " + std::to_string(model->best_focus_z_um) + " um" +
+                               optics_note +
                                (back.ok() ? "" : "; returning to the start failed: " + back.message()));
         } else {
           rep.status().code(msg::REPLY_ERROR);
           rep.status().message(next.status().message());
         }
       } else {
+        if (optics.ok()) PublishModel();
         rep.status().code(model.status().code() == StatusCode::kRefused ? msg::REPLY_REFUSED : msg::REPLY_ERROR);
-        rep.status().message("training failed: " + model.status().message());
+        rep.status().message("training failed: " + model.status().message() + optics_note);
         ReportError(rep.status().message());
       }
       server_->Reply(req, rep);
@@ -473,6 +513,7 @@ class DfdService : public dds::ManagedService {
       m.g_coeffs(state_.model->g_model.Serialize());
       if (state_.model->sigma_model) m.sigma_coeffs(state_.model->sigma_model->Serialize());
     }
+    if (optics_) OpticsToMsg(*optics_, &m);
     model_->Write(m);
   }
 
@@ -484,6 +525,7 @@ class DfdService : public dds::ManagedService {
   EstimatorOptions estimator_;
   DepthMapOptions depth_options_;
   EstimatorState state_;
+  std::optional<LearnedOptics> optics_;  // from the last sweep that crossed focus
   std::optional<msg::DfdRequest> pending_reference_;
   std::shared_ptr<std::promise<Captured>> capture_;
   uint64_t capture_min_seq_ = 0, last_seq_ = 0;

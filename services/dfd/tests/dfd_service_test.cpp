@@ -243,6 +243,49 @@ TEST(DfdServiceChain, TrainingSweepThroughTheStageGivesDepth) {
   EXPECT_EQ(stage.Stop(), 0) << stage.Log();
 }
 
+// The training sweep also learns the optics (issue 15): semvs-dfd is given no
+// aperture, the model it publishes carries the aperture and depth of field
+// learned from the frames; the test alone reads the scenario to score them.
+TEST(DfdServiceChain, TrainingSweepLearnsTheOptics) {
+  ServiceTest t;
+  auto& stage = t.Start("stage");
+  auto& imaging = t.Start("imaging", {"--scenario", "calibration-rig", "--set", "streaming=true", "--set",
+                                      "pacing=fast"});
+  auto& dfd = t.Start("dfd");
+  ASSERT_TRUE(t.WaitHealthy("stage")) << stage.Log();
+  ASSERT_TRUE(t.WaitHealthy("imaging")) << imaging.Log();
+  ASSERT_TRUE(t.WaitHealthy("dfd")) << dfd.Log();
+  auto model = t.participant().MakeReader<msg::DfdModel>(dds::topics::kDfdModel, dds::qos::kState);
+  DfdClient client(t.participant(), dds::topics::kDfdRequest);
+  msg::DfdRequest sweep;
+  sweep.kind(msg::DFD_TRAIN_SWEEP);
+  sweep.z_from_um(-120);  // the start pose is in focus: the sweep crosses it
+  sweep.z_to_um(120);
+  sweep.z_step_um(10);
+  uint64_t id = 0;
+  auto accepted = client.Call(sweep, 10s, &id);
+  ASSERT_TRUE(accepted.ok()) << accepted.status().ToString();
+  auto done = client.WaitReply(id, 240s);
+  ASSERT_TRUE(done.ok()) << done.status().ToString() << "\n" << dfd.Log();
+  EXPECT_NE(done->status().message().find("aperture"), std::string::npos) << done->status().message();
+  std::printf("%s\n", done->status().message().c_str());
+  msg::DfdModel m;
+  bool learned = false;
+  while (!learned && model->WaitTake(&m, 10s)) learned = m.optics_valid();
+  ASSERT_TRUE(learned) << done->status().message();
+  const sim::Scenario sc = sim::LoadScenario("calibration-rig");
+  const sim::Microscope scope(sc);
+  EXPECT_NEAR(m.aperture_radius_um(), sc.physics.aperture_radius_um, 0.05 * sc.physics.aperture_radius_um)
+      << done->status().message() << " focus " << m.focus_z_um() << "\n" << imaging.Log();
+  EXPECT_NEAR(m.depth_of_field_um(), scope.DepthOfFieldUm(sc.column), 0.05 * scope.DepthOfFieldUm(sc.column));
+  EXPECT_GT(m.aperture_radius_std_um(), 0);
+  EXPECT_NEAR(m.focus_z_um(), 0.0, 0.25 * m.depth_of_field_um());
+  EXPECT_NEAR(m.optics_pixel_size_um(), 1.0 / scope.PixelsPerUm(sc.column), 1e-6);
+  EXPECT_EQ(dfd.Stop(), 0) << dfd.Log();
+  EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
+  EXPECT_EQ(stage.Stop(), 0) << stage.Log();
+}
+
 // DFD_DEPTH_MAP end to end: semvs-dfd sweeps semvs-stage, semvs-imaging renders
 // where the stage is; the map crosses the wire (transient local: a reader
 // created after the reply still gets it), is saved as a float TIFF, and the

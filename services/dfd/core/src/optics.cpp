@@ -71,21 +71,48 @@ double MedianStep(const std::vector<OpticsSample>& s) {
 }
 
 
-// Residual of the best affine match a·B_s(ref) + b to cur on the interior
-// (a margin of 3 s_max px is left out: the blur there sees the border).
-double MatchResidual(const cv::Mat& ref, const cv::Mat& cur, double s_px, const cv::Rect& inner) {
-  cv::Mat blurred;
-  if (s_px < 0.05) blurred = ref;
-  else cv::GaussianBlur(ref, blurred, cv::Size(0, 0), s_px, s_px, cv::BORDER_REFLECT);
-  const cv::Mat x = blurred(inner), y = cur(inner);
+// Residual of the best affine match a·x + b to y, per pixel.
+double AffineResidual(const cv::Mat& x, const cv::Mat& y) {
   cv::Scalar mx, sx, my, sy;
   cv::meanStdDev(x, mx, sx);
   cv::meanStdDev(y, my, sy);
-  const double n = static_cast<double>(inner.area());
+  const double n = static_cast<double>(x.total());
   const double cov = x.dot(y) / n - mx[0] * my[0];
   const double var_x = sx[0] * sx[0], var_y = sy[0] * sy[0];
   if (!(var_x > 0)) return var_y;
-  return var_y - cov * cov / var_x;  // least-squares residual per pixel
+  return var_y - cov * cov / var_x;
+}
+
+cv::Mat Blurred(const cv::Mat& ref, double s_px) {
+  if (s_px < 0.05) return ref;
+  cv::Mat out;
+  cv::GaussianBlur(ref, out, cv::Size(0, 0), s_px, s_px, cv::BORDER_REFLECT);
+  return out;
+}
+
+// The current frame's interior against the blurred reference shifted by (dx, dy) px.
+double MatchResidual(const cv::Mat& ref, const cv::Mat& cur, double s_px, const cv::Rect& inner, cv::Point d) {
+  return AffineResidual(Blurred(ref, s_px)(inner + d), cur(inner));
+}
+
+// Golden-section search of the residual over s in [0, s_max] at a fixed shift.
+double SearchSigma(const cv::Mat& r, const cv::Mat& c, double s_max, const cv::Rect& inner, cv::Point d) {
+  const double phi = 0.5 * (std::sqrt(5.0) - 1);
+  double a = 0, b = s_max;
+  double x1 = b - phi * (b - a), x2 = a + phi * (b - a);
+  double f1 = MatchResidual(r, c, x1, inner, d), f2 = MatchResidual(r, c, x2, inner, d);
+  while (b - a > 0.01) {
+    if (f1 < f2) {
+      b = x2, x2 = x1, f2 = f1;
+      x1 = b - phi * (b - a);
+      f1 = MatchResidual(r, c, x1, inner, d);
+    } else {
+      a = x1, x1 = x2, f1 = f2;
+      x2 = a + phi * (b - a);
+      f2 = MatchResidual(r, c, x2, inner, d);
+    }
+  }
+  return 0.5 * (a + b);
 }
 
 }  // namespace
@@ -95,30 +122,28 @@ Result<double> MatchBlurSigmaPx(const cv::Mat& reference, const cv::Mat& current
       current.channels() != 1)
     return InvalidInput("blur matching needs two single-channel images of the same size");
   if (!(max_sigma_px > 0)) return InvalidInput("blur matching: max_sigma_px must be > 0");
-  const int margin = static_cast<int>(std::ceil(3 * max_sigma_px)) + 1;
+  const int shift_px = 3;  // drift between the frames of a sweep searched within ± this
+  const int margin = static_cast<int>(std::ceil(3 * max_sigma_px)) + 1 + shift_px;
   if (reference.cols <= 4 * margin || reference.rows <= 4 * margin)
     return InvalidInput("blur matching: image too small for a blur of " + std::to_string(max_sigma_px) + " px");
   const cv::Rect inner(margin, margin, reference.cols - 2 * margin, reference.rows - 2 * margin);
   cv::Mat r, c;
   reference.convertTo(r, CV_32F);
   current.convertTo(c, CV_32F);
-  // Golden-section search of the residual over s in [0, max_sigma_px].
-  const double phi = 0.5 * (std::sqrt(5.0) - 1);
-  double a = 0, b = max_sigma_px;
-  double x1 = b - phi * (b - a), x2 = a + phi * (b - a);
-  double f1 = MatchResidual(r, c, x1, inner), f2 = MatchResidual(r, c, x2, inner);
-  while (b - a > 0.01) {
-    if (f1 < f2) {
-      b = x2, x2 = x1, f2 = f1;
-      x1 = b - phi * (b - a);
-      f1 = MatchResidual(r, c, x1, inner);
-    } else {
-      a = x1, x1 = x2, f1 = f2;
-      x2 = a + phi * (b - a);
-      f2 = MatchResidual(r, c, x2, inner);
+  // A drifting beam or stage shifts the view along a sweep, and a shift would
+  // read as blur: at the blur matched without a shift, the best whole-pixel
+  // shift within ±shift_px is found (a local search: periodic targets would
+  // fool a global correlation), then the blur is matched again at that shift.
+  const double s0 = SearchSigma(r, c, max_sigma_px, inner, {0, 0});
+  const cv::Mat b0 = Blurred(r, s0);
+  cv::Point best{0, 0};
+  double best_res = AffineResidual(b0(inner), c(inner));
+  for (int dy = -shift_px; dy <= shift_px; ++dy)
+    for (int dx = -shift_px; dx <= shift_px; ++dx) {
+      const double res = AffineResidual(b0(inner + cv::Point(dx, dy)), c(inner));
+      if (res < best_res) best_res = res, best = {dx, dy};
     }
-  }
-  return 0.5 * (a + b);
+  return best == cv::Point(0, 0) ? s0 : SearchSigma(r, c, max_sigma_px, inner, best);
 }
 
 namespace {
