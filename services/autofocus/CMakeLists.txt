@@ -1,7 +1,7 @@
 # Autofocus (thesis ch. 6): DDS-free core, CLI commands, benchmark, service.
 add_library(semvs_autofocus_core STATIC
   core/src/focus_measures.cpp core/src/device_model.cpp core/src/autofocus.cpp
-  core/src/sharpness.cpp)
+  core/src/sharpness.cpp core/src/optics_sweep.cpp)
 target_include_directories(semvs_autofocus_core PUBLIC core/include)
 # find_package(VISP) resets CMAKE_CXX_STANDARD to 17 in the root scope: ask for C++20.
 target_compile_features(semvs_autofocus_core PUBLIC cxx_std_20)

@@ -3,7 +3,14 @@
 // 300–1200x on the chessboard rig, 100–400x on the membrane) and two scan
 // speeds (0.72 and 0.18 us/pixel), several seeded starts each.
 //
-// Truth: W* = Microscope::InFocusWorkingDistanceMm at the run's stage pose
+// No optics given (issue 15): per condition the depth of field is learned
+// from a working-distance sweep of the simulated column at the goal pose
+// (LearnDepthOfFieldByWdSweep: blur matched against the sharpest frame), and
+// every method runs with that D and with the lens hysteresis learned from the
+// same sweep run down as well as up (h = focus seen ascending − descending).
+// The JSON lists any truth input under "uses_truth" (empty).
+//
+// Truth (the yardstick only): W* = Microscope::InFocusWorkingDistanceMm at the run's stage pose
 // (the stage z is drawn per run so W* does not sit on a search grid), error =
 // |W_e − W*| where W_e is the effective focus the column ends at, through the
 // simulator's own lens hysteresis (StepLensHysteresis). Time = simulated
@@ -24,7 +31,9 @@
 #include <thread>
 
 #include "semvs/autofocus/autofocus.h"
+#include "semvs/autofocus/optics_sweep.h"
 #include "semvs/cli/command.h"
+#include "semvs/common/check.h"
 #include "semvs/imaging/sim.h"
 
 namespace semvs::autofocus {
@@ -33,7 +42,16 @@ namespace {
 struct MethodSpec {
   std::string name;
   Method method;
-  bool compensate_hysteresis;
+  bool compensate_hysteresis;  // with the learned hysteresis, or none
+};
+
+// What the column told the benchmark about itself, learned per condition.
+struct LearnedColumn {
+  LearnedDepthOfField dof;
+  double hysteresis_um = 0;   // learned full width (≥ 0)
+  int frames = 0;             // images both sweeps took
+  double true_dof_um = 0;     // yardstick only: reported, never used
+  double true_hysteresis_um = 0;
 };
 
 struct Condition {
@@ -65,7 +83,7 @@ struct Config {
 };
 
 RunResult RunOne(const sim::Microscope& scope, const Condition& c, const MethodSpec& m,
-                 const Config& cfg, int start_index) {
+                 const Config& cfg, int start_index, const LearnedColumn& learned) {
   // Per-run draws, identical for every method (same seed): stage z and start WD.
   std::mt19937_64 rng(cfg.seed * 1000003ULL + start_index * 7919ULL +
                       static_cast<uint64_t>(c.magnification * 13 + c.dwell_us * 1000));
@@ -82,14 +100,14 @@ RunResult RunOne(const sim::Microscope& scope, const Condition& c, const MethodS
   column.dwell_time_us = c.dwell_us;
   column.width = column.height = cfg.width;
   column.working_distance_mm = w_true;
-  const double dof_um = scope.DepthOfFieldUm(column);
+  const double dof_um = scope.DepthOfFieldUm(column);  // yardstick of the error only
 
   Options o;
   o.method = m.method;
   o.wd_min_mm = wd_min;
   o.wd_max_mm = wd_max;
-  o.depth_of_field_um = dof_um;
-  o.hysteresis_um = m.compensate_hysteresis ? cfg.hysteresis_um : 0.0;
+  o.depth_of_field_um = learned.dof.DepthOfFieldUmAt(start, 1.0 / column.PixelsPerUm());
+  o.hysteresis_um = m.compensate_hysteresis ? learned.hysteresis_um : 0.0;
   const Autofocus af = Autofocus::Create(o).value();
 
   sim::LensHysteresisState lens;
@@ -126,6 +144,40 @@ RunResult RunOne(const sim::Microscope& scope, const Condition& c, const MethodS
   words >> w1 >> w2;
   r.stop = w1 + " " + w2;
   return r;
+}
+
+// The column's D and hysteresis from its own sweeps at the goal pose
+// (coarse up, fine up, fine down: LearnDepthOfFieldByWdSweep). Frames render through the
+// simulator's lens hysteresis, as every other frame of the benchmark.
+LearnedColumn LearnColumn(const sim::Microscope& scope, const Condition& c, const Config& cfg) {
+  sim::ColumnState column = scope.scenario().column;
+  column.magnification = c.magnification;
+  column.dwell_time_us = c.dwell_us;
+  column.width = column.height = cfg.width;
+  const double nominal = column.working_distance_mm;
+  sim::LensHysteresisState lens;
+  lens = sim::StepLensHysteresis(nominal - cfg.range_half_mm - 0.05, cfg.hysteresis_um, lens);
+  uint64_t seed = cfg.seed * 7777 + static_cast<uint64_t>(c.magnification * 13 + c.dwell_us * 1000);
+  double t_s = 0;
+  int frames = 0;
+  const auto grab_at = [&](double wd_mm) -> Result<Frame> {
+    lens = sim::StepLensHysteresis(wd_mm, cfg.hysteresis_um, lens);
+    column.working_distance_mm = lens.effective_wd_mm;
+    const sim::SimImage img = scope.Render(scope.scenario().goal_pose, column, seed++, t_s);
+    t_s += column.FrameTimeS();
+    ++frames;
+    return img.frame;
+  };
+  LearnedColumn out;
+  auto up = LearnDepthOfFieldByWdSweep(grab_at, nominal - cfg.range_half_mm, nominal + cfg.range_half_mm);
+  SEMVS_THROW_UNLESS(up.ok(), "learning the depth of field: " << up.status().message());
+  out.dof = *up;
+  out.hysteresis_um = up->hysteresis_um;
+  out.frames = frames;
+  column.working_distance_mm = nominal;
+  out.true_dof_um = scope.DepthOfFieldUm(column);
+  out.true_hysteresis_um = cfg.hysteresis_um;
+  return out;
 }
 
 struct Stats {
@@ -186,6 +238,7 @@ int RunBench(int argc, char** argv) {
     cfg.starts = 1;
     cfg.width = 256;
   }
+  // "compensated" methods use the learned hysteresis; search-uncompensated none.
   const std::vector<MethodSpec> methods = {{"closed-loop", Method::kClosedLoop, true},
                                            {"search", Method::kSearch, true},
                                            {"search-uncompensated", Method::kSearch, false},
@@ -204,6 +257,16 @@ int RunBench(int argc, char** argv) {
     return 2;
   }
 
+  // The column's optics, learned per condition from its own sweeps.
+  std::vector<LearnedColumn> learned(conditions.size());
+  try {
+    for (size_t c = 0; c < conditions.size(); ++c)
+      learned[c] = LearnColumn(*scopes[conditions[c].scenario], conditions[c], cfg);
+  } catch (const std::exception& e) {
+    std::cerr << "bench autofocus: " << e.what() << "\n";
+    return 1;
+  }
+
   struct Job { size_t cond, method; int start; };
   std::vector<Job> jobs;
   for (size_t c = 0; c < conditions.size(); ++c)
@@ -219,7 +282,7 @@ int RunBench(int argc, char** argv) {
       const Job& j = jobs[i];
       try {
         results[i] = RunOne(*scopes[conditions[j.cond].scenario], conditions[j.cond],
-                            methods[j.method], cfg, j.start);
+                            methods[j.method], cfg, j.start, learned[j.cond]);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(err_mu);
         error = e.what();
@@ -249,6 +312,8 @@ int RunBench(int argc, char** argv) {
   out["starts_per_condition"] = cfg.starts;
   out["lens_hysteresis_um"] = cfg.hysteresis_um;
   out["wd_range_mm"] = 2 * cfg.range_half_mm;
+  out["uses_truth"] = nlohmann::json::array();  // D and hysteresis learned; W* scores only
+  out["optics_source"] = "learned per condition: WD sweep up (coarse, fine) and down (fine), blur matching";
   out["success_criterion"] = "outcome converged and |W_e - W*| <= 0.25 DoF";
   out["time_note"] = "simulated acquisition (dwell x pixels + flyback) + measured core compute; rendering excluded";
   out["wall_s"] = wall_s;
@@ -262,7 +327,14 @@ int RunBench(int argc, char** argv) {
                          {"scenario", conditions[c].scenario},
                          {"magnification", conditions[c].magnification},
                          {"dwell_us", conditions[c].dwell_us},
-                         {"dof_um", scopes[conditions[c].scenario]->DepthOfFieldUm(col)}};
+                         {"dof_um", scopes[conditions[c].scenario]->DepthOfFieldUm(col)},
+                         {"learned_dof_um", learned[c].dof.DepthOfFieldUmAt(col.working_distance_mm, 1.0 / col.PixelsPerUm())},
+                         {"learned_dof_std_um", learned[c].dof.depth_of_field_std_um},
+                         {"learned_aperture_um", learned[c].dof.aperture_radius_um},
+                         {"true_aperture_um", scopes[conditions[c].scenario]->scenario().physics.aperture_radius_um},
+                         {"learned_hysteresis_um", learned[c].hysteresis_um},
+                         {"learned_hysteresis_std_um", learned[c].dof.hysteresis_std_um},
+                         {"learning_frames", learned[c].frames}};
     for (size_t m = 0; m < methods.size(); ++m) jc["methods"].push_back(per[c][m].Json(methods[m].name));
     out["conditions"].push_back(jc);
   }
@@ -298,6 +370,12 @@ int RunBench(int argc, char** argv) {
                   jc["methods"][0]["images_mean"].get<double>(), jc["methods"][0]["error_um_mean"].get<double>(),
                   jc["methods"][0]["error_dof_max"].get<double>(),
                   jc["methods"][1]["images_mean"].get<double>(), jc["methods"][1]["error_um_mean"].get<double>());
+    for (const auto& jc : out["conditions"])
+      std::printf("  learned %s %5.0fx: D %.1f um (true %.1f), aperture %.1f um, hysteresis %.1f um, %d frames\n",
+                  jc["sample"].get<std::string>().c_str(), jc["magnification"].get<double>(),
+                  jc["learned_dof_um"].get<double>(), jc["dof_um"].get<double>(),
+                  jc["learned_aperture_um"].get<double>(), jc["learned_hysteresis_um"].get<double>(),
+                  jc["learning_frames"].get<int>());
     std::printf("wall %.1f s\n", wall_s);
   }
   return 0;

@@ -74,3 +74,11 @@ if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
   semvs_add_service_test(semvs_dfd_service_tests SOURCES tests/dfd_service_test.cpp
     LIBS opencv_imgproc opencv_imgcodecs semvs_imaging_core DEPENDS semvs-dfd semvs-stage semvs-imaging semvs-servo)
 endif()
+
+# Issue 15: no service but imaging is given a scenario's optics (deploy/*.yaml,
+# the demo's launch arguments).
+if(SEMVS_BUILD_TESTS)
+  add_test(NAME DfdNoGivenOptics
+    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/no_given_optics_test.py ${SEMVS_SOURCE_ROOT})
+  set_tests_properties(DfdNoGivenOptics PROPERTIES LABELS "optics")
+endif()

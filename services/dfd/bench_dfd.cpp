@@ -4,6 +4,9 @@
 //  - depth_rmse_um {sigma, gradient, particle_filter}: noisy one-sided sweep
 //  - z_servo[]: z-only servoing from 340 µm (§4.2.3) with the analytic, the
 //    rational (§4.2.4) and the Fourier (§4.3) laws
+// No optics given (issue 15): the blur slope comes from a two-sided training
+// sweep (LearnOpticsFromSweep), and each servo finds its side of focus with a
+// probe step; "uses_truth" lists any truth input (none).
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -21,6 +24,7 @@
 #include "semvs/dfd/depth.h"
 #include "semvs/dfd/fourier_blur.h"
 #include "semvs/dfd/gradient.h"
+#include "semvs/dfd/optics.h"
 #include "semvs/dfd/particle_filter.h"
 #include "semvs/imaging/sim.h"
 
@@ -49,6 +53,7 @@ struct Bench {
   GradientOptions gopt;
   FourierBlurOptions fopt;
   uint64_t seed = 1000;
+  std::optional<LearnedOptics> learned;  // from LearnBlur: the only optics the figures use
 
   // Stage z offset from the goal (the goal is in focus in the thesis scenarios).
   Frame At(double dz_um) {
@@ -56,9 +61,20 @@ struct Bench {
     p.z_um += dz_um;
     return scope->Render(p, col, seed++).frame;
   }
+  // The learned blur law: slope from the sweep, σ0 unknown (0), focus at the learned z0.
   BlurModel Optics() const {
-    return BlurModel::FromOptics(sc.physics.aperture_radius_um, col.working_distance_mm,
-                                 col.PixelsPerUm(), sc.physics.probe_size_um, 0.0);
+    BlurModel m;
+    m.slope_px_per_um = learned->slope_px_per_um;
+    m.focus_z_um = learned->focus_z_um;
+    return m;
+  }
+  // A two-sided sweep of ±200 µm in steps of 12.5 µm around the start pose.
+  void LearnBlur() {
+    std::vector<SweepImage> sweep;
+    for (int i = 0; i <= 32; ++i) sweep.push_back({-200.0 + 12.5 * i, At(-200.0 + 12.5 * i).image});
+    auto o = LearnOpticsFromSweep(sweep, col.working_distance_mm, 1.0 / col.PixelsPerUm());
+    SEMVS_DEMAND(o.ok(), "learning the optics: " + o.status().ToString());
+    learned = *o;
   }
 };
 
@@ -82,7 +98,7 @@ nlohmann::json Timing(Bench& b, int reps) {
     const double c0 = ThreadCpuMs();
     auto g = ComputeGradientFeature(f.image, {}, b.gopt, &ws);
     SEMVS_DEMAND(g.ok(), g.status().ToString());
-    sink += AnalyticJacobian(*g, b.Optics(), -100);
+    sink += AnalyticJacobian(*g, BlurModel{0, 0, 0.02}, -100);  // any law: only the cost is timed
     tg_cpu.push_back(ThreadCpuMs() - c0);
     tg.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   }
@@ -137,7 +153,7 @@ nlohmann::json DepthRmse(Bench& b, double train_step_um, int test_frames) {
     train.push_back(t);
   }
   DepthTrainingOptions to;
-  to.sigma_exclusion_um = 0.5 * b.scope->DepthOfFieldUm(b.col);
+  to.sigma_exclusion_um = 0.5 * b.learned->depth_of_field_um;
   auto m = TrainDepthModel(train, to);
   SEMVS_DEMAND(m.ok(), m.status().ToString());
   DepthTrainingOptions tq = to;
@@ -202,8 +218,18 @@ nlohmann::json ZServo(Bench& b, const std::string& law, int max_iter) {
   SEMVS_DEMAND(ref.ok(), ref.status().ToString());
   std::vector<cv::Mat> same = {b.At(0).image, b.At(0).image};
   const double bias = CalibrateNoiseBias(*ref, same).ok() ? *CalibrateNoiseBias(*ref, same) : 0.0;
-  const double slope = b.Optics().slope_px_per_um;  // below focus: ∂σ/∂z = −slope
-  double z = start;
+  const double slope = b.Optics().slope_px_per_um;
+  // Side of focus from a probe step: if G rises when z increases, focus lies
+  // above (the start is below focus: ∂σ/∂z = −slope), else below.
+  const double probe_um = 20;
+  auto g_at = [&](double zz) {
+    auto g = ComputeGradientFeature(b.At(zz).image, {}, b.gopt);
+    SEMVS_DEMAND(g.ok(), g.status().ToString());
+    return g->g_per_pixel;
+  };
+  const double g0 = g_at(start), g1 = g_at(start + probe_um);
+  const double side = g1 > g0 ? 1.0 : -1.0;  // +1: focus at larger z
+  double z = start + probe_um;
   std::vector<ZGSample> history;
   nlohmann::json trace = nlohmann::json::array();
   int it = 0, still = 0;
@@ -218,24 +244,24 @@ nlohmann::json ZServo(Bench& b, const std::string& law, int max_iter) {
       // eq. 4.31 with L_G = k ∂G/∂σ (4.25), σ from the Fourier estimate.
       auto s = EstimateBlurWithBias(*ref, f.image, bias);
       const double sigma = s.ok() ? std::max(s->sigma_px, 0.3) : 0.3;
-      const double lg = AnalyticJacobianFromSigma(*g, sigma, -slope) / g->pixel_count;
-      v = lg > 0 ? -lambda * (gpp - g_star) / lg : max_step;
+      const double lg = AnalyticJacobianFromSigma(*g, sigma, -side * slope) / g->pixel_count;
+      v = lg * side > 0 ? -lambda * (gpp - g_star) / lg : side * max_step;
     } else if (law == "rational") {
       // §4.2.4.3: a few fixed steps, then L_app from eq. 4.40–4.42 on the history.
       if (history.size() < 4) {
-        v = 30;
+        v = side * 30;
       } else {
         RationalFitOptions ro;
         ro.form = RationalForm::kInverseQuadratic;
         ro.tikhonov_lambda = 1e-6;
         auto lg = RationalJacobian(history, z, ro);
-        v = lg.ok() && *lg > 0 ? -lambda * (gpp - g_star) / *lg : 30;
+        v = lg.ok() && *lg * side > 0 ? -lambda * (gpp - g_star) / *lg : side * 30;
       }
     } else {
-      // eq. 4.50: v = −λ L_σ⁻¹ σ, L_σ = ∂σ/∂z = −slope below focus.
+      // eq. 4.50: v = −λ L_σ⁻¹ σ, L_σ = ∂σ/∂z = −side · slope.
       auto s = EstimateBlurWithBias(*ref, f.image, bias);
       const double sigma = s.ok() ? s->sigma_px : 0.0;
-      v = lambda * sigma / slope;
+      v = side * lambda * sigma / slope;
     }
     v = std::clamp(v, -max_step, max_step);
     trace.push_back({{"z_um", z}, {"G_per_pixel", gpp}, {"v_um_per_iter", v}});
@@ -246,7 +272,8 @@ nlohmann::json ZServo(Bench& b, const std::string& law, int max_iter) {
       break;
     }
   }
-  return {{"law", law}, {"start_um", start}, {"final_error_um", std::abs(z)},
+  return {{"law", law}, {"start_um", start}, {"side_found", side > 0 ? "below_focus" : "above_focus"},
+          {"probe_frames", 2}, {"final_error_um", std::abs(z)},
           {"final_z_um", z}, {"iterations", it}, {"trace", trace}};
 }
 
@@ -275,7 +302,18 @@ int RunBenchDfd(int argc, char** argv) {
     // Depth and servo figures (3×3 median before G, as in §4.2.3).
     b.gopt.prefilter.filter = PreFilter::kMedian3;
     if (smoke) b.col.width = b.col.height = 256;
-    out["depth_of_field_um"] = b.scope->DepthOfFieldUm(b.col);
+    out["depth_of_field_um"] = b.scope->DepthOfFieldUm(b.col);  // yardstick only
+    b.LearnBlur();
+    out["uses_truth"] = nlohmann::json::array();
+    out["learned_optics"] = {{"slope_px_per_um", b.learned->slope_px_per_um},
+                             {"slope_std_px_per_um", b.learned->slope_std_px_per_um},
+                             {"depth_of_field_um", b.learned->depth_of_field_um},
+                             {"aperture_radius_um", b.learned->aperture_radius_um},
+                             {"aperture_radius_std_um", b.learned->aperture_radius_std_um},
+                             {"true_aperture_radius_um", b.sc.physics.aperture_radius_um},
+                             {"focus_z_um", b.learned->focus_z_um},
+                             {"g_peak_offset_um", b.learned->g_peak_offset_um},
+                             {"sweep_frames", 33}};
     out["depth_rmse_um"] = DepthRmse(b, smoke ? 20 : 5, smoke ? 8 : 80);
     out["z_servo"] = nlohmann::json::array();
     for (const char* law : {"analytic", "rational", "fourier"}) {

@@ -128,12 +128,11 @@ int RunDemo(int argc, char** argv) {
   lo.log_dir = out_abs + "/logs";
   lo.verbose = !quiet;
   lo.service_args["imaging"] = {"--scenario", scenario};
-  // The column's aperture sets the depth of field (eq. 1.2) that the
-  // autofocus range and the law's z steps scale with: the scenario's optics.
-  const std::string aperture = "aperture_radius_um=" + std::to_string(scn.physics.aperture_radius_um);
+  // Only imaging is given the scenario (and with it the column's optics):
+  // autofocus learns the depth of field from its own sweep, dfd from its
+  // training sweep (docs/autofocus.md, docs/dfd.md).
   lo.service_args["supervisor"] = {"--set", "scenario=" + scenario, "--set", "report_dir=" + out_abs,
-                                   "--set", "max_iterations=" + std::to_string(max_iterations), "--set", aperture};
-  lo.service_args["autofocus"] = {"--set", aperture};
+                                   "--set", "max_iterations=" + std::to_string(max_iterations)};
   // The sample's height map: what makes θx, θy observable under the parallel
   // model. In a lab it comes from a DFD/AFM scan or the CAD model; here the
   // simulator provides the one at the goal (stated in the summary).

@@ -8,10 +8,10 @@ namespace semvs::autofocus {
 
 struct ServiceOptions {
   std::string method = "closed-loop";  // when the request leaves it empty
-  double aperture_radius_um = 90;      // α = R_a / W for the DoF (eq. 1.2)
-  double depth_of_field_um = 0;        // > 0 overrides the computed DoF
+  double depth_of_field_um = 0;        // > 0: a lab-measured DoF; 0: learned (dfd model or own sweep)
+  int learn_frames_per_pass = 13;      // own WD sweep when no optics are known (optics_sweep.h)
   double default_range_mm = 1.0;       // ± around the current WD when the request gives none
-  double hysteresis_um = 0;            // lens hysteresis of the column (full width)
+  double hysteresis_um = 0;            // > 0: a lab-measured lens hysteresis (full width); 0: learned by the own sweep
   int max_images = 60;
   int frame_timeout_ms = 10000;
   int command_timeout_ms = 5000;

@@ -13,6 +13,14 @@
 // on rt/semvs/imaging/grab, frames (request_id = the grab's id) on
 // rt/semvs/imaging/frame.
 //
+// Depth of field (no scenario optics are given to this service): the
+// configured depth_of_field_um when > 0 (a lab measurement), else the optics
+// the dfd service learned (rt/semvs/dfd/model, aperture scaled to this W and
+// pixel size), else the service learns D and the lens hysteresis from its own
+// WD sweep (optics_sweep.h) on the first run and keeps them. The scene checks
+// run on the first frame before any sweep, so a refusal leaves the column as
+// it was. The reply's message says where D came from.
+//
 // The run loop blocks on imaging, so it runs on a worker thread; replies are
 // posted back to the dispatcher thread.
 #include <atomic>
@@ -23,10 +31,13 @@
 
 #include "Autofocus.h"
 #include "AutofocusPubSubTypes.h"
+#include "Dfd.h"
+#include "DfdPubSubTypes.h"
 #include "Imaging.h"
 #include "ImagingPubSubTypes.h"
 #include "autofocus_options.h"
 #include "semvs/autofocus/autofocus.h"
+#include "semvs/autofocus/optics_sweep.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/convert.h"
 #include "semvs/dds/request_reply.h"
@@ -52,6 +63,7 @@ class AutofocusService : public dds::ManagedService {
                                                                  dds::qos::kCommand);
     frames_ = participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
     column_state_ = participant().MakeReader<msg::ColumnState>(dds::topics::kImagingState, dds::qos::kState);
+    dfd_model_ = participant().MakeReader<msg::DfdModel>(dds::topics::kDfdModel, dds::qos::kState);
     column_ = std::make_unique<dds::Client<msg::ColumnCommand, msg::ColumnReply>>(
         participant(), dds::topics::kImagingCommand);
     grab_ = std::make_unique<dds::Client<msg::GrabRequest, msg::ColumnReply>>(
@@ -75,6 +87,7 @@ class AutofocusService : public dds::ManagedService {
     column_.reset();
     frames_.reset();
     column_state_.reset();
+    dfd_model_.reset();
     progress_.reset();
   }
 
@@ -168,6 +181,43 @@ class AutofocusService : public dds::ManagedService {
     progress_->Write(p);
   }
 
+  // D (and the hysteresis when learned here) into *o; the returned text says
+  // where they came from. Runs the own WD sweep when nothing else is known.
+  Result<std::string> DepthOfField(const Frame& f0, double column_wd_mm, Options& o) {
+    o.hysteresis_um = opt_.hysteresis_um;
+    if (opt_.depth_of_field_um > 0) {
+      o.depth_of_field_um = opt_.depth_of_field_um;
+      return std::string("D configured (") + std::to_string(o.depth_of_field_um) + " um)";
+    }
+    msg::DfdModel m;
+    while (dfd_model_->WaitTake(&m, Ms(0)))
+      if (m.optics_valid()) dfd_optics_ = m;
+    if (dfd_optics_) {
+      // eq. 1.2: D = 2 s W / R_a with the learned R_a.
+      o.depth_of_field_um = 2.0 * f0.pixel_size_um * column_wd_mm * 1e3 / dfd_optics_->aperture_radius_um();
+      return "D " + std::to_string(o.depth_of_field_um) + " um from the dfd model's learned aperture " +
+             std::to_string(dfd_optics_->aperture_radius_um()) + " um";
+    }
+    if (!learned_) {
+      WdSweepOptions so;
+      so.frames_per_pass = opt_.learn_frames_per_pass;
+      std::string why;
+      auto l = LearnDepthOfFieldByWdSweep(
+          [&](double wd_mm) -> Result<Frame> {
+            if (cancel_) return Cancelled("cancelled while learning the depth of field");
+            if (!SetWd(wd_mm, &why)) return Failed(why);
+            return Grab();
+          },
+          o.wd_min_mm, o.wd_max_mm, so);
+      if (!l.ok()) return l.status();
+      learned_ = *l;
+    }
+    o.depth_of_field_um = learned_->DepthOfFieldUmAt(column_wd_mm, f0.pixel_size_um);
+    if (opt_.hysteresis_um <= 0) o.hysteresis_um = learned_->hysteresis_um;
+    return "D " + std::to_string(o.depth_of_field_um) + " um, hysteresis " + std::to_string(o.hysteresis_um) +
+           " um learned by the own WD sweep (" + std::to_string(learned_->frames) + " frames)";
+  }
+
   // On the worker thread: the whole run, returning the final reply.
   msg::AutofocusReply Run(const msg::AutofocusRequest& req, Method method, SharpnessFn sharpness) {
     const auto t0 = dds::Clock::now();
@@ -210,12 +260,25 @@ class AutofocusService : public dds::ManagedService {
       o.wd_min_mm = std::max(0.1, column_wd_mm - opt_.default_range_mm);
       o.wd_max_mm = column_wd_mm + opt_.default_range_mm;
     }
-    // Depth of field, eq. 1.2: D = 2 s / α, α = R_a / W.
-    o.depth_of_field_um = opt_.depth_of_field_um > 0
-                              ? opt_.depth_of_field_um
-                              : 2.0 * f0.pixel_size_um * column_wd_mm * 1e3 / opt_.aperture_radius_um;
     o.roi = cv::Rect(static_cast<int>(req.roi_x()), static_cast<int>(req.roi_y()),
                      static_cast<int>(req.roi_width()), static_cast<int>(req.roi_height()));
+    // Scene checks on the first frame before any WD command (a provisional D
+    // of a tenth of the range: the checks do not depend on it).
+    {
+      Options probe = o;
+      probe.depth_of_field_um = (o.wd_max_mm - o.wd_min_mm) * 100.0;
+      auto check = Autofocus::Create(probe, sharpness);
+      if (!check.ok()) return finish(msg::REPLY_REFUSED, check.status().message(), nullptr);
+      const StepOutput first_step = check->Step(f0, check->Start(column_wd_mm).state);
+      if (first_step.state.outcome == Outcome::kRefused)
+        return finish(msg::REPLY_REFUSED, first_step.state.message, &first_step.state);
+    }
+    Result<std::string> source = DepthOfField(f0, column_wd_mm, o);
+    if (!source.ok()) {
+      SetWd(column_wd_mm, &why_unused_);  // back where the run found the column
+      const bool cancelled = source.status().code() == StatusCode::kCancelled;
+      return finish(cancelled ? msg::REPLY_CANCELLED : msg::REPLY_ERROR, source.status().message(), nullptr);
+    }
     auto af = Autofocus::Create(o, sharpness);
     if (!af.ok()) return finish(msg::REPLY_REFUSED, af.status().message(), nullptr);
 
@@ -242,7 +305,8 @@ class AutofocusService : public dds::ManagedService {
     }
     for (double wd : out.command.wd_mm)
       if (!SetWd(wd, &why)) return finish(msg::REPLY_ERROR, why, &out.state);
-    const State& s = out.state;
+    State s = out.state;
+    s.message = *source + "; " + s.message;
     switch (s.outcome) {
       case Outcome::kConverged: return finish(msg::REPLY_OK, s.message, &s);
       case Outcome::kNotConverged: return finish(msg::REPLY_OK, "not-converged: " + s.message, &s);
@@ -265,6 +329,10 @@ class AutofocusService : public dds::ManagedService {
   std::atomic<uint64_t> run_id_{0};
   uint64_t progress_seq_ = 0;
   double last_column_wd_mm_ = 0;  // worker thread only
+  std::unique_ptr<dds::Reader<msg::DfdModel>> dfd_model_;
+  std::optional<msg::DfdModel> dfd_optics_;        // worker thread only: latest with optics
+  std::optional<LearnedDepthOfField> learned_;     // worker thread only: from the own sweep
+  std::string why_unused_;
 };
 
 }  // namespace

@@ -438,7 +438,11 @@ class DfdService : public dds::ManagedService {
     images.clear();
     dispatcher().Post([this, req, model, optics, back] {
       msg::DfdReply rep;
-      if (optics.ok()) optics_ = *optics;
+      if (optics.ok()) {
+        optics_ = *optics;
+        // The analytic Jacobian's ∂σ²/∂Z uses the learned aperture from now on.
+        estimator_.aperture_radius_um = optics->aperture_radius_um;
+      }
       const std::string optics_note =
           optics.ok() ? "; optics: D " + std::to_string(optics->depth_of_field_um) + " um, aperture " +
                             std::to_string(optics->aperture_radius_um) + " +- " +
