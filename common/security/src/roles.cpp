@@ -48,7 +48,7 @@ std::vector<TopicAccess> MakeTable() {
       {t::kStageStop, K::kPubSub, WithOperators({"supervisor", "calibration"}), {"stage", "bridge-hexapod"},
        "the same commanders as stage commands"},
       {t::kDfdEstimate, K::kPubSub, {"dfd"}, WithOperators({"supervisor", "tracker"}), ""},
-      {t::kDfdModel, K::kPubSub, {"dfd"}, WithOperators({}), ""},
+      {t::kDfdModel, K::kPubSub, {"dfd"}, WithOperators({"autofocus"}), "autofocus scales its DoF by the learned aperture"},
       {t::kDfdRequest, K::kRequestReply, {"dfd"}, WithOperators({}), ""},
       {t::kDfdDepthMap, K::kPubSub, {"dfd"}, WithOperators({"servo", "supervisor"}),
        "the height map of the taught view (DFD_DEPTH_MAP)"},
