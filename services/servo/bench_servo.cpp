@@ -214,6 +214,9 @@ int RunBenchServo(int argc, char** argv) {
   nlohmann::json j;
   j["jacobian_fd_agreement"] = JacobianFdAgreement(smoke);
   j["bench"] = "servo";
+  // Simulator truths handed to the servo here: the desired view's true depth
+  // (DesiredImage, RunClosedLoop's use_depth) and the column focused at the goal.
+  j["uses_truth"] = nlohmann::json::array({"height_map", "in_focus_wd"});
   j["smoke"] = smoke;
   j["scenario"] = sc.name;
   j["image_size"] = {column.width, column.height};

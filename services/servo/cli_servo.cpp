@@ -95,6 +95,9 @@ int RunServoSim(int argc, char** argv) {
     j["jacobian"] = jacobian;
     j["coarse"] = coarse == "on";
     j["flat"] = flat;
+    // Simulator truths handed to the loop: the true depth (--depth on) and the
+    // column focused at the goal (LoopColumn).
+    j["uses_truth"] = loop.use_depth ? nlohmann::json::array({"height_map", "in_focus_wd"}) : nlohmann::json::array({"in_focus_wd"});
     j["converged"] = r.converged;
     j["success"] = r.success;
     j["iterations"] = r.iterations;

@@ -37,6 +37,9 @@ semvs_add_service_executable(supervisor SOURCES service/supervisor_service.cpp s
 if(TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET semvs-stage)
   semvs_add_service_test(semvs_supervisor_service_tests SOURCES tests/supervisor_service_test.cpp
     DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
+  # Issue 15: teach → depth map (dfd) → position, no truth inputs.
+  semvs_add_service_test(semvs_supervisor_teach_depth_map_tests SOURCES tests/supervisor_teach_depth_map_test.cpp
+    DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
   semvs_add_service_test(semvs_supervisor_modes_tests SOURCES tests/supervisor_modes_test.cpp
     DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
   if(TARGET semvs-tracker)
@@ -56,4 +59,13 @@ if(SEMVS_BUILD_TESTS AND TARGET semvs_supervisor_sim)
   add_test(NAME Supervisor.BenchPositionSmoke
     COMMAND sh -c "$<TARGET_FILE:semvs> bench position --smoke --json | python3 -c \"import json,sys; j=json.load(sys.stdin); assert j['scenarios'] and 'success_rate' in j and 'compute_ms_per_iteration' in j and 'final_error' in j['scenarios'][0] and j['loop'] == 'semvs::supervisor::RunPosition' and j['actuator'] == 'stage core'\"")
   set_tests_properties(Supervisor.BenchPositionSmoke PROPERTIES TIMEOUT 300 ENVIRONMENT SEMVS_ROOT=${SEMVS_SOURCE_ROOT})
+endif()
+# Issue 15: the demo's JSON names its priors; by default the height map is
+# measured (not the simulator's truth) and no truth is listed for it. A short
+# run (a few iterations: convergence is not the point, the exit code is not checked).
+if(SEMVS_BUILD_TESTS AND TARGET semvs-supervisor AND TARGET semvs-dfd AND TARGET semvs-autofocus)
+  set(_demo_out ${CMAKE_CURRENT_BINARY_DIR}/demo-json-smoke)
+  add_test(NAME Supervisor.DemoJsonPriors
+    COMMAND sh -c "rm -rf ${_demo_out}; $<TARGET_FILE:semvs> demo --json --quiet --no-autofocus --max-iterations 3 --out ${_demo_out} > ${_demo_out}.json; python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_demo_json.py ${_demo_out}.json")
+  set_tests_properties(Supervisor.DemoJsonPriors PROPERTIES TIMEOUT 600 ENVIRONMENT SEMVS_ROOT=${SEMVS_SOURCE_ROOT})
 endif()

@@ -8,6 +8,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <thread>
 #include <unistd.h>
 
@@ -84,13 +85,101 @@ Result<msg::SupervisorReply> Run(SupClient& client, dds::Reader<msg::SupervisorS
   return r;
 }
 
+// Where the servo's height map comes from, and the service options that say so.
+struct HeightMapPlan {
+  std::string kind;                   // measured, truth, off, file
+  std::string note;                   // for the summary
+  std::vector<std::string> servo_args, supervisor_args;
+};
+
+// The simulator's noise-free depth at the goal, written to <out>/height_map_TRUTH.tiff
+// (--height-map truth: a diagnostic, never the default).
+Result<HeightMapPlan> TruthHeightMap(const sim::Scenario& scn, const std::string& out_abs) {
+  HeightMapPlan p{"truth", "DIAGNOSTIC: the simulator's true depth at the goal", {}, {}};
+  const sim::Microscope mic(scn);
+  const cv::Mat depth = mic.RenderNoiseFree(scn.goal_pose, scn.column).depth_um;
+  const std::string file = out_abs + "/height_map_TRUTH.tiff";
+  if (!cv::imwrite(file, depth)) return Failed("cannot write " + file);
+  p.servo_args = {"--set", "height_map=" + file};
+  p.supervisor_args = {"--set", "teach_depth_map=off", "--set",
+                       "priors_note=DIAGNOSTIC run: the servo's height map is the simulator's true depth at the goal "
+                       "(semvs demo --height-map truth), not a measurement."};
+  return p;
+}
+
+// --height-map: measured (default; parallel projection only, where the relief
+// makes θx, θy observable), truth, off, or a TIFF of Z_c (µm).
+Result<HeightMapPlan> PlanHeightMap(const std::string& arg, const sim::Scenario& scn, const std::string& out_abs) {
+  const bool parallel = scn.column.projection == sim::Projection::kParallel;
+  if (arg == "auto")
+    return InvalidInput("--height-map auto is gone: say measured (the default) or truth (the simulator's, a diagnostic)");
+  if (arg == "truth") {
+    if (!parallel) return InvalidInput("--height-map truth: the scenario's projection is perspective (no height map used)");
+    return TruthHeightMap(scn, out_abs);
+  }
+  if (arg == "off" || (arg == "measured" && !parallel))
+    return HeightMapPlan{"off", parallel ? "none: rx, ry unobservable with the parallel model, held"
+                                         : "none: perspective model (depth from the working distance)",
+                         {}, {"--set", "teach_depth_map=off"}};
+  if (arg == "measured")
+    return HeightMapPlan{"measured", "measured at teach (dfd focus sweep, rt/semvs/dfd/depth_map)",
+                         {"--set", "height_map_source=topic"}, {"--set", "teach_depth_map=on"}};
+  const std::string file = std::filesystem::absolute(arg).string();
+  if (!std::filesystem::is_regular_file(file)) return InvalidInput("--height-map: no file " + file);
+  return HeightMapPlan{"file", file, {"--set", "height_map=" + file}, {"--set", "teach_depth_map=off"}};
+}
+
+// The value of `key=` among a service's --set arguments, if given.
+std::optional<std::string> SetValue(const std::vector<std::string>& args, const std::string& key) {
+  for (const auto& a : args)
+    if (a.rfind(key + "=", 0) == 0) return a.substr(key.size() + 1);
+  return std::nullopt;
+}
+
+// The JSON `priors` and `uses_truth` of the run: the height map (from the
+// plan and the teach reply), the optics (what the services were given), the
+// camera-to-stage transform (the servo's words at teach).
+nlohmann::json Priors(const HeightMapPlan& plan, const msg::SupervisorReply& teach,
+                      const launcher::LaunchOptions& lo, nlohmann::json* uses_truth) {
+  nlohmann::json hm{{"source", plan.kind}, {"servo", teach.height_map_source()}};
+  if (plan.kind == "measured") {
+    hm["source"] = teach.height_map_measured() ? "measured: dfd focus sweep at teach" : "measured: none arrived";
+    hm["coverage"] = teach.height_map_coverage();
+    hm["sweep_frames"] = teach.height_map_frames();
+    hm["sweep_s"] = teach.height_map_sweep_s();
+  } else if (plan.kind == "truth") {
+    hm["source"] = "truth: the simulator's depth at the goal (diagnostic)";
+    uses_truth->push_back("height_map");
+  } else if (plan.kind == "file") {
+    hm["source"] = "file: " + plan.note;
+  } else {
+    hm["source"] = "none";
+  }
+  nlohmann::json optics{{"source", "the services' own options (not the scenario's)"}};
+  auto find = [&](const char* svc) {
+    auto it = lo.service_args.find(svc);
+    return it == lo.service_args.end() ? std::nullopt : SetValue(it->second, "aperture_radius_um");
+  };
+  if (auto sup = find("supervisor"), af = find("autofocus"); sup || af) {
+    optics["source"] = "given: the scenario's aperture_radius_um";
+    optics["aperture_radius_um"] = std::stod(sup ? *sup : *af);
+    optics["given_to"] = nlohmann::json::array();
+    if (sup) optics["given_to"].push_back("supervisor");
+    if (af) optics["given_to"].push_back("autofocus");
+    uses_truth->push_back("optics");
+  }
+  const std::string cts = teach.camera_t_stage_source();
+  nlohmann::json ct{{"source", cts.rfind("calibrated", 0) == 0 ? "calibrated" : "nominal"}, {"servo", cts}};
+  return {{"height_map", hm}, {"optics", optics}, {"camera_T_stage", ct}};
+}
+
 int RunDemo(int argc, char** argv) {
   CLI::App app{"the main job: simulated hybrid 6-DoF positioning, end to end, with its report", "semvs demo"};
   std::string scenario = "thesis-sem-1000x";
   std::string out = "semvs-demo";
   bool json = false, quiet = false, no_autofocus = false, no_coarse = false, secure = false;
   int max_iterations = 300;
-  std::string mode = "step", height_map = "auto", law = "hybrid";
+  std::string mode = "step", height_map = "measured", law = "hybrid";
   app.add_option("--scenario", scenario, "scenario (deploy/scenarios)")->capture_default_str();
   app.add_option("--out", out, "output folder (report, logs)")->capture_default_str();
   app.add_option("--max-iterations", max_iterations, "iteration limit")->capture_default_str()->check(CLI::Range(1, 5000));
@@ -103,8 +192,8 @@ int RunDemo(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::IsMember({"hybrid", "pose"}));
   app.add_option("--height-map", height_map,
-                 "sample height map for the servo: auto (the simulator's at the goal, for a parallel-projection "
-                 "relief sample), off, or a 32-bit float TIFF of Z_c in um")
+                 "sample height map for the servo: measured (at teach, by dfd's focus sweep), truth (DIAGNOSTIC: "
+                 "the simulator's true depth at the goal), off, or a 32-bit float TIFF of Z_c in um")
       ->capture_default_str();
   app.add_flag("--json", json, "print the summary as JSON");
   app.add_flag("--quiet", quiet, "no progress lines");
@@ -135,36 +224,19 @@ int RunDemo(int argc, char** argv) {
                                    "--set", "max_iterations=" + std::to_string(max_iterations), "--set", aperture};
   lo.service_args["autofocus"] = {"--set", aperture};
   // The sample's height map: what makes θx, θy observable under the parallel
-  // model. In a lab it comes from a DFD/AFM scan or the CAD model; here the
-  // simulator provides the one at the goal (stated in the summary).
-  std::string height_map_file, height_map_note = "none: rx, ry unobservable with the parallel model, held";
-  if (height_map == "auto") {
-    if (scn.column.projection == sim::Projection::kParallel) {
-      const sim::Microscope mic(scn);
-      const cv::Mat depth = mic.RenderNoiseFree(scn.goal_pose, scn.column).depth_um;
-      double lo = 0, hi = 0;
-      cv::minMaxLoc(depth, &lo, &hi);
-      if (hi - lo > 0.5) {
-        height_map_file = out_abs + "/height_map.tiff";
-        if (!cv::imwrite(height_map_file, depth)) {
-          std::fprintf(stderr, "semvs demo: cannot write %s\n", height_map_file.c_str());
-          return 1;
-        }
-        height_map_note = "the simulator's at the goal (relief " + std::to_string(hi - lo) + " um)";
-      }
-    }
-  } else if (height_map != "off") {
-    height_map_file = std::filesystem::absolute(height_map).string();
-    height_map_note = height_map_file;
+  // model. By default measured at teach (HeightMapPlan); the simulator's truth
+  // only when asked for, and labelled a diagnostic everywhere.
+  auto plan = PlanHeightMap(height_map, scn, out_abs);
+  if (!plan.ok()) {
+    std::fprintf(stderr, "semvs demo: %s\n", plan.status().message().c_str());
+    return 2;
   }
   // The servo's projection model and cM_F follow the scenario's column.
   lo.service_args["servo"] = {
       "--set", std::string("projection=") + (scn.column.projection == sim::Projection::kParallel ? "parallel" : "perspective"),
       "--set", "nominal_wd_mm=" + std::to_string(scn.physics.nominal_wd_mm)};
-  if (!height_map_file.empty()) {
-    lo.service_args["servo"].push_back("--set");
-    lo.service_args["servo"].push_back("height_map=" + height_map_file);
-  }
+  for (const auto& a : plan->servo_args) lo.service_args["servo"].push_back(a);
+  for (const auto& a : plan->supervisor_args) lo.service_args["supervisor"].push_back(a);
   launcher::Launcher l(d, lo);
   if (Status s = l.StartAll(); !s.ok()) {
     std::fprintf(stderr, "semvs demo: %s\n", s.message().c_str());
@@ -219,6 +291,8 @@ int RunDemo(int argc, char** argv) {
   const std::string message = pos.ok() ? pos->status().message() : pos.status().message();
   const ThesisFigures thesis = ThesisFiguresFor(scenario);
   const int n = std::max(1, timing.n);
+  nlohmann::json uses_truth = nlohmann::json::array();
+  const nlohmann::json priors = Priors(*plan, *taught, lo, &uses_truth);
   const std::string report = out_abs + "/run-1/index.html";
   if (json) {
     nlohmann::json j{{"scenario", scenario},
@@ -233,7 +307,9 @@ int RunDemo(int argc, char** argv) {
                      {"mode", mode},
                      {"law", law},
                      {"coarse", !no_coarse},
-                     {"height_map", height_map_note},
+                     {"height_map", plan->note},
+                     {"priors", priors},
+                     {"uses_truth", uses_truth},
                      {"secure", !security_dir.empty()},
                      {"message", message}};
     if (thesis.present) j["thesis"] = {{"source", thesis.source}, {"final_error", PoseJson(thesis.final_error)}};
@@ -247,14 +323,23 @@ int RunDemo(int argc, char** argv) {
                   p.rx_rad * kRadToDeg, p.ry_rad * kRadToDeg, p.rz_rad * kRadToDeg);
     };
     row("start offset", scn.start_offset);
-    row("semvs (simulated SEM)", fin);
+    row(plan->kind == "truth" ? "semvs (simulated SEM, TRUE map)" : "semvs (simulated SEM)", fin);
     if (thesis.present) row(thesis.source.substr(0, 34), thesis.final_error);
     std::printf("  iterations %u, wall time %.1f s (services, autofocus, teach and positioning)\n",
                 pos.ok() ? pos->iterations() : 0, wall);
     std::printf("  per iteration: acquire %.1f ms, servo %.1f ms, dfd %.1f ms, supervisor %.2f ms (over DDS)\n",
                 timing.acquire / n, timing.servo / n, timing.dfd / n, timing.supervisor / n);
-    std::printf("  law %s, mode %s, coarse alignment %s; servo height map: %s\n", law.c_str(), mode.c_str(),
-                no_coarse ? "off" : "on", height_map_note.c_str());
+    std::printf("  law %s, mode %s, coarse alignment %s\n", law.c_str(), mode.c_str(), no_coarse ? "off" : "on");
+    std::printf("  priors: height map %s (servo: %s)\n", priors["height_map"]["source"].get<std::string>().c_str(),
+                taught->height_map_source().c_str());
+    if (plan->kind == "measured")
+      std::printf("          coverage %.4f over %u sweep frames, %.1f s\n", taught->height_map_coverage(),
+                  taught->height_map_frames(), taught->height_map_sweep_s());
+    std::printf("          optics %s; camera_T_stage %s\n", priors["optics"]["source"].get<std::string>().c_str(),
+                taught->camera_t_stage_source().c_str());
+    if (!uses_truth.empty())
+      std::printf("  USES SIMULATOR TRUTH: %s%s\n", uses_truth.dump().c_str(),
+                  plan->kind == "truth" ? " (DIAGNOSTIC run: --height-map truth)" : "");
     std::printf("  DDS-Security: %s\n", security_dir.empty() ? "off" : security_dir.c_str());
     std::printf("  report: %s\n", report.c_str());
   }

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <random>
+#include <set>
 
 #include "pose_json.h"
 #include "semvs/cli/command.h"
@@ -87,7 +88,7 @@ int RunPositionSim(int argc, char** argv) {
                      {"final_error", PoseJson(r->final_error)}, {"final_error_stage_frame", PoseJson(r->final_error_stage)}, {"compute_ms_per_iteration", r->compute_ms_mean},
                      {"g_peak_offset_um", r->g_peak_offset_um}, {"sim_time_s", r->sim_time_s},
                      {"report", report_path}, {"loop", RunSummary::kLoop}, {"actuator", SimPositionResult::kActuator},
-                     {"stages", StagesJson(r->stages)}};
+                     {"stages", StagesJson(r->stages)}, {"uses_truth", UsesTruth(o)}};
     if (o.continuous) j["loop_period_s"] = r->period_s;
     std::printf("%s\n", j.dump(2).c_str());
   } else {
@@ -198,7 +199,7 @@ int RunBenchPosition(int argc, char** argv) {
     nlohmann::json s{{"name", v.label}, {"scenario", v.scenario}, {"height_map", v.use_depth}, {"coarse", v.coarse},
                      {"mode", v.continuous ? "continuous" : "step"},
                      {"law", v.pose_based ? "pose-based (tracker x, y, rz; z by gradient)" : "hybrid (intensity + gradient)"},
-                     {"normalized", v.normalize}};
+                     {"normalized", v.normalize}, {"uses_truth", UsesTruth(o)}};
     if (v.wd_change_mm != 0) s["wd_change_mm"] = v.wd_change_mm, s["taught_wd_restored"] = v.restore_wd;
     if (!r.ok()) {
       s["error"] = r.status().ToString();
@@ -263,6 +264,17 @@ int RunBenchPosition(int argc, char** argv) {
   }
   out["success_rate"] = rates;
   out["success_starts"] = n;
+  {
+    SimPositionOptions so;
+    so.use_depth = true;
+    out["success_uses_truth"] = UsesTruth(so);
+  }
+  // Every truth any variant above handed its loop (the per-variant lists say which).
+  std::set<std::string> all_truth;
+  for (const auto& s : out["scenarios"])
+    for (const auto& t : s["uses_truth"]) all_truth.insert(t.get<std::string>());
+  if (n > 0) all_truth.insert("height_map");
+  out["uses_truth"] = all_truth;
   out["success_criterion"] = "converged and |x|, |y| < 0.1 um, |z| < 2 um, |rz| < 0.005 deg (thesis-sem-1000x, height map given)";
   out["compute_ms_per_iteration"] = compute_n ? compute_sum / compute_n : 0;
   out["compute_target_ms"] = 10;

@@ -125,9 +125,21 @@ Result<std::string> WriteReport(const RunReport& r, const std::string& dir) {
       << "</td><td>" << Fmt(p.rz_rad * kRadToDeg, 5) << "</td></tr>";
   };
   if (!r.history.empty()) row("start", r.history.front().error);
-  row("this run", fin);
+  // The thesis's rows are real-SEM experiments; this run is the simulator's (a scenario).
+  row(r.thesis.present ? "this run (simulated SEM, scenario " + r.scenario + ")" : "this run", fin);
   if (r.thesis.present) row(r.thesis.source, r.thesis.final_error);
-  h << "</table><p>rx, ry of a flat-looking sample are nearly unobservable with the parallel model "
+  h << "</table>";
+  if (r.thesis.present)
+    h << "<p>This run is a <b>simulation</b> of the experiment (the embedded SEM simulator); the thesis row "
+         "is its measurement in a real SEM.</p>";
+  if (!r.priors.empty()) {
+    h << "<h2>Priors</h2><table>";
+    for (const auto& [name, source] : r.priors) h << "<tr><th>" << name << "</th><td style='text-align:left'>"
+                                                   << source << "</td></tr>";
+    h << "</table>";
+    if (!r.priors_note.empty()) h << "<p class='bad'>" << r.priors_note << "</p>";
+  }
+  h << "<p>rx, ry of a flat-looking sample are nearly unobservable with the parallel model "
        "(docs/servo.md): their error is reported as it is.</p>";
   if (plots) {
     h << "<h2>Evolution (Fig. 5.16)</h2>";

@@ -45,6 +45,11 @@ struct RunReport {
   std::vector<std::pair<int, cv::Mat>> error_images;
   std::string config_yaml;
   ThesisFigures thesis;
+  // Where each prior the run relied on came from (name, source and quality),
+  // e.g. {"height map", "measured at teach: ..."}; a note (e.g. that one is
+  // the simulator's truth) shown with them.
+  std::vector<std::pair<std::string, std::string>> priors;
+  std::string priors_note;
 };
 
 // Writes the report into `dir` (created); returns the path of index.html.

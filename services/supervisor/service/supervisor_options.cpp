@@ -12,7 +12,8 @@ Options ReadOptions(const YAML::Node& n) {
   RejectUnknownKeys(n, {"required", "mode", "report_dir", "scenario", "aperture_radius_um", "grab_retries",
                         "frame_timeout_s", "move_timeout_s", "autofocus_method", "calibration_timeout_s",
                         "velocity_timeout_periods", "report_keep_runs", "report_max_total_mb", "latency_compensation", "max_speed_um_s", "max_rate_deg_s", "max_iterations", "lambda",
-                        "lambda_z", "probe_step_um", "max_z_step_um", "coupling", "teach_g_peak", "z_refine_frames", "pose_gain"},
+                        "lambda_z", "probe_step_um", "max_z_step_um", "coupling", "teach_g_peak", "z_refine_frames", "pose_gain",
+                        "teach_depth_map", "priors_note"},
                     "supervisor options");
   ReadOpt(n, "required", &o.required);
   std::string mode = ToString(o.mode);
@@ -39,6 +40,10 @@ Options ReadOptions(const YAML::Node& n) {
   ReadOpt(n, "max_z_step_um", &o.hybrid.max_z_step_um);
   ReadOpt(n, "coupling", &o.hybrid.coupling);
   ReadOpt(n, "teach_g_peak", &o.teach_g_peak);
+  ReadOpt(n, "teach_depth_map", &o.teach_depth_map);
+  SEMVS_THROW_UNLESS(o.teach_depth_map == "auto" || o.teach_depth_map == "on" || o.teach_depth_map == "off",
+                     "teach_depth_map must be auto, on or off, not '" << o.teach_depth_map << "'");
+  ReadOpt(n, "priors_note", &o.priors_note);
   ReadOpt(n, "pose_gain", &o.pose_gain);
   SEMVS_THROW_UNLESS(o.pose_gain > 0 && o.pose_gain <= 1, "pose_gain must be in (0, 1]");
   ReadOpt(n, "z_refine_frames", &o.hybrid.z_refine_frames);

@@ -36,6 +36,14 @@ struct Options {
   // frames each, the stage returns to the goal) and fit where G peaks; the
   // law's z then aims at that peak minus the offset, not at the peak.
   bool teach_g_peak = true;
+  // Teach: measure the goal view's height map (dfd DFD_DEPTH_MAP, a focus
+  // sweep through the stage that returns to the goal) before setting the
+  // servo's desired image. auto: when dfd is running and the servo takes maps
+  // from rt/semvs/dfd/depth_map; on: always (refused without dfd, an error if
+  // the servo does not take it); off: never.
+  std::string teach_depth_map = "auto";
+  // Shown in the report beside the priors (e.g. that one is the simulator's truth).
+  std::string priors_note;
   double pose_gain = 0.8;               // pose law: step = −gain × pose error (x, y, θz)
   HybridOptions hybrid;
 };

@@ -49,6 +49,9 @@ class SupervisorService : public dds::ManagedService {
     autofocus_ = std::make_unique<dds::Client<msg::AutofocusRequest, msg::AutofocusReply>>(p, topics::kAutofocusRequest);
     calibration_ =
         std::make_unique<dds::Client<msg::CalibrationRequest, msg::CalibrationReply>>(p, topics::kCalibrationRequest);
+    dfd_ = std::make_unique<dds::Client<msg::DfdRequest, msg::DfdReply>>(p, topics::kDfdRequest);
+    imaging_command_ = std::make_unique<dds::Client<msg::ColumnCommand, msg::ColumnReply>>(p, topics::kImagingCommand);
+    depth_map_ = p.MakeReader<msg::DepthMap>(topics::kDfdDepthMap, dds::qos::kState);
     column_state_ = p.MakeReader<msg::ColumnState>(topics::kImagingState, dds::qos::kState);
     // Every blocking call of a run ends within ~0.1 s of a required service's
     // loss (its health liveliness, 1 s lease) or an abort, instead of waiting
@@ -57,6 +60,7 @@ class SupervisorService : public dds::ManagedService {
     const auto check = [this] { Check(); };
     autofocus_->SetWaitCheck(check);
     calibration_->SetWaitCheck(check);
+    dfd_->SetWaitCheck(check);
     server_ = std::make_unique<dds::Server<msg::SupervisorRequest, msg::SupervisorReply>>(
         p, dispatcher(), topics::kSupervisorRequest,
         [this](const msg::SupervisorRequest& req, msg::SupervisorReply* rep) { OnRequest(req, rep); });
@@ -71,6 +75,9 @@ class SupervisorService : public dds::ManagedService {
     server_.reset();
     io_.reset();
     column_state_.reset();
+    depth_map_.reset();
+    imaging_command_.reset();
+    dfd_.reset();
     autofocus_.reset();
     calibration_.reset();
     health_.reset();
@@ -99,6 +106,11 @@ class SupervisorService : public dds::ManagedService {
     if (req.kind() == msg::SUP_AUTOFOCUS) need.push_back("autofocus");
     if (req.kind() == msg::SUP_CALIBRATE) need.push_back("calibration");
     if (req.kind() == msg::SUP_POSITION && req.law() == "pose") need.push_back("tracker");
+    if (req.kind() == msg::SUP_TEACH && o_.teach_depth_map == "on") {
+      SEMVS_THROW_UNLESS(health_->WaitHealthy("dfd", 15s),
+                         "teach_depth_map is on but the dfd service is not running (it measures the height map)");
+      need.push_back("dfd");
+    }
     for (const auto& s : need)
       SEMVS_THROW_UNLESS(health_->WaitHealthy(s, 15s), "required service '" << s << "' is not running or not healthy");
     if (req.kind() == msg::SUP_POSITION) SEMVS_THROW_UNLESS(taught_, "no goal taught: send SUP_TEACH first");
@@ -179,18 +191,25 @@ class SupervisorService : public dds::ManagedService {
                           (r->status().message().empty() ? "" : " (" + r->status().message() + ")"));
   }
 
+  // SUP_TEACH: the desired image at the current pose (the goal), its G*, the
+  // G-peak offset and — teach_depth_map — the goal view's height map measured
+  // by dfd, on which the servo builds the desired image.
   void RunTeach(msg::SupervisorReply* rep) {
     PublishStatus("teach", 0, {}, 0, {}, "recording the desired image");
+    taught_ = false;
     // The servo still has no (or an old) desired image: its output is not used here.
     AcquiredMsg a = io_->AcquireMsg(std::nullopt, /*with_servo=*/false);
-    msg::ServoRequest sr;
-    sr.kind(msg::SERVO_SET_DESIRED);
-    sr.use_frame(true);
-    sr.desired(a.frame);
-    auto r = io_->servo().Call(sr, 20s);
-    if (!r.ok()) throw std::runtime_error("servo refused the desired image: " + r.status().message());
     if (a.dfd.status() != msg::REPLY_OK && a.dfd.status() != msg::REPLY_ACCEPTED)
       throw std::runtime_error("no gradient on the desired image: " + a.dfd.message());
+    std::string servo_said = SetDesired(a.frame);
+    std::string map_note;
+    if (WantDepthMap(servo_said, &map_note)) {
+      const msg::DepthMap map = MeasureDepthMap(a.frame, rep);
+      servo_said = SetDesiredOnMap(a.frame, map);
+      map_note = "; height map measured (" + std::to_string(map.frames()) + " frames, coverage " +
+                 std::to_string(map.coverage()) + ")";
+    }
+    FillPriors(servo_said, rep);
     desired_ = a.frame;
     io_->set_desired(a.frame);
     g_desired_ = a.dfd.gradient_g();
@@ -208,8 +227,150 @@ class SupervisorService : public dds::ManagedService {
       }
     }
     taught_ = true;
+    teach_reply_ = *rep;
     rep->status().message("taught: frame " + std::to_string(a.frame.header().seq()) + ", G* = " +
-                          std::to_string(g_desired_) + peak_note);
+                          std::to_string(g_desired_) + peak_note + map_note + "; servo depth: " +
+                          rep->height_map_source());
+  }
+
+  // SERVO_SET_DESIRED with `f`; returns the servo's reply message (it names
+  // the depth and the camera-to-stage transform it used).
+  std::string SetDesired(const msg::Frame& f) {
+    msg::ServoRequest sr;
+    sr.kind(msg::SERVO_SET_DESIRED);
+    sr.use_frame(true);
+    sr.desired(f);
+    auto r = io_->servo().Call(sr, 20s);
+    if (!r.ok()) throw std::runtime_error("servo refused the desired image: " + r.status().message());
+    return r->status().message();
+  }
+
+  // Whether this teach measures a height map (teach_depth_map); `note` says
+  // why not when it does not. A servo that takes maps from the topic says so
+  // in its SET_DESIRED reply.
+  bool WantDepthMap(const std::string& servo_said, std::string* note) {
+    if (o_.teach_depth_map == "off") return false;
+    const bool takes_topic = servo_said.find(topics::kDfdDepthMap) != std::string::npos;
+    if (o_.teach_depth_map == "on") {
+      if (!health_->IsHealthy("dfd"))
+        throw std::runtime_error("teach_depth_map is on but the dfd service is not running (it measures the map)");
+      if (!takes_topic)
+        throw std::runtime_error(std::string("teach_depth_map is on but the servo does not take maps from ") +
+                                 topics::kDfdDepthMap + " (start it with --set height_map_source=topic); it said: " +
+                                 servo_said);
+      return true;
+    }
+    if (!takes_topic) return false;  // the servo has its own depth (a file, or none)
+    if (!health_->IsHealthy("dfd")) {
+      *note = "; no height map measured: the dfd service is not running";
+      return false;
+    }
+    return true;
+  }
+
+  // DFD_DEPTH_MAP at the current pose: a focus sweep of 41 frames over ±1.6
+  // depths of field through the stage (dfd returns it to the start), imaging
+  // streaming for its duration. Returns the published map of this sweep.
+  msg::DepthMap MeasureDepthMap(const msg::Frame& goal, msg::SupervisorReply* rep) {
+    const auto t0 = dds::Clock::now();
+    const double half_um = 1.6 * DepthOfFieldUm(goal);
+    msg::DfdRequest r;
+    r.kind(msg::DFD_DEPTH_MAP);
+    r.z_from_um(-half_um);
+    r.z_to_um(half_um);
+    r.z_step_um(2 * half_um / 40);
+    PublishStatus("teach", 0, {}, 0, {}, "measuring the height map: focus sweep of 41 frames over +-" +
+                                             std::to_string(half_um) + " um");
+    const bool was_streaming = StreamingNow();
+    if (!was_streaming) SetStreaming(true);
+    Result<msg::DfdReply> done = Status(StatusCode::kFailed, "");
+    try {
+      done = CallDfd(r);
+    } catch (...) {
+      if (!was_streaming) SetStreaming(false);
+      throw;
+    }
+    if (!was_streaming) SetStreaming(false);
+    if (!done.ok()) throw std::runtime_error("depth map: " + done.status().ToString());
+    if (done->status().code() != msg::REPLY_OK)
+      throw std::runtime_error("depth map: dfd: " + done->status().message());
+    msg::DepthMap map;
+    dds::SampleInfo info;
+    bool got = false;
+    const auto deadline = dds::Clock::now() + 10s;
+    while (!got && dds::Clock::now() < deadline) {
+      Check();
+      if (depth_map_->WaitTake(&map, 100ms, &info)) got = info.valid_data && map.frame_seq() > goal.header().seq();
+    }
+    if (!got) throw std::runtime_error("depth map: dfd replied OK but no new map on rt/semvs/dfd/depth_map");
+    rep->height_map_measured(true);
+    rep->height_map_coverage(map.coverage());
+    rep->height_map_frames(map.frames());
+    rep->height_map_sweep_s(std::chrono::duration<double>(dds::Clock::now() - t0).count());
+    return map;
+  }
+
+  // Sends `r` to dfd and waits its final reply (Check() between waits).
+  Result<msg::DfdReply> CallDfd(const msg::DfdRequest& r) {
+    uint64_t id = 0;
+    Result<msg::DfdReply> done = dfd_->Call(r, 20s, &id);
+    const auto deadline = dds::Clock::now() + 600s;
+    while (done.ok() && done->status().code() == msg::REPLY_ACCEPTED) {
+      do {
+        Check();
+        if (dds::Clock::now() > deadline) return Timeout("no depth map within 600 s");
+        done = dfd_->WaitReply(id, 1000ms);
+      } while (!done.ok() && done.status().code() == StatusCode::kTimeout);
+    }
+    return done;
+  }
+
+  // Imaging's stream mode on/off (the dfd sweep takes the frames scanned at each z).
+  void SetStreaming(bool on) {
+    msg::ColumnCommand c;
+    c.kind(msg::COLUMN_SET_STREAMING);
+    c.value(on ? 1 : 0);
+    auto r = imaging_command_->Call(c, 10s);
+    if (!r.ok()) throw std::runtime_error(std::string("imaging: streaming ") + (on ? "on" : "off") + ": " +
+                                          r.status().ToString());
+    if (r->status().code() != msg::REPLY_OK)
+      throw std::runtime_error(std::string("imaging refused streaming ") + (on ? "on" : "off") + ": " +
+                               r->status().message());
+    column_ = r->state();
+  }
+
+  // Whether imaging streams (its latest column state; false when none was seen).
+  bool StreamingNow() {
+    ImagingModel();  // refreshes column_
+    return column_ && column_->streaming();
+  }
+
+  // SET_DESIRED again until the servo names `map` (it reaches the servo
+  // asynchronously); the servo's reply message.
+  std::string SetDesiredOnMap(const msg::Frame& f, const msg::DepthMap& map) {
+    const std::string want = std::string(topics::kDfdDepthMap) + " (frame " + std::to_string(map.frame_seq()) + ",";
+    const auto deadline = dds::Clock::now() + 20s;
+    std::string said;
+    do {
+      Check();
+      said = SetDesired(f);
+      if (said.find(want) != std::string::npos) return said;
+    } while (dds::Clock::now() < deadline);
+    throw std::runtime_error("the servo did not take the measured depth map within 20 s; it said: " + said);
+  }
+
+  // The reply's prior sources from the servo's SET_DESIRED message
+  // ("...; depth: <source>, camera_T_stage <source>").
+  static void FillPriors(const std::string& servo_said, msg::SupervisorReply* rep) {
+    const std::string depth_key = "; depth: ", cts_key = ", camera_T_stage ";
+    const size_t d = servo_said.find(depth_key), c = servo_said.rfind(cts_key);
+    if (d != std::string::npos && c != std::string::npos && c > d) {
+      rep->height_map_source(servo_said.substr(d + depth_key.size(), c - d - depth_key.size()));
+      rep->camera_t_stage_source(servo_said.substr(c + cts_key.size()));
+    } else {
+      rep->height_map_source("unknown (servo: " + servo_said + ")");
+      rep->camera_t_stage_source("unknown");
+    }
   }
 
   // Eq. 1.2 with this frame's pixel size and working distance.
@@ -297,6 +458,18 @@ class SupervisorService : public dds::ManagedService {
     return e.c_str();
   }
 
+  // The priors of the taught goal, for the report.
+  std::vector<std::pair<std::string, std::string>> ReportPriors() const {
+    const msg::SupervisorReply& t = teach_reply_;
+    std::string map = t.height_map_source();
+    if (t.height_map_measured())
+      map = "measured at teach (dfd focus sweep, " + std::to_string(t.height_map_frames()) + " frames, coverage " +
+            std::to_string(t.height_map_coverage()) + "): " + map;
+    return {{"height map", map},
+            {"optics", "given: aperture_radius_um option " + std::to_string(o_.aperture_radius_um) + " um"},
+            {"camera_T_stage", t.camera_t_stage_source()}};
+  }
+
   // SUP_POSITION: the shipped loop (RunPosition) over io_, then the report.
   void RunPosition(const msg::SupervisorRequest& req, msg::SupervisorReply* rep) {
     const auto t0 = dds::Clock::now();
@@ -318,6 +491,8 @@ class SupervisorService : public dds::ManagedService {
     report.scenario = o_.scenario;
     report.thesis = ThesisFiguresFor(o_.scenario);
     report.config_yaml = ReportConfig(po, ho);
+    report.priors = ReportPriors();
+    report.priors_note = o_.priors_note;
     report.desired = teach.desired;
     report.initial = run->initial;
     report.error_images = run->error_images;
@@ -365,7 +540,10 @@ class SupervisorService : public dds::ManagedService {
   std::unique_ptr<DdsPositionIo> io_;
   std::unique_ptr<dds::Client<msg::AutofocusRequest, msg::AutofocusReply>> autofocus_;
   std::unique_ptr<dds::Client<msg::CalibrationRequest, msg::CalibrationReply>> calibration_;
+  std::unique_ptr<dds::Client<msg::DfdRequest, msg::DfdReply>> dfd_;
+  std::unique_ptr<dds::Client<msg::ColumnCommand, msg::ColumnReply>> imaging_command_;
   std::unique_ptr<dds::Reader<msg::ColumnState>> column_state_;
+  std::unique_ptr<dds::Reader<msg::DepthMap>> depth_map_;
   std::optional<msg::ColumnState> column_;  // the latest imaging column state seen
   std::unique_ptr<dds::Server<msg::SupervisorRequest, msg::SupervisorReply>> server_;
   std::thread worker_;
@@ -373,6 +551,7 @@ class SupervisorService : public dds::ManagedService {
   std::vector<std::string> watched_;  // services the run in progress needs (set before it starts)
   bool taught_ = false;
   msg::Frame desired_;
+  msg::SupervisorReply teach_reply_;  // the last TEACH's priors (height_map_*, camera_t_stage_source)
   double g_desired_ = 0;
   double g_peak_offset_um_ = 0;       // measured at teach (MeasureGPeak)
   std::optional<Pose6> goal_truth_;

@@ -26,6 +26,14 @@ PositionOptions LoopOptions(const SimPositionOptions& o, const Pose6& start_offs
 
 // Teach at the goal (ideal autofocus there), G peak about it, the focus
 // change if any, then the shipped loop from the start offset.
+std::vector<std::string> UsesTruth(const SimPositionOptions& o) {
+  std::vector<std::string> t;
+  if (o.use_depth) t.push_back("height_map");
+  t.push_back("in_focus_wd");
+  t.push_back("depth_of_field");
+  return t;
+}
+
 Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   std::string why;
   if (!o.hybrid.IsValid(&why)) return InvalidInput(why);

@@ -84,4 +84,10 @@ struct SimPositionResult {
 
 Result<SimPositionResult> RunSimPosition(const SimPositionOptions& options);
 
+// The simulator truths a run with `options` hands the loop (issue 15): the
+// per-pixel depth ("height_map", use_depth), the in-focus working distance
+// ("in_focus_wd": ideal autofocus) and the scenario's depth of field
+// ("depth_of_field": the optics). For the benches' "uses_truth".
+std::vector<std::string> UsesTruth(const SimPositionOptions& options);
+
 }  // namespace semvs::supervisor
