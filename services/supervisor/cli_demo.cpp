@@ -102,8 +102,8 @@ Result<HeightMapPlan> TruthHeightMap(const sim::Scenario& scn, const std::string
   if (!cv::imwrite(file, depth)) return Failed("cannot write " + file);
   p.servo_args = {"--set", "height_map=" + file};
   p.supervisor_args = {"--set", "teach_depth_map=off", "--set",
-                       "priors_note=DIAGNOSTIC run: the servo's height map is the simulator's true depth at the goal "
-                       "(semvs demo --height-map truth), not a measurement."};
+                       "priors_note=DIAGNOSTIC run (semvs demo --height-map truth) - the servo's height map is the "
+                       "simulator's true depth at the goal, not a measurement."};
   return p;
 }
 
@@ -316,15 +316,15 @@ int RunDemo(int argc, char** argv) {
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     std::printf("\nsemvs demo — %s: %s\n", scenario.c_str(), message.c_str());
-    std::printf("  %-34s %9s %9s %9s %10s %10s %10s\n", "final error", "x um", "y um", "z um", "rx deg", "ry deg",
+    std::printf("  %-52s %9s %9s %9s %10s %10s %10s\n", "final error", "x um", "y um", "z um", "rx deg", "ry deg",
                 "rz deg");
     auto row = [](const std::string& name, const Pose6& p) {
-      std::printf("  %-34s %9.4f %9.4f %9.3f %10.5f %10.5f %10.5f\n", name.c_str(), p.x_um, p.y_um, p.z_um,
+      std::printf("  %-52s %9.4f %9.4f %9.3f %10.5f %10.5f %10.5f\n", name.c_str(), p.x_um, p.y_um, p.z_um,
                   p.rx_rad * kRadToDeg, p.ry_rad * kRadToDeg, p.rz_rad * kRadToDeg);
     };
     row("start offset", scn.start_offset);
     row(plan->kind == "truth" ? "semvs (simulated SEM, TRUE map)" : "semvs (simulated SEM)", fin);
-    if (thesis.present) row(thesis.source.substr(0, 34), thesis.final_error);
+    if (thesis.present) row(thesis.source.substr(0, 52), thesis.final_error);
     std::printf("  iterations %u, wall time %.1f s (services, autofocus, teach and positioning)\n",
                 pos.ok() ? pos->iterations() : 0, wall);
     std::printf("  per iteration: acquire %.1f ms, servo %.1f ms, dfd %.1f ms, supervisor %.2f ms (over DDS)\n",

@@ -24,8 +24,6 @@ PositionOptions LoopOptions(const SimPositionOptions& o, const Pose6& start_offs
 
 }  // namespace
 
-// Teach at the goal (ideal autofocus there), G peak about it, the focus
-// change if any, then the shipped loop from the start offset.
 std::vector<std::string> UsesTruth(const SimPositionOptions& o) {
   std::vector<std::string> t;
   if (o.use_depth) t.push_back("height_map");
@@ -33,6 +31,9 @@ std::vector<std::string> UsesTruth(const SimPositionOptions& o) {
   t.push_back("depth_of_field");
   return t;
 }
+
+// Teach at the goal (ideal autofocus there), G peak about it, the focus
+// change if any, then the shipped loop from the start offset.
 
 Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   std::string why;

@@ -36,7 +36,8 @@ class SupervisorTeachDepthMap : public ::testing::Test {
 };
 
 TEST_F(SupervisorTeachDepthMap, TeachMeasuresTheMapAndPositionCorrectsTiltWithoutTruth) {
-  Start(true, {"--set", "teach_depth_map=on"});
+  // `scenario` only labels the report (and picks the thesis row beside it).
+  Start(true, {"--set", "teach_depth_map=on", "--set", "scenario=thesis-sem-1000x"});
   if (HasFatalFailure()) return;
   SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest req;
