@@ -1,8 +1,10 @@
 // `semvs demo`: the main job. Launches stage, imaging, dfd, servo, autofocus
 // and supervisor as separate processes on the loopback profile, then, as a
-// client of the supervisor: autofocus, teach the goal, move to the scenario's
-// start offset, position; prints progress and a summary next to the thesis's
-// figures, and leaves the run report in --out.
+// client of the supervisor: autofocus, teach the goal (the height map measured
+// there by dfd: no simulator truth for it unless --height-map truth, a labelled
+// diagnostic), move to the scenario's start offset, position; prints progress
+// and a summary next to the thesis's figures, where every prior came from
+// (`priors`, `uses_truth`), and leaves the run report in --out.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -179,6 +181,7 @@ int RunDemo(int argc, char** argv) {
   std::string out = "semvs-demo";
   bool json = false, quiet = false, no_autofocus = false, no_coarse = false, secure = false;
   int max_iterations = 300;
+  uint64_t seed = 0;
   std::string mode = "step", height_map = "measured", law = "hybrid";
   app.add_option("--scenario", scenario, "scenario (deploy/scenarios)")->capture_default_str();
   app.add_option("--out", out, "output folder (report, logs)")->capture_default_str();
@@ -195,6 +198,7 @@ int RunDemo(int argc, char** argv) {
                  "sample height map for the servo: measured (at teach, by dfd's focus sweep), truth (DIAGNOSTIC: "
                  "the simulator's true depth at the goal), off, or a 32-bit float TIFF of Z_c in um")
       ->capture_default_str();
+  app.add_option("--seed", seed, "imaging noise seed (0: the scenario's)")->capture_default_str();
   app.add_flag("--json", json, "print the summary as JSON");
   app.add_flag("--quiet", quiet, "no progress lines");
   app.add_flag("--secure", secure,
@@ -216,7 +220,7 @@ int RunDemo(int argc, char** argv) {
   lo.domain_id = dds::DefaultDomainId() ? dds::DefaultDomainId() : static_cast<uint32_t>(100 + getpid() % 100);
   lo.log_dir = out_abs + "/logs";
   lo.verbose = !quiet;
-  lo.service_args["imaging"] = {"--scenario", scenario};
+  lo.service_args["imaging"] = {"--scenario", scenario, "--set", "seed=" + std::to_string(seed)};
   // The column's aperture sets the depth of field (eq. 1.2) that the
   // autofocus range and the law's z steps scale with: the scenario's optics.
   const std::string aperture = "aperture_radius_um=" + std::to_string(scn.physics.aperture_radius_um);
@@ -311,6 +315,7 @@ int RunDemo(int argc, char** argv) {
                      {"priors", priors},
                      {"uses_truth", uses_truth},
                      {"secure", !security_dir.empty()},
+                     {"seed", seed},
                      {"message", message}};
     if (thesis.present) j["thesis"] = {{"source", thesis.source}, {"final_error", PoseJson(thesis.final_error)}};
     std::printf("%s\n", j.dump(2).c_str());
