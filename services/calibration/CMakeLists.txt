@@ -47,21 +47,21 @@ endif()
 # CLI: `semvs calibrate` and `semvs bench calibration` (need the simulator).
 if(TARGET semvs_calibration_sim)
   target_sources(semvs PRIVATE
-    ${CMAKE_CURRENT_SOURCE_DIR}/cli_calibration.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/run_scenario.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/bench_calibration.cpp)
-  target_include_directories(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_calibration.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/run_scenario.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_calibration.cpp)
+  target_include_directories(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools)
   target_link_libraries(semvs PRIVATE semvs_calibration_sim nlohmann_json::nlohmann_json)
 endif()
 
 # Hand-eye on the simulator, and the servo with the nominal vs the calibrated
 # camera_T_stage: `semvs hand-eye` and the hand-eye section of the benchmark.
 if(TARGET semvs_calibration_sim AND TARGET semvs_servo_sim)
-  add_library(semvs_calibration_hand_eye_run STATIC run_hand_eye.cpp)
-  target_include_directories(semvs_calibration_hand_eye_run PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  add_library(semvs_calibration_hand_eye_run STATIC tools/run_hand_eye.cpp)
+  target_include_directories(semvs_calibration_hand_eye_run PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools)
   target_link_libraries(semvs_calibration_hand_eye_run PUBLIC semvs_calibration_sim semvs_servo_sim
                         nlohmann_json::nlohmann_json PRIVATE semvs_warnings)
-  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_hand_eye.cpp)
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_hand_eye.cpp)
   target_link_libraries(semvs PRIVATE semvs_calibration_hand_eye_run)
   target_compile_definitions(semvs PRIVATE SEMVS_HAVE_HAND_EYE_RUN=1)
   if(SEMVS_BUILD_TESTS)
@@ -102,7 +102,8 @@ endif()
 
 # The DDS adapter semvs-calibration and its service-level tests.
 if(TARGET semvs_common_dds AND TARGET semvs_calibration_sim)
-  semvs_add_service_executable(calibration SOURCES service/calibration_service.cpp service/hand_eye_msg.cpp
+  semvs_add_service_executable(calibration SOURCES service/calibration_service.cpp service/calibration_msg.cpp
+    service/topics_capture.cpp service/result_store.cpp service/calibration_job.cpp
     LIBS semvs_calibration_sim)
   semvs_add_service_test(semvs_calibration_service_tests SOURCES tests/calibration_service_test.cpp
     DEPENDS semvs-calibration)

@@ -29,7 +29,7 @@ add_custom_command(OUTPUT ${SEMVS_CONSOLE_ASSETS}
 
 semvs_add_service_executable(console
   SOURCES service/console_service.cpp service/gateway.cpp service/msg_json.cpp service/calls.cpp
-          service/http_routes.cpp ${SEMVS_CONSOLE_ASSETS}
+          service/http_routes.cpp service/console_catalog.cpp ${SEMVS_CONSOLE_ASSETS}
   LIBS semvs_console_core nlohmann_json::nlohmann_json)
 target_include_directories(semvs-console PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${WEBSOCKETPP_INCLUDE_DIR} ${ASIO_INCLUDE_DIR})
 target_compile_definitions(semvs-console PRIVATE ASIO_STANDALONE _WEBSOCKETPP_CPP11_STL_)
@@ -37,13 +37,13 @@ target_compile_definitions(semvs-console PRIVATE ASIO_STANDALONE _WEBSOCKETPP_CP
 # `semvs console` (foreground) and `semvs bench console`.
 # websocketpp 0.8 does not compile as C++20 (the `semvs` target's standard):
 # the bench's websocket client is an object library built as C++17.
-add_library(semvs_console_bench OBJECT bench_console.cpp)
+add_library(semvs_console_bench OBJECT tools/bench_console.cpp)
 set_target_properties(semvs_console_bench PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
 target_include_directories(semvs_console_bench PRIVATE ${WEBSOCKETPP_INCLUDE_DIR} ${ASIO_INCLUDE_DIR})
 target_compile_definitions(semvs_console_bench PRIVATE ASIO_STANDALONE _WEBSOCKETPP_CPP11_STL_)
 target_link_libraries(semvs_console_bench PRIVATE semvs_cli_api semvs_common_dds semvs_launcher CLI11::CLI11
   nlohmann_json::nlohmann_json semvs_warnings)
-target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_console.cpp $<TARGET_OBJECTS:semvs_console_bench>)
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_console.cpp $<TARGET_OBJECTS:semvs_console_bench>)
 target_link_libraries(semvs PRIVATE semvs_console_core semvs_common_dds)
 
 # Service-level tests: real processes, a Foxglove client (python3-websockets)

@@ -13,7 +13,7 @@ if(SEMVS_BUILD_TESTS)
   gtest_discover_tests(semvs_imaging_core_tests DISCOVERY_MODE PRE_TEST)
 endif()
 
-target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_imaging.cpp ${CMAKE_CURRENT_SOURCE_DIR}/bench_imaging.cpp)
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_imaging.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_imaging.cpp)
 target_link_libraries(semvs PRIVATE semvs_imaging_core opencv_imgcodecs)
 
 if(SEMVS_BUILD_TESTS)
@@ -27,7 +27,7 @@ target_include_directories(semvs_imaging_msg PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(semvs_imaging_msg PUBLIC semvs_imaging_core semvs_common_dds
   PRIVATE nlohmann_json::nlohmann_json semvs_warnings)
 semvs_add_service_executable(imaging SOURCES service/imaging_service.cpp LIBS semvs_imaging_msg)
-target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_imaging_service.cpp)
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_imaging_service.cpp)
 target_link_libraries(semvs PRIVATE semvs_imaging_msg semvs_common_dds)
 semvs_add_service_test(semvs_imaging_service_tests SOURCES tests/imaging_service_test.cpp
   LIBS opencv_core DEPENDS semvs-imaging)

@@ -26,13 +26,13 @@ if(TARGET semvs_imaging_core AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/clo
   target_include_directories(semvs_servo_sim PUBLIC core/include)
   target_link_libraries(semvs_servo_sim PUBLIC semvs_servo_core semvs_imaging_core PRIVATE semvs_warnings)
 
-  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_servo.cpp ${CMAKE_CURRENT_SOURCE_DIR}/bench_servo.cpp)
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_servo.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_servo.cpp)
   target_link_libraries(semvs PRIVATE semvs_servo_sim opencv_imgcodecs)
   if(VISP_FOUND)
     # ViSP is GPL: it is linked only into this separate comparison executable,
     # which `semvs bench servo` runs as a child process; never into semvs,
     # the servo core or the service.
-    add_executable(semvs-servo-visp-peer visp_peer.cpp)
+    add_executable(semvs-servo-visp-peer tools/visp_peer.cpp)
     target_include_directories(semvs-servo-visp-peer SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
     target_link_libraries(semvs-servo-visp-peer PRIVATE ${VISP_LIBRARIES} opencv_imgcodecs)
     set_target_properties(semvs-servo-visp-peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -26,7 +26,7 @@ target_link_libraries(semvs_stage_adapter PUBLIC semvs_stage_msg semvs_stage_opt
 
 semvs_add_service_executable(stage SOURCES service/stage_main.cpp LIBS semvs_stage_adapter)
 
-target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_stage.cpp ${CMAKE_CURRENT_SOURCE_DIR}/bench_stage.cpp)
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_stage.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_stage.cpp)
 target_link_libraries(semvs PRIVATE semvs_stage_msg semvs_common_dds)
 
 if(SEMVS_BUILD_TESTS)

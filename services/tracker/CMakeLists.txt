@@ -27,21 +27,21 @@ endif()
 
 # Simulated runs (imaging simulator) shared by `semvs track` and `semvs bench track`.
 if(TARGET semvs_imaging_core)
-  add_library(semvs_tracker_sim STATIC sim/sim_run.cpp)
+  add_library(semvs_tracker_sim STATIC tools/sim_run.cpp)
   target_include_directories(semvs_tracker_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(semvs_tracker_sim PUBLIC semvs_tracker_core semvs_imaging_core PRIVATE semvs_warnings)
 
-  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_tracker.cpp
-                               ${CMAKE_CURRENT_SOURCE_DIR}/bench_tracker.cpp)
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_tracker.cpp
+                               ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_tracker.cpp)
   target_link_libraries(semvs PRIVATE semvs_tracker_sim opencv_imgcodecs)
   # ViSP 3.5 (GPL) only as the benchmark's peer: compiled into the bench source only.
   # ViSP's headers are not C++20: the peer is a C++17 library with a ViSP-free interface.
   if(VISP_FOUND)
-    add_library(semvs_tracker_visp_peer STATIC bench/visp_peer.cpp)
+    add_library(semvs_tracker_visp_peer STATIC tools/visp_peer.cpp)
     set_target_properties(semvs_tracker_visp_peer PROPERTIES CXX_STANDARD 17)
     target_include_directories(semvs_tracker_visp_peer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
     target_link_libraries(semvs_tracker_visp_peer PUBLIC opencv_core PRIVATE ${VISP_LIBRARIES})
-    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/bench_tracker.cpp TARGET_DIRECTORY semvs PROPERTIES
+    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_tracker.cpp TARGET_DIRECTORY semvs PROPERTIES
       COMPILE_DEFINITIONS SEMVS_HAVE_VISP)
     target_link_libraries(semvs PRIVATE semvs_tracker_visp_peer)
   endif()

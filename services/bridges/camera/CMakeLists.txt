@@ -27,7 +27,7 @@ semvs_add_service_executable(bridge-camera SOURCES service/camera_bridge_service
   LIBS semvs_bridge_camera_aravis)
 
 # `semvs bench bridge-camera`
-target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/bench_bridge_camera.cpp)
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_bridge_camera.cpp)
 target_link_libraries(semvs PRIVATE semvs_common_dds nlohmann_json::nlohmann_json)
 
 if(SEMVS_BUILD_TESTS)

@@ -13,11 +13,11 @@ semvs_add_service_executable(bridge-hexapod SOURCES service/bridge_hexapod_main.
   LIBS semvs_stage_adapter semvs_bridge_hexapod_core)
 
 # Drives the controller emulator (tests/bridges/gcs_emulator.py) for the tests and the benchmark.
-add_library(semvs_gcs_emulator_driver STATIC emulator_driver/gcs_emulator_process.cpp)
-target_include_directories(semvs_gcs_emulator_driver PUBLIC emulator_driver)
+add_library(semvs_gcs_emulator_driver STATIC tools/emulator_driver/gcs_emulator_process.cpp)
+target_include_directories(semvs_gcs_emulator_driver PUBLIC tools/emulator_driver)
 target_link_libraries(semvs_gcs_emulator_driver PUBLIC semvs_common_core PRIVATE semvs_warnings)
 
-target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/bench_bridge_hexapod.cpp)
+target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_bridge_hexapod.cpp)
 target_link_libraries(semvs PRIVATE semvs_bridge_hexapod_core semvs_gcs_emulator_driver semvs_stage_msg
   semvs_common_dds)
 

@@ -41,6 +41,7 @@
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
 #include "service/calls.h"
+#include "service/console_catalog.h"
 #include "service/gateway.h"
 #include "service/http_routes.h"
 #include "service/msg_json.h"
@@ -50,28 +51,11 @@ namespace {
 
 using namespace std::chrono_literals;
 
-// Channel ids (stable across restarts: clients may cache schemas by id).
-enum ChannelId : uint32_t {
-  kChHealth = 1, kChStageState, kChStageStop, kChImagingState, kChFrame, kChFrameCompressed, kChImageRaw,
-  kChDfdEstimate, kChDfdModel, kChServoOutput, kChServoDesired, kChErrorImage, kChAutofocusProgress,
-  kChCalibrationResult, kChTrackerState, kChSupervisorStatus, kChServices, kChReplies
-};
-enum ServiceId : uint32_t {
-  kSvSupervisor = 1, kSvStage, kSvStageStop, kSvAutofocus, kSvImagingCommand, kSvImagingGrab, kSvDfd, kSvServo,
-  kSvCalibration, kSvTracker
-};
-
 uint64_t NowNs() {
   return static_cast<uint64_t>(
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
 }
 
-// "/semvs/stage/state" from "rt/semvs/stage/state".
-std::string ChannelTopic(const std::string& dds_topic) { return dds_topic.substr(2); }
-
-std::string CompressedImageSchema() {
-  return SchemaFromExample({{"timestamp", {{"sec", 0}, {"nsec", 0}}}, {"frame_id", ""}, {"format", ""}, {"data", ""},
-                            {"seq", 0}, {"width", 0}, {"height", 0}},
                            "foxglove.CompressedImage");
 }
 
@@ -99,8 +83,9 @@ class ConsoleService : public dds::ManagedService {
     if (!o_.IsValid(&why)) return InvalidInput("console options: " + why);
     if (o_.token.empty()) o_.token = NewToken();
     if (!IsLoopback(o_.bind)) spdlog::warn("console: listening on {} (not loopback), as told", o_.bind);
+    dds_ = std::make_unique<DdsEntities>();
     MakeReaders();
-    MakeBridges();
+    dds_->bridges = MakeCallBridges(participant(), o_);
     GatewayOptions g;
     g.bind = o_.bind;
     g.port = static_cast<uint16_t>(o_.port);
@@ -110,7 +95,7 @@ class ConsoleService : public dds::ManagedService {
     g.limits.max_message_bytes = static_cast<size_t>(o_.max_message_bytes);
     g.delivery = o_.delivery;
     gateway_ = std::make_unique<Gateway>(
-        g, Channels(), Services(),
+        g, ConsoleChannels(), ConsoleServices(),
         [this](uint64_t client, const Service& s, const ServiceCall& c) { OnCall(client, s, c); },
         [this](const std::string& target, bool authorized) {
           return ServeHttp(target, authorized || o_.view_without_token, o_.reports_dir);
@@ -127,7 +112,7 @@ class ConsoleService : public dds::ManagedService {
     std::printf("{\"url\": \"http://%s/?token=%s\", \"ws\": \"ws://%s/\", \"token\": \"%s\"}\n", addr.c_str(),
                 o_.token.c_str(), addr.c_str(), o_.token.c_str());
     std::fflush(stdout);
-    spdlog::info("console: serving on http://{}/ ({} channels, {} services)", addr, Channels().size(), Services().size());
+    spdlog::info("console: serving on http://{}/ ({} channels, {} services)", addr, ConsoleChannels().size(), ConsoleServices().size());
     return Status::Ok();
   }
 
@@ -139,10 +124,7 @@ class ConsoleService : public dds::ManagedService {
   void OnShutdown() override {
     calls_.StopAll();
     gateway_.reset();
-    bridges_.clear();
-    stop_writer_.reset();
-    health_monitor_.reset();
-    readers_.clear();
+    dds_.reset();
   }
 
  private:
@@ -153,46 +135,6 @@ class ConsoleService : public dds::ManagedService {
     msg::Frame msg;
   };
 
-  // ---- channels ----
-  std::vector<Channel> Channels() const {
-    namespace t = dds::topics;
-    auto ch = [](uint32_t id, const std::string& topic, const std::string& type, std::string schema, bool frame = false) {
-      return Channel{id, topic, "json", type, std::move(schema), frame};
-    };
-    return {
-        ch(kChHealth, ChannelTopic(t::kHealth), "semvs.msg.Health", SchemaOf<msg::Health>("semvs.msg.Health")),
-        ch(kChStageState, ChannelTopic(t::kStageState), "semvs.msg.StageState", SchemaOf<msg::StageState>("semvs.msg.StageState")),
-        ch(kChStageStop, ChannelTopic(t::kStageStop), "semvs.msg.StageStop", SchemaOf<msg::StageStop>("semvs.msg.StageStop")),
-        ch(kChImagingState, ChannelTopic(t::kImagingState), "semvs.msg.ColumnState", SchemaOf<msg::ColumnState>("semvs.msg.ColumnState")),
-        ch(kChFrame, ChannelTopic(t::kImagingFrame), "foxglove.RawImage",
-           SchemaFromExample(FrameToJson(msg::Frame()), "foxglove.RawImage"), true),
-        ch(kChFrameCompressed, ChannelTopic(t::kImagingFrame) + "/compressed", "foxglove.CompressedImage",
-           CompressedImageSchema(), true),
-        ch(kChImageRaw, ChannelTopic(t::kImagingImageRaw), "foxglove.RawImage",
-           SchemaFromExample(ImageRawToJson(sensor_msgs::msg::Image()), "foxglove.RawImage"), true),
-        ch(kChDfdEstimate, ChannelTopic(t::kDfdEstimate), "semvs.msg.SharpnessEstimate",
-           SchemaOf<msg::SharpnessEstimate>("semvs.msg.SharpnessEstimate")),
-        ch(kChDfdModel, ChannelTopic(t::kDfdModel), "semvs.msg.DfdModel", SchemaOf<msg::DfdModel>("semvs.msg.DfdModel")),
-        ch(kChServoOutput, ChannelTopic(t::kServoOutput), "semvs.msg.ServoOutput", SchemaOf<msg::ServoOutput>("semvs.msg.ServoOutput")),
-        ch(kChServoDesired, ChannelTopic(t::kServoDesired), "semvs.msg.ServoDesired", SchemaOf<msg::ServoDesired>("semvs.msg.ServoDesired")),
-        ch(kChErrorImage, "/semvs/servo/error_image/compressed", "foxglove.CompressedImage", CompressedImageSchema(), true),
-        ch(kChAutofocusProgress, ChannelTopic(t::kAutofocusProgress), "semvs.msg.AutofocusProgress",
-           SchemaOf<msg::AutofocusProgress>("semvs.msg.AutofocusProgress")),
-        ch(kChCalibrationResult, ChannelTopic(t::kCalibrationResult), "semvs.msg.CalibrationResult",
-           SchemaOf<msg::CalibrationResult>("semvs.msg.CalibrationResult")),
-        ch(kChTrackerState, ChannelTopic(t::kTrackerState), "semvs.msg.TrackerState", SchemaOf<msg::TrackerState>("semvs.msg.TrackerState")),
-        ch(kChSupervisorStatus, ChannelTopic(t::kSupervisorStatus), "semvs.msg.SupervisorStatus",
-           SchemaOf<msg::SupervisorStatus>("semvs.msg.SupervisorStatus")),
-        ch(kChServices, "/semvs/console/services", "semvs.console.ServiceTable",
-           SchemaFromExample({{"services", json::array({{{"service", ""}, {"alive", true}, {"lifecycle", ""}, {"level", ""},
-                                                          {"message", ""}, {"pid", 0}, {"host", ""}, {"age_s", 0.0}}})}},
-                             "semvs.console.ServiceTable")),
-        ch(kChReplies, "/semvs/console/replies", "semvs.console.Reply",
-           SchemaFromExample({{"service", ""}, {"call_id", 0}, {"final", true}, {"reply", json::object()}},
-                             "semvs.console.Reply")),
-    };
-  }
-
   // Forwards every sample of `topic` to channel `id` (cached per `key`).
   template <typename T>
   void Forward(uint32_t id, const std::string& topic, const std::string& qos,
@@ -201,7 +143,7 @@ class ConsoleService : public dds::ManagedService {
     dispatcher().On<T>(*reader, [this, id, key](const T& m, const dds::SampleInfo&) {
       gateway_->Publish(id, NowNs(), std::make_shared<const std::string>(ToJson(m).dump()), key ? key(m) : "");
     });
-    readers_.push_back(std::shared_ptr<void>(std::move(reader)));
+    dds_->readers.push_back(std::shared_ptr<void>(std::move(reader)));
   }
 
   void MakeReaders() {
@@ -225,22 +167,22 @@ class ConsoleService : public dds::ManagedService {
       gateway_->Publish(kChServoDesired, NowNs(), std::make_shared<const std::string>(ToJson(m).dump()));
       OnDesired(m);
     });
-    readers_.push_back(std::shared_ptr<void>(std::move(desired)));
+    dds_->readers.push_back(std::shared_ptr<void>(std::move(desired)));
 
     // Frames: best effort on the gateway's side, so a slow gateway never
     // holds the imaging writer's history.
     auto frames = participant().MakeReader<msg::Frame>(t::kImagingFrame, q::kImageStream);
     dispatcher().On<msg::Frame>(*frames, [this](const msg::Frame& m, const dds::SampleInfo&) { OnFrame(m); });
-    readers_.push_back(std::shared_ptr<void>(std::move(frames)));
+    dds_->readers.push_back(std::shared_ptr<void>(std::move(frames)));
     auto raw = participant().MakeReader<sensor_msgs::msg::Image>(t::kImagingImageRaw, q::kImageStream);
     dispatcher().On<sensor_msgs::msg::Image>(*raw, [this](const sensor_msgs::msg::Image& m, const dds::SampleInfo&) {
       if (gateway_->subscribers(kChImageRaw) > 0)
         gateway_->Publish(kChImageRaw, NowNs(), std::make_shared<const std::string>(ImageRawToJson(m).dump()));
     });
-    readers_.push_back(std::shared_ptr<void>(std::move(raw)));
+    dds_->readers.push_back(std::shared_ptr<void>(std::move(raw)));
 
-    health_monitor_ = std::make_unique<dds::HealthMonitor>(participant());
-    stop_writer_ = participant().MakeWriter<msg::StageStop>(t::kStageStop, q::kCommand);
+    dds_->health_monitor = std::make_unique<dds::HealthMonitor>(participant());
+    dds_->stop_writer = participant().MakeWriter<msg::StageStop>(t::kStageStop, q::kCommand);
   }
 
   // ---- frames, previews, |I − I*| ----
@@ -304,7 +246,7 @@ class ConsoleService : public dds::ManagedService {
   void PublishServiceTable() {
     json list = json::array();
     const auto now = dds::Clock::now();
-    for (const auto& [name, h] : health_monitor_->Snapshot()) {
+    for (const auto& [name, h] : dds_->health_monitor->Snapshot()) {
       json j = ToJson(h.last);
       // This process is alive by definition (its own health writer is not
       // seen through liveliness by its own participant's reader).
@@ -314,53 +256,6 @@ class ConsoleService : public dds::ManagedService {
       list.push_back(j);
     }
     gateway_->Publish(kChServices, NowNs(), std::make_shared<const std::string>(json{{"services", list}}.dump()));
-  }
-
-  // ---- services ----
-  template <typename Req, typename Rep>
-  Service Describe(uint32_t id, const std::string& topic, const std::string& type) const {
-    std::string name = ChannelTopic(topic);  // "/semvs/supervisor/request" → "/semvs/supervisor"
-    const std::string suffix = "/request";
-    if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
-      name.resize(name.size() - suffix.size());
-    return Service{id, name, "semvs.msg." + type, SchemaOf<Req>("semvs.msg." + type),
-                   SchemaOf<Rep>("semvs.msg." + type + "Reply"), true};
-  }
-
-  std::vector<Service> Services() const {
-    namespace t = dds::topics;
-    json stop_example = {{"reason", ""}};
-    return {
-        Describe<msg::SupervisorRequest, msg::SupervisorReply>(kSvSupervisor, t::kSupervisorRequest, "SupervisorRequest"),
-        Describe<msg::StageCommand, msg::StageReply>(kSvStage, t::kStageCommand, "StageCommand"),
-        Service{kSvStageStop, ChannelTopic(t::kStageStop), "semvs.msg.StageStop",
-                SchemaFromExample(stop_example, "semvs.msg.StageStop"),
-                SchemaFromExample({{"ok", true}}, "semvs.console.Ok"), true},
-        Describe<msg::AutofocusRequest, msg::AutofocusReply>(kSvAutofocus, t::kAutofocusRequest, "AutofocusRequest"),
-        Describe<msg::ColumnCommand, msg::ColumnReply>(kSvImagingCommand, t::kImagingCommand, "ColumnCommand"),
-        Describe<msg::GrabRequest, msg::ColumnReply>(kSvImagingGrab, t::kImagingGrab, "GrabRequest"),
-        Describe<msg::DfdRequest, msg::DfdReply>(kSvDfd, t::kDfdRequest, "DfdRequest"),
-        Describe<msg::ServoRequest, msg::ServoReply>(kSvServo, t::kServoRequest, "ServoRequest"),
-        Describe<msg::CalibrationRequest, msg::CalibrationReply>(kSvCalibration, t::kCalibrationRequest, "CalibrationRequest"),
-        Describe<msg::TrackerRequest, msg::TrackerReply>(kSvTracker, t::kTrackerRequest, "TrackerRequest"),
-    };
-  }
-
-  void MakeBridges() {
-    namespace t = dds::topics;
-    CallTimeouts to;
-    to.first = std::chrono::milliseconds(static_cast<int64_t>(o_.call_timeout_s * 1000));
-    to.run = std::chrono::milliseconds(static_cast<int64_t>(o_.run_timeout_s * 1000));
-    auto& p = participant();
-    bridges_[kSvSupervisor] = std::make_unique<ClientBridge<msg::SupervisorRequest, msg::SupervisorReply>>(p, t::kSupervisorRequest, to);
-    bridges_[kSvStage] = std::make_unique<ClientBridge<msg::StageCommand, msg::StageReply>>(p, t::kStageCommand, to);
-    bridges_[kSvAutofocus] = std::make_unique<ClientBridge<msg::AutofocusRequest, msg::AutofocusReply>>(p, t::kAutofocusRequest, to);
-    bridges_[kSvImagingCommand] = std::make_unique<ClientBridge<msg::ColumnCommand, msg::ColumnReply>>(p, t::kImagingCommand, to);
-    bridges_[kSvImagingGrab] = std::make_unique<ClientBridge<msg::GrabRequest, msg::ColumnReply>>(p, t::kImagingGrab, to);
-    bridges_[kSvDfd] = std::make_unique<ClientBridge<msg::DfdRequest, msg::DfdReply>>(p, t::kDfdRequest, to);
-    bridges_[kSvServo] = std::make_unique<ClientBridge<msg::ServoRequest, msg::ServoReply>>(p, t::kServoRequest, to);
-    bridges_[kSvCalibration] = std::make_unique<ClientBridge<msg::CalibrationRequest, msg::CalibrationReply>>(p, t::kCalibrationRequest, to);
-    bridges_[kSvTracker] = std::make_unique<ClientBridge<msg::TrackerRequest, msg::TrackerReply>>(p, t::kTrackerRequest, to);
   }
 
   // On the gateway's io thread: hand the call to a worker.
@@ -382,8 +277,8 @@ class ConsoleService : public dds::ManagedService {
         gateway_->SendServiceResponse(client, sid, cid, json{{"ok", true}}.dump());
         return;
       }
-      auto it = bridges_.find(sid);
-      SEMVS_THROW_UNLESS(it != bridges_.end(), "no bridge for service " << sid);
+      auto it = dds_->bridges.find(sid);
+      SEMVS_THROW_UNLESS(it != dds_->bridges.end(), "no bridge for service " << sid);
       it->second->Run(
           request, [&](const json& rep) {
             gateway_->SendServiceResponse(client, sid, cid, rep.dump());
@@ -411,7 +306,7 @@ class ConsoleService : public dds::ManagedService {
     const std::string reason = request.contains("reason") && request["reason"].is_string()
                                    ? request["reason"].get<std::string>() : "";
     s.reason("console: " + (reason.empty() ? std::string("operator stop") : reason));
-    SEMVS_THROW_UNLESS(stop_writer_->Write(s), "the stop sample was not written");
+    SEMVS_THROW_UNLESS(dds_->stop_writer->Write(s), "the stop sample was not written");
     spdlog::warn("console: STAGE STOP sent ({})", s.reason());
   }
 
@@ -420,10 +315,14 @@ class ConsoleService : public dds::ManagedService {
   std::optional<std::string> cli_bind_, cli_token_, cli_reports_;
   bool cli_view_ = false;
 
-  std::vector<std::shared_ptr<void>> readers_;
-  std::unique_ptr<dds::HealthMonitor> health_monitor_;
-  std::unique_ptr<dds::Writer<msg::StageStop>> stop_writer_;
-  std::map<uint32_t, std::unique_ptr<CallBridge>> bridges_;
+  // Every DDS entity of the adapter, made in OnConfigure, dropped at once in OnShutdown.
+  struct DdsEntities {
+    std::vector<std::shared_ptr<void>> readers;  // one per forwarded topic
+    std::unique_ptr<dds::HealthMonitor> health_monitor;
+    std::unique_ptr<dds::Writer<msg::StageStop>> stop_writer;
+    CallBridges bridges;
+  };
+  std::unique_ptr<DdsEntities> dds_;
   CallRunner calls_{16};
   std::unique_ptr<Gateway> gateway_;
 

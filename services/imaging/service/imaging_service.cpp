@@ -81,24 +81,25 @@ class ImagingService : public dds::ManagedService {
     seed_ = options_.seed != 0 ? options_.seed : scenario_.seed;
     t0_ = SteadyClock::now();
 
-    frames_ = participant().MakeWriter<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+    dds_ = std::make_unique<DdsEntities>();
+    dds_->frames = participant().MakeWriter<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
     if (frame_transport() != dds::FrameTransport::kCopy)
-      zero_copy_ = std::make_unique<dds::ZeroCopyFrameWriter>(participant().options().domain_id, "semvs-imaging");
+      dds_->zero_copy = std::make_unique<dds::ZeroCopyFrameWriter>(participant().options().domain_id, "semvs-imaging");
     if (options_.publish_image_raw)
-      raw_ = participant().MakeWriter<sensor_msgs::msg::Image>(dds::topics::kImagingImageRaw, dds::qos::kImageStream);
-    state_ = participant().MakeWriter<msg::ColumnState>(dds::topics::kImagingState, dds::qos::kState);
+      dds_->raw = participant().MakeWriter<sensor_msgs::msg::Image>(dds::topics::kImagingImageRaw, dds::qos::kImageStream);
+    dds_->state = participant().MakeWriter<msg::ColumnState>(dds::topics::kImagingState, dds::qos::kState);
     if (options_.follow_stage) {
-      stage_ = participant().MakeReader<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
-      dispatcher().On<msg::StageState>(*stage_, [this](const msg::StageState& s, const dds::SampleInfo&) {
+      dds_->stage = participant().MakeReader<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
+      dispatcher().On<msg::StageState>(*dds_->stage, [this](const msg::StageState& s, const dds::SampleInfo&) {
         if (s.device_id() != options_.device_id) return;
         pose_ = dds::FromMsg(s.pose());
         stage_seen_ = true;
       });
     }
-    commands_ = std::make_unique<dds::Server<msg::ColumnCommand, msg::ColumnReply>>(
+    dds_->commands = std::make_unique<dds::Server<msg::ColumnCommand, msg::ColumnReply>>(
         participant(), dispatcher(), dds::topics::kImagingCommand,
         [this](const msg::ColumnCommand& req, msg::ColumnReply* rep) { OnCommand(req, rep); });
-    grabs_ = std::make_unique<dds::Server<msg::GrabRequest, msg::ColumnReply>>(
+    dds_->grabs = std::make_unique<dds::Server<msg::GrabRequest, msg::ColumnReply>>(
         participant(), dispatcher(), dds::topics::kImagingGrab,
         [this](const msg::GrabRequest& req, msg::ColumnReply* rep) { OnGrab(req, rep); });
     dispatcher().Every(std::chrono::milliseconds(2), [this] { Tick(); }, "scan");
@@ -120,13 +121,7 @@ class ImagingService : public dds::ManagedService {
   }
 
   void OnShutdown() override {
-    grabs_.reset();
-    commands_.reset();
-    stage_.reset();
-    state_.reset();
-    raw_.reset();
-    zero_copy_.reset();
-    frames_.reset();
+    dds_.reset();
   }
 
  private:
@@ -158,7 +153,7 @@ class ImagingService : public dds::ManagedService {
   }
 
   void PublishState() {
-    state_->Write(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, ++state_seq_));
+    dds_->state->Write(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, ++state_seq_));
   }
 
   void OnCommand(const msg::ColumnCommand& req, msg::ColumnReply* rep) {
@@ -241,7 +236,7 @@ class ImagingService : public dds::ManagedService {
       msg::ColumnReply rep;
       rep.state(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, state_seq_));
       dds::SetReplyStatus(&rep, g.request.id(), msg::REPLY_ERROR, why);
-      grabs_->Reply(g.request, rep);
+      dds_->grabs->Reply(g.request, rep);
     }
     grabs_pending_.clear();
   }
@@ -250,18 +245,18 @@ class ImagingService : public dds::ManagedService {
   // topic for the others, serialised only when a reader is matched to it.
   void Publish(Scan& s) {
     s.image.frame.stamp_s = WallS();
-    if (zero_copy_ && !zero_copy_->Write(s.image.frame, s.request_id)) {
+    if (dds_->zero_copy && !dds_->zero_copy->Write(s.image.frame, s.request_id)) {
       // Too large for the plain classes (or refused): back to the copying
       // topic alone; readers notice the zero-copy writer is gone.
       spdlog::warn("imaging: zero-copy write of a {}x{} frame refused; copying topic only from now", s.image.frame.image.cols,
                    s.image.frame.image.rows);
-      zero_copy_.reset();
+      dds_->zero_copy.reset();
     }
-    if (zero_copy_ && frames_->matched() == 0 && !raw_) return;
+    if (dds_->zero_copy && dds_->frames->matched() == 0 && !dds_->raw) return;
     msg::Frame m = dds::ToMsg(s.image.frame);
     m.request_id(s.request_id);
-    frames_->Write(m);
-    if (raw_) raw_->Write(dds::ToRosImage(m));
+    dds_->frames->Write(m);
+    if (dds_->raw) dds_->raw->Write(dds::ToRosImage(m));
   }
 
   void Tick() {
@@ -277,7 +272,7 @@ class ImagingService : public dds::ManagedService {
           msg::ColumnReply rep;
           rep.state(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, state_seq_));
           dds::SetReplyStatus(&rep, g.request.id(), msg::REPLY_OK, "done");
-          grabs_->Reply(g.request, rep);
+          dds_->grabs->Reply(g.request, rep);
           grabs_pending_.pop_front();
         }
       }
@@ -311,13 +306,17 @@ class ImagingService : public dds::ManagedService {
   std::optional<Scan> scan_;
   std::deque<PendingGrab> grabs_pending_;
 
-  std::unique_ptr<dds::Writer<msg::Frame>> frames_;
-  std::unique_ptr<dds::ZeroCopyFrameWriter> zero_copy_;
-  std::unique_ptr<dds::Writer<sensor_msgs::msg::Image>> raw_;
-  std::unique_ptr<dds::Writer<msg::ColumnState>> state_;
-  std::unique_ptr<dds::Reader<msg::StageState>> stage_;
-  std::unique_ptr<dds::Server<msg::ColumnCommand, msg::ColumnReply>> commands_;
-  std::unique_ptr<dds::Server<msg::GrabRequest, msg::ColumnReply>> grabs_;
+  // Every DDS entity of the adapter, made in OnConfigure, dropped at once (reverse order) in OnShutdown.
+  struct DdsEntities {
+    std::unique_ptr<dds::Writer<msg::Frame>> frames;
+    std::unique_ptr<dds::ZeroCopyFrameWriter> zero_copy;
+    std::unique_ptr<dds::Writer<sensor_msgs::msg::Image>> raw;
+    std::unique_ptr<dds::Writer<msg::ColumnState>> state;
+    std::unique_ptr<dds::Reader<msg::StageState>> stage;
+    std::unique_ptr<dds::Server<msg::ColumnCommand, msg::ColumnReply>> commands;
+    std::unique_ptr<dds::Server<msg::GrabRequest, msg::ColumnReply>> grabs;
+  };
+  std::unique_ptr<DdsEntities> dds_;
 };
 
 }  // namespace

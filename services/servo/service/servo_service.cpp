@@ -136,21 +136,22 @@ class ServoService : public dds::ManagedService {
     if (!options_.feature.IsValid(&why)) return InvalidInput("feature: " + why);
     if (!options_.servo.IsValid(&why)) return InvalidInput("servo: " + why);
 
-    output_ = participant().MakeWriter<msg::ServoOutput>(dds::topics::kServoOutput, dds::qos::kImageReliable);
-    desired_topic_ = participant().MakeWriter<msg::ServoDesired>(dds::topics::kServoDesired, dds::qos::kState);
-    frames_ = std::make_unique<dds::FrameInput>(
+    dds_ = std::make_unique<DdsEntities>();
+    dds_->output = participant().MakeWriter<msg::ServoOutput>(dds::topics::kServoOutput, dds::qos::kImageReliable);
+    dds_->desired_topic = participant().MakeWriter<msg::ServoDesired>(dds::topics::kServoDesired, dds::qos::kState);
+    dds_->frames = std::make_unique<dds::FrameInput>(
         participant(), dispatcher(), frame_transport(), [this](const dds::FrameRef& f) { OnFrame(f); },
         [this](const std::string& why) { ReportError(why); });
-    server_ = std::make_unique<dds::Server<msg::ServoRequest, msg::ServoReply>>(
+    dds_->server = std::make_unique<dds::Server<msg::ServoRequest, msg::ServoReply>>(
         participant(), dispatcher(), dds::topics::kServoRequest,
         [this](const msg::ServoRequest& req, msg::ServoReply* rep) { OnRequest(req, rep); });
     if (options_.calibrated_camera_T_stage)
-      hand_eye_ = std::make_unique<HandEyeInput>(participant(), dispatcher(),
+      dds_->hand_eye = std::make_unique<HandEyeInput>(participant(), dispatcher(),
                                                  [this](const std::string& why) { ReportError(why); });
     PublishDesired();  // is_set = false, for late joiners
     if (options_.height_map_source == "topic") {
-      depth_maps_ = participant().MakeReader<msg::DepthMap>(dds::topics::kDfdDepthMap, dds::qos::kState);
-      dispatcher().On<msg::DepthMap>(*depth_maps_, [this](const msg::DepthMap& m, const dds::SampleInfo&) {
+      dds_->depth_maps = participant().MakeReader<msg::DepthMap>(dds::topics::kDfdDepthMap, dds::qos::kState);
+      dispatcher().On<msg::DepthMap>(*dds_->depth_maps, [this](const msg::DepthMap& m, const dds::SampleInfo&) {
         auto d = DesiredDepthFromMsg(m);
         if (!d.ok()) return ReportError("depth map refused: " + d.status().message());
         topic_depth_ = std::move(d).value();
@@ -164,12 +165,7 @@ class ServoService : public dds::ManagedService {
   }
 
   void OnShutdown() override {
-    depth_maps_.reset();
-    hand_eye_.reset();
-    server_.reset();
-    frames_.reset();
-    desired_topic_.reset();
-    output_.reset();
+    dds_.reset();
   }
 
  private:
@@ -254,7 +250,7 @@ class ServoService : public dds::ManagedService {
       source = options_.height_map_path;
     }
     FeatureOptions feature = options_.feature;
-    if (hand_eye_ && hand_eye_->camera_R_stage()) feature.camera_T_stage.linear() = *hand_eye_->camera_R_stage();
+    if (dds_->hand_eye && dds_->hand_eye->camera_R_stage()) feature.camera_T_stage.linear() = *dds_->hand_eye->camera_R_stage();
     auto d = DesiredImage::Make(frame, feature, depth, mask);
     SEMVS_THROW_UNLESS(d.ok(), d.status().message());
     desired_ = std::make_unique<DesiredImage>(*d);
@@ -266,7 +262,7 @@ class ServoService : public dds::ManagedService {
 
   // Where the desired image's cM_F comes from (taken when it is set).
   std::string CameraTStageSource() const {
-    return hand_eye_ ? hand_eye_->Describe() : std::string("nominal (camera_T_stage=nominal)");
+    return dds_->hand_eye ? dds_->hand_eye->Describe() : std::string("nominal (camera_T_stage=nominal)");
   }
 
   void PublishDesired() {
@@ -279,7 +275,7 @@ class ServoService : public dds::ManagedService {
       m.width(uint32_t(desired_->width()));
       m.height(uint32_t(desired_->height()));
     }
-    desired_topic_->Write(m);
+    dds_->desired_topic->Write(m);
   }
 
   // `ref.frame` may view a loaned sample: the desired image is Keep()-copied.
@@ -322,7 +318,7 @@ class ServoService : public dds::ManagedService {
     out.held_dof_mask(d.held_dof_mask);
     out.dofs_pending(options_.servo.staged_weak_dofs && !r.next_state.weak_released && d.held_dof_mask != 0);
     out.period_s(options_.servo.period_s);
-    output_->Write(out);
+    dds_->output->Write(out);
   }
 
   // An error output: zero twist, no DoF controlled, the reason.
@@ -331,7 +327,7 @@ class ServoService : public dds::ManagedService {
     out->dof_mask(0);
     out->status(msg::REPLY_ERROR);
     out->message(status.ToString());
-    output_->Write(*out);
+    dds_->output->Write(*out);
     ReportError("frame " + std::to_string(out->frame_seq()) + ": " + status.ToString());
   }
 
@@ -341,13 +337,17 @@ class ServoService : public dds::ManagedService {
   ServoState state_;
   ServoWorkspace workspace_;
   uint64_t seq_ = 0;
-  std::unique_ptr<dds::Writer<msg::ServoOutput>> output_;
-  std::unique_ptr<dds::Writer<msg::ServoDesired>> desired_topic_;
-  std::unique_ptr<dds::FrameInput> frames_;
-  std::unique_ptr<dds::Reader<msg::DepthMap>> depth_maps_;
+  // Every DDS entity of the adapter, made in OnConfigure, dropped at once (reverse order) in OnShutdown.
+  struct DdsEntities {
+    std::unique_ptr<dds::Writer<msg::ServoOutput>> output;
+    std::unique_ptr<dds::Writer<msg::ServoDesired>> desired_topic;
+    std::unique_ptr<dds::FrameInput> frames;
+    std::unique_ptr<dds::Reader<msg::DepthMap>> depth_maps;
+    std::unique_ptr<dds::Server<msg::ServoRequest, msg::ServoReply>> server;
+    std::unique_ptr<HandEyeInput> hand_eye;
+  };
+  std::unique_ptr<DdsEntities> dds_;
   std::optional<DesiredDepth> topic_depth_;
-  std::unique_ptr<dds::Server<msg::ServoRequest, msg::ServoReply>> server_;
-  std::unique_ptr<HandEyeInput> hand_eye_;
 };
 
 }  // namespace

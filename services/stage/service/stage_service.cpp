@@ -71,10 +71,11 @@ class StageService : public dds::ManagedService {
       return Failed(std::string("backend ") + spec_.name + ": " + e.what());
     }
 
-    state_ = participant().MakeWriter<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
-    stop_ = participant().MakeReader<msg::StageStop>(dds::topics::kStageStop, dds::qos::kCommand);
-    dispatcher().On<msg::StageStop>(*stop_, [this](const msg::StageStop& m, const dds::SampleInfo&) { OnStop(m); });
-    server_ = std::make_unique<dds::Server<msg::StageCommand, msg::StageReply>>(
+    dds_ = std::make_unique<DdsEntities>();
+    dds_->state = participant().MakeWriter<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
+    dds_->stop = participant().MakeReader<msg::StageStop>(dds::topics::kStageStop, dds::qos::kCommand);
+    dispatcher().On<msg::StageStop>(*dds_->stop, [this](const msg::StageStop& m, const dds::SampleInfo&) { OnStop(m); });
+    dds_->server = std::make_unique<dds::Server<msg::StageCommand, msg::StageReply>>(
         participant(), dispatcher(), dds::topics::kStageCommand,
         [this](const msg::StageCommand& req, msg::StageReply* rep) { OnCommand(req, rep); });
 
@@ -113,9 +114,7 @@ class StageService : public dds::ManagedService {
       participant().subscriber()->delete_datareader(watch_);
       watch_ = nullptr;
     }
-    server_.reset();
-    stop_.reset();
-    state_.reset();
+    dds_.reset();
   }
 
  private:
@@ -198,7 +197,7 @@ class StageService : public dds::ManagedService {
         ReportError("stage fault: " + report.status.fault);
     }
     last_status_ = report.status;
-    state_->Write(ToMsg(report.status, options_.device_id, ++seq_, last_request_id_));
+    dds_->state->Write(ToMsg(report.status, options_.device_id, ++seq_, last_request_id_));
   }
 
   void HandleEvents(const StageReport& report) {
@@ -219,7 +218,7 @@ class StageService : public dds::ManagedService {
         rep.phase(msg::STAGE_REPLY_ABORTED);
         spdlog::info("stage: request {} aborted: {}", it->second.request.id().request_id(), e.reason);
       }
-      server_->Reply(it->second.request, rep);
+      dds_->server->Reply(it->second.request, rep);
       pending_.erase(it);
     }
   }
@@ -227,9 +226,13 @@ class StageService : public dds::ManagedService {
   StageBackendSpec spec_;
   AdapterOptions options_;
   std::unique_ptr<StageBackend> backend_;
-  std::unique_ptr<dds::Writer<msg::StageState>> state_;
-  std::unique_ptr<dds::Reader<msg::StageStop>> stop_;
-  std::unique_ptr<dds::Server<msg::StageCommand, msg::StageReply>> server_;
+  // Every DDS entity of the adapter, made in OnConfigure, dropped at once (reverse order) in OnShutdown.
+  struct DdsEntities {
+    std::unique_ptr<dds::Writer<msg::StageState>> state;
+    std::unique_ptr<dds::Reader<msg::StageStop>> stop;
+    std::unique_ptr<dds::Server<msg::StageCommand, msg::StageReply>> server;
+  };
+  std::unique_ptr<DdsEntities> dds_;
   std::unique_ptr<WatchListener> watch_listener_;
   fdds::DataReader* watch_ = nullptr;
 

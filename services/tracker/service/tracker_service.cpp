@@ -31,29 +31,26 @@ class TrackerService : public dds::ManagedService {
  protected:
   Status OnConfigure(const YAML::Node& config) override {
     options_ = ServiceOptionTable().Parse(config);  // an InputError becomes InvalidInput in ManagedService::Configure
-    calibration_ = participant().MakeReader<msg::CalibrationResult>(dds::topics::kCalibrationResult,
+    dds_ = std::make_unique<DdsEntities>();
+    dds_->calibration = participant().MakeReader<msg::CalibrationResult>(dds::topics::kCalibrationResult,
                                                                     dds::qos::kState);
-    dfd_ = participant().MakeReader<msg::SharpnessEstimate>(dds::topics::kDfdEstimate, dds::qos::kImageReliable);
-    states_ = participant().MakeWriter<msg::TrackerState>(dds::topics::kTrackerState, dds::qos::kImageReliable);
-    frames_ = std::make_unique<dds::FrameInput>(
+    dds_->dfd = participant().MakeReader<msg::SharpnessEstimate>(dds::topics::kDfdEstimate, dds::qos::kImageReliable);
+    dds_->states = participant().MakeWriter<msg::TrackerState>(dds::topics::kTrackerState, dds::qos::kImageReliable);
+    dds_->frames = std::make_unique<dds::FrameInput>(
         participant(), dispatcher(), frame_transport(), [this](const dds::FrameRef& f) { OnFrame(f); },
         [this](const std::string& why) { ReportError(why); });
     dispatcher().On<msg::CalibrationResult>(
-        *calibration_, [this](const msg::CalibrationResult& m, const dds::SampleInfo&) { OnCalibration(m); });
+        *dds_->calibration, [this](const msg::CalibrationResult& m, const dds::SampleInfo&) { OnCalibration(m); });
     dispatcher().On<msg::SharpnessEstimate>(
-        *dfd_, [this](const msg::SharpnessEstimate& m, const dds::SampleInfo&) { OnDepth(m); });
-    server_ = std::make_unique<TrackerServer>(
+        *dds_->dfd, [this](const msg::SharpnessEstimate& m, const dds::SampleInfo&) { OnDepth(m); });
+    dds_->server = std::make_unique<TrackerServer>(
         participant(), dispatcher(), dds::topics::kTrackerRequest,
         [this](const msg::TrackerRequest& r, msg::TrackerReply* rep) { OnRequest(r, rep); });
     return Status::Ok();
   }
   void OnDeactivate() override { session_.reset(); }
   void OnShutdown() override {
-    server_.reset();
-    states_.reset();
-    dfd_.reset();
-    calibration_.reset();
-    frames_.reset();
+    dds_.reset();
   }
 
  private:
@@ -160,16 +157,20 @@ class TrackerService : public dds::ManagedService {
     for (int i = 0; i < 6; ++i) sd[i] = e.pose_valid ? e.stage_std(i) : std::numeric_limits<double>::infinity();
     s.pose_std(sd);
     s.time_ms(e.time_ms);
-    states_->Write(s);
+    dds_->states->Write(s);
     last_frame_ = ref.Keep();
   }
 
   ServiceOptions options_;
-  std::unique_ptr<dds::FrameInput> frames_;
-  std::unique_ptr<dds::Reader<msg::CalibrationResult>> calibration_;
-  std::unique_ptr<dds::Reader<msg::SharpnessEstimate>> dfd_;
-  std::unique_ptr<dds::Writer<msg::TrackerState>> states_;
-  std::unique_ptr<TrackerServer> server_;
+  // Every DDS entity of the adapter, made in OnConfigure, dropped at once (reverse order) in OnShutdown.
+  struct DdsEntities {
+    std::unique_ptr<dds::FrameInput> frames;
+    std::unique_ptr<dds::Reader<msg::CalibrationResult>> calibration;
+    std::unique_ptr<dds::Reader<msg::SharpnessEstimate>> dfd;
+    std::unique_ptr<dds::Writer<msg::TrackerState>> states;
+    std::unique_ptr<TrackerServer> server;
+  };
+  std::unique_ptr<DdsEntities> dds_;
   std::unique_ptr<TrackingSession> session_;
   std::optional<Frame> last_frame_;
   std::optional<CameraIntrinsics> calibration_intrinsics_;

@@ -114,12 +114,7 @@ class CameraBridgeService : public dds::ManagedService {
 
   void OnShutdown() override {
     worker_.reset();
-    grabs_.reset();
-    commands_.reset();
-    stage_.reset();
-    state_.reset();
-    raw_.reset();
-    frames_.reset();
+    dds_.reset();
   }
 
  private:
@@ -133,22 +128,23 @@ class CameraBridgeService : public dds::ManagedService {
   }
 
   void MakeEntities() {
-    frames_ = participant().MakeWriter<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+    dds_ = std::make_unique<DdsEntities>();
+    dds_->frames = participant().MakeWriter<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
     if (options_.publish_image_raw)
-      raw_ = participant().MakeWriter<sensor_msgs::msg::Image>(dds::topics::kImagingImageRaw, dds::qos::kImageStream);
-    state_ = participant().MakeWriter<msg::ColumnState>(dds::topics::kImagingState, dds::qos::kState);
+      dds_->raw = participant().MakeWriter<sensor_msgs::msg::Image>(dds::topics::kImagingImageRaw, dds::qos::kImageStream);
+    dds_->state = participant().MakeWriter<msg::ColumnState>(dds::topics::kImagingState, dds::qos::kState);
     if (options_.follow_stage) {
-      stage_ = participant().MakeReader<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
-      dispatcher().On<msg::StageState>(*stage_, [this](const msg::StageState& s, const dds::SampleInfo&) {
+      dds_->stage = participant().MakeReader<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
+      dispatcher().On<msg::StageState>(*dds_->stage, [this](const msg::StageState& s, const dds::SampleInfo&) {
         if (s.device_id() != options_.device_id) return;
         poses_.push_back({dds::ToSeconds(s.header().stamp()), dds::FromMsg(s.pose())});
         while (poses_.size() > 256) poses_.pop_front();
       });
     }
-    commands_ = std::make_unique<dds::Server<msg::ColumnCommand, msg::ColumnReply>>(
+    dds_->commands = std::make_unique<dds::Server<msg::ColumnCommand, msg::ColumnReply>>(
         participant(), dispatcher(), dds::topics::kImagingCommand,
         [this](const msg::ColumnCommand& req, msg::ColumnReply* rep) { OnCommand(req, rep); });
-    grabs_ = std::make_unique<dds::Server<msg::GrabRequest, msg::ColumnReply>>(
+    dds_->grabs = std::make_unique<dds::Server<msg::GrabRequest, msg::ColumnReply>>(
         participant(), dispatcher(), dds::topics::kImagingGrab,
         [this](const msg::GrabRequest& req, msg::ColumnReply* rep) { OnGrab(req, rep); });
   }
@@ -192,7 +188,7 @@ class CameraBridgeService : public dds::ManagedService {
     ++state_seq_;
     const WorkerStatus w = worker_->status();
     exposure_us_ = w.settings.exposure_us;
-    state_->Write(State(w));
+    dds_->state->Write(State(w));
   }
 
   // Health: OK with the counters while connected, ERROR while lost; on a
@@ -228,7 +224,7 @@ class CameraBridgeService : public dds::ManagedService {
   }
 
   void PublishFrame(const BridgeFrame& bf) {
-    if (!frames_) return;
+    if (!dds_->frames) return;
     Frame f;
     f.image = bf.raw.image;
     f.seq = bf.seq;
@@ -240,8 +236,8 @@ class CameraBridgeService : public dds::ManagedService {
     f.stage_pose = PoseAt(bf.stamp_s);
     msg::Frame m = dds::ToMsg(f, "camera");
     m.request_id(bf.request_id);
-    frames_->Write(m);
-    if (raw_) raw_->Write(dds::ToRosImage(m));
+    dds_->frames->Write(m);
+    if (dds_->raw) dds_->raw->Write(dds::ToRosImage(m));
   }
 
   void OnGrab(const msg::GrabRequest& req, msg::ColumnReply* rep) {
@@ -263,7 +259,7 @@ class CameraBridgeService : public dds::ManagedService {
     msg::ColumnReply rep;
     rep.state(State(worker_->status()));
     dds::SetReplyStatus(&rep, it->second.id(), s.ok() ? msg::REPLY_OK : msg::REPLY_ERROR, s.ok() ? "done" : s.message());
-    grabs_->Reply(it->second, rep);
+    dds_->grabs->Reply(it->second, rep);
     pending_.erase(it);
   }
 
@@ -298,7 +294,7 @@ class CameraBridgeService : public dds::ManagedService {
     msg::ColumnReply rep;
     rep.state(State(worker_->status()));
     dds::SetReplyStatus(&rep, req.id(), s.ok() ? msg::REPLY_OK : msg::REPLY_ERROR, s.ok() ? "" : s.message());
-    commands_->Reply(req, rep);
+    dds_->commands->Reply(req, rep);
     PublishState();
   }
 
@@ -315,12 +311,16 @@ class CameraBridgeService : public dds::ManagedService {
   bool was_connected_ = true;
   std::string last_health_;
 
-  std::unique_ptr<dds::Writer<msg::Frame>> frames_;
-  std::unique_ptr<dds::Writer<sensor_msgs::msg::Image>> raw_;
-  std::unique_ptr<dds::Writer<msg::ColumnState>> state_;
-  std::unique_ptr<dds::Reader<msg::StageState>> stage_;
-  std::unique_ptr<dds::Server<msg::ColumnCommand, msg::ColumnReply>> commands_;
-  std::unique_ptr<dds::Server<msg::GrabRequest, msg::ColumnReply>> grabs_;
+  // Every DDS entity of the adapter, made in OnConfigure, dropped at once (reverse order) in OnShutdown.
+  struct DdsEntities {
+    std::unique_ptr<dds::Writer<msg::Frame>> frames;
+    std::unique_ptr<dds::Writer<sensor_msgs::msg::Image>> raw;
+    std::unique_ptr<dds::Writer<msg::ColumnState>> state;
+    std::unique_ptr<dds::Reader<msg::StageState>> stage;
+    std::unique_ptr<dds::Server<msg::ColumnCommand, msg::ColumnReply>> commands;
+    std::unique_ptr<dds::Server<msg::GrabRequest, msg::ColumnReply>> grabs;
+  };
+  std::unique_ptr<DdsEntities> dds_;
 };
 
 }  // namespace

@@ -1,4 +1,4 @@
-#include "sim/sim_run.h"
+#include "tools/sim_run.h"
 
 #include <cmath>
 #include <fstream>

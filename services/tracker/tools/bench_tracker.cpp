@@ -11,10 +11,10 @@
 
 #include "semvs/cli/command.h"
 #include "semvs/common/check.h"
-#include "sim/sim_run.h"
+#include "tools/sim_run.h"
 
 #ifdef SEMVS_HAVE_VISP
-#include "bench/visp_peer.h"
+#include "tools/visp_peer.h"
 #endif
 
 namespace semvs::tracker {

@@ -13,7 +13,7 @@
 
 #include "semvs/cli/command.h"
 #include "semvs/common/check.h"
-#include "sim/sim_run.h"
+#include "tools/sim_run.h"
 
 namespace semvs::tracker {
 namespace {

@@ -1,4 +1,4 @@
-#include "bench/visp_peer.h"
+#include "tools/visp_peer.h"
 
 #include <chrono>
 #include <cmath>
