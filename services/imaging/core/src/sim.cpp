@@ -403,64 +403,75 @@ struct RenderRequest {
   double time_s;
 };
 
-SimImage RenderFrame(const RenderRequest& rq) {
-  const Scenario& sc = *rq.scenario;
-  const PhysicsOptions& ph = sc.physics;
-  const ColumnState& col = rq.column;
-  std::string why;
-  SEMVS_THROW_UNLESS(col.IsValid(&why), "column: " << why);
-  SEMVS_THROW_UNLESS(rq.pose.AllFinite(), "stage pose is not finite");
-  const Sample& sample = *sc.sample;
-  const double p = rq.p;
-  const double w_um = col.working_distance_mm * 1000.0;
-  const double alpha = ph.aperture_radius_um / w_um;  // beam half-angle R_a / W
+// Time effects (off in the noise-free render), driven by the scenario seed so
+// consecutive frames follow one coherent path: drift, brightness wander, steps.
+struct TimeEffects {
+  double drift_x = 0, drift_y = 0, gain = 1, offset = 0;
+};
 
-  // Time effects (off in the noise-free render), driven by the scenario seed
-  // so consecutive frames follow one coherent path.
-  const bool timed = rq.noise;
-  double drift_x = 0, drift_y = 0, gain = ph.contrast, offset = ph.brightness;
+TimeEffects TimeEffectsAt(const Scenario& sc, bool timed, double t_s) {
+  const PhysicsOptions& ph = sc.physics;
+  TimeEffects te;
+  te.gain = ph.contrast;
+  te.offset = ph.brightness;
   if (timed && ph.drift) {
-    drift_x = DriftX(sc, rq.time_s);
-    drift_y = DriftY(sc, rq.time_s);
+    te.drift_x = DriftX(sc, t_s);
+    te.drift_y = DriftY(sc, t_s);
   }
   if (timed && ph.brightness_wander) {
-    gain *= 1 + ph.wander_gain * SmoothWander(sc.seed ^ 0xb1, rq.time_s, ph.wander_period_s);
-    offset += ph.wander_offset * SmoothWander(sc.seed ^ 0xb2, rq.time_s, ph.wander_period_s);
+    te.gain *= 1 + ph.wander_gain * SmoothWander(sc.seed ^ 0xb1, t_s, ph.wander_period_s);
+    te.offset += ph.wander_offset * SmoothWander(sc.seed ^ 0xb2, t_s, ph.wander_period_s);
   }
   if (timed && ph.brightness_steps) {
-    gain *= std::max(0.05, 1 + ph.step_size * StepsUntil(sc.seed ^ 0x51, rq.time_s, ph.step_interval_s));
-    offset += ph.step_size * StepsUntil(sc.seed ^ 0x52, rq.time_s, ph.step_interval_s);
+    te.gain *= std::max(0.05, 1 + ph.step_size * StepsUntil(sc.seed ^ 0x51, t_s, ph.step_interval_s));
+    te.offset += ph.step_size * StepsUntil(sc.seed ^ 0x52, t_s, ph.step_interval_s);
   }
+  return te;
+}
 
-  // Margin so the blur near the frame border sees the sample beyond it:
-  // estimate the largest sigma on a coarse grid of rays.
-  int margin = 0;
-  {
-    const FrameGeometry g = MakeGeometry(sc, p, rq.pose, col, drift_x, drift_y, 0);
-    double smax = 0;
-    for (int j = 0; j <= 8; ++j) {
-      for (int i = 0; i <= 8; ++i) {
-        const double u = (col.width - 1) * i / 8.0, v = (col.height - 1) * j / 8.0;
-        const SurfaceHit h = IntersectRay(sample, g.rays.o0 + u * g.rays.ou + v * g.rays.ov,
-                                          g.rays.d0 + u * g.rays.du + v * g.rays.dv);
-        if (!h.hit) continue;
-        const double p_local = g.f_px > 0 ? g.f_px / h.depth_um : p;
-        smax = std::max(smax, 0.5 * alpha * std::abs(h.depth_um - w_um) * p_local * g.image_scale);
-      }
+// Margin (px) so the blur near the frame border sees the sample beyond it:
+// 3 sigma of the largest sigma found on a grid of kMarginGrid² rays (+0.5 px),
+// at most kMaxMarginPx.
+constexpr int kMarginGrid = 8;
+constexpr int kMaxMarginPx = 48;
+int BlurMarginPx(const RenderRequest& rq, const TimeEffects& te, double alpha, double w_um) {
+  const Scenario& sc = *rq.scenario;
+  const ColumnState& col = rq.column;
+  const FrameGeometry g = MakeGeometry(sc, rq.p, rq.pose, col, te.drift_x, te.drift_y, 0);
+  double smax = 0;
+  for (int j = 0; j <= kMarginGrid; ++j) {
+    for (int i = 0; i <= kMarginGrid; ++i) {
+      const double u = (col.width - 1) * i / double(kMarginGrid), v = (col.height - 1) * j / double(kMarginGrid);
+      const SurfaceHit h = IntersectRay(*sc.sample, g.rays.o0 + u * g.rays.ou + v * g.rays.ov,
+                                        g.rays.d0 + u * g.rays.du + v * g.rays.dv);
+      if (!h.hit) continue;
+      const double p_local = g.f_px > 0 ? g.f_px / h.depth_um : rq.p;
+      smax = std::max(smax, 0.5 * alpha * std::abs(h.depth_um - w_um) * p_local * g.image_scale);
     }
-    smax = std::hypot(smax, ph.probe_size_um * p) + 0.5;
-    margin = std::min(48, static_cast<int>(std::ceil(3 * smax)));
   }
-  const FrameGeometry g = MakeGeometry(sc, p, rq.pose, col, drift_x, drift_y, margin);
-  const int W = col.width + 2 * margin, H = col.height + 2 * margin;
-  // Scratch buffers reused between frames (no per-frame page faults).
-  // (Thread-local, used through references so the parallel_for_ workers
-  // see this thread's buffers.)
-  thread_local cv::Mat tl_sharp, tl_depth, tl_sigma, tl_blurred;
-  cv::Mat &sharp = tl_sharp, &depth = tl_depth, &sigma = tl_sigma, &blurred = tl_blurred;
-  sharp.create(H, W, CV_32F);
-  depth.create(H, W, CV_32F);
-  sigma.create(H, W, CV_32F);
+  smax = std::hypot(smax, sc.physics.probe_size_um * rq.p) + 0.5;
+  return std::min(kMaxMarginPx, static_cast<int>(std::ceil(3 * smax)));
+}
+
+// SE yield of a surface point seen along `beam`: ~ 1/cos(theta) (theta between
+// the surface normal and the beam, capped at max_tilt), times the edge effect
+// (more SE escape on convex edges: negative Laplacian).
+inline float TiltEdgeFactor(const Sample::Surface& sf, const Eigen::Vector3d& beam, float max_tilt, float edge_gain) {
+  const double nz = 1.0 / std::sqrt(1.0 + sf.dhdx * sf.dhdx + sf.dhdy * sf.dhdy);
+  const double cos_t = std::abs((-sf.dhdx * beam.x() - sf.dhdy * beam.y() + beam.z()) * nz);
+  float tilt = static_cast<float>(1.0 / std::max(cos_t, 1e-3));
+  tilt = std::min(tilt, max_tilt);
+  const float edge = 1.0f + std::min(1.0f, edge_gain * std::max(0.0f, -sf.laplacian_per_um));
+  return tilt * edge;
+}
+
+// Ray-traces the sharp signal, the depth Z_c (um) and the blur sigma (px) of
+// every pixel of the (margin-extended) frame.
+void TraceSharp(const Scenario& sc, const FrameGeometry& g, double p, double alpha, double w_um, cv::Mat& sharp,
+                cv::Mat& depth, cv::Mat& sigma) {
+  const PhysicsOptions& ph = sc.physics;
+  const Sample& sample = *sc.sample;
+  const int W = sharp.cols;
   const double probe2 = ph.probe_size_um * ph.probe_size_um;
   const float max_tilt = static_cast<float>(ph.max_tilt_factor);
   const float edge_gain = static_cast<float>(ph.edge_gain);
@@ -469,8 +480,7 @@ SimImage RenderFrame(const RenderRequest& rq) {
   const Eigen::Vector3d beam_parallel = g.rays.d0.normalized();
   const double p_parallel = p * g.image_scale;
   const float footprint_parallel = static_cast<float>(1.0 / p_parallel / std::max(0.3, std::abs(beam_parallel.z())));
-
-  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+  cv::parallel_for_(cv::Range(0, sharp.rows), [&](const cv::Range& rows) {
     for (int v = rows.start; v < rows.end; ++v) {
       float* s_row = sharp.ptr<float>(v);
       float* z_row = depth.ptr<float>(v);
@@ -484,9 +494,7 @@ SimImage RenderFrame(const RenderRequest& rq) {
         const SurfaceHit h = IntersectRay(sample, o, d, t_prev);
         t_prev = h.hit ? h.depth_um : std::numeric_limits<double>::quiet_NaN();
         if (!h.hit) {
-          s_row[u] = 0;
-          z_row[u] = 0;
-          b_row[u] = 0;
+          s_row[u] = z_row[u] = b_row[u] = 0;
           continue;
         }
         // Parallel: one beam direction and pixel scale for the whole frame.
@@ -496,17 +504,7 @@ SimImage RenderFrame(const RenderRequest& rq) {
         const float footprint = perspective ? static_cast<float>(1.0 / p_local / std::max(0.3, std::abs(beam.z())))
                                             : footprint_parallel;
         float signal = sample.Albedo(h.x_um, h.y_um, footprint);
-        if (contrast_on) {
-          // SE yield ~ 1/cos(theta), theta between the surface normal and the beam.
-          const Sample::Surface& sf = h.surface;
-          const double nz = 1.0 / std::sqrt(1.0 + sf.dhdx * sf.dhdx + sf.dhdy * sf.dhdy);
-          const double cos_t = std::abs((-sf.dhdx * beam.x() - sf.dhdy * beam.y() + beam.z()) * nz);
-          float tilt = static_cast<float>(1.0 / std::max(cos_t, 1e-3));
-          tilt = std::min(tilt, max_tilt);
-          // Edge effect: more SE escape on convex edges (negative Laplacian).
-          const float edge = 1.0f + std::min(1.0f, edge_gain * std::max(0.0f, -sf.laplacian_per_um));
-          signal *= tilt * edge;
-        }
+        if (contrast_on) signal *= TiltEdgeFactor(h.surface, beam, max_tilt, edge_gain);
         s_row[u] = signal;
         z_row[u] = static_cast<float>(h.depth_um);
         // sigma_um = sqrt(probe^2 + (alpha/2 |Z_c - W|)^2)  (defocus cone)
@@ -515,34 +513,33 @@ SimImage RenderFrame(const RenderRequest& rq) {
       }
     }
   });
+}
 
-  LayeredDefocus(sharp, sigma, blurred);
-  const cv::Rect roi(margin, margin, col.width, col.height);
-  SimImage out;
-  out.depth_um = depth(roi).clone();
-  out.sigma_px = sigma(roi).clone();
-  // Grey level: 255 (offset + gain signal).
-  const cv::Mat s = blurred(roi);
-  out.signal.create(col.height, col.width, CV_32F);
-  out.frame.image.create(col.height, col.width, CV_8U);
-  // Shot noise: n ~ Poisson(N s), N = e/(pA us) * I * dwell * averaging
-  // counts for full-scale signal; detector noise sigma / sqrt(averaging).
+// Grey levels 255 (offset + gain signal) of the blurred signal `s`, with shot
+// noise n ~ Poisson(N s) (N = e/(pA us) * I * dwell * averaging counts for
+// full-scale signal) and detector noise sigma / sqrt(averaging), line-correlated.
+// Blocks of kNoiseBlockLines lines, each with its own generator seeded from
+// (seed, block): parallel, and the bytes do not depend on the number of threads.
+constexpr int kNoiseBlockLines = 16;
+void ComposeGrey(const cv::Mat& s, const RenderRequest& rq, const TimeEffects& te, SimImage* out) {
+  const PhysicsOptions& ph = rq.scenario->physics;
+  const ColumnState& col = rq.column;
+  out->signal.create(col.height, col.width, CV_32F);
+  out->frame.image.create(col.height, col.width, CV_8U);
   const double n_full = ph.electrons_per_pa_us * col.probe_current_pa * col.dwell_time_us * col.frame_averaging;
   const double det = ph.detector_noise / std::sqrt(static_cast<double>(col.frame_averaging));
   const float rho = static_cast<float>(ph.line_correlation);
   const float innov = std::sqrt(1 - rho * rho);
-  // Blocks of 16 lines, each with its own generator seeded from (seed, block):
-  // parallel, and the bytes do not depend on the number of threads.
-  constexpr int kBlock = 16;
-  const int blocks = (col.height + kBlock - 1) / kBlock;
+  const double gain = te.gain, offset = te.offset;
+  const int blocks = (col.height + kNoiseBlockLines - 1) / kNoiseBlockLines;
   cv::parallel_for_(cv::Range(0, blocks), [&](const cv::Range& range) {
     std::vector<float> z1(col.width), z2(col.width);
     for (int b = range.start; b < range.end; ++b) {
       cv::RNG rng(SplitMix64(rq.seed ^ SplitMix64(static_cast<uint64_t>(b) + 1)) | 1);
-      for (int y = b * kBlock; y < std::min(col.height, (b + 1) * kBlock); ++y) {
+      for (int y = b * kNoiseBlockLines; y < std::min(col.height, (b + 1) * kNoiseBlockLines); ++y) {
         const float* a = s.ptr<float>(y);
-        float* sig = out.signal.ptr<float>(y);
-        uchar* o = out.frame.image.ptr<uchar>(y);
+        float* sig = out->signal.ptr<float>(y);
+        uchar* o = out->frame.image.ptr<uchar>(y);
         for (int x = 0; x < col.width; ++x) sig[x] = static_cast<float>(255.0 * (offset + gain * a[x]));
         if (!rq.noise) {
           for (int x = 0; x < col.width; ++x) o[x] = cv::saturate_cast<uchar>(sig[x]);
@@ -566,9 +563,38 @@ SimImage RenderFrame(const RenderRequest& rq) {
       }
     }
   });
+}
 
+// Trace, defocus (layered), grey levels and noise, then the frame's metadata.
+SimImage RenderFrame(const RenderRequest& rq) {
+  const Scenario& sc = *rq.scenario;
+  const ColumnState& col = rq.column;
+  std::string why;
+  SEMVS_THROW_UNLESS(col.IsValid(&why), "column: " << why);
+  SEMVS_THROW_UNLESS(rq.pose.AllFinite(), "stage pose is not finite");
+  const double w_um = col.working_distance_mm * 1000.0;
+  const double alpha = sc.physics.aperture_radius_um / w_um;  // beam half-angle R_a / W
+  const TimeEffects te = TimeEffectsAt(sc, rq.noise, rq.time_s);
+  const int margin = BlurMarginPx(rq, te, alpha, w_um);
+  const FrameGeometry g = MakeGeometry(sc, rq.p, rq.pose, col, te.drift_x, te.drift_y, margin);
+  // Scratch buffers reused between frames (no per-frame page faults).
+  // (Thread-local, used through references so the parallel_for_ workers
+  // see this thread's buffers.)
+  thread_local cv::Mat tl_sharp, tl_depth, tl_sigma, tl_blurred;
+  cv::Mat &sharp = tl_sharp, &depth = tl_depth, &sigma = tl_sigma, &blurred = tl_blurred;
+  const int W = col.width + 2 * margin, H = col.height + 2 * margin;
+  sharp.create(H, W, CV_32F);
+  depth.create(H, W, CV_32F);
+  sigma.create(H, W, CV_32F);
+  TraceSharp(sc, g, rq.p, alpha, w_um, sharp, depth, sigma);
+  LayeredDefocus(sharp, sigma, blurred);
+  const cv::Rect roi(margin, margin, col.width, col.height);
+  SimImage out;
+  out.depth_um = depth(roi).clone();
+  out.sigma_px = sigma(roi).clone();
+  ComposeGrey(blurred(roi), rq, te, &out);
   out.frame.stamp_s = rq.time_s;
-  out.frame.pixel_size_um = 1.0 / p;
+  out.frame.pixel_size_um = 1.0 / rq.p;
   out.frame.magnification = col.magnification;
   out.frame.working_distance_mm = col.working_distance_mm;
   out.frame.dwell_time_us = col.dwell_time_us;

@@ -198,6 +198,10 @@ bool ServoOptions::IsValid(std::string* why) const {
   if (!(release_step_px >= 0)) return Fail(why, "release_step_px must be >= 0");
   if (!(release_error_fraction >= 0 && release_error_fraction <= 1))
     return Fail(why, "release_error_fraction must be in [0, 1]");
+  if (!(weak_dof_share > 0 && weak_dof_share < 1)) return Fail(why, "weak_dof_share must be in (0, 1)");
+  if (law != ControlLaw::kGaussNewton && law != ControlLaw::kLevenbergMarquardt) return Fail(why, "law is unknown");
+  if (jacobian != JacobianAt::kDesired && jacobian != JacobianAt::kCurrent && jacobian != JacobianAt::kMean)
+    return Fail(why, "jacobian is unknown");
   return coarse.IsValid(why);
 }
 
@@ -350,84 +354,253 @@ Eigen::MatrixXd InteractionMatrixOf(const cv::Mat& image, const DesiredImage& ge
 
 namespace {
 
-// Control law on the selected DoFs (eq. 5.8 / 5.10) plus diagnostics.
-void SolveLaw(const Matrix6d& H, const Vector6d& b, uint8_t mask, double char_length_um, bool hold_weak,
-              const ServoOptions& o, ServoOutput* out) {
-  int idx[6];
+// The controlled DoFs' system in scaled units: rotations times the
+// characteristic length L, so a column is grey per um of motion at distance L
+// and the eigenvalues are comparable. idx[r] is the DoF of row r.
+struct ScaledSystem {
   int k = 0;
+  int idx[6] = {};
+  Eigen::MatrixXd H;
+  Eigen::VectorXd b, scale;
+};
+
+ScaledSystem Scale(const Matrix6d& H, const Vector6d& b, uint8_t mask, double char_length_um) {
+  ScaledSystem s;
   for (int j = 0; j < 6; ++j)
-    if (mask & (1u << j)) idx[k++] = j;
-  Eigen::MatrixXd Hs(k, k);
-  Eigen::VectorXd bs(k), scale(k);
-  // Scaled units: rotations times the characteristic length L, so a column is
-  // grey per um of motion at distance L and the eigenvalues are comparable.
-  for (int r = 0; r < k; ++r) scale[r] = idx[r] >= 3 ? 1.0 / char_length_um : 1.0;
-  for (int r = 0; r < k; ++r) {
-    bs[r] = scale[r] * b[idx[r]];
-    for (int c = 0; c < k; ++c) Hs(r, c) = scale[r] * H(idx[r], idx[c]) * scale[c];
+    if (mask & (1u << j)) s.idx[s.k++] = j;
+  s.H.resize(s.k, s.k);
+  s.b.resize(s.k);
+  s.scale.resize(s.k);
+  for (int r = 0; r < s.k; ++r) s.scale[r] = s.idx[r] >= 3 ? 1.0 / char_length_um : 1.0;
+  for (int r = 0; r < s.k; ++r) {
+    s.b[r] = s.scale[r] * b[s.idx[r]];
+    for (int c = 0; c < s.k; ++c) s.H(r, c) = s.scale[r] * H(s.idx[r], s.idx[c]) * s.scale[c];
   }
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Hs);
+  return s;
+}
+
+// Singular values, raw condition number, weak and held DoF masks (a DoF
+// whose share of a weak eigenvector exceeds weak_dof_share). Returns lambda_max.
+double Observability(const ScaledSystem& s, bool hold_weak, const ServoOptions& o, ServoDiagnostics* diag) {
+  const int k = s.k;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(s.H);
   const Eigen::VectorXd lambda = eig.eigenvalues();  // ascending
   const double lmax = std::max(lambda[k - 1], 0.0);
-  auto& diag = out->diagnostics;
-  diag.singular_value_count = k;
-  for (int r = 0; r < k; ++r) diag.singular_values[r] = std::max(lambda[k - 1 - r], 0.0);
-  diag.condition_number_raw = lambda[0] > 0 ? lmax / lambda[0] : std::numeric_limits<double>::infinity();
-  diag.weak_dof_mask = 0;
-  diag.held_dof_mask = 0;
+  diag->singular_value_count = k;
+  for (int r = 0; r < k; ++r) diag->singular_values[r] = std::max(lambda[k - 1 - r], 0.0);
+  diag->condition_number_raw = lambda[0] > 0 ? lmax / lambda[0] : std::numeric_limits<double>::infinity();
+  diag->weak_dof_mask = 0;
+  diag->held_dof_mask = 0;
   for (int r = 0; r < k; ++r) {
     const double ratio = lmax > 0 ? std::sqrt(std::max(lambda[r], 0.0) / lmax) : 0.0;
     if (ratio >= o.weak_dof_ratio) continue;
     for (int c = 0; c < k; ++c)
-      if (eig.eigenvectors()(c, r) * eig.eigenvectors()(c, r) > 0.25) {
-        diag.weak_dof_mask |= uint8_t(1u << idx[c]);
-        if (ratio < o.hold_dof_ratio || hold_weak) diag.held_dof_mask |= uint8_t(1u << idx[c]);
+      if (eig.eigenvectors()(c, r) * eig.eigenvectors()(c, r) > o.weak_dof_share) {
+        diag->weak_dof_mask |= uint8_t(1u << s.idx[c]);
+        if (ratio < o.hold_dof_ratio || hold_weak) diag->held_dof_mask |= uint8_t(1u << s.idx[c]);
       }
   }
-  if (!(lmax > 0)) {
-    out->status = Refused("interaction matrix is zero on the controlled DoFs (no texture?)");
-    return;
+  return lmax;
+}
+
+// The system without the held DoFs (they keep zero velocity).
+ScaledSystem WithoutHeld(const ScaledSystem& s, uint8_t held_mask) {
+  ScaledSystem out;
+  int keep[6];
+  for (int r = 0; r < s.k; ++r)
+    if (!(held_mask & (1u << s.idx[r]))) keep[out.k++] = r;
+  out.H.resize(out.k, out.k);
+  out.b.resize(out.k);
+  out.scale.resize(out.k);
+  for (int r = 0; r < out.k; ++r) {
+    out.b[r] = s.b[keep[r]];
+    out.scale[r] = s.scale[keep[r]];
+    out.idx[r] = s.idx[keep[r]];
+    for (int c = 0; c < out.k; ++c) out.H(r, c) = s.H(keep[r], keep[c]);
   }
-  if (diag.held_dof_mask) {
-    // Solve for the others only (held DoFs keep zero velocity).
-    int keep[6], m = 0;
-    for (int r = 0; r < k; ++r)
-      if (!(diag.held_dof_mask & (1u << idx[r]))) keep[m++] = r;
-    if (m == 0) {
-      out->twist.setZero();
-      diag.condition_number = std::numeric_limits<double>::infinity();
-      return;
-    }
-    Eigen::MatrixXd Hk(m, m);
-    Eigen::VectorXd bk(m), sk(m);
-    int idx2[6];
-    for (int r = 0; r < m; ++r) {
-      bk[r] = bs[keep[r]];
-      sk[r] = scale[keep[r]];
-      idx2[r] = idx[keep[r]];
-      for (int c = 0; c < m; ++c) Hk(r, c) = Hs(keep[r], keep[c]);
-    }
-    Hs = Hk;
-    bs = bk;
-    scale = sk;
-    std::copy(idx2, idx2 + m, idx);
-    k = m;
-  }
-  // A = H + mu diag(H) (eq. 5.10) or H (Gauss-Newton), plus the Tikhonov floor.
-  Eigen::MatrixXd A = Hs;
-  if (o.law == ControlLaw::kLevenbergMarquardt) A.diagonal() += o.mu * Hs.diagonal();
+  return out;
+}
+
+// A = H + mu diag(H) (eq. 5.10) or H (Gauss-Newton), plus the Tikhonov floor;
+// q_dot = -lambda A^-1 J^T e, back in unscaled units.
+void SolveDamped(const ScaledSystem& s, double lmax, const ServoOptions& o, ServoOutput* out) {
+  Eigen::MatrixXd A = s.H;
+  if (o.law == ControlLaw::kLevenbergMarquardt) A.diagonal() += o.mu * s.H.diagonal();
   A.diagonal().array() += o.tikhonov_relative * lmax;
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig_a(A, Eigen::EigenvaluesOnly);
-  diag.condition_number = eig_a.eigenvalues()[0] > 0 ? eig_a.eigenvalues()[k - 1] / eig_a.eigenvalues()[0]
-                                                     : std::numeric_limits<double>::infinity();
-  // q_dot = -lambda A^-1 J^T e, back in unscaled units.
-  const Eigen::VectorXd y = -o.gain * A.ldlt().solve(bs);
+  out->diagnostics.condition_number = eig_a.eigenvalues()[0] > 0
+                                          ? eig_a.eigenvalues()[s.k - 1] / eig_a.eigenvalues()[0]
+                                          : std::numeric_limits<double>::infinity();
+  const Eigen::VectorXd y = -o.gain * A.ldlt().solve(s.b);
   out->twist.setZero();
-  for (int r = 0; r < k; ++r) out->twist[idx[r]] = scale[r] * y[r];
+  for (int r = 0; r < s.k; ++r) out->twist[s.idx[r]] = s.scale[r] * y[r];
   if (!out->twist.allFinite()) {
     out->twist.setZero();
     out->status = Failed("control law produced a non-finite twist");
   }
+}
+
+// Control law on the selected DoFs (eq. 5.8 / 5.10) plus diagnostics.
+void SolveLaw(const Matrix6d& H, const Vector6d& b, uint8_t mask, double char_length_um, bool hold_weak,
+              const ServoOptions& o, ServoOutput* out) {
+  ScaledSystem s = Scale(H, b, mask, char_length_um);
+  const double lmax = Observability(s, hold_weak, o, &out->diagnostics);
+  if (!(lmax > 0)) {
+    out->status = Refused("interaction matrix is zero on the controlled DoFs (no texture?)");
+    return;
+  }
+  if (out->diagnostics.held_dof_mask) {
+    s = WithoutHeld(s, out->diagnostics.held_dof_mask);
+    if (s.k == 0) {
+      out->twist.setZero();
+      out->diagnostics.condition_number = std::numeric_limits<double>::infinity();
+      return;
+    }
+  }
+  SolveDamped(s, lmax, o, out);
+}
+
+// The current frame is usable against `g`: type, and the desired image's size.
+Status CheckCurrent(const Frame& current, const DesiredImage::Data& g) {
+  if (Status s = CheckFrame(current, "current"); !s.ok()) return s;
+  if (current.image.cols != g.width || current.image.rows != g.height) {
+    std::ostringstream m;
+    m << "frame size " << current.image.cols << "x" << current.image.rows << " differs from the desired image "
+      << g.width << "x" << g.height;
+    return InvalidInput(m.str());
+  }
+  return Status::Ok();
+}
+
+// The DoFs the law controls: the option's mask, or 5 DoF (parallel) / 6 DoF
+// (perspective); never v_z under the parallel model (eq. 3.13: null column).
+uint8_t ControlledDofs(const DesiredImage::Data& g, const ServoOptions& options) {
+  const bool perspective = g.options.projection == ProjectionModel::kPerspective;
+  uint8_t mask = options.dof_mask ? options.dof_mask : (perspective ? kDof6 : kDof5);
+  if (!perspective) mask &= uint8_t(~kDofVz);
+  return mask;
+}
+
+// Error e = I - I* (eq. 5.1) over the used pixels, weighted where the desired
+// image has weights; its sums go to the diagnostics.
+void ComputeError(const DesiredImage::Data& g, ServoWorkspace& ws, ServoDiagnostics* diag) {
+  ws.error.resize(g.n_roi);
+  float* e = ws.error.data();
+  double abs_sum = 0, sq_sum = 0;
+  int i = 0;
+  for (int y = g.roi.y; y < g.roi.y + g.roi.height; ++y) {
+    const float* r = ws.filtered.ptr<float>(y) + g.roi.x;
+    const float* dd = g.desired.data() + i;
+    const float* wt = g.weight.empty() ? nullptr : g.weight.data() + i;
+    for (int x = 0; x < g.roi.width; ++x) {
+      const float v = wt ? (r[x] - dd[x]) * wt[x] : r[x] - dd[x];
+      e[i + x] = v;
+      abs_sum += std::fabs(v);
+      sq_sum += double(v) * v;
+    }
+    i += g.roi.width;
+  }
+  diag->n_pixels = g.n_used;
+  diag->error_sq_sum = sq_sum;
+  diag->error_mean_abs = abs_sum / g.n_used;
+  diag->error_rms = std::sqrt(sq_sum / g.n_used);
+}
+
+// Coarse global alignment (§5.3.3), when asked and not done yet. True when
+// this step is a coarse one (`out` then holds its twist); otherwise the fine
+// servo runs, and next_state.coarse_done says whether coarse is over.
+bool CoarseStep(const DesiredImage& desired, const ServoOptions& options, const ServoState& state, uint8_t mask,
+                ServoWorkspace& ws, ServoOutput* out) {
+  if (!options.coarse.enabled || state.coarse_done) return false;
+  if (state.coarse_steps >= options.coarse.max_steps) {
+    out->next_state.coarse_done = true;
+    return false;
+  }
+  auto est = CoarseAlign(ws.filtered, desired.data().filtered_full, options.coarse);
+  if (!est.ok() || (est->shift_px.norm() <= options.coarse.trigger_shift_px &&
+                    std::fabs(est->rotation_rad) <= options.coarse.trigger_rotation_rad)) {
+    out->next_state.coarse_done = true;  // aligned, or no estimate: the fine servo takes over
+    return false;
+  }
+  out->phase = ServoPhase::kCoarse;
+  out->coarse = *est;
+  Twist6 t = CoarseTwist(*est, desired, options.period_s);
+  for (int j = 0; j < 6; ++j)
+    if (!(mask & (1u << j))) t[j] = 0;
+  out->twist = t;
+  out->next_state.coarse_steps = state.coarse_steps + 1;
+  return true;
+}
+
+// J^T e and J^T J with J at the current image (or the mean of current and
+// desired gradients: J is linear in the gradient), accumulated in blocks of
+// rows in float and summed in double.
+void CurrentJacobianSystem(const DesiredImage::Data& g, bool mean, ServoWorkspace& ws, Matrix6d* H, Vector6d* b) {
+  constexpr int kBlock = 1024;
+  const float* e = ws.error.data();
+  ws.block.resize(kBlock, 6);
+  Eigen::Matrix<float, 6, 6> Hb;
+  Eigen::Matrix<float, 6, 1> bb;
+  H->setZero();
+  int fill = 0, start = 0;
+  auto flush = [&]() {
+    if (fill == 0) return;
+    const auto blk = ws.block.topRows(fill);
+    Hb.noalias() = blk.transpose() * blk;
+    bb.noalias() = blk.transpose() * Eigen::Map<const Eigen::VectorXf>(e + start, fill);
+    *H += Hb.cast<double>();
+    *b += bb.cast<double>();
+    start += fill;
+    fill = 0;
+  };
+  constexpr float k1 = 8.f / 12.f, k2 = 1.f / 12.f;
+  int i = 0;
+  for (int y = g.roi.y; y < g.roi.y + g.roi.height; ++y) {
+    const float* r = ws.filtered.ptr<float>(y);
+    const float *rm1 = ws.filtered.ptr<float>(y - 1), *rp1 = ws.filtered.ptr<float>(y + 1);
+    const float *rm2 = ws.filtered.ptr<float>(y - 2), *rp2 = ws.filtered.ptr<float>(y + 2);
+    for (int x = g.roi.x; x < g.roi.x + g.roi.width; ++x, ++i) {
+      // Same 5-tap derivative as Gradient().
+      float gu = k1 * (r[x + 1] - r[x - 1]) - k2 * (r[x + 2] - r[x - 2]);
+      float gv = k1 * (rp1[x] - rm1[x]) - k2 * (rp2[x] - rm2[x]);
+      if (mean) {
+        gu = 0.5f * (gu + g.des_gu[i]);
+        gv = 0.5f * (gv + g.des_gv[i]);
+      }
+      const float* A = g.jac_a.data() + size_t(i) * 6;
+      const float* B = g.jac_b.data() + size_t(i) * 6;
+      for (int k = 0; k < 6; ++k) ws.block(fill, k) = gu * A[k] + gv * B[k];
+      if (++fill == kBlock) flush();
+    }
+  }
+  flush();
+}
+
+// J^T e and H for the selected evaluation point of the interaction matrix.
+void GaussNewtonSystem(const DesiredImage::Data& g, JacobianAt at, ServoWorkspace& ws, Matrix6d* H, Vector6d* b) {
+  b->setZero();
+  if (at == JacobianAt::kDesired) {
+    const Eigen::Map<const Eigen::VectorXf> ev(ws.error.data(), g.n_roi);
+    *b = (g.j_stage.transpose() * ev).cast<double>();
+    *H = g.hessian;
+    return;
+  }
+  CurrentJacobianSystem(g, at == JacobianAt::kMean, ws, H, b);
+}
+
+// Staged schedule: release the held weak DoFs once the commanded motion is
+// small and the error is inside the basin.
+void UpdateWeakRelease(const DesiredImage::Data& g, const ServoOptions& options, const ServoState& state,
+                       ServoOutput* out) {
+  const double move_px = std::max(out->twist.head<3>().norm(), out->twist.tail<3>().norm() * g.char_length_um) *
+                         options.period_s * g.pixels_per_um;
+  const double first = out->next_state.first_fine_error;
+  // After a coarse alignment the first fine step is already inside the
+  // basin (its error is the noise floor, which never halves): release on
+  // small steps alone.
+  const bool in_basin =
+      state.coarse_done || out->diagnostics.error_mean_abs < options.release_error_fraction * first;
+  if (move_px < options.release_step_px && in_basin) out->next_state.weak_released = true;
 }
 
 }  // namespace
@@ -441,16 +614,9 @@ ServoOutput ServoStep(const Frame& current, const DesiredImage& desired, const S
     out.status = InvalidInput("servo options: " + why);
     return out;
   }
-  if (Status s = CheckFrame(current, "current"); !s.ok()) {
-    out.status = s;
-    return out;
-  }
   const auto& g = desired.data();
-  if (current.image.cols != g.width || current.image.rows != g.height) {
-    std::ostringstream m;
-    m << "frame size " << current.image.cols << "x" << current.image.rows << " differs from the desired image "
-      << g.width << "x" << g.height;
-    out.status = InvalidInput(m.str());
+  if (Status s = CheckCurrent(current, g); !s.ok()) {
+    out.status = s;
     return out;
   }
   ServoWorkspace local;
@@ -462,134 +628,19 @@ ServoOutput ServoStep(const Frame& current, const DesiredImage& desired, const S
       return out;
     }
   }
-
-  const bool perspective = g.options.projection == ProjectionModel::kPerspective;
-  uint8_t mask = options.dof_mask ? options.dof_mask : (perspective ? kDof6 : kDof5);
-  if (!perspective) mask &= uint8_t(~kDofVz);  // eq. 3.13: v_z is not observable (null column)
+  const uint8_t mask = ControlledDofs(g, options);
   out.dof_mask = mask;
-
-  // Error e = I - I* (eq. 5.1) over the used pixels.
-  const int n = g.n_roi;
-  ws.error.resize(n);
-  float* e = ws.error.data();
-  double abs_sum = 0, sq_sum = 0;
-  {
-    int i = 0;
-    for (int y = g.roi.y; y < g.roi.y + g.roi.height; ++y) {
-      const float* r = ws.filtered.ptr<float>(y) + g.roi.x;
-      const float* dd = g.desired.data() + i;
-      if (g.weight.empty()) {
-        for (int x = 0; x < g.roi.width; ++x) {
-          const float v = r[x] - dd[x];
-          e[i + x] = v;
-          abs_sum += std::fabs(v);
-          sq_sum += double(v) * v;
-        }
-      } else {
-        const float* wt = g.weight.data() + i;
-        for (int x = 0; x < g.roi.width; ++x) {
-          const float v = (r[x] - dd[x]) * wt[x];
-          e[i + x] = v;
-          abs_sum += std::fabs(v);
-          sq_sum += double(v) * v;
-        }
-      }
-      i += g.roi.width;
-    }
-  }
-  auto& diag = out.diagnostics;
-  diag.n_pixels = g.n_used;
-  diag.error_sq_sum = sq_sum;
-  diag.error_mean_abs = abs_sum / g.n_used;
-  diag.error_rms = std::sqrt(sq_sum / g.n_used);
+  ComputeError(g, ws, &out.diagnostics);
   out.next_state.iteration = state.iteration + 1;
+  if (CoarseStep(desired, options, state, mask, ws, &out)) return out;
 
-  // Coarse global alignment first, when asked and not done yet.
-  if (options.coarse.enabled && !state.coarse_done) {
-    if (state.coarse_steps >= options.coarse.max_steps) {
-      out.next_state.coarse_done = true;
-    } else {
-      auto est = CoarseAlign(ws.filtered, g.filtered_full, options.coarse);
-      if (!est.ok()) {
-        out.next_state.coarse_done = true;  // fall through to the fine servo
-      } else if (est->shift_px.norm() > options.coarse.trigger_shift_px ||
-                 std::fabs(est->rotation_rad) > options.coarse.trigger_rotation_rad) {
-        out.phase = ServoPhase::kCoarse;
-        out.coarse = *est;
-        Twist6 t = CoarseTwist(*est, desired, options.period_s);
-        for (int j = 0; j < 6; ++j)
-          if (!(mask & (1u << j))) t[j] = 0;
-        out.twist = t;
-        out.next_state.coarse_steps = state.coarse_steps + 1;
-        return out;
-      } else {
-        out.next_state.coarse_done = true;
-      }
-    }
-  }
-
-  // J^T e and H for the selected evaluation point of the interaction matrix.
-  Vector6d b = Vector6d::Zero();
+  Vector6d b;
   Matrix6d H;
-  if (options.jacobian == JacobianAt::kDesired) {
-    const Eigen::Map<const Eigen::VectorXf> ev(e, n);
-    b = (g.j_stage.transpose() * ev).cast<double>();
-    H = g.hessian;
-  } else {
-    constexpr int kBlock = 1024;
-    ws.block.resize(kBlock, 6);
-    Eigen::Matrix<float, 6, 6> Hb;
-    Eigen::Matrix<float, 6, 1> bb;
-    H.setZero();
-    int fill = 0;
-    int start = 0;
-    const bool mean = options.jacobian == JacobianAt::kMean;
-    auto flush = [&]() {
-      if (fill == 0) return;
-      const auto blk = ws.block.topRows(fill);
-      Hb.noalias() = blk.transpose() * blk;
-      bb.noalias() = blk.transpose() * Eigen::Map<const Eigen::VectorXf>(e + start, fill);
-      H += Hb.cast<double>();
-      b += bb.cast<double>();
-      start += fill;
-      fill = 0;
-    };
-    constexpr float k1 = 8.f / 12.f, k2 = 1.f / 12.f;
-    int i = 0;
-    for (int y = g.roi.y; y < g.roi.y + g.roi.height; ++y) {
-      const float* r = ws.filtered.ptr<float>(y);
-      const float *rm1 = ws.filtered.ptr<float>(y - 1), *rp1 = ws.filtered.ptr<float>(y + 1);
-      const float *rm2 = ws.filtered.ptr<float>(y - 2), *rp2 = ws.filtered.ptr<float>(y + 2);
-      for (int x = g.roi.x; x < g.roi.x + g.roi.width; ++x, ++i) {
-        // Same 5-tap derivative as Gradient().
-        float gu = k1 * (r[x + 1] - r[x - 1]) - k2 * (r[x + 2] - r[x - 2]);
-        float gv = k1 * (rp1[x] - rm1[x]) - k2 * (rp2[x] - rm2[x]);
-        if (mean) {
-          gu = 0.5f * (gu + g.des_gu[i]);  // J is linear in the gradient
-          gv = 0.5f * (gv + g.des_gv[i]);
-        }
-        const float* A = g.jac_a.data() + size_t(i) * 6;
-        const float* B = g.jac_b.data() + size_t(i) * 6;
-        for (int k = 0; k < 6; ++k) ws.block(fill, k) = gu * A[k] + gv * B[k];
-        if (++fill == kBlock) flush();
-      }
-    }
-    flush();
-  }
+  GaussNewtonSystem(g, options.jacobian, ws, &H, &b);
   const bool hold_weak = options.staged_weak_dofs && !state.weak_released;
   SolveLaw(H, b, mask, g.char_length_um, hold_weak, options, &out);
-  if (state.first_fine_error == 0) out.next_state.first_fine_error = diag.error_mean_abs;
-  if (hold_weak && out.status.ok()) {
-    const double move_px = std::max(out.twist.head<3>().norm(), out.twist.tail<3>().norm() * g.char_length_um) *
-                           options.period_s * g.pixels_per_um;
-    const double first = out.next_state.first_fine_error;
-    // After a coarse alignment the first fine step is already inside the
-    // basin (its error is the noise floor, which never halves): release on
-    // small steps alone.
-    const bool in_basin = state.coarse_done || diag.error_mean_abs < options.release_error_fraction * first;
-    if (move_px < options.release_step_px && in_basin)
-      out.next_state.weak_released = true;
-  }
+  if (state.first_fine_error == 0) out.next_state.first_fine_error = out.diagnostics.error_mean_abs;
+  if (hold_weak && out.status.ok()) UpdateWeakRelease(g, options, state, &out);
   return out;
 }
 

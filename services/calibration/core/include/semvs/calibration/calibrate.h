@@ -32,6 +32,9 @@ struct CalibrationOptions {
   double parameter_tolerance = 1e-10;
   double gradient_tolerance = 1e-14;
   bool compute_covariance = true;
+  // Ceres' pseudo-inverse threshold for the covariance (DENSE_SVD): singular
+  // values below this times the largest count as null directions. In (0, 1).
+  double covariance_min_reciprocal_condition = 1e-14;
   // Perspective initialisation falls back to this pattern depth when the
   // views are too close to affine for Zhang's method (high magnification):
   // there p and Z are not separable (thesis Table 2.1/2.2) and only p/Z is.

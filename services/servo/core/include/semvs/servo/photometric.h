@@ -137,6 +137,10 @@ struct ServoOptions {
   // would random-walk (measured: flat-membrane tilt at ratio 0.002 drifted
   // tens of degrees). Relief-membrane tilt (ratio 0.04) is still servoed.
   double hold_dof_ratio = 0.01;
+  // A weak eigenvector's DoFs are those whose squared component exceeds this
+  // share (unit eigenvector: the shares sum to 1; 0.25 = at most 4 DoFs per
+  // eigenvector). In (0, 1).
+  double weak_dof_share = 0.25;
   // Staged schedule (cf. §5.3.3's coarse-then-precise steps): weakly
   // observable DoFs are held until the others' commanded motion falls below
   // release_step_px per period; far from the goal their columns soak up the
