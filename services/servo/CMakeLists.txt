@@ -55,7 +55,7 @@ endif()
 
 # DDS adapter semvs-servo and its service-level test (docs/adding-a-service.md).
 if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
-  semvs_add_service_executable(servo SOURCES service/servo_service.cpp service/depth_map_input.cpp
+  semvs_add_service_executable(servo SOURCES service/servo_service.cpp service/servo_msg.cpp service/depth_map_input.cpp
     service/hand_eye_input.cpp
     LIBS semvs_servo_core opencv_imgcodecs)
   semvs_add_service_test(semvs_servo_service_tests SOURCES tests/servo_service_test.cpp

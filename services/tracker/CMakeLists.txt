@@ -59,7 +59,7 @@ endif()
 # DDS adapter semvs-tracker and its service-level tests (docs/adding-a-service.md).
 if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
   semvs_add_options_library(tracker SOURCES service/tracker_options.cpp)
-  semvs_add_service_executable(tracker SOURCES service/tracker_service.cpp LIBS semvs_tracker_core semvs_tracker_options)
+  semvs_add_service_executable(tracker SOURCES service/tracker_service.cpp service/tracker_msg.cpp LIBS semvs_tracker_core semvs_tracker_options)
   semvs_add_service_test(semvs_tracker_service_tests SOURCES tests/tracker_service_test.cpp
     LIBS opencv_imgproc DEPENDS semvs-tracker)
 endif()

@@ -52,6 +52,10 @@ const EnumNames<msg::DfdRequestKind, 5> kDfdKind{
 const EnumNames<msg::ServoRequestKind, 4> kServoKind{
     {"SERVO_SET_DESIRED", "SERVO_SET_GAINS", "SERVO_SET_LAW", "SERVO_CLEAR"}};
 const EnumNames<msg::TrackStatus, 3> kTrack{{"TRACK_IDLE", "TRACK_OK", "TRACK_LOST"}};
+const EnumNames<msg::TrackMethod, 4> kTrackMethod{
+    {"TRACK_METHOD_UNSET", "TRACK_METHOD_SSD", "TRACK_METHOD_ZNCC", "TRACK_METHOD_DEFOCUS"}};
+const EnumNames<msg::TrackWarp, 6> kTrackWarp{{"TRACK_WARP_UNSET", "TRACK_WARP_TRANSLATION", "TRACK_WARP_RIGID",
+                                                "TRACK_WARP_SIMILARITY", "TRACK_WARP_AFFINE", "TRACK_WARP_HOMOGRAPHY"}};
 const EnumNames<msg::SupervisorCommandKind, 5> kSupKind{
     {"SUP_TEACH", "SUP_POSITION", "SUP_AUTOFOCUS", "SUP_CALIBRATE", "SUP_ABORT"}};
 
@@ -188,7 +192,7 @@ json ToJson(const msg::DfdModel& m) {
 json ToJson(const msg::DfdReply& m) { return {{"status", StatusOf(m.status())}}; }
 json ToJson(const msg::ServoOutput& m) {
   json j = {{"header", HeaderJson(m.header())}, {"twist", TwistJson(m.twist())}, {"status", kReplyCode.Name(m.status())}};
-  SEMVS_PUT(j, m, frame_seq); SEMVS_PUT(j, m, dof_mask); SEMVS_PUT(j, m, error_norm); SEMVS_PUT(j, m, error_sq_sum);
+  SEMVS_PUT(j, m, frame_seq); SEMVS_PUT(j, m, dof_mask); SEMVS_PUT(j, m, error_mean_abs); SEMVS_PUT(j, m, error_sq_sum);
   SEMVS_PUT(j, m, condition_number); SEMVS_PUT(j, m, singular_values); SEMVS_PUT(j, m, weak_dof_mask);
   SEMVS_PUT(j, m, message);
   return j;
@@ -220,8 +224,9 @@ json ToJson(const msg::CalibrationResult& m) {
 }
 json ToJson(const msg::CalibrationReply& m) { return {{"status", StatusOf(m.status())}, {"result", ToJson(m.result())}}; }
 json ToJson(const msg::TrackerState& m) {
-  json j = {{"header", HeaderJson(m.header())}, {"status", kTrack.Name(m.status())}, {"pose", PoseJson(m.pose())}};
-  SEMVS_PUT(j, m, frame_seq); SEMVS_PUT(j, m, warp); SEMVS_PUT(j, m, warp_kind); SEMVS_PUT(j, m, sigma_px);
+  json j = {{"header", HeaderJson(m.header())}, {"status", kTrack.Name(m.status())}, {"pose", PoseJson(m.pose())},
+            {"track_warp", kTrackWarp.Name(m.track_warp())}};
+  SEMVS_PUT(j, m, frame_seq); SEMVS_PUT(j, m, warp); SEMVS_PUT(j, m, sigma_px);
   SEMVS_PUT(j, m, quality); SEMVS_PUT(j, m, pose_std); SEMVS_PUT(j, m, time_ms);
   return j;
 }
@@ -268,7 +273,7 @@ json ToJson(const msg::CalibrationRequest& m) {
   return j;
 }
 json ToJson(const msg::TrackerRequest& m) {
-  json j;
+  json j = {{"track_method", kTrackMethod.Name(m.track_method())}, {"track_warp", kTrackWarp.Name(m.track_warp())}};
   SEMVS_PUT(j, m, method); SEMVS_PUT(j, m, warp); SEMVS_PUT(j, m, roi_x); SEMVS_PUT(j, m, roi_y);
   SEMVS_PUT(j, m, roi_width); SEMVS_PUT(j, m, roi_height);
   return j;
@@ -336,6 +341,8 @@ void FromJson(const json& j, msg::CalibrationRequest* m) {
 }
 void FromJson(const json& j, msg::TrackerRequest* m) {
   CheckObject(j, "tracker");
+  if (j.contains("track_method")) m->track_method(kTrackMethod.Parse(j["track_method"], "track_method"));
+  if (j.contains("track_warp")) m->track_warp(kTrackWarp.Parse(j["track_warp"], "track_warp"));
   SEMVS_READ(j, m, method); SEMVS_READ(j, m, warp); SEMVS_READ(j, m, roi_x); SEMVS_READ(j, m, roi_y);
   SEMVS_READ(j, m, roi_width); SEMVS_READ(j, m, roi_height);
 }

@@ -30,6 +30,7 @@
 #include "semvs/servo/photometric.h"
 #include "depth_map_input.h"
 #include "hand_eye_input.h"
+#include "servo_msg.h"
 
 #include <cmath>
 
@@ -184,30 +185,11 @@ class ServoService : public dds::ManagedService {
           rep->status().message("the next frame becomes the desired image");
         }
         return;
-      case msg::SERVO_SET_GAINS: {
-        ServoOptions o = options_.servo;
-        o.gain = req.gain();
-        o.mu = req.mu();
-        std::string why;
-        SEMVS_THROW_UNLESS(o.IsValid(&why), why);
-        options_.servo = o;
+      case msg::SERVO_SET_GAINS:
+        options_.servo = WithGains(req, options_.servo);
         return;
-      }
       case msg::SERVO_SET_LAW: {
-        // `coarse` always applies. An empty `law` keeps the law, the Jacobian
-        // and the DoF mask: a client that only switches the coarse alignment
-        // (the supervisor, per run) need not know how the servo is configured.
-        ServoOptions o = options_.servo;
-        o.coarse.enabled = req.coarse();
-        if (!req.law().empty()) {
-          SEMVS_THROW_UNLESS(Parse(req.law(), &o.law), "law must be gn or lm, not '" << req.law() << "'");
-          if (!req.jacobian().empty())
-            SEMVS_THROW_UNLESS(Parse(req.jacobian(), &o.jacobian),
-                               "jacobian must be desired, current or mean, not '" << req.jacobian() << "'");
-          o.dof_mask = req.dof_mask();
-        }
-        std::string why;
-        SEMVS_THROW_UNLESS(o.IsValid(&why), why);
+        const ServoOptions o = WithLaw(req, options_.servo);
         options_.servo = o;
         state_ = ServoState{};
         rep->status().message(std::string("law ") + ToString(o.law) + " (L at " + ToString(o.jacobian) +
@@ -265,18 +247,7 @@ class ServoService : public dds::ManagedService {
     return dds_->hand_eye ? dds_->hand_eye->Describe() : std::string("nominal (camera_T_stage=nominal)");
   }
 
-  void PublishDesired() {
-    msg::ServoDesired m;
-    m.header().stamp(dds::NowTime());
-    m.header().frame_id("sem_camera");
-    m.is_set(desired_ != nullptr);
-    if (desired_) {
-      m.frame_seq(desired_->frame_seq());
-      m.width(uint32_t(desired_->width()));
-      m.height(uint32_t(desired_->height()));
-    }
-    dds_->desired_topic->Write(m);
-  }
+  void PublishDesired() { dds_->desired_topic->Write(DesiredMsg(desired_.get())); }
 
   // `ref.frame` may view a loaned sample: the desired image is Keep()-copied.
   void OnFrame(const dds::FrameRef& ref) {
@@ -292,43 +263,15 @@ class ServoService : public dds::ManagedService {
       return;
     }
     if (!desired_) return;  // nothing to servo to: no output
-    msg::ServoOutput out;
-    out.header().stamp(dds::NowTime());
-    out.header().frame_id("sem_camera");
-    out.header().seq(++seq_);
-    out.frame_seq(frame.seq);
-    out.frame_path_ms(frame_path_ms);
+    const OutputStamp stamp{++seq_, frame.seq, frame_path_ms};
     const ServoOutput r = ServoStep(frame, *desired_, options_.servo, state_, &workspace_);
     if (!r.status.ok()) {
-      Publish(&out, r.status);
+      dds_->output->Write(ErrorMsg(r.status, stamp));
+      ReportError("frame " + std::to_string(frame.seq) + ": " + r.status.ToString());
       return;
     }
     state_ = r.next_state;
-    out.twist(dds::ToMsgTwist(r.twist));
-    out.dof_mask(r.dof_mask);
-    const auto& d = r.diagnostics;
-    out.error_norm(d.error_mean_abs);
-    out.error_sq_sum(d.error_sq_sum);
-    out.condition_number(d.condition_number);
-    out.singular_values(std::vector<double>(d.singular_values.begin(), d.singular_values.begin() + d.singular_value_count));
-    out.weak_dof_mask(d.weak_dof_mask);
-    out.status(msg::REPLY_OK);
-    out.message(r.phase == ServoPhase::kCoarse ? "coarse" : "");
-    out.phase(r.phase == ServoPhase::kCoarse ? msg::SERVO_PHASE_COARSE : msg::SERVO_PHASE_FINE);
-    out.held_dof_mask(d.held_dof_mask);
-    out.dofs_pending(options_.servo.staged_weak_dofs && !r.next_state.weak_released && d.held_dof_mask != 0);
-    out.period_s(options_.servo.period_s);
-    dds_->output->Write(out);
-  }
-
-  // An error output: zero twist, no DoF controlled, the reason.
-  void Publish(msg::ServoOutput* out, const Status& status) {
-    out->twist(dds::ToMsgTwist(Twist6::Zero()));
-    out->dof_mask(0);
-    out->status(msg::REPLY_ERROR);
-    out->message(status.ToString());
-    dds_->output->Write(*out);
-    ReportError("frame " + std::to_string(out->frame_seq()) + ": " + status.ToString());
+    dds_->output->Write(ToMsg(r, options_.servo, stamp));
   }
 
   ServiceOptions options_;

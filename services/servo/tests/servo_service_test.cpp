@@ -99,7 +99,8 @@ TEST_F(ServoServiceTest, FramesInTwistsOutWithMatchingFrameIds) {
     // Image content moved +u (stage +x with the default cM_F): drive back, -x.
     EXPECT_LT(out->twist().vx_um_s(), 0) << seq;
     EXPECT_GT(std::fabs(out->twist().vx_um_s()), 5 * std::fabs(out->twist().vy_um_s()));
-    EXPECT_GT(out->error_norm(), 0);
+    EXPECT_GT(out->error_mean_abs(), 0);
+    EXPECT_EQ(out->error_norm(), out->error_mean_abs());  // the deprecated duplicate
     EXPECT_EQ(out->singular_values().size(), 3u);
   }
   EXPECT_EQ(proc_->Stop(), 0) << proc_->Log();

@@ -12,11 +12,11 @@
 
 #include "semvs/common/log.h"
 #include "semvs/common/yaml_options.h"
-#include "semvs/dds/convert.h"
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
 #include "semvs/tracker/session.h"
+#include "tracker_msg.h"
 #include "tracker_options.h"
 
 namespace semvs::tracker {
@@ -55,25 +55,17 @@ class TrackerService : public dds::ManagedService {
 
  private:
   void OnCalibration(const msg::CalibrationResult& m) {
-    if (!m.valid()) return;
-    CameraIntrinsics k;
-    k.model = m.model() == "perspective" ? ProjectionModel::kPerspective : ProjectionModel::kParallel;
-    k.px = m.px();
-    k.py = m.py();
-    k.u0 = m.u0();
-    k.v0 = m.v0();
-    std::string why;
-    if (!k.IsValid(&why)) {
-      ReportError("ignored calibration result: " + why);
-      return;
-    }
-    calibration_intrinsics_ = k;
-    spdlog::info("calibration: {} px={} py={} u0={} v0={}", m.model(), k.px, k.py, k.u0, k.v0);
+    auto k = IntrinsicsFromMsg(m);
+    if (!k.ok()) return ReportError("ignored calibration result: " + k.status().message());
+    if (!k->has_value()) return;
+    calibration_intrinsics_ = **k;
+    spdlog::info("calibration: {} px={} py={} u0={} v0={}", m.model(), (*k)->px, (*k)->py, (*k)->u0, (*k)->v0);
   }
 
   void OnDepth(const msg::SharpnessEstimate& m) {
-    if (!m.depth_valid()) return;
-    depth_by_seq_[m.frame_seq()] = {m.depth_um(), m.depth_std_um() > 0 ? m.depth_std_um() : 5.0};
+    auto d = DepthFromMsg(m);
+    if (!d) return;
+    depth_by_seq_[m.frame_seq()] = *d;
     while (depth_by_seq_.size() > 64) depth_by_seq_.erase(depth_by_seq_.begin());
   }
 
@@ -84,22 +76,13 @@ class TrackerService : public dds::ManagedService {
     return {ProjectionModel::kParallel, p, p, (f.image.cols - 1) * 0.5, (f.image.rows - 1) * 0.5};
   }
 
-  void OnRequest(const msg::TrackerRequest& r, msg::TrackerReply* rep) {
-    std::optional<Frame> given;
-    if (r.use_frame()) {
-      auto f = dds::FromMsg(r.reference());
-      SEMVS_THROW_UNLESS(f.ok(), "reference frame refused: " << f.status().message());
-      given = std::move(f).value();
-    }
-    SEMVS_THROW_UNLESS(given || last_frame_.has_value(), "no frame received yet: cannot cut a template");
-    const Frame& ref = given ? *given : *last_frame_;
-    auto method = ParseMethod(r.method().empty() ? "defocus" : r.method());
-    SEMVS_THROW_UNLESS(method.ok(), method.status().message());
-    auto warp = ParseWarpKind(r.warp().empty() ? "srt" : r.warp());
-    SEMVS_THROW_UNLESS(warp.ok(), warp.status().message());
+  void OnRequest(const msg::TrackerRequest& m, msg::TrackerReply* rep) {
+    const TemplateRequest r = FromMsg(m);
+    SEMVS_THROW_UNLESS(r.reference || last_frame_.has_value(), "no frame received yet: cannot cut a template");
+    const Frame& ref = r.reference ? *r.reference : *last_frame_;
     SessionOptions so;
-    so.tracker.method = *method;
-    so.tracker.warp = *warp;
+    so.tracker.method = r.method;
+    so.tracker.warp = r.warp;
     so.tracker.pyramid_levels = options_.pyramid_levels;
     so.tracker.min_quality = options_.min_quality;
     so.tilt_prior_std_rad = options_.tilt_prior_std_deg * kDegToRad;
@@ -107,17 +90,15 @@ class TrackerService : public dds::ManagedService {
     so.reference_depth_um = options_.nominal_wd_mm * 1000;
     so.camera_T_stage = SessionOptions::DefaultCameraTStage(so.reference_depth_um);
     so.depth_source = DepthSource::kNone;  // depth arrives from the dfd service
-    const cv::Rect roi(static_cast<int>(r.roi_x()), static_cast<int>(r.roi_y()), static_cast<int>(r.roi_width()),
-                       static_cast<int>(r.roi_height()));
-    auto s = TrackingSession::Create(ref, roi, so);
+    auto s = TrackingSession::Create(ref, r.roi, so);
     SEMVS_THROW_UNLESS(s.ok(), s.status().message());
     session_ = std::make_unique<TrackingSession>(std::move(s).value());
-    warp_kind_ = ToString(*warp);
+    warp_ = r.warp;
     rep->status().code(msg::REPLY_OK);
-    rep->status().message("template " + std::to_string(roi.width) + "x" + std::to_string(roi.height) +
-                          " cut from frame " + std::to_string(ref.seq) + (given ? " (given)" : ""));
-    spdlog::info("template set: {} {} roi {},{} {}x{} on frame {}", r.method(), warp_kind_, roi.x, roi.y, roi.width,
-                 roi.height, ref.seq);
+    rep->status().message("template " + std::to_string(r.roi.width) + "x" + std::to_string(r.roi.height) +
+                          " cut from frame " + std::to_string(ref.seq) + (r.reference ? " (given)" : ""));
+    spdlog::info("template set: {} {} roi {},{} {}x{} on frame {}", ToString(r.method), ToString(r.warp), r.roi.x,
+                 r.roi.y, r.roi.width, r.roi.height, ref.seq);
   }
 
   // `ref.frame` may view a loaned sample: the last frame is Keep()-copied.
@@ -140,23 +121,7 @@ class TrackerService : public dds::ManagedService {
       last_frame_ = ref.Keep();
       return;
     }
-    msg::TrackerState s;
-    s.header().stamp(dds::NowTime());
-    s.header().frame_id("sem_camera");
-    s.header().seq(++published_);
-    s.frame_seq(f->seq);
-    const bool ok = e.track.state.status == TrackStatus::kOk;
-    s.status(ok ? msg::TRACK_OK : msg::TRACK_LOST);
-    const WarpParams& u = e.track.state.warp.params();
-    s.warp(std::vector<double>(u.data(), u.data() + u.size()));
-    s.warp_kind(warp_kind_);
-    s.sigma_px(e.track.sigma_px);
-    s.quality(e.track.quality);
-    s.pose(dds::ToMsg(e.stage_pose));
-    std::vector<double> sd(6);
-    for (int i = 0; i < 6; ++i) sd[i] = e.pose_valid ? e.stage_std(i) : std::numeric_limits<double>::infinity();
-    s.pose_std(sd);
-    s.time_ms(e.time_ms);
+    const msg::TrackerState s = ToMsg(e, warp_, ++published_, f->seq);
     dds_->states->Write(s);
     last_frame_ = ref.Keep();
   }
@@ -175,7 +140,7 @@ class TrackerService : public dds::ManagedService {
   std::optional<Frame> last_frame_;
   std::optional<CameraIntrinsics> calibration_intrinsics_;
   std::map<uint64_t, std::pair<double, double>> depth_by_seq_;
-  std::string warp_kind_;
+  WarpKind warp_ = WarpKind::kRigid;
   uint64_t published_ = 0;
 };
 

@@ -109,7 +109,7 @@ TEST_F(TrackerServiceTest, TemplateSetThenFramesInStatesOutWithFrameIds) {
     auto s = StateOf(seq);
     ASSERT_TRUE(s.has_value()) << "no state for frame " << seq << tracker_->Log();
     EXPECT_EQ(s->status(), msg::TRACK_OK);
-    EXPECT_EQ(s->warp_kind(), "rigid");
+    EXPECT_EQ(s->track_warp(), msg::TRACK_WARP_RIGID);
     ASSERT_EQ(s->warp().size(), 3u);  // theta, tx, ty
     EXPECT_NEAR(s->warp()[1], 159.5 - 3 * k, 0.05) << "frame " << seq;
     EXPECT_NEAR(s->warp()[2], 159.5, 0.05);
@@ -130,7 +130,17 @@ TEST_F(TrackerServiceTest, RefusesBadTemplateAndReportsLoss) {
   auto bad_method = SetTemplate(Request("mutual-information", "srt", 0, 0, 64, 64));
   ASSERT_FALSE(bad_method.ok());
   EXPECT_NE(bad_method.status().message().find("unknown method"), std::string::npos);
-  auto ok = SetTemplate(Request("zncc", "affine", 64, 64, 96, 96));
+  msg::TrackerRequest bad_warp = Request("", "", 0, 0, 64, 64);
+  bad_warp.track_warp(static_cast<msg::TrackWarp>(42));
+  auto refused_warp = SetTemplate(bad_warp);
+  ASSERT_FALSE(refused_warp.ok());
+  EXPECT_NE(refused_warp.status().message().find("unknown track_warp"), std::string::npos)
+      << refused_warp.status().message();
+  // The typed fields win over the strings.
+  msg::TrackerRequest typed = Request("mutual-information", "bogus", 64, 64, 96, 96);
+  typed.track_method(msg::TRACK_METHOD_ZNCC);
+  typed.track_warp(msg::TRACK_WARP_AFFINE);
+  auto ok = SetTemplate(typed);
   ASSERT_TRUE(ok.ok()) << ok.status().ToString();
   // A blank frame: the track is lost, and the state says so with its frame id.
   Frame blank = Window(canvas, 0, 2);
