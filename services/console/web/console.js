@@ -166,7 +166,7 @@
 
     "/semvs/servo/output": (m) => {
       const t = now_s(), w = m.twist;
-      plots.i.push(t, [m.error_norm]);
+      plots.i.push(t, [m.error_mean_abs]);
       plots.vel.push(t, [w.vx_um_s, w.vy_um_s, w.vz_um_s, w.wz_rad_s * DEG]);
     },
     "/semvs/dfd/estimate": (m) => plots.g.push(now_s(), [m.gradient_g]),

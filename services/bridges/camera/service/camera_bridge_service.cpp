@@ -224,7 +224,7 @@ class CameraBridgeService : public dds::ManagedService {
   }
 
   void PublishFrame(const BridgeFrame& bf) {
-    if (!dds_->frames) return;
+    if (!dds_ || !dds_->frames) return;
     Frame f;
     f.image = bf.raw.image;
     f.seq = bf.seq;

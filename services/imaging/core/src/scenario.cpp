@@ -74,7 +74,8 @@ PhysicsOptions ReadPhysics(const YAML::Node& node) {
                      "edge_tilt_contrast", "lens_hysteresis_um", "edge_gain", "max_tilt_factor",
                      "drift_rate_x_um_per_s", "drift_rate_y_um_per_s", "drift_walk_um", "wander_gain",
                      "wander_offset", "wander_period_s", "step_interval_s", "step_size",
-                     "wd_rotation_rad_per_mm", "wd_scale_per_mm"},
+                     "wd_rotation_rad_per_mm", "wd_scale_per_mm", "blur_margin_grid", "blur_margin_sigmas",
+                     "max_blur_margin_px"},
                     "physics");
   ReadOpt(node, "k_px_per_um_per_x_at_1024", &p.k_px_per_um_per_x_at_1024);
   ReadOpt(node, "aperture_radius_um", &p.aperture_radius_um);
@@ -103,6 +104,9 @@ PhysicsOptions ReadPhysics(const YAML::Node& node) {
   ReadOpt(node, "step_size", &p.step_size);
   ReadOpt(node, "wd_rotation_rad_per_mm", &p.wd_rotation_rad_per_mm);
   ReadOpt(node, "wd_scale_per_mm", &p.wd_scale_per_mm);
+  ReadOpt(node, "blur_margin_grid", &p.blur_margin_grid);
+  ReadOpt(node, "blur_margin_sigmas", &p.blur_margin_sigmas);
+  ReadOpt(node, "max_blur_margin_px", &p.max_blur_margin_px);
   std::string why;
   SEMVS_THROW_UNLESS(p.IsValid(&why), "physics: " << why);
   return p;

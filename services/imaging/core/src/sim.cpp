@@ -190,6 +190,12 @@ bool PhysicsOptions::IsValid(std::string* why) const {
   if (!(wander_period_s > 0 && step_interval_s > 0)) return Fail(why, "wander_period_s and step_interval_s must be positive");
   if (!(drift_walk_um >= 0 && wander_gain >= 0 && wander_offset >= 0 && step_size >= 0))
     return Fail(why, "drift/wander/step amplitudes must be >= 0");
+  for (double v : {brightness, drift_rate_x_um_per_s, drift_rate_y_um_per_s, wd_rotation_rad_per_mm, wd_scale_per_mm})
+    if (!std::isfinite(v)) return Fail(why, "brightness, drift rates and wd_rotation/scale must be finite");
+  if (!(blur_margin_grid >= 1 && blur_margin_grid <= 64)) return Fail(why, "blur_margin_grid must be in [1, 64]");
+  if (!(blur_margin_sigmas > 0 && blur_margin_sigmas <= 10)) return Fail(why, "blur_margin_sigmas must be in (0, 10]");
+  if (!(max_blur_margin_px >= 0 && max_blur_margin_px <= 512))
+    return Fail(why, "max_blur_margin_px must be in [0, 512]");
   return true;
 }
 
@@ -430,18 +436,17 @@ TimeEffects TimeEffectsAt(const Scenario& sc, bool timed, double t_s) {
 }
 
 // Margin (px) so the blur near the frame border sees the sample beyond it:
-// 3 sigma of the largest sigma found on a grid of kMarginGrid² rays (+0.5 px),
-// at most kMaxMarginPx.
-constexpr int kMarginGrid = 8;
-constexpr int kMaxMarginPx = 48;
+// blur_margin_sigmas x the largest sigma (+0.5 px) found on a grid of rays,
+// at most max_blur_margin_px (PhysicsOptions).
 int BlurMarginPx(const RenderRequest& rq, const TimeEffects& te, double alpha, double w_um) {
   const Scenario& sc = *rq.scenario;
   const ColumnState& col = rq.column;
   const FrameGeometry g = MakeGeometry(sc, rq.p, rq.pose, col, te.drift_x, te.drift_y, 0);
+  const int n = sc.physics.blur_margin_grid;
   double smax = 0;
-  for (int j = 0; j <= kMarginGrid; ++j) {
-    for (int i = 0; i <= kMarginGrid; ++i) {
-      const double u = (col.width - 1) * i / double(kMarginGrid), v = (col.height - 1) * j / double(kMarginGrid);
+  for (int j = 0; j <= n; ++j) {
+    for (int i = 0; i <= n; ++i) {
+      const double u = (col.width - 1) * i / double(n), v = (col.height - 1) * j / double(n);
       const SurfaceHit h = IntersectRay(*sc.sample, g.rays.o0 + u * g.rays.ou + v * g.rays.ov,
                                         g.rays.d0 + u * g.rays.du + v * g.rays.dv);
       if (!h.hit) continue;
@@ -450,7 +455,7 @@ int BlurMarginPx(const RenderRequest& rq, const TimeEffects& te, double alpha, d
     }
   }
   smax = std::hypot(smax, sc.physics.probe_size_um * rq.p) + 0.5;
-  return std::min(kMaxMarginPx, static_cast<int>(std::ceil(3 * smax)));
+  return std::min(sc.physics.max_blur_margin_px, static_cast<int>(std::ceil(sc.physics.blur_margin_sigmas * smax)));
 }
 
 // SE yield of a surface point seen along `beam`: ~ 1/cos(theta) (theta between

@@ -93,6 +93,14 @@ struct PhysicsOptions {
   double wd_rotation_rad_per_mm = 0.0017; // image rotation per mm of WD change (~0.1 deg)
   double wd_scale_per_mm = 0.004;         // relative image scale change per mm of WD
 
+  // Render border: the frame is rendered with a margin so the defocus blur at
+  // its edge sees the sample beyond it. Margin = blur_margin_sigmas x the
+  // largest blur sigma found on a (blur_margin_grid + 1)^2 grid of rays, at
+  // most max_blur_margin_px (a larger blur is cut at the border).
+  int blur_margin_grid = 8;               // [1, 64]
+  double blur_margin_sigmas = 3;          // (0, 10]
+  int max_blur_margin_px = 48;            // [0, 512]
+
   bool IsValid(std::string* why) const;
 };
 
