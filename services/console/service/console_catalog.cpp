@@ -18,6 +18,9 @@ namespace {
 
 std::string CompressedImageSchema() {
   return SchemaFromExample({{"timestamp", {{"sec", 0}, {"nsec", 0}}}, {"frame_id", ""}, {"format", ""}, {"data", ""},
+                            {"seq", 0}, {"width", 0}, {"height", 0}},
+                           "foxglove.CompressedImage");
+}
 
 template <typename Req, typename Rep>
 Service Describe(uint32_t id, const std::string& topic, const std::string& type) {

@@ -56,9 +56,6 @@ uint64_t NowNs() {
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
 }
 
-                           "foxglove.CompressedImage");
-}
-
 class ConsoleService : public dds::ManagedService {
  public:
   ConsoleService() : ManagedService("console") {}
