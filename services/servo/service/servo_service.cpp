@@ -30,6 +30,7 @@
 #include "semvs/servo/photometric.h"
 #include "depth_map_input.h"
 #include "hand_eye_input.h"
+#include "servo_msg.h"
 
 #include <cmath>
 
@@ -136,21 +137,22 @@ class ServoService : public dds::ManagedService {
     if (!options_.feature.IsValid(&why)) return InvalidInput("feature: " + why);
     if (!options_.servo.IsValid(&why)) return InvalidInput("servo: " + why);
 
-    output_ = participant().MakeWriter<msg::ServoOutput>(dds::topics::kServoOutput, dds::qos::kImageReliable);
-    desired_topic_ = participant().MakeWriter<msg::ServoDesired>(dds::topics::kServoDesired, dds::qos::kState);
-    frames_ = std::make_unique<dds::FrameInput>(
+    dds_ = std::make_unique<DdsEntities>();
+    dds_->output = participant().MakeWriter<msg::ServoOutput>(dds::topics::kServoOutput, dds::qos::kImageReliable);
+    dds_->desired_topic = participant().MakeWriter<msg::ServoDesired>(dds::topics::kServoDesired, dds::qos::kState);
+    dds_->frames = std::make_unique<dds::FrameInput>(
         participant(), dispatcher(), frame_transport(), [this](const dds::FrameRef& f) { OnFrame(f); },
         [this](const std::string& why) { ReportError(why); });
-    server_ = std::make_unique<dds::Server<msg::ServoRequest, msg::ServoReply>>(
+    dds_->server = std::make_unique<dds::Server<msg::ServoRequest, msg::ServoReply>>(
         participant(), dispatcher(), dds::topics::kServoRequest,
         [this](const msg::ServoRequest& req, msg::ServoReply* rep) { OnRequest(req, rep); });
     if (options_.calibrated_camera_T_stage)
-      hand_eye_ = std::make_unique<HandEyeInput>(participant(), dispatcher(),
+      dds_->hand_eye = std::make_unique<HandEyeInput>(participant(), dispatcher(),
                                                  [this](const std::string& why) { ReportError(why); });
     PublishDesired();  // is_set = false, for late joiners
     if (options_.height_map_source == "topic") {
-      depth_maps_ = participant().MakeReader<msg::DepthMap>(dds::topics::kDfdDepthMap, dds::qos::kState);
-      dispatcher().On<msg::DepthMap>(*depth_maps_, [this](const msg::DepthMap& m, const dds::SampleInfo&) {
+      dds_->depth_maps = participant().MakeReader<msg::DepthMap>(dds::topics::kDfdDepthMap, dds::qos::kState);
+      dispatcher().On<msg::DepthMap>(*dds_->depth_maps, [this](const msg::DepthMap& m, const dds::SampleInfo&) {
         auto d = DesiredDepthFromMsg(m);
         if (!d.ok()) return ReportError("depth map refused: " + d.status().message());
         topic_depth_ = std::move(d).value();
@@ -164,12 +166,7 @@ class ServoService : public dds::ManagedService {
   }
 
   void OnShutdown() override {
-    depth_maps_.reset();
-    hand_eye_.reset();
-    server_.reset();
-    frames_.reset();
-    desired_topic_.reset();
-    output_.reset();
+    dds_.reset();
   }
 
  private:
@@ -188,30 +185,11 @@ class ServoService : public dds::ManagedService {
           rep->status().message("the next frame becomes the desired image");
         }
         return;
-      case msg::SERVO_SET_GAINS: {
-        ServoOptions o = options_.servo;
-        o.gain = req.gain();
-        o.mu = req.mu();
-        std::string why;
-        SEMVS_THROW_UNLESS(o.IsValid(&why), why);
-        options_.servo = o;
+      case msg::SERVO_SET_GAINS:
+        options_.servo = WithGains(req, options_.servo);
         return;
-      }
       case msg::SERVO_SET_LAW: {
-        // `coarse` always applies. An empty `law` keeps the law, the Jacobian
-        // and the DoF mask: a client that only switches the coarse alignment
-        // (the supervisor, per run) need not know how the servo is configured.
-        ServoOptions o = options_.servo;
-        o.coarse.enabled = req.coarse();
-        if (!req.law().empty()) {
-          SEMVS_THROW_UNLESS(Parse(req.law(), &o.law), "law must be gn or lm, not '" << req.law() << "'");
-          if (!req.jacobian().empty())
-            SEMVS_THROW_UNLESS(Parse(req.jacobian(), &o.jacobian),
-                               "jacobian must be desired, current or mean, not '" << req.jacobian() << "'");
-          o.dof_mask = req.dof_mask();
-        }
-        std::string why;
-        SEMVS_THROW_UNLESS(o.IsValid(&why), why);
+        const ServoOptions o = WithLaw(req, options_.servo);
         options_.servo = o;
         state_ = ServoState{};
         rep->status().message(std::string("law ") + ToString(o.law) + " (L at " + ToString(o.jacobian) +
@@ -254,7 +232,7 @@ class ServoService : public dds::ManagedService {
       source = options_.height_map_path;
     }
     FeatureOptions feature = options_.feature;
-    if (hand_eye_ && hand_eye_->camera_R_stage()) feature.camera_T_stage.linear() = *hand_eye_->camera_R_stage();
+    if (dds_->hand_eye && dds_->hand_eye->camera_R_stage()) feature.camera_T_stage.linear() = *dds_->hand_eye->camera_R_stage();
     auto d = DesiredImage::Make(frame, feature, depth, mask);
     SEMVS_THROW_UNLESS(d.ok(), d.status().message());
     desired_ = std::make_unique<DesiredImage>(*d);
@@ -266,21 +244,10 @@ class ServoService : public dds::ManagedService {
 
   // Where the desired image's cM_F comes from (taken when it is set).
   std::string CameraTStageSource() const {
-    return hand_eye_ ? hand_eye_->Describe() : std::string("nominal (camera_T_stage=nominal)");
+    return dds_->hand_eye ? dds_->hand_eye->Describe() : std::string("nominal (camera_T_stage=nominal)");
   }
 
-  void PublishDesired() {
-    msg::ServoDesired m;
-    m.header().stamp(dds::NowTime());
-    m.header().frame_id("sem_camera");
-    m.is_set(desired_ != nullptr);
-    if (desired_) {
-      m.frame_seq(desired_->frame_seq());
-      m.width(uint32_t(desired_->width()));
-      m.height(uint32_t(desired_->height()));
-    }
-    desired_topic_->Write(m);
-  }
+  void PublishDesired() { dds_->desired_topic->Write(DesiredMsg(desired_.get())); }
 
   // `ref.frame` may view a loaned sample: the desired image is Keep()-copied.
   void OnFrame(const dds::FrameRef& ref) {
@@ -296,43 +263,15 @@ class ServoService : public dds::ManagedService {
       return;
     }
     if (!desired_) return;  // nothing to servo to: no output
-    msg::ServoOutput out;
-    out.header().stamp(dds::NowTime());
-    out.header().frame_id("sem_camera");
-    out.header().seq(++seq_);
-    out.frame_seq(frame.seq);
-    out.frame_path_ms(frame_path_ms);
+    const OutputStamp stamp{++seq_, frame.seq, frame_path_ms};
     const ServoOutput r = ServoStep(frame, *desired_, options_.servo, state_, &workspace_);
     if (!r.status.ok()) {
-      Publish(&out, r.status);
+      dds_->output->Write(ErrorMsg(r.status, stamp));
+      ReportError("frame " + std::to_string(frame.seq) + ": " + r.status.ToString());
       return;
     }
     state_ = r.next_state;
-    out.twist(dds::ToMsgTwist(r.twist));
-    out.dof_mask(r.dof_mask);
-    const auto& d = r.diagnostics;
-    out.error_norm(d.error_mean_abs);
-    out.error_sq_sum(d.error_sq_sum);
-    out.condition_number(d.condition_number);
-    out.singular_values(std::vector<double>(d.singular_values.begin(), d.singular_values.begin() + d.singular_value_count));
-    out.weak_dof_mask(d.weak_dof_mask);
-    out.status(msg::REPLY_OK);
-    out.message(r.phase == ServoPhase::kCoarse ? "coarse" : "");
-    out.phase(r.phase == ServoPhase::kCoarse ? msg::SERVO_PHASE_COARSE : msg::SERVO_PHASE_FINE);
-    out.held_dof_mask(d.held_dof_mask);
-    out.dofs_pending(options_.servo.staged_weak_dofs && !r.next_state.weak_released && d.held_dof_mask != 0);
-    out.period_s(options_.servo.period_s);
-    output_->Write(out);
-  }
-
-  // An error output: zero twist, no DoF controlled, the reason.
-  void Publish(msg::ServoOutput* out, const Status& status) {
-    out->twist(dds::ToMsgTwist(Twist6::Zero()));
-    out->dof_mask(0);
-    out->status(msg::REPLY_ERROR);
-    out->message(status.ToString());
-    output_->Write(*out);
-    ReportError("frame " + std::to_string(out->frame_seq()) + ": " + status.ToString());
+    dds_->output->Write(ToMsg(r, options_.servo, stamp));
   }
 
   ServiceOptions options_;
@@ -341,13 +280,17 @@ class ServoService : public dds::ManagedService {
   ServoState state_;
   ServoWorkspace workspace_;
   uint64_t seq_ = 0;
-  std::unique_ptr<dds::Writer<msg::ServoOutput>> output_;
-  std::unique_ptr<dds::Writer<msg::ServoDesired>> desired_topic_;
-  std::unique_ptr<dds::FrameInput> frames_;
-  std::unique_ptr<dds::Reader<msg::DepthMap>> depth_maps_;
+  // Every DDS entity of the adapter, made in OnConfigure, dropped at once (reverse order) in OnShutdown.
+  struct DdsEntities {
+    std::unique_ptr<dds::Writer<msg::ServoOutput>> output;
+    std::unique_ptr<dds::Writer<msg::ServoDesired>> desired_topic;
+    std::unique_ptr<dds::FrameInput> frames;
+    std::unique_ptr<dds::Reader<msg::DepthMap>> depth_maps;
+    std::unique_ptr<dds::Server<msg::ServoRequest, msg::ServoReply>> server;
+    std::unique_ptr<HandEyeInput> hand_eye;
+  };
+  std::unique_ptr<DdsEntities> dds_;
   std::optional<DesiredDepth> topic_depth_;
-  std::unique_ptr<dds::Server<msg::ServoRequest, msg::ServoReply>> server_;
-  std::unique_ptr<HandEyeInput> hand_eye_;
 };
 
 }  // namespace
