@@ -141,7 +141,10 @@ Result<Acquired> SimIo::Acquire(const AcquireRequest& req) {
 
 Result<Teach> SimIo::TeachHere(double depth_of_field_um) {
   ChargeCompute();
+  const int avg_before = column_.frame_averaging;
+  column_.frame_averaging = std::max(avg_before, o_.teach_frame_averaging);
   desired_image_ = Scan();
+  column_.frame_averaging = avg_before;
   auto des = servo::DesiredImage::Make(desired_image_.frame, features_,
                                        o_.use_depth ? desired_image_.depth_um : cv::Mat());
   if (!des.ok()) return des.status();

@@ -36,6 +36,10 @@ struct SimIoOptions {
   int motion_bands = 8;               // a frame scanned while moving: bands at their own time
   uint64_t seed = 1;
   bool pose_tracker = false;          // StartTracking is available (built with the tracker)
+  // The desired image is scanned with this frame averaging (the column's
+  // own, as a lab integrates frames at teach): its noise is frozen into
+  // I* and biases every DoF whose signal is near the noise (optical tilt).
+  int teach_frame_averaging = 1;
 };
 
 class SimIo final : public PositionIo {

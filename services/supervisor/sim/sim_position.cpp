@@ -7,13 +7,17 @@ namespace semvs::supervisor {
 
 namespace {
 
-PositionOptions LoopOptions(const SimPositionOptions& o, const Pose6& start_offset) {
+PositionOptions LoopOptions(const SimPositionOptions& o, const Pose6& start_offset, sim::Projection projection) {
   PositionOptions po;
   po.mode = o.continuous ? Mode::kContinuous : Mode::kStep;
   po.law = o.pose_based ? Law::kPose : Law::kHybrid;
   po.coarse = o.coarse;
   po.start_offset = start_offset;
   po.hybrid = o.hybrid;
+  if (projection == sim::Projection::kPerspective && o.perspective_laws) {
+    if (po.hybrid.tilt_mean_window == 0) po.hybrid.tilt_mean_window = 6;
+    po.hybrid.z_by_intensity_final = true;
+  }
   po.pose_gain = o.pose_gain;
   po.snapshot_every = o.snapshot_every;
   // The stage core's speed limits (a little under: the stage refuses more).
@@ -38,6 +42,8 @@ std::vector<std::string> UsesTruth(const SimPositionOptions& o) {
 Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   std::string why;
   if (!o.hybrid.IsValid(&why)) return InvalidInput(why);
+  if (o.teach_frame_averaging < 0 || o.teach_frame_averaging > 256)
+    return InvalidInput("teach_frame_averaging must be in [0, 256] (0: automatic)");
 #ifndef SEMVS_HAVE_TRACKER
   if (o.pose_based) return InvalidInput("pose-based mode needs the tracker (built without it)");
 #endif
@@ -49,7 +55,9 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   so.noise = o.noise;
   so.normalize = o.normalize;
   so.use_depth = o.use_depth;
-  so.dof_mask = o.dof_mask;
+  const bool perspective_laws = o.perspective_laws && scn.column.projection == sim::Projection::kPerspective;
+  so.dof_mask = o.dof_mask ? o.dof_mask : (perspective_laws ? servo::kDof6 : 0);
+  so.teach_frame_averaging = o.teach_frame_averaging > 0 ? o.teach_frame_averaging : (perspective_laws ? 8 : 1);
   so.motion_bands = o.motion_bands;
   so.seed = o.seed;
   SimIo io(scn, column, scn.goal_pose, so);
@@ -66,7 +74,7 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   // A focus change after the teach (see the options), restored or not.
   if (!o.restore_taught_wd) io.column().working_distance_mm += o.wd_change_mm;
   const Pose6 offset = o.override_start ? o.start_offset : scn.start_offset;
-  auto run = RunPosition(io, LoopOptions(o, offset), *teach);
+  auto run = RunPosition(io, LoopOptions(o, offset, scn.column.projection), *teach);
   if (!run.ok()) return run.status();
   SimPositionResult res;
   res.g_peak_offset_um = teach->g_peak_offset_um;

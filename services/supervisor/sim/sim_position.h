@@ -58,7 +58,16 @@ struct SimPositionOptions {
   // (the supervisor knows it exactly); false leaves the change in place.
   double wd_change_mm = 0;
   bool restore_taught_wd = true;
-  int dof_mask = 0;           // servo DoFs; 0: 5 DoF (vx, vy, wx, wy, wz)
+  int dof_mask = 0;           // servo DoFs; 0: 5 DoF (vx, vy, wx, wy, wz), 6 under perspective_laws
+  // Under a perspective column (the optical 60x scenarios; the lab knows its
+  // instrument's model), issue 16: the servo controls all 6 DoFs, the tilt
+  // must settle on the plateau (HybridOptions::tilt_mean_window, 6 unless
+  // set) and z comes from the intensity law after the G refinement
+  // (z_by_intensity_final). Parallel columns (SEM) are unchanged.
+  bool perspective_laws = true;
+  // Frame averaging of the teach scan (SimIoOptions::teach_frame_averaging);
+  // 0: 8 under perspective_laws and a perspective column, else 1.
+  int teach_frame_averaging = 0;
   HybridOptions hybrid;
   int snapshot_every = 0;       // keep error images every N iterations (0: none; -1: 0, 1, 2, 4, 8, ... and the last)
 };

@@ -194,6 +194,10 @@ bool ServoOptions::IsValid(std::string* why) const {
   if (!(weak_dof_ratio >= 0 && weak_dof_ratio < 1)) return Fail(why, "weak_dof_ratio must be in [0, 1)");
   if (!(hold_dof_ratio >= 0 && hold_dof_ratio <= weak_dof_ratio))
     return Fail(why, "hold_dof_ratio must be in [0, weak_dof_ratio]");
+  if (!(perspective_tikhonov_relative >= 0 && perspective_tikhonov_relative < 1))
+    return Fail(why, "perspective_tikhonov_relative must be in [0, 1)");
+  if (!(perspective_hold_dof_ratio >= 0 && perspective_hold_dof_ratio <= weak_dof_ratio))
+    return Fail(why, "perspective_hold_dof_ratio must be in [0, weak_dof_ratio]");
   if (!(period_s > 0) || !std::isfinite(period_s)) return Fail(why, "period_s must be > 0");
   if (!(release_step_px >= 0)) return Fail(why, "release_step_px must be >= 0");
   if (!(release_error_fraction >= 0 && release_error_fraction <= 1))
@@ -381,7 +385,19 @@ ScaledSystem Scale(const Matrix6d& H, const Vector6d& b, uint8_t mask, double ch
 
 // Singular values, raw condition number, weak and held DoF masks (a DoF
 // whose share of a weak eigenvector exceeds weak_dof_share). Returns lambda_max.
-double Observability(const ScaledSystem& s, bool hold_weak, const ServoOptions& o, ServoDiagnostics* diag) {
+// The Tikhonov floor and the hold ratio of the projection model in use.
+struct ObservabilityFloor {
+  double tikhonov_relative = 0;
+  double hold_dof_ratio = 0;
+};
+
+ObservabilityFloor FloorFor(ProjectionModel model, const ServoOptions& o) {
+  if (model == ProjectionModel::kPerspective) return {o.perspective_tikhonov_relative, o.perspective_hold_dof_ratio};
+  return {o.tikhonov_relative, o.hold_dof_ratio};
+}
+
+double Observability(const ScaledSystem& s, bool hold_weak, const ServoOptions& o, const ObservabilityFloor& floor,
+                     ServoDiagnostics* diag) {
   const int k = s.k;
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(s.H);
   const Eigen::VectorXd lambda = eig.eigenvalues();  // ascending
@@ -397,7 +413,7 @@ double Observability(const ScaledSystem& s, bool hold_weak, const ServoOptions& 
     for (int c = 0; c < k; ++c)
       if (eig.eigenvectors()(c, r) * eig.eigenvectors()(c, r) > o.weak_dof_share) {
         diag->weak_dof_mask |= uint8_t(1u << s.idx[c]);
-        if (ratio < o.hold_dof_ratio || hold_weak) diag->held_dof_mask |= uint8_t(1u << s.idx[c]);
+        if (ratio < floor.hold_dof_ratio || hold_weak) diag->held_dof_mask |= uint8_t(1u << s.idx[c]);
       }
   }
   return lmax;
@@ -423,10 +439,11 @@ ScaledSystem WithoutHeld(const ScaledSystem& s, uint8_t held_mask) {
 
 // A = H + mu diag(H) (eq. 5.10) or H (Gauss-Newton), plus the Tikhonov floor;
 // q_dot = -lambda A^-1 J^T e, back in unscaled units.
-void SolveDamped(const ScaledSystem& s, double lmax, const ServoOptions& o, ServoOutput* out) {
+void SolveDamped(const ScaledSystem& s, double lmax, const ServoOptions& o, const ObservabilityFloor& floor,
+                 ServoOutput* out) {
   Eigen::MatrixXd A = s.H;
   if (o.law == ControlLaw::kLevenbergMarquardt) A.diagonal() += o.mu * s.H.diagonal();
-  A.diagonal().array() += o.tikhonov_relative * lmax;
+  A.diagonal().array() += floor.tikhonov_relative * lmax;
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig_a(A, Eigen::EigenvaluesOnly);
   out->diagnostics.condition_number = eig_a.eigenvalues()[0] > 0
                                           ? eig_a.eigenvalues()[s.k - 1] / eig_a.eigenvalues()[0]
@@ -442,9 +459,10 @@ void SolveDamped(const ScaledSystem& s, double lmax, const ServoOptions& o, Serv
 
 // Control law on the selected DoFs (eq. 5.8 / 5.10) plus diagnostics.
 void SolveLaw(const Matrix6d& H, const Vector6d& b, uint8_t mask, double char_length_um, bool hold_weak,
-              const ServoOptions& o, ServoOutput* out) {
+              ProjectionModel model, const ServoOptions& o, ServoOutput* out) {
   ScaledSystem s = Scale(H, b, mask, char_length_um);
-  const double lmax = Observability(s, hold_weak, o, &out->diagnostics);
+  const ObservabilityFloor floor = FloorFor(model, o);
+  const double lmax = Observability(s, hold_weak, o, floor, &out->diagnostics);
   if (!(lmax > 0)) {
     out->status = Refused("interaction matrix is zero on the controlled DoFs (no texture?)");
     return;
@@ -457,7 +475,7 @@ void SolveLaw(const Matrix6d& H, const Vector6d& b, uint8_t mask, double char_le
       return;
     }
   }
-  SolveDamped(s, lmax, o, out);
+  SolveDamped(s, lmax, o, floor, out);
 }
 
 // The current frame is usable against `g`: type, and the desired image's size.
@@ -638,7 +656,7 @@ ServoOutput ServoStep(const Frame& current, const DesiredImage& desired, const S
   Matrix6d H;
   GaussNewtonSystem(g, options.jacobian, ws, &H, &b);
   const bool hold_weak = options.staged_weak_dofs && !state.weak_released;
-  SolveLaw(H, b, mask, g.char_length_um, hold_weak, options, &out);
+  SolveLaw(H, b, mask, g.char_length_um, hold_weak, g.options.projection, options, &out);
   if (state.first_fine_error == 0) out.next_state.first_fine_error = out.diagnostics.error_mean_abs;
   if (hold_weak && out.status.ok()) UpdateWeakRelease(g, options, state, &out);
   return out;

@@ -178,6 +178,14 @@ TEST_F(PhotometricTest, InvalidOptionsAreRefusedByName) {
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("gain"), std::string::npos);
   EXPECT_EQ(ServoStep(desired_frame_, *desired_, o, ServoState{}).status.code(), StatusCode::kInvalidInput);
+  o = ServoOptions{};
+  o.perspective_tikhonov_relative = 1;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("perspective_tikhonov_relative"), std::string::npos);
+  o = ServoOptions{};
+  o.perspective_hold_dof_ratio = o.weak_dof_ratio * 2;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("perspective_hold_dof_ratio"), std::string::npos);
   FeatureOptions f;
   f.border_px = 1;
   EXPECT_FALSE(f.IsValid(&why));

@@ -53,6 +53,7 @@ bool HybridOptions::IsValid(std::string* why) const {
     return fail("z_refine_frames must be >= 0 and z_refine_fraction in (0, 1)");
   if (max_iterations < 1 || settle_iterations < 1 || diverge_iterations < 1) return fail("iteration counts must be >= 1");
   if (!(diverge_factor > 1)) return fail("diverge_factor must be > 1");
+  if (tilt_mean_window < 0 || tilt_mean_window > 1000) return fail("tilt_mean_window must be in [0, 1000]");
   return true;
 }
 
@@ -319,6 +320,18 @@ double OnSettled(bool plateau, double dz, const HybridOptions& o, HybridState& n
   return dz;
 }
 
+// On a plateau the tilt no longer holds convergence back, or (with
+// tilt_mean_window) only once the mean of its last steps is small.
+bool TiltSettledOnPlateau(bool plateau, const Eigen::Vector2d& tilt_step, const HybridOptions& o, HybridState& n) {
+  if (o.tilt_mean_window <= 0) return plateau;
+  n.tilt_steps.push_back(tilt_step);
+  while (static_cast<int>(n.tilt_steps.size()) > o.tilt_mean_window) n.tilt_steps.pop_front();
+  if (!plateau || static_cast<int>(n.tilt_steps.size()) < o.tilt_mean_window) return false;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const Eigen::Vector2d& t : n.tilt_steps) mean += t;
+  return (mean / o.tilt_mean_window).norm() < o.converge_rotation_rad;
+}
+
 // Stage 3: all six DoFs; z by Newton on dG/dZ = 0 with the local fit (see
 // the header), the refinement once settled, convergence.
 double AllStep(const Observation& obs, const HybridOptions& o, HybridState& n, HybridCommand& cmd, Twist6* inplane) {
@@ -330,14 +343,20 @@ double AllStep(const Observation& obs, const HybridOptions& o, HybridState& n, H
     dz = Clamp(cmd.z_gain * (*peak - o.g_peak_offset_um - n.z_um), 0.25 * o.depth_of_field_um);
   const bool small_inplane = inplane->head<2>().norm() < o.converge_translation_um &&
                              std::abs((*inplane)[5]) < o.converge_rotation_rad &&
-                             (plateau || inplane->segment<2>(3).norm() < o.converge_rotation_rad);
+                             (TiltSettledOnPlateau(plateau, inplane->segment<2>(3), o, n) ||
+                              inplane->segment<2>(3).norm() < o.converge_rotation_rad);
   if (n.refine_slot >= 0 && n.refine_slot < 3) return RefineZStep(obs, o, n, &cmd.event);
   // z is final: only the in-plane DoFs still move (z held at its target).
-  if (n.refine_slot == 3) {
+  bool z_small = std::abs(dz) < o.converge_z_um;
+  if (n.refine_slot == 3 && o.z_by_intensity_final && obs.intensity_valid) {
+    dz = (*inplane)[2];  // perspective: the scale tells z finer than G's peak
+    z_small = std::abs(dz) < o.converge_translation_um;
+  } else if (n.refine_slot == 3) {
     dz = n.refine_target_um - n.z_um;
     if (std::abs(dz) < o.converge_z_um) dz = 0;
+    z_small = std::abs(dz) < o.converge_z_um;
   }
-  const bool small = small_inplane && std::abs(dz) < o.converge_z_um;
+  const bool small = small_inplane && z_small;
   // A zero step from an invalid servo output is not convergence.
   n.settled = (small && obs.intensity_valid) ? n.settled + 1 : 0;
   if (n.settled >= o.settle_iterations) dz = OnSettled(plateau, dz, o, n, cmd);

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 
 #include "semvs/supervisor/hybrid.h"
 
@@ -208,6 +209,79 @@ TEST(Hybrid, OptionsValidation) {
   o.z_refine_fraction = 0;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_FALSE(why.empty());
+  o = HybridOptions{};
+  o.tilt_mean_window = -1;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("tilt_mean_window"), std::string::npos);
+}
+
+// Stage 3 on a plateau (constant error, flat G) with the given intensity
+// twist every frame; returns the iterations until converged (0: not in 60).
+int ItersToConvergeOnAPlateau(const HybridOptions& o, const std::function<Twist6(int)>& twist) {
+  HybridState s;
+  s.stage = Stage::kAll;
+  for (int i = 0; i < 60; ++i) {
+    Observation obs;
+    obs.g = obs.g_desired = 100;
+    obs.error_mean_abs = 0.5;
+    obs.intensity_twist = twist(i);
+    auto c = HybridStep(obs, s, o);
+    s = c.next;
+    if (c.done) return s.stage == Stage::kConverged ? i + 1 : 0;
+  }
+  return 0;
+}
+
+// Issue 16 (perspective): a tilt still being removed on the plateau holds
+// convergence back when tilt_mean_window is set; tilt noise (steps of
+// alternating sign) does not; without the window the plateau releases both.
+TEST(Hybrid, TiltMustSettleOnThePlateauWithAMeanWindow) {
+  HybridOptions o;
+  const auto steady = [](int) {
+    Twist6 t = Twist6::Zero();
+    t[3] = 2e-4;  // rad/s: a step of lambda * schedule * 2e-4 > converge_rotation_rad
+    return t;
+  };
+  const auto noise = [](int i) {
+    Twist6 t = Twist6::Zero();
+    t[3] = (i % 2 ? 1 : -1) * 2e-3;
+    return t;
+  };
+  ASSERT_GT(o.lambda * o.schedule_factor * 2e-4, o.converge_rotation_rad);
+  EXPECT_GT(ItersToConvergeOnAPlateau(o, steady), 0) << "window off: the plateau releases the tilt";
+  o.tilt_mean_window = 6;
+  EXPECT_EQ(ItersToConvergeOnAPlateau(o, steady), 0) << "a steady tilt step is error still being removed";
+  EXPECT_GT(ItersToConvergeOnAPlateau(o, noise), 0) << "alternating tilt steps average out";
+}
+
+// Issue 16 (perspective): after the G refinement, z follows the intensity
+// law's v_z, and convergence waits for its steps to be small.
+TEST(Hybrid, ZFromTheIntensityLawAfterTheRefinement) {
+  HybridOptions o;
+  o.z_by_intensity_final = true;
+  const auto vz = [](double v) {
+    return [v](int) {
+      Twist6 t = Twist6::Zero();
+      t[2] = v;
+      return t;
+    };
+  };
+  EXPECT_EQ(ItersToConvergeOnAPlateau(o, vz(0.5)), 0) << "z still moving by intensity";
+  EXPECT_GT(ItersToConvergeOnAPlateau(o, vz(0.0)), 0);
+  HybridState s;
+  s.stage = Stage::kAll;
+  s.refine_slot = 3;  // refinement done
+  s.plateau = o.plateau_iterations;
+  s.plateau_ref = 0.5;  // on the plateau: the error below does not improve on it
+  Observation obs;
+  obs.g = obs.g_desired = 100;
+  obs.error_mean_abs = 0.5;
+  obs.intensity_twist[2] = 0.5;
+  auto c = HybridStep(obs, s, o);
+  EXPECT_NEAR(c.step[2], o.lambda * o.schedule_factor * 0.5, 1e-12);
+  o.z_by_intensity_final = false;
+  c = HybridStep(obs, s, o);
+  EXPECT_NEAR(c.step[2], s.refine_target_um - s.z_um, 1e-12) << "off: z held at the refinement's target";
 }
 
 }  // namespace

@@ -119,5 +119,30 @@ TEST(SimPosition, EachEffectOnTheHybridLoopConverges) {
   }
 }
 
+// Issue 16, §5.2: the optical 60x scenario under the perspective model
+// from its tilted start (2 mm in z, 0.5 deg about x and y, 2 deg about z)
+// converges in all six DoFs to the thesis's optical figures (x, y < 0.6 um,
+// z < 1 um, every angle < 0.01 deg). Seed 3 ended at ry -0.027 deg, z 1.6 um
+// before the perspective laws and the averaged teach (docs/supervisor.md).
+TEST(SimPosition, OpticalTiltIsCorrectedInAllSixDofs) {
+  SimPositionOptions o;
+  o.scenario = "thesis-optical-60x-tilt";
+  o.seed = 3;
+  auto r = RunSimPosition(o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const Pose6& e = r->final_error;
+  std::printf("optical tilt: %s, %d it; x %.4f y %.4f z %.3f um, rx %.5f ry %.5f rz %.5f deg\n",
+              r->final_stage.c_str(), r->iterations, e.x_um, e.y_um, e.z_um, e.rx_rad * kRadToDeg,
+              e.ry_rad * kRadToDeg, e.rz_rad * kRadToDeg);
+  EXPECT_TRUE(r->converged) << r->final_stage;
+  EXPECT_LT(std::abs(e.x_um), 0.6);
+  EXPECT_LT(std::abs(e.y_um), 0.6);
+  EXPECT_LT(std::abs(e.z_um), 1.0);
+  for (double a : {e.rx_rad, e.ry_rad, e.rz_rad}) EXPECT_LT(std::abs(a), 0.01 * kDegToRad);
+  SimPositionOptions bad = o;
+  bad.teach_frame_averaging = -1;
+  EXPECT_FALSE(RunSimPosition(bad).ok());
+}
+
 }  // namespace
 }  // namespace semvs::supervisor

@@ -122,8 +122,8 @@ struct ServoOptions {
   double mu = 1e-3;    // LM coefficient of eq. 5.10 (thesis: 1e-3 .. 1e-4)
   // 0 = default of the model: 5 DoF (parallel), 6 DoF (perspective).
   uint8_t dof_mask = 0;
-  // Tikhonov floor on the scaled Hessian, relative to its largest eigenvalue:
-  // keeps an unobservable DoF (flat sample tilt) at zero velocity instead of
+  // Tikhonov floor on the scaled Hessian, relative to its largest eigenvalue
+  // (parallel model; perspective_tikhonov_relative below): keeps an unobservable DoF (flat sample tilt) at zero velocity instead of
   // amplifying noise into it.
   // 1e-4: a DoF moving the image 100x less than a translation by the
   // characteristic length is damped by half (measured: the "flat" membrane's
@@ -137,6 +137,16 @@ struct ServoOptions {
   // would random-walk (measured: flat-membrane tilt at ratio 0.002 drifted
   // tens of degrees). Relief-membrane tilt (ratio 0.04) is still servoed.
   double hold_dof_ratio = 0.01;
+  // The same two floors under the perspective model (issue 16). There a tilt
+  // moves the image to first order (keystone: a point at image radius r
+  // shifts by ~ r^2 theta / Z), so its small eigenvalue is signal, not
+  // the numerical residue of a flat sample seen in parallel projection; the
+  // parallel floors above held it (optical 60x: tilt stayed at its 0.5 deg
+  // start). Measured on thesis-optical-60x-tilt (512 px, semvs bench
+  // position): tikhonov 1e-4 leaves 0.05 deg, 1e-5 0.0035 deg, 1e-6
+  // 0.0034 deg; a hold ratio of 0 or 0.002 gives the same run.
+  double perspective_tikhonov_relative = 1e-6;
+  double perspective_hold_dof_ratio = 0.002;
   // A weak eigenvector's DoFs are those whose squared component exceeds this
   // share (unit eigenvector: the shares sum to 1; 0.25 = at most 4 DoFs per
   // eigenvector). In (0, 1).

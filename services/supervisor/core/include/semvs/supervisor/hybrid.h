@@ -82,6 +82,19 @@ struct HybridOptions {
   // for it, so that it runs once every DoF has settled.
   double plateau_tolerance = 0.01;
   int plateau_iterations = 6;
+  // Tilt on a plateau (issue 16). 0: as above, the tilt steps no longer hold
+  // convergence back (parallel model: tilt seen only through the relief, its
+  // steps at the noise floor are noise). N > 0: the mean of the last N tilt
+  // steps must also be below converge_rotation_rad — for the perspective
+  // model, where a tilt moves the image to first order and its small steps
+  // on a plateau are the remaining error being removed, not noise (optical
+  // 60x: released on the plateau, tilt stopped 0.01–0.027° short; see
+  // docs/supervisor.md). The averaging keeps the frame noise out.
+  int tilt_mean_window = 0;
+  // After the z refinement, z from the intensity law's v_z instead of G
+  // (perspective model only, where the image scale observes z; the servo
+  // must then control v_z). Its steps must fall below converge_translation_um.
+  bool z_by_intensity_final = false;
   // Divergence: error per pixel above `diverge_factor` × its best for this many iterations.
   double diverge_factor = 3.0;
   int diverge_iterations = 8;
@@ -146,6 +159,7 @@ struct HybridState {
   std::array<double, 3> refine_g{};   // G summed per slot
   double best_error = 1e300;
   int worse = 0;
+  std::deque<Eigen::Vector2d> tilt_steps;  // the last tilt_mean_window (wx, wy) steps of stage 3
 };
 
 struct HybridCommand {
