@@ -22,4 +22,10 @@ if doc["visp_available"]:
                                                 "vpTemplateTrackerZNCCInverseCompositional"]
 for k in ("x_um", "y_um", "rz_deg", "z_um_sigma", "z_um_gradient", "z_um_particle_filter"):
     assert k in doc["rmse"], f"rmse: missing {k}"
+# Issue 16: on the changing-blur sequence (fast scan, plain trackers) the
+# defocus-aware tracker holds every frame while SSD and ZNCC each lose one.
+blur = {m["name"]: m for m in doc["blur_sequence"]["methods"]}
+assert blur["defocus"]["frames_tracked"] == blur["defocus"]["frames_total"], blur["defocus"]
+for name in ("ssd", "zncc"):
+    assert blur[name]["frames_tracked"] < blur[name]["frames_total"], blur[name]
 print("ok")

@@ -52,14 +52,22 @@ int RunBenchTrack(int argc, char** argv) {
   bool json = false, smoke = false;
   int frames = 0;
   double fast_dwell_us = 0.5;
+  // Issue 16: the blur sequence's dwell. The thesis's regime (Fig. 7.5-7.7:
+  // plain SSD / ZNCC lose lock where the defocus-aware tracker holds) needs
+  // blur *and* noise: measured over the 40-frame sequence, at 0.5 us all
+  // three hold; at 0.15 us SSD loses; at 0.1 us SSD and ZNCC both lose
+  // (docs/tracker.md "Changing blur").
+  double blur_dwell_us = 0.1;
   app.add_flag("--json", json, "JSON output");
   app.add_flag("--smoke", smoke, "a run of a few seconds");
   app.add_option("--frames", frames, "frames per sequence (default 80, smoke 8)");
   app.add_option("--fast-dwell-us", fast_dwell_us, "dwell of the fast-scan sequence (us)");
+  app.add_option("--blur-dwell-us", blur_dwell_us, "dwell of the changing-blur sequence (us)");
   CLI11_PARSE(app, argc, argv);
   try {
     if (frames <= 0) frames = smoke ? 8 : 80;
     SEMVS_THROW_UNLESS(fast_dwell_us > 0, "--fast-dwell-us must be > 0");
+    SEMVS_THROW_UNLESS(blur_dwell_us > 0 && std::isfinite(blur_dwell_us), "--blur-dwell-us must be > 0");
     // Timing sequence: medium scan, the thesis's 4-DoF motion.
     simrun::SequenceOptions timing_opt;
     timing_opt.scenario = "thesis-sem-1000x";
@@ -142,6 +150,7 @@ int RunBenchTrack(int argc, char** argv) {
     const int blur_frames = smoke ? 12 : 40;
     simrun::SequenceOptions blur_opt = fast_opt;
     blur_opt.seed = 5;
+    blur_opt.dwell_us = blur_dwell_us;
     auto motion_blur = simrun::MotionPreset("blur-swing", blur_frames, sc_fast.column.FrameTimeS());
     SEMVS_THROW_UNLESS(motion_blur.ok(), motion_blur.status().message());
     auto blurseq = simrun::RenderSequence(*motion_blur, blur_opt);
