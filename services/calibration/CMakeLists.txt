@@ -100,11 +100,14 @@ if(SEMVS_BUILD_TESTS AND TARGET semvs_calibration_sim)
   set_tests_properties(CalibrationCliPatternNotFound PROPERTIES WILL_FAIL TRUE)
 endif()
 
+# The service's option table (docs/calibration.md; tests/options), DDS-free.
+semvs_add_options_library(calibration SOURCES service/calibration_options.cpp LIBS semvs_calibration_core)
+
 # The DDS adapter semvs-calibration and its service-level tests.
 if(TARGET semvs_common_dds AND TARGET semvs_calibration_sim)
   semvs_add_service_executable(calibration SOURCES service/calibration_service.cpp service/calibration_msg.cpp
     service/topics_capture.cpp service/result_store.cpp service/calibration_job.cpp
-    LIBS semvs_calibration_sim)
+    LIBS semvs_calibration_sim semvs_calibration_options)
   semvs_add_service_test(semvs_calibration_service_tests SOURCES tests/calibration_service_test.cpp
     DEPENDS semvs-calibration)
   if(TARGET semvs_calibration_service_tests)

@@ -54,10 +54,13 @@ if(TARGET semvs_imaging_core AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/clo
 endif()
 
 # DDS adapter semvs-servo and its service-level test (docs/adding-a-service.md).
+# The service's option table (docs/servo.md; tests/options), DDS-free.
+semvs_add_options_library(servo SOURCES service/servo_options.cpp LIBS semvs_servo_core opencv_imgcodecs)
+
 if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
   semvs_add_service_executable(servo SOURCES service/servo_service.cpp service/servo_msg.cpp service/depth_map_input.cpp
     service/hand_eye_input.cpp
-    LIBS semvs_servo_core opencv_imgcodecs)
+    LIBS semvs_servo_options)
   semvs_add_service_test(semvs_servo_service_tests SOURCES tests/servo_service_test.cpp
     LIBS semvs_servo_core opencv_imgproc DEPENDS semvs-servo)
   semvs_add_service_test(semvs_servo_depth_map_tests SOURCES tests/servo_depth_map_test.cpp

@@ -23,6 +23,7 @@ add_library(semvs_bridge_camera_aravis STATIC aravis/aravis_camera.cpp)
 target_include_directories(semvs_bridge_camera_aravis PUBLIC aravis)
 target_link_libraries(semvs_bridge_camera_aravis PUBLIC semvs_bridge_camera_core PRIVATE PkgConfig::ARAVIS semvs_warnings)
 
+semvs_add_options_library(bridge_camera SOURCES service/bridge_camera_options_doc.cpp LIBS semvs_bridge_camera_core)
 semvs_add_service_executable(bridge-camera SOURCES service/camera_bridge_service.cpp
   LIBS semvs_bridge_camera_aravis)
 

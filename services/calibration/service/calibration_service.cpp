@@ -33,76 +33,17 @@
 #include "semvs/calibration/json.h"
 #include "semvs/calibration/sim_capture.h"
 #include "semvs/common/log.h"
-#include "semvs/common/yaml_options.h"
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
 #include "calibration_msg.h"
+#include "calibration_options.h"
 #include "result_store.h"
 #include "calibration_job.h"
 #include "topics_capture.h"
 
 namespace semvs::calibration {
 namespace {
-
-struct ServiceOptions {
-  std::string backend = "topics";          // topics | sim
-  std::string rig_scenario = "calibration-rig";  // rig layout (and the sim backend's scene)
-  std::string store = "";                  // result file; "" = $HOME/.local/state/semvs/calibration.json
-  int views = 8;
-  std::string model = "parallel";
-  std::string distortion = "none";
-  double move_timeout_s = 30;
-  double grab_timeout_s = 20;
-  double magnification = 0;                // sim backend: 0 = the scenario's
-  double rz_span_deg = 15;                 // rotations about z in [0, span]: the hexapod's θz travel
-  // Hand-eye: result file ("" = `store` with .hand_eye.json), the sim
-  // backend's scene ("" = rig_scenario) and the move lengths.
-  std::string hand_eye_store = "";
-  std::string hand_eye_scenario = "";
-  double hand_eye_xy_move_px = 80;
-  double hand_eye_z_move_px = 80;
-
-  bool IsValid(std::string* why) const {
-    auto fail = [why](const std::string& m) {
-      *why = m;
-      return false;
-    };
-    if (backend != "topics" && backend != "sim") return fail("backend must be topics or sim");
-    if (views < 3 || views > 12) return fail("views must be in [3, 12]");
-    if (!ParseProjectionModel(model).ok()) return fail("model must be parallel or perspective");
-    if (!DistortionTerms::Parse(distortion).ok()) return fail("distortion: comma list of radial, skew, spiral");
-    if (!(move_timeout_s > 0) || !(grab_timeout_s > 0)) return fail("timeouts must be > 0");
-    if (magnification < 0) return fail("magnification must be >= 0");
-    if (!(rz_span_deg > 0 && rz_span_deg <= 40)) return fail("rz_span_deg must be in (0, 40]");
-    if (!(hand_eye_xy_move_px > 0 && hand_eye_xy_move_px <= 150) || !(hand_eye_z_move_px > 0 && hand_eye_z_move_px <= 400))
-      return fail("hand_eye_xy_move_px must be in (0, 150], hand_eye_z_move_px in (0, 400]");
-    return true;
-  }
-};
-
-ServiceOptions ReadOptions(const YAML::Node& node) {
-  ServiceOptions o;
-  RejectUnknownKeys(node, {"backend", "rig_scenario", "store", "views", "model", "distortion", "move_timeout_s",
-                           "grab_timeout_s", "magnification", "rz_span_deg", "hand_eye_store", "hand_eye_scenario",
-                           "hand_eye_xy_move_px", "hand_eye_z_move_px"},
-                    "calibration");
-  ReadOpt(node, "backend", &o.backend);
-  ReadOpt(node, "rig_scenario", &o.rig_scenario);
-  ReadOpt(node, "store", &o.store);
-  ReadOpt(node, "views", &o.views);
-  ReadOpt(node, "model", &o.model);
-  ReadOpt(node, "distortion", &o.distortion);
-  ReadOpt(node, "move_timeout_s", &o.move_timeout_s);
-  ReadOpt(node, "grab_timeout_s", &o.grab_timeout_s);
-  ReadOpt(node, "magnification", &o.magnification);
-  ReadOpt(node, "rz_span_deg", &o.rz_span_deg);
-  ReadOpt(node, "hand_eye_store", &o.hand_eye_store);
-  ReadOpt(node, "hand_eye_scenario", &o.hand_eye_scenario);
-  ReadOpt(node, "hand_eye_xy_move_px", &o.hand_eye_xy_move_px);
-  ReadOpt(node, "hand_eye_z_move_px", &o.hand_eye_z_move_px);
-  return o;
-}
 
 class CalibrationService : public dds::ManagedService {
  public:
@@ -116,7 +57,7 @@ class CalibrationService : public dds::ManagedService {
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    options_ = ReadOptions(config);  // an InputError becomes InvalidInput in ManagedService::Configure
+    options_ = ServiceOptionTable().Read(config);  // an InputError becomes InvalidInput in ManagedService::Configure
     if (!cli_store_.empty()) options_.store = cli_store_;
     if (!cli_backend_.empty()) options_.backend = cli_backend_;
     if (options_.store.empty()) {
@@ -350,5 +291,6 @@ class CalibrationService : public dds::ManagedService {
 int main(int argc, char** argv) {
   return semvs::dds::ServiceMain(argc, argv, "calibration",
                                  "SEM calibration service (thesis ch. 2): drives the stage, grabs, calibrates",
-                                 [] { return std::make_unique<semvs::calibration::CalibrationService>(); });
+                                 [] { return std::make_unique<semvs::calibration::CalibrationService>(); },
+                                 semvs::calibration::ServiceOptionTable().Help());
 }

@@ -22,7 +22,6 @@
 #include <spdlog/spdlog.h>
 
 #include "semvs/common/check.h"
-#include "semvs/common/yaml_options.h"
 #include "semvs/dds/convert.h"
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
@@ -31,11 +30,9 @@
 #include "depth_map_input.h"
 #include "hand_eye_input.h"
 #include "servo_msg.h"
-
-#include <cmath>
+#include "servo_options.h"
 
 #include <chrono>
-#include <opencv2/imgcodecs.hpp>
 
 namespace semvs::servo {
 namespace {
@@ -45,94 +42,13 @@ double WallNowS() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-struct ServiceOptions {
-  FeatureOptions feature;
-  ServoOptions servo;
-  double nominal_wd_mm = 10.0;  // default cM_F (sim.h convention)
-  // The sample's height map at the goal: Z_c per pixel of the desired view
-  // (µm, 32-bit float TIFF), from a DFD/AFM scan, a CAD model or the
-  // simulator. With it, relief makes θx, θy observable under the parallel
-  // model; without it every pixel gets the nominal depth.
-  cv::Mat height_map_um;
-  std::string height_map_path;
-  // Where the desired view's depth comes from: "file" (height_map), "topic"
-  // (the latest rt/semvs/dfd/depth_map when one has arrived; planar before),
-  // "none" (planar). "auto": file when height_map is given, else none.
-  std::string height_map_source = "auto";
-  bool calibrated_camera_T_stage = true;  // camera_T_stage: calibrated | nominal
-};
-
-ServiceOptions ReadServiceOptions(const YAML::Node& config) {
-  ServiceOptions o;
-  if (!config) return o;
-  RejectUnknownKeys(config,
-                    {"law", "jacobian", "gain", "mu", "dof_mask", "projection", "border_px", "blur_sigma_px",
-                     "focal_px", "reference_point_stage_um", "nominal_wd_mm", "coarse", "period_s",
-                     "tikhonov_relative", "weak_dof_ratio", "height_map", "height_map_source",
-                     "camera_T_stage"},
-                    "servo");
-  std::string law = ToString(o.servo.law), jac = ToString(o.servo.jacobian), proj = ToString(o.feature.projection);
-  ReadOpt(config, "law", &law);
-  ReadOpt(config, "jacobian", &jac);
-  ReadOpt(config, "projection", &proj);
-  SEMVS_THROW_UNLESS(Parse(law, &o.servo.law), "law must be gn or lm, not '" << law << "'");
-  SEMVS_THROW_UNLESS(Parse(jac, &o.servo.jacobian), "jacobian must be desired, current or mean, not '" << jac << "'");
-  SEMVS_THROW_UNLESS(Parse(proj, &o.feature.projection), "projection must be parallel or perspective");
-  ReadOpt(config, "gain", &o.servo.gain);
-  ReadOpt(config, "mu", &o.servo.mu);
-  int mask = o.servo.dof_mask;
-  ReadOpt(config, "dof_mask", &mask);
-  SEMVS_THROW_UNLESS(mask >= 0 && mask <= 63, "dof_mask must be in [0, 63]");
-  o.servo.dof_mask = uint8_t(mask);
-  ReadOpt(config, "border_px", &o.feature.border_px);
-  ReadOpt(config, "blur_sigma_px", &o.feature.blur_sigma_px);
-  ReadOpt(config, "focal_px", &o.feature.focal_px);
-  ReadOpt(config, "nominal_wd_mm", &o.nominal_wd_mm);
-  ReadOpt(config, "coarse", &o.servo.coarse.enabled);
-  ReadOpt(config, "period_s", &o.servo.period_s);
-  ReadOpt(config, "tikhonov_relative", &o.servo.tikhonov_relative);
-  ReadOpt(config, "weak_dof_ratio", &o.servo.weak_dof_ratio);
-  std::vector<double> ref;
-  ReadOpt(config, "reference_point_stage_um", &ref);
-  if (!ref.empty()) {
-    SEMVS_THROW_UNLESS(ref.size() == 3, "reference_point_stage_um is [x, y, z]");
-    o.feature.reference_point_stage_um = Eigen::Vector3d(ref[0], ref[1], ref[2]);
-  }
-  SEMVS_THROW_UNLESS(o.nominal_wd_mm > 0, "nominal_wd_mm must be > 0");
-  ReadOpt(config, "height_map", &o.height_map_path);
-  ReadOpt(config, "height_map_source", &o.height_map_source);
-  if (o.height_map_source == "auto") o.height_map_source = o.height_map_path.empty() ? "none" : "file";
-  SEMVS_THROW_UNLESS(o.height_map_source == "file" || o.height_map_source == "topic" || o.height_map_source == "none",
-                     "height_map_source must be auto, file, topic or none, not '" << o.height_map_source << "'");
-  SEMVS_THROW_UNLESS((o.height_map_source == "file") == !o.height_map_path.empty(),
-                     "height_map_source " << o.height_map_source
-                                          << (o.height_map_path.empty() ? " needs" : " conflicts with") << " height_map");
-  if (!o.height_map_path.empty()) {
-    o.height_map_um = cv::imread(o.height_map_path, cv::IMREAD_UNCHANGED);
-    SEMVS_THROW_UNLESS(!o.height_map_um.empty(), "height_map: cannot read '" << o.height_map_path << "'");
-    SEMVS_THROW_UNLESS(o.height_map_um.type() == CV_32FC1,
-                       "height_map: '" << o.height_map_path << "' must be a one-channel 32-bit float image (um)");
-    double lo = 0, hi = 0;
-    cv::minMaxLoc(o.height_map_um, &lo, &hi);
-    SEMVS_THROW_UNLESS(std::isfinite(lo) && std::isfinite(hi) && lo > 0,
-                       "height_map: depths must be finite and > 0 um (Z_c of each pixel), got [" << lo << ", " << hi << "]");
-  }
-  o.feature.camera_T_stage = DefaultCameraTStage(o.nominal_wd_mm);
-  std::string cts = "calibrated";
-  ReadOpt(config, "camera_T_stage", &cts);
-  SEMVS_THROW_UNLESS(cts == "calibrated" || cts == "nominal",
-                     "camera_T_stage must be calibrated or nominal, not '" << cts << "'");
-  o.calibrated_camera_T_stage = cts == "calibrated";
-  return o;
-}
-
 class ServoService : public dds::ManagedService {
  public:
   ServoService() : ManagedService("servo") {}
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    options_ = ReadServiceOptions(config);  // an InputError becomes InvalidInput in ManagedService::Configure
+    options_ = LoadServiceOptions(config);  // an InputError becomes InvalidInput in ManagedService::Configure
     std::string why;
     if (!options_.feature.IsValid(&why)) return InvalidInput("feature: " + why);
     if (!options_.servo.IsValid(&why)) return InvalidInput("servo: " + why);
@@ -298,5 +214,6 @@ class ServoService : public dds::ManagedService {
 
 int main(int argc, char** argv) {
   return semvs::dds::ServiceMain(argc, argv, "servo", "photometric visual servoing service",
-                                 [] { return std::make_unique<semvs::servo::ServoService>(); });
+                                 [] { return std::make_unique<semvs::servo::ServoService>(); },
+                                 semvs::servo::ServiceOptionTable().Help());
 }

@@ -43,30 +43,6 @@ namespace {
 
 using SteadyClock = std::chrono::steady_clock;
 
-// Options of the adapter itself (the camera's are BridgeOptions).
-struct AdapterOptions {
-  double connect_timeout_s = 10;     // wait this long for the camera at start
-  std::string projection = "parallel";  // of the lens: parallel (telecentric) | perspective
-
-  bool IsValid(std::string* why) const {
-    if (!(connect_timeout_s >= 0 && connect_timeout_s <= 600)) return (*why = "connect_timeout_s must be in [0, 600]", false);
-    if (projection != "parallel" && projection != "perspective")
-      return (*why = "projection must be 'parallel' or 'perspective'", false);
-    return true;
-  }
-};
-
-// Splits the YAML config: adapter keys out, the rest is the core's.
-AdapterOptions TakeAdapterOptions(YAML::Node* config) {
-  AdapterOptions a;
-  if (!*config || !config->IsMap()) return a;
-  semvs::ReadOpt(*config, "connect_timeout_s", &a.connect_timeout_s);
-  semvs::ReadOpt(*config, "projection", &a.projection);
-  config->remove("connect_timeout_s");
-  config->remove("projection");
-  return a;
-}
-
 class CameraBridgeService : public dds::ManagedService {
  public:
   CameraBridgeService() : ManagedService("imaging") {}
@@ -77,16 +53,14 @@ class CameraBridgeService : public dds::ManagedService {
 
  protected:
   Status OnConfigure(const YAML::Node& config) override {
-    YAML::Node cfg = config ? YAML::Clone(config) : YAML::Node(YAML::NodeType::Map);
-    adapter_ = TakeAdapterOptions(&cfg);
-    options_ = ReadBridgeOptions(cfg);
+    options_ = ReadBridgeOptions(config);
     if (!cli_camera_.empty()) options_.camera_id = cli_camera_;
     std::string why;
-    if (!options_.IsValid(&why) || !adapter_.IsValid(&why)) return InvalidInput(why);
+    if (!options_.IsValid(&why)) return InvalidInput(why);
     encoding_ = *EncodingOf(options_.settings.pixel_format);
 
     opener_ = std::make_unique<AravisOpener>();
-    Result<std::unique_ptr<CameraDevice>> device = OpenWithin(adapter_.connect_timeout_s);
+    Result<std::unique_ptr<CameraDevice>> device = OpenWithin(options_.connect_timeout_s);
     if (!device.ok()) return device.status();
     CameraLimits limits;
     CameraSettings actual;
@@ -176,7 +150,7 @@ class CameraBridgeService : public dds::ManagedService {
     m.width(static_cast<uint32_t>(w.settings.roi.width));
     m.height(static_cast<uint32_t>(w.settings.roi.height));
     m.pixel_size_um(options_.PixelSizeUm());
-    m.projection(adapter_.projection == "parallel" ? msg::PROJECTION_PARALLEL : msg::PROJECTION_PERSPECTIVE);
+    m.projection(options_.projection == "parallel" ? msg::PROJECTION_PARALLEL : msg::PROJECTION_PERSPECTIVE);
     m.streaming(w.streaming);
     m.frame_time_s(w.settings.frame_rate_hz > 0 ? 1.0 / w.settings.frame_rate_hz : w.settings.exposure_us * 1e-6);
     m.backend("aravis:" + w.info.vendor + "-" + w.info.model + "-" + w.info.serial);
@@ -299,7 +273,6 @@ class CameraBridgeService : public dds::ManagedService {
   }
 
   std::string cli_camera_;
-  AdapterOptions adapter_;
   BridgeOptions options_;
   std::string encoding_;
   std::unique_ptr<AravisOpener> opener_;
@@ -330,5 +303,6 @@ int main(int argc, char** argv) {
   return semvs::dds::ServiceMain(argc, argv, "imaging",
                                  "semvs-bridge-camera (docs/bridges.md): a GenICam/GigE Vision camera through Aravis, serving "
                                  "the imaging topics and reporting health as \"imaging\"",
-                                 [] { return std::make_unique<semvs::bridges::camera::CameraBridgeService>(); });
+                                 [] { return std::make_unique<semvs::bridges::camera::CameraBridgeService>(); },
+                                 semvs::bridges::camera::BridgeOptionTable().Help());
 }

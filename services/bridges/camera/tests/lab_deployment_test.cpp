@@ -36,10 +36,8 @@ TEST(LabDeployments, OpticalRigRunsBothBridgesAndTheComputeServices) {
   EXPECT_EQ(fs::path(stage->executable).filename(), "semvs-bridge-hexapod");
   for (const char* compute : {"dfd", "servo", "autofocus", "calibration", "tracker", "supervisor"})
     EXPECT_NE(Find(d, compute), nullptr) << compute;
-  // The camera config is valid bridge options (adapter keys aside).
+  // The camera config is valid bridge options (the adapter's keys included).
   YAML::Node cam = LoadYamlFile(SourceRoot() + "/" + ArgAfter(*imaging, "--config"));
-  cam.remove("connect_timeout_s");
-  cam.remove("projection");
   const bridges::camera::BridgeOptions o = bridges::camera::ReadBridgeOptions(cam);
   std::string why;
   EXPECT_TRUE(o.IsValid(&why)) << why;

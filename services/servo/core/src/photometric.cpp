@@ -163,6 +163,8 @@ Status CheckFrame(const Frame& frame, const char* what) {
 }  // namespace
 
 bool FeatureOptions::IsValid(std::string* why) const {
+  if (projection != ProjectionModel::kParallel && projection != ProjectionModel::kPerspective)
+    return Fail(why, "projection is unknown");
   if (border_px < 3) return Fail(why, "border_px must be >= 3 (5-tap derivative)");
   if (!(blur_sigma_px >= 0) || blur_sigma_px > 20) return Fail(why, "blur_sigma_px must be in [0, 20]");
   if (!(focal_px >= 0) || !std::isfinite(focal_px)) return Fail(why, "focal_px must be >= 0 and finite");

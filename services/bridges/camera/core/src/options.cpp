@@ -39,58 +39,80 @@ Status CheckRoi(const Roi& r, const CameraLimits& l) {
   return Status::Ok();
 }
 
+const OptionTable<Roi>& RoiTable() {
+  static const auto table = OptionTable<Roi>("camera bridge config: roi")
+                                .Add("x", &Roi::x, AtLeast(0), "left edge (px)")
+                                .Add("y", &Roi::y, AtLeast(0), "top edge (px)")
+                                .Add("width", &Roi::width, AtLeast(0), "width (px); 0: to the sensor's edge")
+                                .Add("height", &Roi::height, AtLeast(0), "height (px); 0: to the sensor's edge");
+  return table;
+}
+
+// A number of the camera settings (CameraSettings), by reference.
+template <typename V>
+std::function<V&(BridgeOptions&)> Setting(V CameraSettings::*member) {
+  return [member](BridgeOptions& o) -> V& { return o.settings.*member; };
+}
+
 }  // namespace
 
-bool BridgeOptions::IsValid(std::string* why) const {
-  if (!(magnification > 0 && std::isfinite(magnification))) return (*why = "magnification must be > 0", false);
-  if (!(sensor_pixel_um > 0 && std::isfinite(sensor_pixel_um))) return (*why = "sensor_pixel_um must be > 0", false);
-  if (!(working_distance_mm >= 0)) return (*why = "working_distance_mm must be >= 0", false);
-  if (!(stage_pose_max_age_s > 0)) return (*why = "stage_pose_max_age_s must be > 0", false);
-  if (frame_timeout_ms < 10 || frame_timeout_ms > 60000) return (*why = "frame_timeout_ms must be in [10, 60000]", false);
-  if (!(reconnect_period_s >= 0.05 && reconnect_period_s <= 60)) return (*why = "reconnect_period_s must be in [0.05, 60]", false);
-  if (!(health_period_s >= 0.1 && health_period_s <= 60)) return (*why = "health_period_s must be in [0.1, 60]", false);
-  if (max_grab_count < 1) return (*why = "max_grab_count must be >= 1", false);
-  if (!EncodingOf(settings.pixel_format).ok()) return (*why = EncodingOf(settings.pixel_format).status().message(), false);
-  if (settings.exposure_us < 0) return (*why = "exposure_us must be > 0 (0: the camera's current value)", false);
-  if (settings.frame_rate_hz < 0) return (*why = "frame_rate_hz must be > 0 (0: the camera's current value)", false);
-  return true;
+const OptionTable<BridgeOptions>& BridgeOptionTable() {
+  using O = BridgeOptions;
+  static const auto table =
+      OptionTable<O>("camera bridge config")
+          .Add("camera_id", &O::camera_id, "an Aravis id, serial, IPv4 address or empty", {},
+               "the camera; empty: the first one discovery finds (`--camera` overrides)")
+          .AddVia<double>("exposure_us", Setting(&CameraSettings::exposure_us), AtLeast(0),
+                          "exposure (us); 0: the camera's current value; refused outside the camera's range")
+          .AddVia<double>("gain_db", Setting(&CameraSettings::gain_db), AnyNumber(),
+                          "gain (dB); < 0: the camera's current value")
+          .AddVia<double>("frame_rate_hz", Setting(&CameraSettings::frame_rate_hz), AtLeast(0),
+                          "streaming rate (Hz); 0: the camera's current value")
+          .AddCustom("roi", "mapping {x, y, width, height}", "region of the sensor read (px); all 0: the camera's own",
+                     [](const YAML::Node& n, O* o) { o->settings.roi = RoiTable().Read(n, o->settings.roi); },
+                     [](const O& o) {
+                       const Roi& r = o.settings.roi;
+                       return "{x: " + std::to_string(r.x) + ", y: " + std::to_string(r.y) + ", width: " +
+                              std::to_string(r.width) + ", height: " + std::to_string(r.height) + "}";
+                     })
+          .AddCustom("pixel_format", "Mono8 | Mono16", "GenICam pixel format: Mono8 → mono8 frames, Mono16 → mono16",
+                     [](const YAML::Node& n, O* o) {
+                       YAML::Node m;
+                       m["pixel_format"] = n;
+                       ReadOpt(m, "pixel_format", &o->settings.pixel_format);
+                     },
+                     [](const O& o) { return o.settings.pixel_format; })
+          .Add("streaming", &O::streaming, "start streaming (else step mode: one exposure per grab)")
+          .Add("magnification", &O::magnification, Above(0), "of the lens (frame metadata)")
+          .Add("sensor_pixel_um", &O::sensor_pixel_um, Above(0), "pixel pitch of the sensor (um)")
+          .Add("working_distance_mm", &O::working_distance_mm, AtLeast(0), "of the lens, for the frame header (mm)")
+          .Add("follow_stage", &O::follow_stage, "stamp frames with the pose of rt/semvs/stage/state")
+          .Add("device_id", &O::device_id, AnyNumber(), "the stage device followed")
+          .Add("stage_pose_max_age_s", &O::stage_pose_max_age_s, Seconds(),
+               "a stage state older than this is not the frame's pose (s)")
+          .Add("frame_timeout_ms", &O::frame_timeout_ms, InRange(10, 60000),
+               "a frame later than this: the camera is suspect (ms)")
+          .Add("reconnect_period_s", &O::reconnect_period_s, InRange(0.05, 60), "retry opening a lost camera this often (s)")
+          .Add("health_period_s", &O::health_period_s, InRange(0.1, 60), "counters on the health topic this often (s)")
+          .Add("max_grab_count", &O::max_grab_count, InRange(1, 1e9), "frames one grab request may ask for")
+          .Add("publish_image_raw", &O::publish_image_raw, "mirror frames on rt/semvs/imaging/image_raw")
+          .Add("connect_timeout_s", &O::connect_timeout_s, InRange(0, 600), "wait this long for the camera at start (s)")
+          .Add("projection", &O::projection, OneOf{{"parallel", "perspective"}},
+               "of the lens, on the imaging state: parallel (telecentric) | perspective")
+          .Rule([](const O& o) {
+            std::string why;
+            return RoiTable().Validate(o.settings.roi, &why) ? std::string() : "roi." + why;
+          })
+          .Rule([](const O& o) {
+            const Result<std::string> enc = EncodingOf(o.settings.pixel_format);
+            return enc.ok() ? std::string() : enc.status().message();
+          });
+  return table;
 }
 
-BridgeOptions ReadBridgeOptions(const YAML::Node& node) {
-  BridgeOptions o;
-  RejectUnknownKeys(node,
-                    {"camera_id", "exposure_us", "gain_db", "frame_rate_hz", "roi", "pixel_format", "streaming",
-                     "magnification", "sensor_pixel_um", "working_distance_mm", "follow_stage", "device_id",
-                     "stage_pose_max_age_s", "frame_timeout_ms", "reconnect_period_s", "health_period_s",
-                     "max_grab_count", "publish_image_raw"},
-                    "camera bridge config");
-  ReadOpt(node, "camera_id", &o.camera_id);
-  ReadOpt(node, "exposure_us", &o.settings.exposure_us);
-  ReadOpt(node, "gain_db", &o.settings.gain_db);
-  ReadOpt(node, "frame_rate_hz", &o.settings.frame_rate_hz);
-  ReadOpt(node, "pixel_format", &o.settings.pixel_format);
-  if (node && node["roi"]) {
-    const YAML::Node r = node["roi"];
-    RejectUnknownKeys(r, {"x", "y", "width", "height"}, "camera bridge config: roi");
-    ReadOpt(r, "x", &o.settings.roi.x);
-    ReadOpt(r, "y", &o.settings.roi.y);
-    ReadOpt(r, "width", &o.settings.roi.width);
-    ReadOpt(r, "height", &o.settings.roi.height);
-  }
-  ReadOpt(node, "streaming", &o.streaming);
-  ReadOpt(node, "magnification", &o.magnification);
-  ReadOpt(node, "sensor_pixel_um", &o.sensor_pixel_um);
-  ReadOpt(node, "working_distance_mm", &o.working_distance_mm);
-  ReadOpt(node, "follow_stage", &o.follow_stage);
-  ReadOpt(node, "device_id", &o.device_id);
-  ReadOpt(node, "stage_pose_max_age_s", &o.stage_pose_max_age_s);
-  ReadOpt(node, "frame_timeout_ms", &o.frame_timeout_ms);
-  ReadOpt(node, "reconnect_period_s", &o.reconnect_period_s);
-  ReadOpt(node, "health_period_s", &o.health_period_s);
-  ReadOpt(node, "max_grab_count", &o.max_grab_count);
-  ReadOpt(node, "publish_image_raw", &o.publish_image_raw);
-  return o;
-}
+bool BridgeOptions::IsValid(std::string* why) const { return BridgeOptionTable().Validate(*this, why); }
+
+BridgeOptions ReadBridgeOptions(const YAML::Node& node) { return BridgeOptionTable().Read(node); }
 
 Result<std::string> EncodingOf(const std::string& pixel_format) {
   if (pixel_format == "Mono8") return std::string("mono8");

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "semvs/bridges/camera/camera.h"
+#include "semvs/common/option_table.h"
 #include "semvs/common/status.h"
 
 namespace semvs::bridges::camera {
@@ -29,12 +30,20 @@ struct BridgeOptions {
   double health_period_s = 1.0;      // counters on the health topic this often
   uint32_t max_grab_count = 1000;
   bool publish_image_raw = false;    // mirror frames on rt/semvs/imaging/image_raw
+  // The adapter's: wait this long for the camera at start; the lens's
+  // projection on the imaging state (parallel = telecentric | perspective).
+  double connect_timeout_s = 10;
+  std::string projection = "parallel";
 
-  bool IsValid(std::string* why) const;
+  bool IsValid(std::string* why) const;  // every field (BridgeOptionTable().Validate)
   double PixelSizeUm() const { return sensor_pixel_um / magnification; }
 };
 
-// Reads the bridge's YAML config (unknown keys refused: InputError).
+// The bridge's options declared once (docs/bridges.md, generated from it).
+const OptionTable<BridgeOptions>& BridgeOptionTable();
+
+// Reads the bridge's YAML config (unknown keys refused: InputError); values
+// are checked by IsValid.
 BridgeOptions ReadBridgeOptions(const YAML::Node& node);
 
 // Refuses settings the camera cannot take, naming the camera's range:
