@@ -66,10 +66,14 @@ if(TARGET semvs_imaging_core)
   endif()
 endif()
 
+# The service's option table (docs/dfd.md; tests/options), DDS-free.
+semvs_add_options_library(dfd SOURCES service/dfd_options.cpp LIBS semvs_dfd_core)
+
 # DDS adapter semvs-dfd and its service-level tests (docs/adding-a-service.md).
 if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
-  semvs_add_service_executable(dfd SOURCES service/dfd_service.cpp tools/depth_map_io.cpp
-    LIBS semvs_dfd_core opencv_imgcodecs)
+  semvs_add_service_executable(dfd SOURCES service/dfd_service.cpp service/dfd_msg.cpp service/sweep_io.cpp
+    service/depth_map_request.cpp tools/depth_map_io.cpp
+    LIBS semvs_dfd_options opencv_imgcodecs)
   target_include_directories(semvs-dfd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   semvs_add_service_test(semvs_dfd_service_tests SOURCES tests/dfd_service_test.cpp
     LIBS opencv_imgproc opencv_imgcodecs semvs_imaging_core DEPENDS semvs-dfd semvs-stage semvs-imaging semvs-servo)

@@ -5,17 +5,10 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <chrono>
-#include <filesystem>
-#include <functional>
-#include <future>
 #include <memory>
-#include <sstream>
 #include <thread>
-#include <type_traits>
 
 #include "semvs/common/log.h"
-#include "semvs/common/yaml_options.h"
 #include "semvs/dds/convert.h"
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
@@ -23,191 +16,15 @@
 #include "semvs/dfd/depth_map.h"
 #include "semvs/dfd/estimator.h"
 #include "semvs/dfd/optics.h"
-#include "tools/depth_map_io.h"
+#include "depth_map_request.h"
+#include "dfd_msg.h"
+#include "dfd_options.h"
+#include "sweep_io.h"
 
 namespace semvs::dfd {
 namespace {
 
-using StageClient = dds::Client<msg::StageCommand, msg::StageReply>;
 using DfdServer = dds::Server<msg::DfdRequest, msg::DfdReply>;
-
-// A depth-map TIFF path: .tif/.tiff in an existing folder (throws InputError otherwise).
-void CheckTiffPath(const std::string& path) {
-  const std::filesystem::path p(path);
-  SEMVS_THROW_UNLESS(p.extension() == ".tif" || p.extension() == ".tiff",
-                     "depth map file '" << path << "' must end in .tif or .tiff");
-  const std::filesystem::path dir = p.has_parent_path() ? p.parent_path() : std::filesystem::path(".");
-  SEMVS_THROW_UNLESS(std::filesystem::is_directory(dir), "depth map folder '" << dir.string() << "' does not exist");
-}
-
-struct ServiceOptions {
-  std::string function = "tenengrad";
-  std::string prefilter = "median3";   // §4.2.3 uses a 3×3 median
-  int roi_x = 0, roi_y = 0, roi_width = 0, roi_height = 0;  // 0×0: whole frame
-  double aperture_radius_um = 90;
-  std::string side = "below";          // one-sided depth (§7.4.2): below | above
-  bool particle_filter = true;
-  int particles = 200;
-  double stage_timeout_s = 30;         // per move of a training sweep
-  double frame_timeout_s = 10;         // per captured training frame
-  int max_sweep_steps = 400;
-  // DFD_DEPTH_MAP (docs/depth-map.md): the TIFF to write (empty: none unless
-  // the request names one) and the shape-from-focus options.
-  std::string depth_map_file;
-  std::string depth_map_function = "tenengrad";
-  int depth_map_window_px = 41;
-  int depth_map_fit_half_width = 10;
-  double depth_map_min_snr = 16;
-
-  DepthMapOptions ToDepthMap() const {
-    DepthMapOptions d;
-    auto f = ParseSharpnessFunction(depth_map_function);
-    SEMVS_THROW_UNLESS(f.ok(), f.status().message());
-    d.function = *f;
-    auto p = ParsePreFilter(prefilter);
-    SEMVS_THROW_UNLESS(p.ok(), p.status().message());
-    d.sharpness.prefilter.filter = *p;
-    d.window_px = depth_map_window_px;
-    d.fit_half_width_frames = depth_map_fit_half_width;
-    d.min_snr = depth_map_min_snr;
-    std::string why;
-    SEMVS_THROW_UNLESS(d.IsValid(&why), "depth map: " << why);
-    if (!depth_map_file.empty()) CheckTiffPath(depth_map_file);
-    return d;
-  }
-
-  EstimatorOptions ToEstimator() const {
-    EstimatorOptions e;
-    auto f = ParseSharpnessFunction(function);
-    SEMVS_THROW_UNLESS(f.ok(), f.status().message());
-    e.function = *f;
-    auto p = ParsePreFilter(prefilter);
-    SEMVS_THROW_UNLESS(p.ok(), p.status().message());
-    e.sharpness.prefilter.filter = e.gradient.prefilter.filter = e.fourier.prefilter.filter = *p;
-    SEMVS_THROW_UNLESS(roi_x >= 0 && roi_y >= 0 && roi_width >= 0 && roi_height >= 0, "roi must be >= 0");
-    e.roi = cv::Rect(roi_x, roi_y, roi_width, roi_height);
-    e.aperture_radius_um = aperture_radius_um;
-    SEMVS_THROW_UNLESS(side == "below" || side == "above", "side must be 'below' or 'above'");
-    e.side = side == "below" ? DefocusSide::kBelowFocus : DefocusSide::kAboveFocus;
-    e.use_particle_filter = particle_filter;
-    e.particle_filter.num_particles = particles;
-    std::string why;
-    SEMVS_THROW_UNLESS(e.IsValid(&why), why);
-    SEMVS_THROW_UNLESS(stage_timeout_s > 0 && frame_timeout_s > 0, "timeouts must be > 0");
-    SEMVS_THROW_UNLESS(max_sweep_steps >= 6, "max_sweep_steps must be >= 6");
-    return e;
-  }
-};
-
-ServiceOptions ReadOptions(const YAML::Node& n) {
-  ServiceOptions o;
-  RejectUnknownKeys(n, {"function", "prefilter", "roi_x", "roi_y", "roi_width", "roi_height",
-                        "aperture_radius_um", "side", "particle_filter", "particles",
-                        "stage_timeout_s", "frame_timeout_s", "max_sweep_steps", "depth_map_file",
-                        "depth_map_function", "depth_map_window_px", "depth_map_fit_half_width", "depth_map_min_snr"},
-                    "dfd config");
-  ReadOpt(n, "function", &o.function);
-  ReadOpt(n, "prefilter", &o.prefilter);
-  ReadOpt(n, "roi_x", &o.roi_x);
-  ReadOpt(n, "roi_y", &o.roi_y);
-  ReadOpt(n, "roi_width", &o.roi_width);
-  ReadOpt(n, "roi_height", &o.roi_height);
-  ReadOpt(n, "aperture_radius_um", &o.aperture_radius_um);
-  ReadOpt(n, "side", &o.side);
-  ReadOpt(n, "particle_filter", &o.particle_filter);
-  ReadOpt(n, "particles", &o.particles);
-  ReadOpt(n, "stage_timeout_s", &o.stage_timeout_s);
-  ReadOpt(n, "frame_timeout_s", &o.frame_timeout_s);
-  ReadOpt(n, "max_sweep_steps", &o.max_sweep_steps);
-  ReadOpt(n, "depth_map_file", &o.depth_map_file);
-  ReadOpt(n, "depth_map_function", &o.depth_map_function);
-  ReadOpt(n, "depth_map_window_px", &o.depth_map_window_px);
-  ReadOpt(n, "depth_map_fit_half_width", &o.depth_map_fit_half_width);
-  ReadOpt(n, "depth_map_min_snr", &o.depth_map_min_snr);
-  return o;
-}
-
-msg::SharpnessEstimate ToMsg(const EstimatorOutput& out, const Frame& frame) {
-  msg::SharpnessEstimate m;
-  const FrameEstimate& e = out.estimate;
-  m.header().stamp(dds::NowTime());
-  m.header().frame_id("sem_camera");
-  m.header().seq(frame.seq);
-  m.frame_seq(frame.seq);
-  m.function(e.function);
-  m.value(e.sharpness.value);
-  m.value_per_pixel(e.sharpness.value_per_pixel);
-  m.roi_x(e.sharpness.roi.x);
-  m.roi_y(e.sharpness.roi.y);
-  m.roi_width(e.sharpness.roi.width);
-  m.roi_height(e.sharpness.roi.height);
-  m.gradient_g(e.gradient.g);
-  m.dg_dz_per_um(e.jacobian_valid ? e.dg_dz_per_um * e.gradient.pixel_count : 0.0);
-  m.sigma_valid(e.blur.has_value());
-  m.sigma_px(e.blur ? e.blur->sigma_px : 0.0);
-  const std::optional<double> z = e.depth_filtered ? std::optional<double>(e.depth_filtered->z_um)
-                                  : e.depth_from_gradient ? std::optional<double>(e.depth_from_gradient->z_um)
-                                                          : std::nullopt;
-  m.depth_valid(z.has_value());
-  m.depth_um(z.value_or(0.0));
-  m.depth_std_um(e.depth_filtered ? e.depth_filtered->z_std_um : 0.0);
-  m.noise_level(e.noise_level);
-  if (out.status.ok()) {
-    m.status(msg::REPLY_OK);
-  } else {
-    m.status(out.status.code() == StatusCode::kRefused ? msg::REPLY_REFUSED : msg::REPLY_ERROR);
-    m.message(out.status.message());
-  }
-  return m;
-}
-
-// The learned optics into the model message (idl/Dfd.idl, DfdModel).
-void OpticsToMsg(const LearnedOptics& o, msg::DfdModel* m) {
-  m->optics_valid(true);
-  m->sigma_per_um_px(o.slope_px_per_um);
-  m->sigma_per_um_std_px(o.slope_std_px_per_um);
-  m->depth_of_field_um(o.depth_of_field_um);
-  m->depth_of_field_std_um(o.depth_of_field_std_um);
-  m->aperture_radius_um(o.aperture_radius_um);
-  m->aperture_radius_std_um(o.aperture_radius_std_um);
-  m->focus_z_um(o.focus_z_um);
-  m->focus_z_std_um(o.focus_z_std_um);
-  m->g_peak_offset_um(o.g_peak_offset_um);
-  m->g_peak_offset_std_um(o.g_peak_offset_std_um);
-  m->start_below_focus(o.SideOf(0) == DefocusSide::kBelowFocus);
-  m->side_significance(o.SideSignificance(0));
-  m->optics_working_distance_mm(o.working_distance_mm);
-  m->optics_pixel_size_um(o.pixel_size_um);
-}
-
-// The height map as published on rt/semvs/dfd/depth_map (idl/Dfd.idl).
-msg::DepthMap ToMsg(const DepthMap& map, const Frame& first, double start_z_um, const std::string& file,
-                    const DepthMapOptions& options) {
-  msg::DepthMap m;
-  m.header().stamp(dds::NowTime());
-  m.header().frame_id("sem_camera");
-  m.header().seq(first.seq);
-  m.frame_seq(first.seq);
-  m.width(static_cast<uint32_t>(map.height_um.cols));
-  m.height(static_cast<uint32_t>(map.height_um.rows));
-  auto copy = [](const cv::Mat& a, auto* out) {
-    using T = typename std::remove_reference_t<decltype(*out)>::value_type;
-    const cv::Mat c = a.isContinuous() ? a : a.clone();
-    out->assign(c.ptr<T>(), c.ptr<T>() + c.total());
-  };
-  copy(map.height_um, &m.height_um());
-  copy(map.confidence, &m.confidence());
-  copy(map.mask, &m.mask());
-  m.best_focus_z_um(map.best_focus_z_um);
-  m.start_z_um(start_z_um);
-  m.working_distance_mm(first.working_distance_mm);
-  m.pixel_size_um(first.pixel_size_um);
-  m.coverage(map.coverage);
-  m.frames(static_cast<uint32_t>(map.frames));
-  m.function(std::string(ToString(options.function)));
-  m.file(file);
-  return m;
-}
 
 class DfdService : public dds::ManagedService {
  public:
@@ -217,7 +34,7 @@ class DfdService : public dds::ManagedService {
  protected:
   Status OnConfigure(const YAML::Node& config) override {
     // an InputError becomes InvalidInput in ManagedService::Configure
-    options_ = ReadOptions(config);
+    options_ = ServiceOptionTable().Parse(config);
     estimator_ = options_.ToEstimator();
     depth_options_ = options_.ToDepthMap();
     estimates_ = participant().MakeWriter<msg::SharpnessEstimate>(dds::topics::kDfdEstimate,
@@ -229,6 +46,7 @@ class DfdService : public dds::ManagedService {
         [this](const std::string& why) { ReportError(why); });
     server_ = std::make_unique<DfdServer>(participant(), dispatcher(), dds::topics::kDfdRequest,
                                           [this](const msg::DfdRequest& r, msg::DfdReply* rep) { OnRequest(r, rep); });
+    sweep_ = std::make_unique<SweepIo>(participant(), dispatcher(), options_.stage_timeout_s, options_.frame_timeout_s);
     PublishModel();
     return Status::Ok();
   }
@@ -237,7 +55,7 @@ class DfdService : public dds::ManagedService {
     cancel_ = true;
     JoinWorker();
     server_.reset();
-    stage_.reset();
+    sweep_.reset();
     model_.reset();
     depth_map_.reset();
     estimates_.reset();
@@ -266,16 +84,7 @@ class DfdService : public dds::ManagedService {
     EstimatorOutput out = EstimateFrame(frame, state_, estimator_);
     state_ = std::move(out.next);
     estimates_->Write(ToMsg(out, frame));
-    // A frame stamped with the stage's readback must show the stage where the
-    // sweep put it: under load the imaging side can scan once more at the old pose.
-    const bool at_pose = !capture_expect_z_ || !frame.stage_pose ||
-                         std::abs(frame.stage_pose->z_um - *capture_expect_z_) <= capture_tol_um_;
-    if (capture_ && frame.seq >= capture_min_seq_ && at_pose) {
-      capture_->set_value({ref.Keep(), out.status.ok() ? std::optional<FrameEstimate>(out.estimate) : std::nullopt});
-      capture_.reset();
-    }
-    last_seq_ = frame.seq;
-    last_stage_z_ = frame.stage_pose ? std::optional<double>(frame.stage_pose->z_um) : std::nullopt;
+    sweep_->OnFrame(ref, out);  // a sweep waiting for this frame takes it
   }
 
   void OnRequest(const msg::DfdRequest& req, msg::DfdReply* rep) {
@@ -287,10 +96,10 @@ class DfdService : public dds::ManagedService {
         rep->status().message("the next frame becomes the reference");
         return;
       case msg::DFD_SET_FUNCTION: {
-        auto f = ParseSharpnessFunction(req.function());
+        auto f = FromMsg(req.function());
         SEMVS_THROW_UNLESS(f.ok(), f.status().message());
         estimator_.function = *f;
-        rep->status().message("function " + req.function());
+        rep->status().message("function " + std::string(ToString(*f)));
         return;
       }
       case msg::DFD_RESET:
@@ -321,103 +130,34 @@ class DfdService : public dds::ManagedService {
     const int max_steps = depth_map ? std::min(256, options_.max_sweep_steps) : options_.max_sweep_steps;
     SEMVS_THROW_UNLESS(steps >= 6 && steps <= max_steps, "sweep has " << steps << " steps; allowed 6.." << max_steps);
     if (depth_map && !req.output_file().empty()) CheckTiffPath(req.output_file());
-    SEMVS_THROW_UNLESS(!depth_map || last_stage_z_.has_value(),
+    SEMVS_THROW_UNLESS(!depth_map || sweep_->last_stage_z().has_value(),
                        "no frame with a stage pose seen yet: a depth map needs frames stamped with the stage z");
-    if (!stage_) stage_ = std::make_unique<StageClient>(participant(), dds::topics::kStageCommand);
     JoinWorker();
     training_ = true;
     cancel_ = false;
     rep->status().code(msg::REPLY_ACCEPTED);
     rep->status().message(std::string(depth_map ? "depth-map" : "training") + " sweep of " + std::to_string(steps) +
                           " steps started");
-    sweep_start_z_ = last_stage_z_;
-    capture_tol_um_ = std::max(0.5, 0.25 * req.z_step_um());
-    worker_ = std::thread([this, req, steps, depth_map] {
+    sweep_->Begin(req.z_step_um());
+    const SweepPlan plan{req.z_from_um(), req.z_step_um(), steps};
+    worker_ = std::thread([this, req, plan, depth_map] {
       if (depth_map) {
-        RunDepthMap(req, steps);
+        RunDepthMap(req, plan);
       } else {
-        RunTraining(req, steps);
+        RunTraining(req, plan);
       }
     });
-  }
-
-  struct Captured {
-    Frame frame;
-    std::optional<FrameEstimate> estimate;
-  };
-
-  // Worker thread: one relative z move, waited for until done.
-  Status MoveZ(double dz) {
-    const auto stage_timeout = std::chrono::milliseconds(static_cast<int>(options_.stage_timeout_s * 1000));
-    msg::StageCommand c;
-    c.kind(msg::STAGE_MOVE_RELATIVE);
-    Pose6 d;
-    d.z_um = dz;
-    c.target(dds::ToMsg(d));
-    uint64_t id = 0;
-    auto first = stage_->Call(c, stage_timeout, &id);
-    if (!first.ok()) return first.status();
-    if (first->phase() == msg::STAGE_REPLY_REFUSED) return Refused("stage refused: " + first->status().message());
-    if (first->phase() == msg::STAGE_REPLY_DONE) return Status::Ok();
-    auto done = stage_->WaitReply(id, stage_timeout);
-    if (!done.ok()) return done.status();
-    if (done->phase() != msg::STAGE_REPLY_DONE) return Failed("stage move aborted: " + done->status().message());
-    return Status::Ok();
-  }
-
-  // Worker thread: the next frame scanned at offset_um (frames are captured on the dispatcher).
-  Result<Captured> CaptureAt(double offset_um) {
-    const auto frame_timeout = std::chrono::milliseconds(static_cast<int>(options_.frame_timeout_s * 1000));
-    auto p = std::make_shared<std::promise<Captured>>();
-    std::future<Captured> fut = p->get_future();
-    dispatcher().Post([this, p, offset_um] {
-      capture_ = p;
-      capture_min_seq_ = last_seq_ + 2;  // skip a frame scanned during the move
-      capture_expect_z_ = sweep_start_z_ ? std::optional<double>(*sweep_start_z_ + offset_um) : std::nullopt;
-    });
-    if (fut.wait_for(frame_timeout) != std::future_status::ready) {
-      dispatcher().Post([this] { capture_.reset(); });
-      return Timeout("no frame within " + std::to_string(options_.frame_timeout_s) + " s");
-    }
-    return fut.get();
-  }
-
-  struct SweepResult {
-    Status status;  // of the sweep itself
-    Status back;    // of the move back to the start
-  };
-
-  // Worker thread: the sweep of StartSweep; on_frame(z offset, frame) for each
-  // captured frame. The stage returns to the start on every path.
-  SweepResult DriveSweep(const msg::DfdRequest& req, int steps,
-                         const std::function<void(double, Captured&&)>& on_frame) {
-    Status status = Status::Ok();
-    double at = 0;  // current offset from the start pose
-    for (int i = 0; i < steps && status.ok() && !cancel_; ++i) {
-      const double z = req.z_from_um() + i * req.z_step_um();
-      status = MoveZ(z - at);
-      if (!status.ok()) break;
-      at = z;
-      auto c = CaptureAt(at);
-      if (!c.ok()) {
-        status = c.status();
-        break;
-      }
-      on_frame(z, std::move(c).value());
-    }
-    if (cancel_ && status.ok()) status = Cancelled("sweep cancelled");
-    return {status, at != 0 ? MoveZ(-at) : Status::Ok()};
   }
 
   // DFD_TRAIN_SWEEP: the depth models (TrainDepthModel) and the optics
   // (LearnOpticsFromSweep: slope, DoF, aperture, side of focus, G-peak offset)
   // from the same frames. The optics are published only when they could be
   // learned; a sweep that does not cross focus leaves the previous optics.
-  void RunTraining(msg::DfdRequest req, int steps) {
+  void RunTraining(msg::DfdRequest req, SweepPlan plan) {
     std::vector<TrainingSample> samples;
     std::vector<SweepImage> images;
     Frame first;
-    const SweepResult run = DriveSweep(req, steps, [&](double z, Captured&& c) {
+    const SweepResult run = sweep_->Drive(plan, cancel_, [&](double z, Captured&& c) {
       if (images.empty()) first = c.frame;
       images.push_back({z, c.frame.image});
       if (!c.estimate) return;  // texture-less at this depth: no sample
@@ -472,37 +212,14 @@ class DfdService : public dds::ManagedService {
     });
   }
 
-  // DFD_DEPTH_MAP: the frames at each commanded offset → EstimateDepthMap →
-  // the TIFF (when a file is configured or requested) → the topic and the reply.
-  void RunDepthMap(msg::DfdRequest req, int steps) {
-    std::vector<FocusSweepFrame> sweep;
-    Frame first;
-    const SweepResult run = DriveSweep(req, steps, [&](double z, Captured&& c) {
-      if (sweep.empty()) first = c.frame;
-      sweep.push_back({z, c.frame.image});
-    });
-    Result<DepthMap> map = run.status.ok() ? EstimateDepthMap(sweep, depth_options_) : Result<DepthMap>(run.status);
+  // DFD_DEPTH_MAP (depth_map_request.h); the map is published and the request answered on the dispatcher.
+  void RunDepthMap(msg::DfdRequest req, SweepPlan plan) {
     const std::string file = req.output_file().empty() ? options_.depth_map_file : req.output_file();
-    Status saved = map.ok() && !file.empty() ? tools::SaveDepthMapTiff(*map, file) : Status::Ok();
-    const double start_z = sweep_start_z_.value_or(0.0);
-    dispatcher().Post([this, req, map, saved, file, first, start_z, back = run.back] {
-      msg::DfdReply rep;
-      if (map.ok()) {
-        depth_map_->Write(ToMsg(*map, first, start_z, saved.ok() ? file : std::string(), depth_options_));
-        rep.status().code(saved.ok() && back.ok() ? msg::REPLY_OK : msg::REPLY_ERROR);
-        std::ostringstream m;
-        m << "depth map of " << map->frames << " frames: coverage " << map->coverage << ", best focus at "
-          << map->best_focus_z_um << " um" << (saved.ok() && !file.empty() ? "; saved " + file : "")
-          << (saved.ok() ? "" : "; " + saved.message())
-          << (back.ok() ? "" : "; returning to the start failed: " + back.message());
-        rep.status().message(m.str());
-      } else {
-        rep.status().code(map.status().code() == StatusCode::kRefused ? msg::REPLY_REFUSED : msg::REPLY_ERROR);
-        rep.status().message("depth map failed: " + map.status().message() +
-                             (back.ok() ? "" : "; returning to the start failed: " + back.message()));
-      }
-      if (!back.ok()) ReportError(rep.status().message());
-      server_->Reply(req, rep);
+    DepthMapOutcome out = RunDepthMapSweep(*sweep_, plan, cancel_, depth_options_, file);
+    dispatcher().Post([this, req, out = std::move(out)] {
+      if (out.map) depth_map_->Write(*out.map);
+      if (out.stage_not_back) ReportError(out.reply.status().message());
+      server_->Reply(req, out.reply);
       training_ = false;
     });
   }
@@ -531,10 +248,6 @@ class DfdService : public dds::ManagedService {
   EstimatorState state_;
   std::optional<LearnedOptics> optics_;  // from the last sweep that crossed focus
   std::optional<msg::DfdRequest> pending_reference_;
-  std::shared_ptr<std::promise<Captured>> capture_;
-  uint64_t capture_min_seq_ = 0, last_seq_ = 0;
-  std::optional<double> last_stage_z_, sweep_start_z_, capture_expect_z_;  // stage readback on frames
-  double capture_tol_um_ = 0.5;
   std::atomic<bool> training_{false}, cancel_{false};
   std::thread worker_;
   std::unique_ptr<dds::FrameInput> frames_;
@@ -542,7 +255,7 @@ class DfdService : public dds::ManagedService {
   std::unique_ptr<dds::Writer<msg::DfdModel>> model_;
   std::unique_ptr<dds::Writer<msg::DepthMap>> depth_map_;
   std::unique_ptr<DfdServer> server_;
-  std::unique_ptr<StageClient> stage_;
+  std::unique_ptr<SweepIo> sweep_;
 };
 
 }  // namespace
@@ -550,5 +263,6 @@ class DfdService : public dds::ManagedService {
 
 int main(int argc, char** argv) {
   return semvs::dds::ServiceMain(argc, argv, "dfd", "depth-from-defocus estimator",
-                                 [] { return std::make_unique<semvs::dfd::DfdService>(); });
+                                 [] { return std::make_unique<semvs::dfd::DfdService>(); },
+                                 semvs::dfd::ServiceOptionTable().Help());
 }

@@ -113,14 +113,17 @@ TEST_F(DfdServiceTest, ChooseFunctionAndRefuseUnknownNames) {
   DfdClient client(t_.participant(), dds::topics::kDfdRequest);
   msg::DfdRequest r;
   r.kind(msg::DFD_SET_FUNCTION);
-  r.function("brenner");
+  r.function(msg::DFD_FUNCTION_BRENNER);
   auto ok = client.Call(r, 10s);
   ASSERT_TRUE(ok.ok()) << ok.status().ToString();
-  r.function("laplace");
-  auto bad = client.Call(r, 10s);
-  ASSERT_FALSE(bad.ok());
-  EXPECT_EQ(bad.status().code(), StatusCode::kRefused);
-  EXPECT_NE(bad.status().message().find("unknown sharpness function"), std::string::npos);
+  EXPECT_EQ(ok->status().message(), "function brenner");
+  for (msg::DfdFunction f : {msg::DFD_FUNCTION_UNSET, static_cast<msg::DfdFunction>(99)}) {
+    r.function(f);
+    auto bad = client.Call(r, 10s);
+    ASSERT_FALSE(bad.ok());
+    EXPECT_EQ(bad.status().code(), StatusCode::kRefused);
+    EXPECT_NE(bad.status().message().find("unknown sharpness function"), std::string::npos) << bad.status().message();
+  }
   Send(Texture(3, 1.0), 12);
   auto e = EstimateOf(12);
   ASSERT_TRUE(e.has_value());
