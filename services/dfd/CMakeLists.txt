@@ -39,10 +39,10 @@ endif()
 # CLI commands (`semvs focus-curve`, `semvs bench dfd`): they drive the simulator in-process.
 if(TARGET semvs_imaging_core)
   target_sources(semvs PRIVATE
-    ${CMAKE_CURRENT_SOURCE_DIR}/cli_dfd.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/bench_dfd.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_dfd.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_dfd.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tools/focus_sweep.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/cli_depth_map.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_depth_map.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tools/depth_map_io.cpp)
   target_include_directories(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(semvs PRIVATE semvs_dfd_core semvs_imaging_core opencv_imgcodecs)
