@@ -8,6 +8,7 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "semvs/calibration/hand_eye.h"
+#include "semvs/common/padded_spectrum.h"
 
 namespace semvs::calibration {
 namespace {
@@ -16,29 +17,6 @@ cv::Mat ToFloat(const cv::Mat& in) {
   cv::Mat f;
   in.convertTo(f, CV_32F);
   return f;
-}
-
-// 1 inside, a raised cosine to 0 over the outer `edge` px (a full Hanning
-// window would weight down the overlap of a large shift, at the frame edges).
-cv::Mat BorderTaper(cv::Size size, int edge) {
-  auto ramp = [edge](int i, int n) {
-    const int d = std::min(i, n - 1 - i);
-    return d >= edge ? 1.0f : static_cast<float>(0.5 - 0.5 * std::cos(M_PI * (d + 0.5) / edge));
-  };
-  cv::Mat t(size, CV_32F);
-  for (int y = 0; y < size.height; ++y)
-    for (int x = 0; x < size.width; ++x) t.at<float>(y, x) = ramp(x, size.width) * ramp(y, size.height);
-  return t;
-}
-
-// Zero-padded to twice the size, so shifts up to the frame size do not wrap.
-cv::Mat PaddedSpectrum(const cv::Mat& img, const cv::Mat& taper) {
-  cv::Mat padded = cv::Mat::zeros(cv::getOptimalDFTSize(2 * img.rows), cv::getOptimalDFTSize(2 * img.cols), CV_32F);
-  cv::Mat x = (img - cv::mean(img)[0]).mul(taper);
-  x.copyTo(padded(cv::Rect(0, 0, img.cols, img.rows)));
-  cv::Mat spec;
-  cv::dft(padded, spec, cv::DFT_COMPLEX_OUTPUT);
-  return spec;
 }
 
 // Integer shift d maximising the phase correlation of mov(x + d) with ref(x),

@@ -10,6 +10,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "semvs/common/padded_spectrum.h"
 #include "semvs/servo/photometric.h"
 
 namespace semvs::servo {
@@ -31,32 +32,11 @@ cv::Mat ToFloat(const cv::Mat& in, double factor) {
 // rotation). Both images are zero-padded to twice their size, so a shift of
 // up to the frame size is not wrapped around, and tapered only over a narrow
 // border (a full Hanning window would erase the overlap of a far start,
-// which lies at the frame edges).
+// which lies at the frame edges): semvs/common/padded_spectrum.h.
 struct PeakResult {
   cv::Point2d shift;  // moving = reference shifted by this (px)
   double peak = 0;    // height of the normalized correlation peak (0..1)
 };
-
-// 1 inside, a raised cosine to 0 over the outer `edge` px.
-cv::Mat BorderTaper(cv::Size size, int edge) {
-  auto ramp = [edge](int i, int n) {
-    const int d = std::min(i, n - 1 - i);
-    return d >= edge ? 1.0f : static_cast<float>(0.5 - 0.5 * std::cos(M_PI * (d + 0.5) / edge));
-  };
-  cv::Mat t(size, CV_32F);
-  for (int y = 0; y < size.height; ++y)
-    for (int x = 0; x < size.width; ++x) t.at<float>(y, x) = ramp(x, size.width) * ramp(y, size.height);
-  return t;
-}
-
-cv::Mat PaddedSpectrum(const cv::Mat& img, const cv::Mat& taper) {
-  cv::Mat padded = cv::Mat::zeros(2 * img.rows, 2 * img.cols, CV_32F);
-  cv::Mat x = (img - cv::mean(img)[0]).mul(taper);
-  x.copyTo(padded(cv::Rect(0, 0, img.cols, img.rows)));
-  cv::Mat spec;
-  cv::dft(padded, spec, cv::DFT_COMPLEX_OUTPUT);
-  return spec;
-}
 
 // The correlation peak among shifts whose overlap is at least `min_overlap`
 // of the frame (a far-out peak over a sliver of overlap is noise).
