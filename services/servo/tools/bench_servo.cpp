@@ -126,75 +126,69 @@ nlohmann::json JacobianFdAgreement(bool smoke) {
   return out;
 }
 
-int RunBenchServo(int argc, char** argv) {
-  CLI::App app{"Photometric servo benchmark: iteration cost (ours vs ViSP 3.5) and success rate over far starts"};
-  bool smoke = false, json = false;
-  std::string scenario_name = "thesis-sem-1000x";
-  int starts = 50, max_iterations = 60, timing_iterations = 200;
-  app.add_flag("--smoke", smoke, "a run of a few seconds (256 px, 3 starts)");
-  app.add_flag("--json", json, "print one JSON object");
-  app.add_option("--scenario", scenario_name, "scenario (parallel projection)");
-  app.add_option("--starts", starts, "random starts for the success rate")->check(CLI::Range(1, 1000));
-  app.add_option("--max-iterations", max_iterations, "iteration limit per start")->check(CLI::Range(1, 10000));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  }
-  cv::setNumThreads(1);  // one core: the figure the issue asks for
-  sim::Scenario sc = sim::LoadScenario(scenario_name);
-  if (smoke) {
-    sc.column.width = 256;
-    sc.column.height = 256;
-    starts = std::min(starts, 3);
-    max_iterations = std::min(max_iterations, 30);
-    timing_iterations = 30;
-  }
-  const sim::Microscope mic(sc);
-  const Pose6 goal = sc.goal_pose;
-  const sim::ColumnState column = LoopColumn(mic, goal);
-  const FeatureOptions feature = FeatureOptionsFor(mic, goal);
-  const sim::SimImage desired_img = mic.Render(goal, column, sc.seed);
-  auto desired = DesiredImage::Make(desired_img.frame, feature, desired_img.depth_um);
-  if (!desired.ok()) {
-    std::fprintf(stderr, "semvs bench servo: %s\n", desired.status().ToString().c_str());
-    return 1;
-  }
-  // Current frames near the goal (the fine servo's working regime).
+// The scene every measure of the bench uses: the goal, the column focused
+// there, the feature options and the desired view.
+struct BenchScene {
+  const sim::Scenario& sc;
+  const sim::Microscope& mic;
+  Pose6 goal;
+  sim::ColumnState column;
+  FeatureOptions feature;
+  sim::SimImage desired_img;
+};
+
+// Cost of one ServoStep per configuration (frames near the goal, the fine
+// servo's working regime) and ViSP's on the same frames.
+struct IterationCosts {
+  double ms_par = 0, ms_par_cur = 0, ms_par_mean = 0, ms_persp = 0;
+  nlohmann::json visp;
+};
+
+IterationCosts MeasureIterationCosts(const BenchScene& b, int timing_iterations, bool smoke) {
   std::vector<Frame> frames;
+  const Pose6& goal = b.goal;
   for (int i = 0; i < 8; ++i) {
     const Pose6 q{goal.x_um + 0.3 * (i - 4), goal.y_um - 0.2 * i, goal.z_um, 0, 0, goal.rz_rad + 0.001 * (i - 4)};
-    frames.push_back(mic.Render(q, column, sc.seed + 100 + uint64_t(i)).frame);
+    frames.push_back(b.mic.Render(q, b.column, b.sc.seed + 100 + uint64_t(i)).frame);
   }
   const auto time_cfg = [&](const FeatureOptions& f, JacobianAt at, uint8_t mask) {
-    auto d = DesiredImage::Make(desired_img.frame, f, desired_img.depth_um);
+    auto d = DesiredImage::Make(b.desired_img.frame, f, b.desired_img.depth_um);
     SEMVS_DEMAND(d.ok(), d.status().ToString());
     ServoOptions o;
     o.jacobian = at;
     o.dof_mask = mask;
     return TimeSteps(frames, *d, o, timing_iterations);
   };
-  const double ms_par = time_cfg(feature, JacobianAt::kDesired, kDof5);
-  const double ms_par_cur = time_cfg(feature, JacobianAt::kCurrent, kDof5);
-  const double ms_par_mean = time_cfg(feature, JacobianAt::kMean, kDof5);
-  FeatureOptions persp = feature;
+  IterationCosts c;
+  c.ms_par = time_cfg(b.feature, JacobianAt::kDesired, kDof5);
+  c.ms_par_cur = time_cfg(b.feature, JacobianAt::kCurrent, kDof5);
+  c.ms_par_mean = time_cfg(b.feature, JacobianAt::kMean, kDof5);
+  FeatureOptions persp = b.feature;
   persp.projection = ProjectionModel::kPerspective;
-  persp.focal_px = mic.PixelsPerUm(column) * sc.physics.nominal_wd_mm * 1000.0;
-  const double ms_persp = time_cfg(persp, JacobianAt::kDesired, kDof6);
-  const double depth_m = (feature.camera_T_stage * feature.reference_point_stage_um).z() * 1e-6;
-  const nlohmann::json visp = RunVispPeer(frames, desired_img.frame, persp.focal_px, depth_m, smoke ? 5 : 30);
+  persp.focal_px = b.mic.PixelsPerUm(b.column) * b.sc.physics.nominal_wd_mm * 1000.0;
+  c.ms_persp = time_cfg(persp, JacobianAt::kDesired, kDof6);
+  const double depth_m = (b.feature.camera_T_stage * b.feature.reference_point_stage_um).z() * 1e-6;
+  c.visp = RunVispPeer(frames, b.desired_img.frame, persp.focal_px, depth_m, smoke ? 5 : 30);
+  return c;
+}
 
-  // Success rate: x-y uniform within +-30 % of the field of view, theta_z
-  // within +-10 deg; 5 DoF, LM at the desired pose, noisy renders.
-  const double fov_um = column.width / mic.PixelsPerUm(column);
-  std::mt19937_64 rng(20260101);
-  std::uniform_real_distribution<double> uxy(-0.3 * fov_um, 0.3 * fov_um), urz(-10 * kDegToRad, 10 * kDegToRad);
+struct SuccessFigures {
   int ok_coarse = 0, ok_plain = 0;
   std::vector<double> its_coarse, its_plain;
+  double loop_s = 0;
+};
+
+// Success rate: x-y uniform within +-30 % of the field of view, theta_z
+// within +-10 deg; 5 DoF, LM at the desired pose, noisy renders.
+SuccessFigures MeasureSuccessRate(const BenchScene& b, int starts, int max_iterations) {
+  const double fov_um = b.column.width / b.mic.PixelsPerUm(b.column);
+  std::mt19937_64 rng(20260101);
+  std::uniform_real_distribution<double> uxy(-0.3 * fov_um, 0.3 * fov_um), urz(-10 * kDegToRad, 10 * kDegToRad);
+  SuccessFigures f;
   const auto t_start = std::chrono::steady_clock::now();
   for (int s = 0; s < starts; ++s) {
     const Pose6 offset{uxy(rng), uxy(rng), 0, 0, 0, urz(rng)};
-    const Pose6 start = Pose6::FromVector(goal.AsVector() + offset.AsVector());
+    const Pose6 start = Pose6::FromVector(b.goal.AsVector() + offset.AsVector());
     for (bool coarse : {true, false}) {
       ServoOptions o;
       o.gain = 0.6;
@@ -202,56 +196,102 @@ int RunBenchServo(int argc, char** argv) {
       ClosedLoopOptions loop;
       loop.max_iterations = max_iterations;
       loop.record = false;
-      loop.seed = sc.seed + 7919 * uint64_t(s + 1);
-      auto r = RunClosedLoop(mic, goal, start, feature, o, loop);
+      loop.seed = b.sc.seed + 7919 * uint64_t(s + 1);
+      auto r = RunClosedLoop(b.mic, b.goal, start, b.feature, o, loop);
       const bool ok = r.ok() && r->success;
-      (coarse ? ok_coarse : ok_plain) += ok;
-      if (r.ok()) (coarse ? its_coarse : its_plain).push_back(r->iterations);
+      (coarse ? f.ok_coarse : f.ok_plain) += ok;
+      if (r.ok()) (coarse ? f.its_coarse : f.its_plain).push_back(r->iterations);
     }
   }
-  const double loop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  f.loop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  return f;
+}
 
+struct ServoBenchArgs {
+  bool smoke = false, json = false;
+  std::string scenario_name = "thesis-sem-1000x";
+  int starts = 50, max_iterations = 60, timing_iterations = 200;
+};
+
+nlohmann::json BenchServoJson(const ServoBenchArgs& a, const BenchScene& b, const IterationCosts& c,
+                              const SuccessFigures& f) {
   nlohmann::json j;
-  j["jacobian_fd_agreement"] = JacobianFdAgreement(smoke);
+  j["jacobian_fd_agreement"] = JacobianFdAgreement(a.smoke);
   j["bench"] = "servo";
   // Simulator truths handed to the servo here: the desired view's true depth
   // (DesiredImage, RunClosedLoop's use_depth) and the column focused at the goal.
   j["uses_truth"] = nlohmann::json::array({"height_map", "in_focus_wd"});
-  j["smoke"] = smoke;
-  j["scenario"] = sc.name;
-  j["image_size"] = {column.width, column.height};
+  j["smoke"] = a.smoke;
+  j["scenario"] = b.sc.name;
+  j["image_size"] = {b.column.width, b.column.height};
   j["threads"] = 1;
-  j["iteration_ms"] = ms_par;
-  j["iteration_ms_by_config"] = {{"parallel5_lm_desired", ms_par},
-                                 {"parallel5_lm_current", ms_par_cur},
-                                 {"parallel5_lm_mean", ms_par_mean},
-                                 {"perspective6_lm_desired", ms_persp}};
-  j["visp"] = visp;
-  if (visp.value("available", false)) {
-    j["visp_iteration_ms"] = visp["visp_servo_ms"];
-    j["visp_lm_iteration_ms"] = visp["visp_lm_ms"];
+  j["iteration_ms"] = c.ms_par;
+  j["iteration_ms_by_config"] = {{"parallel5_lm_desired", c.ms_par},
+                                 {"parallel5_lm_current", c.ms_par_cur},
+                                 {"parallel5_lm_mean", c.ms_par_mean},
+                                 {"perspective6_lm_desired", c.ms_persp}};
+  j["visp"] = c.visp;
+  if (c.visp.value("available", false)) {
+    j["visp_iteration_ms"] = c.visp["visp_servo_ms"];
+    j["visp_lm_iteration_ms"] = c.visp["visp_lm_ms"];
   } else {
     j["visp_iteration_ms"] = nullptr;
   }
-  j["success_rate"] = {{"coarse", double(ok_coarse) / starts}, {"plain", double(ok_plain) / starts}};
-  j["starts"] = starts;
-  j["max_iterations"] = max_iterations;
-  j["median_iterations"] = {{"coarse", Median(its_coarse)}, {"plain", Median(its_plain)}};
-  j["success_rate_wall_s"] = loop_s;
+  j["success_rate"] = {{"coarse", double(f.ok_coarse) / a.starts}, {"plain", double(f.ok_plain) / a.starts}};
+  j["starts"] = a.starts;
+  j["max_iterations"] = a.max_iterations;
+  j["median_iterations"] = {{"coarse", Median(f.its_coarse)}, {"plain", Median(f.its_plain)}};
+  j["success_rate_wall_s"] = f.loop_s;
   j["method"] =
-      "ServoStep median over " + std::to_string(timing_iterations) +
+      "ServoStep median over " + std::to_string(a.timing_iterations) +
       " iterations (filter + error + J^T e + law + diagnostics; render excluded), cv::setNumThreads(1); "
       "ViSP: vpFeatureLuminance::buildFrom + vpServo::computeControlLaw (DESIRED, pseudo-inverse), 6-DoF "
       "perspective, same frames; success: |x|,|y|,|rz|*w/2 < 0.5 px after the loop, starts x,y in +-30% FOV, "
       "rz in +-10 deg, seeded";
-  if (json) {
-    std::printf("%s\n", j.dump(1).c_str());
+  return j;
+}
+
+int RunBenchServo(int argc, char** argv) {
+  CLI::App app{"Photometric servo benchmark: iteration cost (ours vs ViSP 3.5) and success rate over far starts"};
+  ServoBenchArgs a;
+  app.add_flag("--smoke", a.smoke, "a run of a few seconds (256 px, 3 starts)");
+  app.add_flag("--json", a.json, "print one JSON object");
+  app.add_option("--scenario", a.scenario_name, "scenario (parallel projection)");
+  app.add_option("--starts", a.starts, "random starts for the success rate")->check(CLI::Range(1, 1000));
+  app.add_option("--max-iterations", a.max_iterations, "iteration limit per start")->check(CLI::Range(1, 10000));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  cv::setNumThreads(1);  // one core: the figure the issue asks for
+  sim::Scenario sc = sim::LoadScenario(a.scenario_name);
+  if (a.smoke) {
+    sc.column.width = 256;
+    sc.column.height = 256;
+    a.starts = std::min(a.starts, 3);
+    a.max_iterations = std::min(a.max_iterations, 30);
+    a.timing_iterations = 30;
+  }
+  const sim::Microscope mic(sc);
+  const Pose6 goal = sc.goal_pose;
+  const sim::ColumnState column = LoopColumn(mic, goal);
+  const BenchScene b{sc, mic, goal, column, FeatureOptionsFor(mic, goal), mic.Render(goal, column, sc.seed)};
+  auto desired = DesiredImage::Make(b.desired_img.frame, b.feature, b.desired_img.depth_um);
+  if (!desired.ok()) {
+    std::fprintf(stderr, "semvs bench servo: %s\n", desired.status().ToString().c_str());
+    return 1;
+  }
+  const IterationCosts c = MeasureIterationCosts(b, a.timing_iterations, a.smoke);
+  const SuccessFigures f = MeasureSuccessRate(b, a.starts, a.max_iterations);
+  if (a.json) {
+    std::printf("%s\n", BenchServoJson(a, b, c, f).dump(1).c_str());
   } else {
     std::printf("servo bench (%s, %dx%d, one core)\n  iteration: %.3f ms (5-DoF parallel LM, L at desired)\n"
                 "  current %.3f ms, mean %.3f ms, 6-DoF perspective %.3f ms\n  ViSP: %s\n"
                 "  success rate over %d starts: coarse %.2f, plain %.2f\n",
-                sc.name.c_str(), column.width, column.height, ms_par, ms_par_cur, ms_par_mean, ms_persp,
-                visp.dump().c_str(), starts, double(ok_coarse) / starts, double(ok_plain) / starts);
+                sc.name.c_str(), column.width, column.height, c.ms_par, c.ms_par_cur, c.ms_par_mean, c.ms_persp,
+                c.visp.dump().c_str(), a.starts, double(f.ok_coarse) / a.starts, double(f.ok_plain) / a.starts);
   }
   return 0;
 }

@@ -94,117 +94,144 @@ int TrackImages(const std::string& dir, const std::string& roi_text, double pixe
   return 0;
 }
 
-int RunTrack(int argc, char** argv) {
-  CLI::App app{"Track a template over a simulated 4-DoF motion (thesis §7.5) or an image sequence."};
+// The command line of `semvs track`.
+struct TrackArgs {
   std::string scenario = "thesis-sem-1000x", motion_file, preset, method_s = "defocus", warp_s = "srt";
   std::string depth_s = "particle_filter", images, roi_text;
   int frames = 100, roi_size = 128;
   double dwell_us = 0, pixel_size_um = 1;
   uint64_t seed = 1;
   bool json = false;
-  app.add_option("--scenario", scenario, "scenario name or .yaml path");
-  auto* mf = app.add_option("--motion", motion_file, "CSV motion file: t_s,x_um,y_um,z_um,rz_deg (offsets from the goal)");
-  app.add_option("--motion-preset", preset, "thesis-4dof | fast | xy | static (default thesis-4dof)")->excludes(mf);
-  app.add_option("--frames", frames, "frames of a preset motion");
-  app.add_option("--method", method_s, "ssd | zncc | defocus");
-  app.add_option("--warp", warp_s, "translation | srt | srt-scale | affine | homography");
-  app.add_option("--depth", depth_s, "depth fused into the pose: none | sigma | gradient | particle_filter");
-  app.add_option("--dwell-us", dwell_us, "scan speed: dwell per pixel (us), default the scenario's");
-  app.add_option("--roi-size", roi_size, "template size (px), centred in the first frame");
-  app.add_option("--seed", seed, "noise seed");
-  app.add_option("--images", images, "track a real image sequence in this folder (sorted by name)");
-  app.add_option("--roi", roi_text, "with --images: template x,y,w,h (default a centred 128x128)");
-  app.add_option("--pixel-size-um", pixel_size_um, "with --images: pixel size on the sample");
-  app.add_flag("--json", json, "JSON output");
+};
+
+void AddTrackOptions(CLI::App& app, TrackArgs* a) {
+  app.add_option("--scenario", a->scenario, "scenario name or .yaml path");
+  auto* mf =
+      app.add_option("--motion", a->motion_file, "CSV motion file: t_s,x_um,y_um,z_um,rz_deg (offsets from the goal)");
+  app.add_option("--motion-preset", a->preset, "thesis-4dof | fast | xy | static (default thesis-4dof)")->excludes(mf);
+  app.add_option("--frames", a->frames, "frames of a preset motion");
+  app.add_option("--method", a->method_s, "ssd | zncc | defocus");
+  app.add_option("--warp", a->warp_s, "translation | srt | srt-scale | affine | homography");
+  app.add_option("--depth", a->depth_s, "depth fused into the pose: none | sigma | gradient | particle_filter");
+  app.add_option("--dwell-us", a->dwell_us, "scan speed: dwell per pixel (us), default the scenario's");
+  app.add_option("--roi-size", a->roi_size, "template size (px), centred in the first frame");
+  app.add_option("--seed", a->seed, "noise seed");
+  app.add_option("--images", a->images, "track a real image sequence in this folder (sorted by name)");
+  app.add_option("--roi", a->roi_text, "with --images: template x,y,w,h (default a centred 128x128)");
+  app.add_option("--pixel-size-um", a->pixel_size_um, "with --images: pixel size on the sample");
+  app.add_flag("--json", a->json, "JSON output");
+}
+
+// The rendered sequence of the scenario along the motion (file or preset).
+simrun::Sequence RenderTrackSequence(const TrackArgs& a, DepthSource depth) {
+  simrun::SequenceOptions seq_opt;
+  seq_opt.scenario = a.scenario;
+  seq_opt.dwell_us = a.dwell_us;
+  seq_opt.seed = a.seed;
+  seq_opt.depth_sweep = depth != DepthSource::kNone;
+  // Frame time first (the motion is sampled per frame).
+  sim::Scenario sc = sim::LoadScenario(a.scenario);
+  if (a.dwell_us > 0) sc.column.dwell_time_us = a.dwell_us;
+  std::string why;
+  SEMVS_THROW_UNLESS(sc.column.IsValid(&why), why);
+  auto motion = a.motion_file.empty()
+                    ? simrun::MotionPreset(a.preset.empty() ? "thesis-4dof" : a.preset, a.frames, sc.column.FrameTimeS())
+                    : simrun::LoadMotionFile(a.motion_file);
+  SEMVS_THROW_UNLESS(motion.ok(), motion.status().message());
+  auto seq = simrun::RenderSequence(*motion, seq_opt);
+  SEMVS_THROW_UNLESS(seq.ok(), seq.status().message());
+  return std::move(seq).value();
+}
+
+// One frame of the run: status, quality, truth and, when tracked, the estimate, its std and error.
+nlohmann::json FrameJson(const simrun::FrameRecord& r) {
+  const bool ok = r.est.track.state.status == TrackStatus::kOk;
+  nlohmann::json j{{"index", r.index}, {"t_s", r.t_s}, {"status", ok ? "ok" : "lost"},
+                   {"quality", r.est.track.quality}, {"sigma_px", r.est.track.sigma_px},
+                   {"centre_error_px", Num(r.centre_error_px)}, {"truth", PoseJson(r.truth)},
+                   {"time_ms", r.est.time_ms}};
+  if (ok && r.est.pose_valid) {
+    j["estimate"] = PoseJson(r.est.stage_pose);
+    j["std"] = {{"x_um", Num(r.est.stage_std(0))}, {"y_um", Num(r.est.stage_std(1))},
+                {"z_um", Num(r.est.stage_std(2))}, {"rz_deg", Num(r.est.stage_std(5) * kRadToDeg)}};
+    j["error"] = {{"x_um", r.est.stage_pose.x_um - r.truth.x_um},
+                  {"y_um", r.est.stage_pose.y_um - r.truth.y_um},
+                  {"rz_deg", (r.est.stage_pose.rz_rad - r.truth.rz_rad) * kRadToDeg}};
+    j["z_sigma_um"] = r.est.z_sigma_um ? Num(*r.est.z_sigma_um) : nullptr;
+    j["z_gradient_um"] = r.est.z_gradient_um ? Num(*r.est.z_gradient_um) : nullptr;
+    j["z_particle_filter_um"] = r.est.z_particle_filter_um ? Num(*r.est.z_particle_filter_um) : nullptr;
+  } else {
+    j["why_lost"] = r.est.track.why_lost;
+  }
+  return j;
+}
+
+nlohmann::json RunJson(const TrackArgs& a, WarpKind warp, DepthSource depth, const simrun::Sequence& seq,
+                       const simrun::RunReport& rep) {
+  nlohmann::json fr = nlohmann::json::array();
+  for (const auto& r : rep.frames) fr.push_back(FrameJson(r));
+  return {{"scenario", a.scenario}, {"method", a.method_s}, {"warp", ToString(warp)},
+          {"dwell_us", seq.column.dwell_time_us}, {"frames_total", rep.frames_total},
+          {"frames_tracked", rep.frames_tracked}, {"lost_frames", rep.lost_frames},
+          {"depth", {{"source", ToString(depth)}, {"trained", rep.depth_trained}, {"message", rep.depth_message}}},
+          {"rmse", {{"x_um", Num(rep.rmse_x_um)}, {"y_um", Num(rep.rmse_y_um)},
+                    {"rz_deg", Num(rep.rmse_rz_deg)}, {"z_um_sigma", Num(rep.rmse_z_sigma_um)},
+                    {"z_um_gradient", Num(rep.rmse_z_gradient_um)},
+                    {"z_um_particle_filter", Num(rep.rmse_z_pf_um)}}},
+          {"ms_per_frame", rep.ms_per_frame}, {"ms_per_frame_tracker", rep.ms_per_frame_tracker},
+          {"frames", fr}};
+}
+
+void PrintRun(const TrackArgs& a, WarpKind warp, const simrun::Sequence& seq, const simrun::RunReport& rep) {
+  std::printf("# %s, %s/%s, dwell %.2f us, %d frames; depth: %s\n", a.scenario.c_str(), a.method_s.c_str(),
+              ToString(warp), seq.column.dwell_time_us, rep.frames_total, rep.depth_message.c_str());
+  std::printf("#  k   t_s  status    q   sigma |  x_est   y_est   z_est  rz_est |  x_true  y_true  z_true rz_true | err_px\n");
+  for (const auto& r : rep.frames) {
+    const bool ok = r.est.track.state.status == TrackStatus::kOk;
+    const Pose6& e = r.est.stage_pose;
+    std::printf("%4d %6.2f %-6s %5.3f %5.2f | %7.2f %7.2f %7.1f %7.3f | %7.2f %7.2f %7.1f %7.3f | %6.3f %s\n",
+                r.index, r.t_s, ok ? "ok" : "LOST", r.est.track.quality, r.est.track.sigma_px, e.x_um, e.y_um,
+                e.z_um, e.rz_rad * kRadToDeg, r.truth.x_um, r.truth.y_um, r.truth.z_um,
+                r.truth.rz_rad * kRadToDeg, r.centre_error_px, ok ? "" : r.est.track.why_lost.c_str());
+  }
+  std::printf("# tracked %d/%d until loss, %zu frames flagged lost\n", rep.frames_tracked, rep.frames_total,
+              rep.lost_frames.size());
+  std::printf("# RMSE x %.3f um, y %.3f um, rz %.4f deg, z(sigma) %.2f um, z(G) %.2f um, z(PF) %.2f um\n",
+              rep.rmse_x_um, rep.rmse_y_um, rep.rmse_rz_deg, rep.rmse_z_sigma_um, rep.rmse_z_gradient_um,
+              rep.rmse_z_pf_um);
+  std::printf("# %.3f ms/frame (tracker alone %.3f ms)\n", rep.ms_per_frame, rep.ms_per_frame_tracker);
+}
+
+int RunTrack(int argc, char** argv) {
+  CLI::App app{"Track a template over a simulated 4-DoF motion (thesis §7.5) or an image sequence."};
+  TrackArgs a;
+  AddTrackOptions(app, &a);
   CLI11_PARSE(app, argc, argv);
   try {
-    auto method = ParseMethod(method_s);
+    auto method = ParseMethod(a.method_s);
     SEMVS_THROW_UNLESS(method.ok(), method.status().message());
-    auto warp = ParseWarpKind(warp_s);
+    auto warp = ParseWarpKind(a.warp_s);
     SEMVS_THROW_UNLESS(warp.ok(), warp.status().message());
-    auto depth = ParseDepth(depth_s);
+    auto depth = ParseDepth(a.depth_s);
     SEMVS_THROW_UNLESS(depth.ok(), depth.status().message());
-    if (!images.empty()) {
-      SEMVS_THROW_UNLESS(pixel_size_um > 0, "--pixel-size-um must be > 0");
+    if (!a.images.empty()) {
+      SEMVS_THROW_UNLESS(a.pixel_size_um > 0, "--pixel-size-um must be > 0");
       SessionOptions so;
       so.tracker.method = *method;
       so.tracker.warp = *warp;
-      return TrackImages(images, roi_text, pixel_size_um, so, json);
+      return TrackImages(a.images, a.roi_text, a.pixel_size_um, so, a.json);
     }
-    simrun::SequenceOptions seq_opt;
-    seq_opt.scenario = scenario;
-    seq_opt.dwell_us = dwell_us;
-    seq_opt.seed = seed;
-    seq_opt.depth_sweep = *depth != DepthSource::kNone;
-    // Frame time first (the motion is sampled per frame).
-    sim::Scenario sc = sim::LoadScenario(scenario);
-    if (dwell_us > 0) sc.column.dwell_time_us = dwell_us;
-    std::string why;
-    SEMVS_THROW_UNLESS(sc.column.IsValid(&why), why);
-    auto motion = motion_file.empty()
-                      ? simrun::MotionPreset(preset.empty() ? "thesis-4dof" : preset, frames, sc.column.FrameTimeS())
-                      : simrun::LoadMotionFile(motion_file);
-    SEMVS_THROW_UNLESS(motion.ok(), motion.status().message());
-    auto seq = simrun::RenderSequence(*motion, seq_opt);
-    SEMVS_THROW_UNLESS(seq.ok(), seq.status().message());
+    const simrun::Sequence seq = RenderTrackSequence(a, *depth);
     simrun::RunOptions ro;
-    ro.session = simrun::SessionOptionsFor(*seq, *method, *warp);
+    ro.session = simrun::SessionOptionsFor(seq, *method, *warp);
     ro.session.depth_source = *depth;
-    ro.roi_size_px = roi_size;
-    auto rep = simrun::RunTracking(*seq, ro);
+    ro.roi_size_px = a.roi_size;
+    auto rep = simrun::RunTracking(seq, ro);
     SEMVS_THROW_UNLESS(rep.ok(), rep.status().message());
-    if (json) {
-      nlohmann::json fr = nlohmann::json::array();
-      for (const auto& r : rep->frames) {
-        const bool ok = r.est.track.state.status == TrackStatus::kOk;
-        nlohmann::json j{{"index", r.index}, {"t_s", r.t_s}, {"status", ok ? "ok" : "lost"},
-                         {"quality", r.est.track.quality}, {"sigma_px", r.est.track.sigma_px},
-                         {"centre_error_px", Num(r.centre_error_px)}, {"truth", PoseJson(r.truth)},
-                         {"time_ms", r.est.time_ms}};
-        if (ok && r.est.pose_valid) {
-          j["estimate"] = PoseJson(r.est.stage_pose);
-          j["std"] = {{"x_um", Num(r.est.stage_std(0))}, {"y_um", Num(r.est.stage_std(1))},
-                      {"z_um", Num(r.est.stage_std(2))}, {"rz_deg", Num(r.est.stage_std(5) * kRadToDeg)}};
-          j["error"] = {{"x_um", r.est.stage_pose.x_um - r.truth.x_um},
-                        {"y_um", r.est.stage_pose.y_um - r.truth.y_um},
-                        {"rz_deg", (r.est.stage_pose.rz_rad - r.truth.rz_rad) * kRadToDeg}};
-          j["z_sigma_um"] = r.est.z_sigma_um ? Num(*r.est.z_sigma_um) : nullptr;
-          j["z_gradient_um"] = r.est.z_gradient_um ? Num(*r.est.z_gradient_um) : nullptr;
-          j["z_particle_filter_um"] = r.est.z_particle_filter_um ? Num(*r.est.z_particle_filter_um) : nullptr;
-        } else {
-          j["why_lost"] = r.est.track.why_lost;
-        }
-        fr.push_back(j);
-      }
-      nlohmann::json out{{"scenario", scenario}, {"method", method_s}, {"warp", ToString(*warp)},
-                         {"dwell_us", seq->column.dwell_time_us}, {"frames_total", rep->frames_total},
-                         {"frames_tracked", rep->frames_tracked}, {"lost_frames", rep->lost_frames},
-                         {"depth", {{"source", ToString(*depth)}, {"trained", rep->depth_trained}, {"message", rep->depth_message}}},
-                         {"rmse", {{"x_um", Num(rep->rmse_x_um)}, {"y_um", Num(rep->rmse_y_um)},
-                                   {"rz_deg", Num(rep->rmse_rz_deg)}, {"z_um_sigma", Num(rep->rmse_z_sigma_um)},
-                                   {"z_um_gradient", Num(rep->rmse_z_gradient_um)},
-                                   {"z_um_particle_filter", Num(rep->rmse_z_pf_um)}}},
-                         {"ms_per_frame", rep->ms_per_frame}, {"ms_per_frame_tracker", rep->ms_per_frame_tracker},
-                         {"frames", fr}};
-      std::cout << out.dump(2) << "\n";
+    if (a.json) {
+      std::cout << RunJson(a, *warp, *depth, seq, *rep).dump(2) << "\n";
     } else {
-      std::printf("# %s, %s/%s, dwell %.2f us, %d frames; depth: %s\n", scenario.c_str(), method_s.c_str(),
-                  ToString(*warp), seq->column.dwell_time_us, rep->frames_total, rep->depth_message.c_str());
-      std::printf("#  k   t_s  status    q   sigma |  x_est   y_est   z_est  rz_est |  x_true  y_true  z_true rz_true | err_px\n");
-      for (const auto& r : rep->frames) {
-        const bool ok = r.est.track.state.status == TrackStatus::kOk;
-        const Pose6& e = r.est.stage_pose;
-        std::printf("%4d %6.2f %-6s %5.3f %5.2f | %7.2f %7.2f %7.1f %7.3f | %7.2f %7.2f %7.1f %7.3f | %6.3f %s\n",
-                    r.index, r.t_s, ok ? "ok" : "LOST", r.est.track.quality, r.est.track.sigma_px, e.x_um, e.y_um,
-                    e.z_um, e.rz_rad * kRadToDeg, r.truth.x_um, r.truth.y_um, r.truth.z_um,
-                    r.truth.rz_rad * kRadToDeg, r.centre_error_px, ok ? "" : r.est.track.why_lost.c_str());
-      }
-      std::printf("# tracked %d/%d until loss, %zu frames flagged lost\n", rep->frames_tracked, rep->frames_total,
-                  rep->lost_frames.size());
-      std::printf("# RMSE x %.3f um, y %.3f um, rz %.4f deg, z(sigma) %.2f um, z(G) %.2f um, z(PF) %.2f um\n",
-                  rep->rmse_x_um, rep->rmse_y_um, rep->rmse_rz_deg, rep->rmse_z_sigma_um, rep->rmse_z_gradient_um,
-                  rep->rmse_z_pf_um);
-      std::printf("# %.3f ms/frame (tracker alone %.3f ms)\n", rep->ms_per_frame, rep->ms_per_frame_tracker);
+      PrintRun(a, *warp, seq, *rep);
     }
     return 0;
   } catch (const std::exception& e) {
