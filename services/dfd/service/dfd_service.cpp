@@ -37,16 +37,19 @@ class DfdService : public dds::ManagedService {
     options_ = ServiceOptionTable().Parse(config);
     estimator_ = options_.ToEstimator();
     depth_options_ = options_.ToDepthMap();
-    estimates_ = participant().MakeWriter<msg::SharpnessEstimate>(dds::topics::kDfdEstimate,
-                                                                  dds::qos::kImageReliable);
-    model_ = participant().MakeWriter<msg::DfdModel>(dds::topics::kDfdModel, dds::qos::kState);
-    depth_map_ = participant().MakeWriter<msg::DepthMap>(dds::topics::kDfdDepthMap, dds::qos::kState);
-    frames_ = std::make_unique<dds::FrameInput>(
+    dds_ = std::make_unique<DdsEntities>();
+    // The sweep's port first: OnFrame hands it every frame.
+    dds_->sweep = std::make_unique<SweepIo>(participant(), dispatcher(), options_.stage_timeout_s, options_.frame_timeout_s);
+    dds_->estimates =
+        participant().MakeWriter<msg::SharpnessEstimate>(dds::topics::kDfdEstimate, dds::qos::kImageReliable);
+    dds_->model = participant().MakeWriter<msg::DfdModel>(dds::topics::kDfdModel, dds::qos::kState);
+    dds_->depth_map = participant().MakeWriter<msg::DepthMap>(dds::topics::kDfdDepthMap, dds::qos::kState);
+    dds_->frames = std::make_unique<dds::FrameInput>(
         participant(), dispatcher(), frame_transport(), [this](const dds::FrameRef& f) { OnFrame(f); },
         [this](const std::string& why) { ReportError(why); });
-    server_ = std::make_unique<DfdServer>(participant(), dispatcher(), dds::topics::kDfdRequest,
-                                          [this](const msg::DfdRequest& r, msg::DfdReply* rep) { OnRequest(r, rep); });
-    sweep_ = std::make_unique<SweepIo>(participant(), dispatcher(), options_.stage_timeout_s, options_.frame_timeout_s);
+    dds_->server = std::make_unique<DfdServer>(
+        participant(), dispatcher(), dds::topics::kDfdRequest,
+        [this](const msg::DfdRequest& r, msg::DfdReply* rep) { OnRequest(r, rep); });
     PublishModel();
     return Status::Ok();
   }
@@ -54,12 +57,7 @@ class DfdService : public dds::ManagedService {
   void OnShutdown() override {
     cancel_ = true;
     JoinWorker();
-    server_.reset();
-    sweep_.reset();
-    model_.reset();
-    depth_map_.reset();
-    estimates_.reset();
-    frames_.reset();
+    dds_.reset();
   }
 
  private:
@@ -79,12 +77,12 @@ class DfdService : public dds::ManagedService {
         rep.status().code(next.status().code() == StatusCode::kRefused ? msg::REPLY_REFUSED : msg::REPLY_ERROR);
         rep.status().message(next.status().message());
       }
-      server_->Reply(req, rep);
+      dds_->server->Reply(req, rep);
     }
     EstimatorOutput out = EstimateFrame(frame, state_, estimator_);
     state_ = std::move(out.next);
-    estimates_->Write(ToMsg(out, frame));
-    sweep_->OnFrame(ref, out);  // a sweep waiting for this frame takes it
+    dds_->estimates->Write(ToMsg(out, frame));
+    dds_->sweep->OnFrame(ref, out);  // a sweep waiting for this frame takes it
   }
 
   void OnRequest(const msg::DfdRequest& req, msg::DfdReply* rep) {
@@ -130,7 +128,7 @@ class DfdService : public dds::ManagedService {
     const int max_steps = depth_map ? std::min(256, options_.max_sweep_steps) : options_.max_sweep_steps;
     SEMVS_THROW_UNLESS(steps >= 6 && steps <= max_steps, "sweep has " << steps << " steps; allowed 6.." << max_steps);
     if (depth_map && !req.output_file().empty()) CheckTiffPath(req.output_file());
-    SEMVS_THROW_UNLESS(!depth_map || sweep_->last_stage_z().has_value(),
+    SEMVS_THROW_UNLESS(!depth_map || dds_->sweep->last_stage_z().has_value(),
                        "no frame with a stage pose seen yet: a depth map needs frames stamped with the stage z");
     JoinWorker();
     training_ = true;
@@ -138,7 +136,7 @@ class DfdService : public dds::ManagedService {
     rep->status().code(msg::REPLY_ACCEPTED);
     rep->status().message(std::string(depth_map ? "depth-map" : "training") + " sweep of " + std::to_string(steps) +
                           " steps started");
-    sweep_->Begin(req.z_step_um());
+    dds_->sweep->Begin(req.z_step_um());
     const SweepPlan plan{req.z_from_um(), req.z_step_um(), steps};
     worker_ = std::thread([this, req, plan, depth_map] {
       if (depth_map) {
@@ -157,7 +155,7 @@ class DfdService : public dds::ManagedService {
     std::vector<TrainingSample> samples;
     std::vector<SweepImage> images;
     Frame first;
-    const SweepResult run = sweep_->Drive(plan, cancel_, [&](double z, Captured&& c) {
+    const SweepResult run = dds_->sweep->Drive(plan, cancel_, [&](double z, Captured&& c) {
       if (images.empty()) first = c.frame;
       images.push_back({z, c.frame.image});
       if (!c.estimate) return;  // texture-less at this depth: no sample
@@ -207,7 +205,7 @@ class DfdService : public dds::ManagedService {
         rep.status().message("training failed: " + model.status().message() + optics_note);
         ReportError(rep.status().message());
       }
-      server_->Reply(req, rep);
+      dds_->server->Reply(req, rep);
       training_ = false;
     });
   }
@@ -215,11 +213,11 @@ class DfdService : public dds::ManagedService {
   // DFD_DEPTH_MAP (depth_map_request.h); the map is published and the request answered on the dispatcher.
   void RunDepthMap(msg::DfdRequest req, SweepPlan plan) {
     const std::string file = req.output_file().empty() ? options_.depth_map_file : req.output_file();
-    DepthMapOutcome out = RunDepthMapSweep(*sweep_, plan, cancel_, depth_options_, file);
+    DepthMapOutcome out = RunDepthMapSweep(*dds_->sweep, plan, cancel_, depth_options_, file);
     dispatcher().Post([this, req, out = std::move(out)] {
-      if (out.map) depth_map_->Write(*out.map);
+      if (out.map) dds_->depth_map->Write(*out.map);
       if (out.stage_not_back) ReportError(out.reply.status().message());
-      server_->Reply(req, out.reply);
+      dds_->server->Reply(req, out.reply);
       training_ = false;
     });
   }
@@ -235,7 +233,7 @@ class DfdService : public dds::ManagedService {
       if (state_.model->sigma_model) m.sigma_coeffs(state_.model->sigma_model->Serialize());
     }
     if (optics_) OpticsToMsg(*optics_, &m);
-    model_->Write(m);
+    dds_->model->Write(m);
   }
 
   void JoinWorker() {
@@ -250,12 +248,18 @@ class DfdService : public dds::ManagedService {
   std::optional<msg::DfdRequest> pending_reference_;
   std::atomic<bool> training_{false}, cancel_{false};
   std::thread worker_;
-  std::unique_ptr<dds::FrameInput> frames_;
-  std::unique_ptr<dds::Writer<msg::SharpnessEstimate>> estimates_;
-  std::unique_ptr<dds::Writer<msg::DfdModel>> model_;
-  std::unique_ptr<dds::Writer<msg::DepthMap>> depth_map_;
-  std::unique_ptr<DfdServer> server_;
-  std::unique_ptr<SweepIo> sweep_;
+  // Every DDS entity of the adapter, made in OnConfigure, dropped at once in
+  // OnShutdown in reverse order (the server and the frames first, the sweep's
+  // port, which OnFrame uses, last).
+  struct DdsEntities {
+    std::unique_ptr<SweepIo> sweep;
+    std::unique_ptr<dds::Writer<msg::SharpnessEstimate>> estimates;
+    std::unique_ptr<dds::Writer<msg::DepthMap>> depth_map;
+    std::unique_ptr<dds::Writer<msg::DfdModel>> model;
+    std::unique_ptr<dds::FrameInput> frames;
+    std::unique_ptr<DfdServer> server;
+  };
+  std::unique_ptr<DdsEntities> dds_;
 };
 
 }  // namespace
