@@ -49,6 +49,11 @@ const EnumNames<msg::ColumnCommandKind, 5> kColumnKind{
      "COLUMN_SET_STREAMING"}};
 const EnumNames<msg::DfdRequestKind, 5> kDfdKind{
     {"DFD_SET_REFERENCE", "DFD_SET_FUNCTION", "DFD_TRAIN_SWEEP", "DFD_RESET", "DFD_DEPTH_MAP"}};
+const EnumNames<msg::DfdFunction, 11> kDfdFunction{
+    {"DFD_FUNCTION_UNSET", "DFD_FUNCTION_THRESHOLD_ABSOLUTE_GRADIENT", "DFD_FUNCTION_SQUARED_GRADIENT",
+     "DFD_FUNCTION_BRENNER", "DFD_FUNCTION_TENENGRAD", "DFD_FUNCTION_GAUSSIAN_DERIVATIVE",
+     "DFD_FUNCTION_NORMALIZED_VARIANCE", "DFD_FUNCTION_VOLLATH_F4", "DFD_FUNCTION_VOLLATH_F5", "DFD_FUNCTION_RANGE",
+     "DFD_FUNCTION_ENTROPY"}};
 const EnumNames<msg::ServoRequestKind, 4> kServoKind{
     {"SERVO_SET_DESIRED", "SERVO_SET_GAINS", "SERVO_SET_LAW", "SERVO_CLEAR"}};
 const EnumNames<msg::TrackStatus, 3> kTrack{{"TRACK_IDLE", "TRACK_OK", "TRACK_LOST"}};
@@ -250,7 +255,7 @@ json ToJson(const msg::StageCommand& m) {
 json ToJson(const msg::ColumnCommand& m) { return {{"kind", kColumnKind.Name(m.kind())}, {"value", m.value()}}; }
 json ToJson(const msg::GrabRequest& m) { return {{"count", m.count()}}; }
 json ToJson(const msg::DfdRequest& m) {
-  return {{"kind", kDfdKind.Name(m.kind())}, {"function", m.function()}, {"z_from_um", m.z_from_um()},
+  return {{"kind", kDfdKind.Name(m.kind())}, {"function", kDfdFunction.Name(m.function())}, {"z_from_um", m.z_from_um()},
           {"z_to_um", m.z_to_um()}, {"z_step_um", m.z_step_um()}, {"output_file", m.output_file()}};
 }
 json ToJson(const msg::ServoRequest& m) {
@@ -319,7 +324,8 @@ void FromJson(const json& j, msg::GrabRequest* m) {
 void FromJson(const json& j, msg::DfdRequest* m) {
   CheckObject(j, "dfd");
   if (j.contains("kind")) m->kind(kDfdKind.Parse(j["kind"], "kind"));
-  SEMVS_READ(j, m, function); SEMVS_READ(j, m, z_from_um); SEMVS_READ(j, m, z_to_um); SEMVS_READ(j, m, z_step_um);
+  if (j.contains("function")) m->function(kDfdFunction.Parse(j["function"], "function"));
+  SEMVS_READ(j, m, z_from_um); SEMVS_READ(j, m, z_to_um); SEMVS_READ(j, m, z_step_um);
   SEMVS_READ(j, m, output_file);
 }
 void FromJson(const json& j, msg::ServoRequest* m) {
