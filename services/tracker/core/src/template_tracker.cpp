@@ -16,6 +16,10 @@ namespace semvs::tracker {
 namespace {
 
 constexpr int kMaxUnknowns = kMaxWarpParams + 1;  // warp + sigma
+// A level ends when kMaxStalledSteps steps in a row lowered the cost by less
+// than kMinCostDecrease (relative): the minimum is reached to that precision.
+constexpr double kMinCostDecrease = 1e-4;
+constexpr int kMaxStalledSteps = 3;
 using MatN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxUnknowns, kMaxUnknowns>;
 using VecN = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxUnknowns, 1>;
 using MapVecf = Eigen::Map<Eigen::VectorXf>;
@@ -376,44 +380,75 @@ Tracker::Tracker(Tracker&&) noexcept = default;
 
 namespace {
 
-// Samples I at w(x, u) for every template pixel (bilinear). Pixels whose
-// four neighbours are not all inside the frame are listed in `out`, value 0.
-// Returns the mean variance a(1-a) per axis of the bilinear kernels used:
-// the blur that resampling itself adds.
-double WarpImage(const cv::Mat& I, const Eigen::Matrix3d& M, const std::vector<float>& xs,
-                 const std::vector<float>& ys, float* warped, std::vector<int>* out) {
+// Bilinear sample of I at (u, v), which must have its 4 neighbours inside.
+inline float Bilinear(const float* base, size_t stride, double u, double v, double* interp_var) {
+  const int iu = static_cast<int>(u), iv = static_cast<int>(v);
+  const float a = static_cast<float>(u - iu), b = static_cast<float>(v - iv);
+  const float* p = base + iv * stride + iu;
+  const float* q = p + stride;
+  if (interp_var) *interp_var += a * (1 - a) + b * (1 - b);
+  return (1 - b) * (p[0] + a * (p[1] - p[0])) + b * (q[0] + a * (q[1] - q[0]));
+}
+
+// True when the whole template grid maps strictly inside the frame (then no
+// pixel needs a bounds check): the image of the grid's rectangle is the
+// convex hull of its mapped corners when the projective denominator stays
+// positive over it, which holds when it is positive at the corners.
+bool GridInside(const Eigen::Matrix3d& M, const Template::Level& lv, double umax, double vmax) {
+  const double x0 = lv.x.front(), y0 = lv.y.front(), x1 = lv.x.back(), y1 = lv.y.back();
+  for (const Eigen::Vector2d& c : {Eigen::Vector2d(x0, y0), Eigen::Vector2d(x1, y0), Eigen::Vector2d(x1, y1),
+                                  Eigen::Vector2d(x0, y1)}) {
+    const Eigen::Vector3d p = M * c.homogeneous();
+    if (!(p.z() > 1e-9)) return false;
+    const double u = p.x() / p.z(), v = p.y() / p.z();
+    if (!(u >= 0 && v >= 0 && u < umax - 1e-6 && v < vmax - 1e-6)) return false;
+  }
+  return true;
+}
+
+// Samples I at w(x, u) for every template pixel (bilinear), row by row on
+// the template's regular grid. Pixels whose four neighbours are not all
+// inside the frame are listed in `out`, value 0. With interp_var, returns
+// there the mean variance a(1-a) per axis of the bilinear kernels used: the
+// blur that resampling itself adds.
+void WarpImage(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Level& lv, float* warped,
+               std::vector<int>* out, double* interp_var = nullptr) {
   out->clear();
-  double interp_var = 0;
-  const int N = static_cast<int>(xs.size());
+  double var = 0;
+  double* var_p = interp_var ? &var : nullptr;
   const double m00 = M(0, 0), m01 = M(0, 1), m02 = M(0, 2);
   const double m10 = M(1, 0), m11 = M(1, 1), m12 = M(1, 2);
   const double m20 = M(2, 0), m21 = M(2, 1), m22 = M(2, 2);
   const bool projective = m20 != 0 || m21 != 0 || m22 != 1;
   const double umax = I.cols - 1, vmax = I.rows - 1;
+  const bool inside = GridInside(M, lv, umax, vmax);
   const size_t stride = I.step1();
   const float* base = I.ptr<float>(0);
-  for (int i = 0; i < N; ++i) {
-    const double x = xs[i], y = ys[i];
-    double u = m00 * x + m01 * y + m02, v = m10 * x + m11 * y + m12;
-    if (projective) {
-      const double d = m20 * x + m21 * y + m22;
-      u /= d;
-      v /= d;
+  const double x0 = lv.x.front();
+  for (int r = 0; r < lv.h; ++r) {
+    const double y = lv.y[static_cast<size_t>(r) * lv.w];
+    const double bu = m01 * y + m02, bv = m11 * y + m12, bd = m21 * y + m22;
+    float* row = warped + static_cast<size_t>(r) * lv.w;
+    for (int c = 0; c < lv.w; ++c) {
+      const double x = x0 + c;
+      double u = m00 * x + bu, v = m10 * x + bv;
+      if (projective) {
+        const double d = 1.0 / (m20 * x + bd);
+        u *= d;
+        v *= d;
+      }
+      if (!inside && !(u >= 0 && v >= 0 && u < umax && v < vmax)) {
+        row[c] = 0;
+        out->push_back(r * lv.w + c);
+        continue;
+      }
+      row[c] = Bilinear(base, stride, u, v, var_p);
     }
-    if (!(u >= 0 && v >= 0 && u < umax && v < vmax)) {
-      warped[i] = 0;
-      out->push_back(i);
-      continue;
-    }
-    const int iu = static_cast<int>(u), iv = static_cast<int>(v);
-    const float a = static_cast<float>(u - iu), b = static_cast<float>(v - iv);
-    const float* p = base + iv * stride + iu;
-    const float* q = p + stride;
-    warped[i] = (1 - b) * (p[0] + a * (p[1] - p[0])) + b * (q[0] + a * (q[1] - q[0]));
-    interp_var += a * (1 - a) + b * (1 - b);
   }
-  const size_t inside = xs.size() - out->size();
-  return inside > 0 ? 0.5 * interp_var / inside : 0.0;
+  if (interp_var) {
+    const size_t in = static_cast<size_t>(lv.n_px) - out->size();
+    *interp_var = in > 0 ? 0.5 * var / static_cast<double>(in) : 0.0;
+  }
 }
 
 double MaxCornerMotion(const Warp& inc, int w, int h) {
@@ -591,112 +626,166 @@ bool Tracker::Search(const Warp& last, double sigma, Warp* found, std::string* w
   return true;
 }
 
+namespace {
+
+// Where sigma falls on the blurred-template grid: T_sigma = T[k] + a D[k].
+struct SigmaCell {
+  int k = 0;
+  float a = 0;
+};
+SigmaCell CellOf(bool defocus, double sigma, double step, int K) {
+  if (!defocus) return {};
+  const double f = std::clamp(sigma / step, 0.0, K - 1.0);
+  const int k = std::min(static_cast<int>(f), K - 1);
+  return {k, static_cast<float>(sigma - k * step)};
+}
+
+// The residual e = I(w(x)) - T_sigma(x) (SSD, defocus) or the difference of
+// the zero-mean unit-norm patches (ZNCC), 0 on the pixels outside the frame.
+// Returns the cost |e|^2 per visible pixel (ZNCC: |e|^2 = 2 (1 - ZNCC)).
+double Residual(const Template::Level& lv, Method method, SigmaCell c, const float* warped,
+                const std::vector<int>& out, float* residual) {
+  const int N = lv.n_px;
+  CMapVecf Iw(warped, N);
+  MapVecf e(residual, N);
+  const double m = N - static_cast<double>(out.size());
+  if (method == Method::kZncc) {
+    const double sum = Iw.cast<double>().sum(), ss = Iw.cast<double>().squaredNorm();
+    const double mean = sum / m;  // the outside pixels are 0 in Iw
+    const double norm = std::sqrt(std::max(ss - m * mean * mean, 1e-12));
+    e = ((Iw.array() - static_cast<float>(mean)) / static_cast<float>(norm)).matrix() - CMapVecf(lv.Tn[c.k].data(), N);
+  } else if (method == Method::kDefocus) {
+    e = Iw - CMapVecf(lv.T[c.k].data(), N) - c.a * CMapVecf(lv.D[c.k].data(), N);
+  } else {
+    e = Iw - CMapVecf(lv.T[0].data(), N);
+  }
+  for (int i : out) e[i] = 0;
+  return static_cast<double>(e.squaredNorm()) / std::max(m, 1.0);
+}
+
+// The Gauss-Newton system of the inverse-compositional step (eq. 7.5, 7.6):
+// b = J^T e with J = [SD, D] precomputed, H the precomputed Hessian minus
+// the pixels that fell outside the frame.
+void NormalEquations(const Template::Level& lv, bool defocus, int k, const float* residual,
+                     const std::vector<int>& out, VecN* b, MatN* H) {
+  const int N = lv.n_px, n = lv.n_unknowns, nw = lv.n_warp;
+  CMapVecf e(residual, N);
+  b->resize(n);
+  for (int j = 0; j < nw; ++j) (*b)(j) = CMapVecf(lv.SD[k].data() + static_cast<size_t>(j) * N, N).dot(e);
+  if (defocus) (*b)(nw) = CMapVecf(lv.D[k].data(), N).dot(e);
+  *H = lv.H[k];
+  if (out.empty()) return;
+  VecN Ji(n);
+  for (int i : out) {
+    for (int j = 0; j < nw; ++j) Ji(j) = lv.SD[k][static_cast<size_t>(j) * N + i];
+    if (defocus) Ji(nw) = lv.D[k][i];
+    H->noalias() -= Ji * Ji.transpose();
+  }
+}
+
+}  // namespace
+
 Tracker::Refinement Tracker::Refine(Warp* warp_io, double* sigma_io) {
   const Template& t = *tmpl_;
-  const TrackerOptions& opt = t.options_;
-  Workspace& ws = *ws_;
-  const bool defocus = opt.method == Method::kDefocus;
-  const int K = static_cast<int>(t.sigma_grid_px_.size());
-  const double sigma_step = opt.sigma_step_px;
-  const double sigma_max = t.sigma_grid_px_.back();
-  const int n_levels = static_cast<int>(t.levels_.size());
   Warp warp = *warp_io;
   double sigma = *sigma_io;
   Refinement run;
-  for (int L = n_levels - 1; L >= 0; --L) {
-    const Template::Level& lv = *t.levels_[L];
-    const cv::Mat& I = ws.pyramid[L];
-    const int N = lv.n_px, n = lv.n_unknowns, nw = lv.n_warp;
-    Warp w_level = warp.Rescaled(lv.scale);
-    const double tol = L == 0 ? opt.convergence_px : 0.05;
-    run.converged = false;
-    for (int it = 0; it < opt.max_iterations; ++it) {
-      ++run.iterations;
-      const double f = std::clamp(sigma / sigma_step, 0.0, K - 1.0);
-      const int k = defocus ? std::min(static_cast<int>(f), K - 1) : 0;
-      const float a = defocus ? static_cast<float>(sigma - k * sigma_step) : 0.f;
-      const double interp_var = WarpImage(I, w_level.Matrix(), lv.x, lv.y, ws.warped.data(), &ws.out);
-      if (L == 0) run.interp_var_px2 = interp_var;
-      CMapVecf Iw(ws.warped.data(), N);
-      MapVecf e(ws.residual.data(), N);
-      MapVecf model(ws.model.data(), N);
-      const double m = N - static_cast<double>(ws.out.size());
-      if (m < n + 2) break;
-      if (opt.method == Method::kZncc) {
-        const double s = Iw.cast<double>().sum();
-        const double ss = Iw.cast<double>().squaredNorm();
-        const double mean = s / m;
-        const double norm = std::sqrt(std::max(ss - m * mean * mean, 1e-12));
-        e = ((Iw.array() - static_cast<float>(mean)) / static_cast<float>(norm)).matrix() -
-            CMapVecf(lv.Tn[k].data(), N);
-        model = CMapVecf(lv.Tn[k].data(), N);
-      } else if (defocus) {
-        // T_sigma, linear between the grid levels (eq. 7.14 precomputed).
-        model = CMapVecf(lv.T[k].data(), N) + a * CMapVecf(lv.D[k].data(), N);
-        e = Iw - model;
-      } else {
-        model = CMapVecf(lv.T[0].data(), N);
-        e = Iw - model;
-      }
-      for (int i : ws.out) e[i] = 0;
-      if (L == 0) {
-        run.visible = m / N;
-        run.quality = MaskedZncc(ws.warped.data(), ws.model.data(), N, ws.out);
-      }
-      // b = J^T e, J = [SD, D] (eq. 7.5 in inverse-compositional form).
-      VecN b(n);
-      for (int j = 0; j < nw; ++j)
-        b(j) = CMapVecf(lv.SD[k].data() + static_cast<size_t>(j) * N, N).dot(e);
-      const bool joint_sigma = defocus && opt.sigma_update == SigmaUpdate::kJointIntensity;
-      if (defocus) b(nw) = CMapVecf(lv.D[k].data(), N).dot(e);
-      // Hessian of the visible pixels: the precomputed one (eq. 7.6) minus
-      // the pixels that fell outside the frame.
-      MatN H = lv.H[k];
-      if (!ws.out.empty()) {
-        VecN Ji(n);
-        for (int i : ws.out) {
-          for (int j = 0; j < nw; ++j) Ji(j) = lv.SD[k][static_cast<size_t>(j) * N + i];
-          if (defocus) Ji(nw) = lv.D[k][i];
-          H.noalias() -= Ji * Ji.transpose();
-        }
-      }
-      VecN delta;
-      if (joint_sigma) {
-        delta = H.ldlt().solve(b);
-      } else {
-        delta = VecN::Zero(n);
-        delta.head(nw) = H.topLeftCorner(nw, nw).ldlt().solve(b.head(nw));
-      }
-      if (!delta.allFinite()) break;
-      // Inverse-compositional update: w <- w o w(du)^-1.
-      const Warp inc(opt.warp, Warp(opt.warp).params() + delta.head(nw));
-      w_level = w_level.Compose(inc.Inverse());
-      double dsigma = 0;
-      if (joint_sigma) {
-        const double s_new = std::clamp(sigma + delta(nw), 0.0, sigma_max);
-        dsigma = s_new - sigma;
-        sigma = s_new;
-      } else if (defocus) {
-        // The thesis's alternation (eq. 7.12, 7.18): sigma such that
-        // G(T_sigma) matches G of the warped image.
-        const double g = MeanGradient(ws.warped.data(), lv.w, lv.h);
-        const double s_new = SigmaFromGradient(lv.G, sigma_step, g);
-        dsigma = s_new - sigma;
-        sigma = s_new;
-      }
-      if (!w_level.AllFinite()) break;
-      if (MaxCornerMotion(inc, lv.w, lv.h) < tol && std::abs(dsigma) < 0.005) {
-        run.converged = true;
-        break;
-      }
-    }
-    warp = w_level.Rescaled(1.0 / lv.scale);
+  for (int L = static_cast<int>(t.levels_.size()) - 1; L >= 0; --L) {
+    const double scale = t.levels_[L]->scale;
+    Warp w_level = warp.Rescaled(scale);
+    run.converged = RefineLevel(L, &w_level, &sigma, &run.iterations);
+    warp = w_level.Rescaled(1.0 / scale);
   }
-  const Template::Level& l0 = *t.levels_.front();
-  run.gradient = MeanGradient(ws.warped.data(), l0.w, l0.h);
+  Assess(warp, sigma, &run);
   *warp_io = warp;
   *sigma_io = sigma;
   return run;
+}
+
+bool Tracker::RefineLevel(int L, Warp* w_io, double* sigma_io, int* iterations) {
+  const Template& t = *tmpl_;
+  const TrackerOptions& opt = t.options_;
+  const Template::Level& lv = *t.levels_[L];
+  Workspace& ws = *ws_;
+  const bool defocus = opt.method == Method::kDefocus;
+  const bool joint_sigma = defocus && opt.sigma_update == SigmaUpdate::kJointIntensity;
+  const int K = static_cast<int>(t.sigma_grid_px_.size()), nw = lv.n_warp;
+  const double tol = L == 0 ? opt.convergence_px : 0.05;
+  Warp w = *w_io;
+  double sigma = *sigma_io;
+  // The lowest cost seen and its estimate: a step that no longer lowers the
+  // cost (model misfit makes Gauss-Newton circle around the minimum) ends the level.
+  double best_cost = std::numeric_limits<double>::infinity();
+  Warp best_w = w;
+  double best_sigma = sigma;
+  int stalled = 0;
+  bool converged = false;
+  VecN b;
+  MatN H;
+  for (int it = 0; it < opt.max_iterations; ++it) {
+    ++*iterations;
+    const SigmaCell c = CellOf(defocus, sigma, opt.sigma_step_px, K);
+    WarpImage(ws.pyramid[L], w.Matrix(), lv, ws.warped.data(), &ws.out);
+    if (lv.n_px - static_cast<double>(ws.out.size()) < lv.n_unknowns + 2) break;
+    const double cost = Residual(lv, opt.method, c, ws.warped.data(), ws.out, ws.residual.data());
+    if (cost < best_cost) {
+      stalled = cost < best_cost * (1 - kMinCostDecrease) ? 0 : stalled + 1;
+      best_cost = cost;
+      best_w = w;
+      best_sigma = sigma;
+    } else if (++stalled >= kMaxStalledSteps) {
+      converged = true;
+      break;
+    }
+    NormalEquations(lv, defocus, c.k, ws.residual.data(), ws.out, &b, &H);
+    VecN delta = VecN::Zero(lv.n_unknowns);
+    if (joint_sigma) delta = H.ldlt().solve(b);
+    else delta.head(nw) = H.topLeftCorner(nw, nw).ldlt().solve(b.head(nw));
+    if (!delta.allFinite()) break;
+    // Inverse-compositional update: w <- w o w(du)^-1.
+    const Warp inc(opt.warp, Warp(opt.warp).params() + delta.head(nw));
+    w = w.Compose(inc.Inverse());
+    double sigma_new = sigma;
+    if (joint_sigma) {
+      sigma_new = std::clamp(sigma + delta(nw), 0.0, t.sigma_grid_px_.back());
+    } else if (defocus) {
+      // The thesis's alternation (eq. 7.12, 7.18): sigma such that
+      // G(T_sigma) matches G of the warped image.
+      sigma_new = SigmaFromGradient(lv.G, opt.sigma_step_px, MeanGradient(ws.warped.data(), lv.w, lv.h));
+    }
+    const double dsigma = sigma_new - sigma;
+    sigma = sigma_new;
+    if (!w.AllFinite()) break;
+    if (MaxCornerMotion(inc, lv.w, lv.h) < tol && std::abs(dsigma) < 0.005) {
+      converged = true;
+      best_cost = -1;  // the last step is the estimate
+      break;
+    }
+  }
+  if (best_cost >= 0 && std::isfinite(best_cost)) {
+    w = best_w;
+    sigma = best_sigma;
+  }
+  *w_io = w;
+  *sigma_io = sigma;
+  return converged;
+}
+
+void Tracker::Assess(const Warp& warp, double sigma, Refinement* run) {
+  // The judged figures at the final estimate (full resolution).
+  const Template& t = *tmpl_;
+  const Template::Level& l0 = *t.levels_.front();
+  Workspace& ws = *ws_;
+  const int N = l0.n_px;
+  WarpImage(ws.pyramid[0], warp.Matrix(), l0, ws.warped.data(), &ws.out, &run->interp_var_px2);
+  const bool defocus = t.options_.method == Method::kDefocus;
+  const SigmaCell c = CellOf(defocus, sigma, t.options_.sigma_step_px, static_cast<int>(t.sigma_grid_px_.size()));
+  MapVecf model(ws.model.data(), N);
+  model = CMapVecf(l0.T[c.k].data(), N);
+  if (defocus) model += c.a * CMapVecf(l0.D[c.k].data(), N);
+  run->visible = (N - static_cast<double>(ws.out.size())) / N;
+  run->quality = MaskedZncc(ws.warped.data(), ws.model.data(), N, ws.out);
+  run->gradient = MeanGradient(ws.warped.data(), l0.w, l0.h);
 }
 
 cv::Mat Tracker::WarpedPatch() const {

@@ -150,6 +150,12 @@ class Tracker {
   };
   // Coarse-to-fine Gauss-Newton from *warp, *sigma (updated in place).
   Refinement Refine(Warp* warp, double* sigma);
+  // Gauss-Newton on pyramid level L (warp in level units); true when it
+  // converged (step below tolerance, or the cost stopped decreasing: then
+  // the lowest-cost estimate is kept). Adds its iterations to *iterations.
+  bool RefineLevel(int L, Warp* warp, double* sigma, int* iterations);
+  // Quality, visibility, gradient and resampling blur at the final estimate.
+  void Assess(const Warp& warp, double sigma, Refinement* run);
   // ZNCC template search over the whole frame; false with a reason if none.
   bool Search(const Warp& last, double sigma, Warp* found, std::string* why);
   // Empty when the refinement is a valid track, else why it is lost.
