@@ -12,6 +12,16 @@ target_link_libraries(semvs_bench_real
   PUBLIC semvs_dfd_core semvs_tracker_core semvs_calibration_core semvs_servo_sim semvs_supervisor_sim
          semvs_autofocus_core semvs_imaging_core nlohmann_json::nlohmann_json opencv_video opencv_calib3d
   PRIVATE semvs_warnings)
+# tracking[]'s second peer, ViSP's template tracker (GPL, C++17 headers): a
+# C++17 library with a ViSP-free interface, only when ViSP is found.
+if(VISP_FOUND)
+  add_library(semvs_bench_real_visp STATIC visp_tracking_peer.cpp)
+  set_target_properties(semvs_bench_real_visp PROPERTIES CXX_STANDARD 17)
+  target_include_directories(semvs_bench_real_visp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(semvs_bench_real_visp PUBLIC opencv_core PRIVATE ${VISP_LIBRARIES} semvs_warnings)
+  target_link_libraries(semvs_bench_real PRIVATE semvs_bench_real_visp)
+  set_source_files_properties(tracking_cases.cpp PROPERTIES COMPILE_DEFINITIONS SEMVS_HAVE_VISP)
+endif()
 target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_bench_real.cpp)
 target_link_libraries(semvs PRIVATE semvs_bench_real)
 

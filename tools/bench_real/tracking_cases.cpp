@@ -1,8 +1,14 @@
 // tracking[]: ViSP's "mire-2" sequence (visp-images-data: a planar target
 // moved by hand in front of a camera, 384 x 288, perspective motion), every
-// tracker method x warp, against OpenCV's findTransformECC (Evangelidis &
-// Psarakis) tracking the same template with the matching motion model, each
-// chained on its own previous estimate.
+// tracker method x warp, against two independent estimates on the same
+// frames and template, each chained on its own previous estimate:
+//  - OpenCV's findTransformECC (Evangelidis & Psarakis) with the matching
+//    motion model (translation, Euclidean = rigid, affine, homography; it has
+//    no similarity: it fits affine there, flagged model_matches = false);
+//  - ViSP's SSD inverse-compositional template tracker with the matching
+//    warp for all five (translation, RT, SRT, affine, homography).
+// The row's `peer` is ECC where its model matches, ViSP for the similarity;
+// `peers[]` lists both.
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -13,6 +19,9 @@
 #include <filesystem>
 
 #include "real_bench.h"
+#ifdef SEMVS_HAVE_VISP
+#include "visp_tracking_peer.h"
+#endif
 #include "semvs/common/check.h"
 #include "semvs/tracker/template_tracker.h"
 
@@ -52,6 +61,15 @@ int EccMotion(tracker::WarpKind kind) {
   }
 }
 
+const char* EccMotionName(int motion) {
+  switch (motion) {
+    case cv::MOTION_TRANSLATION: return "MOTION_TRANSLATION";
+    case cv::MOTION_EUCLIDEAN: return "MOTION_EUCLIDEAN";
+    case cv::MOTION_HOMOGRAPHY: return "MOTION_HOMOGRAPHY";
+    default: return "MOTION_AFFINE";
+  }
+}
+
 // The template's corners in the image under a 3x3 map of template pixels.
 Corners MapCorners(const Eigen::Matrix3d& M, const cv::Rect& roi) {
   const std::array<Eigen::Vector2d, 4> c{Eigen::Vector2d(0, 0), Eigen::Vector2d(roi.width - 1, 0),
@@ -65,7 +83,10 @@ Corners MapCorners(const Eigen::Matrix3d& M, const cv::Rect& roi) {
   return out;
 }
 
+// One independent estimate over the sequence.
 struct PeerTrack {
+  std::string name;
+  bool model_matches = true;     // the same motion model as ours
   std::vector<Corners> corners;  // per frame after the reference
   std::vector<bool> ok;
   double ms_per_frame = 0;
@@ -80,6 +101,8 @@ PeerTrack RunEcc(const Sequence& seq, tracker::WarpKind kind) {
   W.at<float>(1, 2) = static_cast<float>(seq.roi.y);
   const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-5);
   PeerTrack out;
+  out.name = std::string("cv::findTransformECC ") + EccMotionName(motion);
+  out.model_matches = kind != tracker::WarpKind::kSimilarity;
   double total_ms = 0;
   for (size_t i = 1; i < seq.frames.size(); ++i) {
     cv::Mat img;
@@ -104,13 +127,48 @@ PeerTrack RunEcc(const Sequence& seq, tracker::WarpKind kind) {
   return out;
 }
 
+#ifdef SEMVS_HAVE_VISP
+PeerTrack RunVisp(const Sequence& seq, tracker::WarpKind kind) {
+  const visp_tt::Model model = static_cast<visp_tt::Model>(static_cast<int>(kind));
+  const visp_tt::Track t = visp_tt::TrackSequence(model, seq.frames, seq.roi);
+  PeerTrack out;
+  out.name = t.name;
+  out.ok = t.ok;
+  out.ms_per_frame = t.ms_per_frame;
+  for (const auto& c : t.corners)
+    out.corners.push_back({Eigen::Vector2d(c[0], c[1]), Eigen::Vector2d(c[2], c[3]), Eigen::Vector2d(c[4], c[5]),
+                           Eigen::Vector2d(c[6], c[7])});
+  return out;
+}
+#endif
+
+// The peers of one warp; the first is the row's `peer`: ECC where its model
+// matches ours, else ViSP (when built with ViSP).
+std::vector<PeerTrack> RunPeers(const Sequence& seq, tracker::WarpKind kind) {
+  std::vector<PeerTrack> peers;
+  peers.push_back(RunEcc(seq, kind));
+#ifdef SEMVS_HAVE_VISP
+  peers.push_back(RunVisp(seq, kind));
+  if (!peers.front().model_matches) std::swap(peers.front(), peers.back());
+#endif
+  return peers;
+}
+
 double Median(std::vector<double> v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];
 }
 
-nlohmann::json RunOurs(const Sequence& seq, tracker::Method method, tracker::WarpKind kind, const PeerTrack& peer) {
+// Our track over the sequence: corners per frame (only where ok).
+struct OurTrack {
+  std::vector<Corners> corners;
+  std::vector<bool> ok;
+  std::vector<double> quality;
+  double ms_per_frame = 0;
+};
+
+OurTrack TrackOurs(const Sequence& seq, tracker::Method method, tracker::WarpKind kind) {
   tracker::TrackerOptions o;
   o.method = method;
   o.warp = kind;
@@ -122,39 +180,62 @@ nlohmann::json RunOurs(const Sequence& seq, tracker::Method method, tracker::War
   // Template pixel -> template point (centred): our warps take centred points.
   Eigen::Matrix3d centre = Eigen::Matrix3d::Identity();
   centre.block<2, 1>(0, 2) = -tmpl->centre_px();
-  int tracked = 0, peer_ok = 0;
+  OurTrack out;
   double total_ms = 0;
-  std::vector<double> agreement, quality;
   for (size_t i = 1; i < seq.frames.size(); ++i) {
     const auto t0 = Clock::now();
     const tracker::TrackResult r = trk.Step(seq.frames[i], state);
     total_ms += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     state = r.state;
-    if (r.state.status != tracker::TrackStatus::kOk) continue;
-    ++tracked;
-    quality.push_back(r.quality);
-    if (!peer.ok[i - 1]) continue;
-    ++peer_ok;
-    const Corners ours = MapCorners(r.state.warp.Matrix() * centre, seq.roi);
-    double d = 0;
-    for (int k = 0; k < 4; ++k) d += (ours[k] - peer.corners[i - 1][k]).norm() / 4.0;
-    agreement.push_back(d);
+    const bool ok = r.state.status == tracker::TrackStatus::kOk;
+    out.ok.push_back(ok);
+    out.corners.push_back(MapCorners(r.state.warp.Matrix() * centre, seq.roi));
+    if (ok) out.quality.push_back(r.quality);
   }
-  const int total = static_cast<int>(seq.frames.size()) - 1;
-  const double ms = total_ms / total;
+  out.ms_per_frame = total_ms / static_cast<double>(seq.frames.size() - 1);
+  return out;
+}
+
+// Agreement of ours with one peer: mean corner distance per frame where both are ok.
+nlohmann::json Compare(const OurTrack& ours, const PeerTrack& peer) {
+  std::vector<double> d;
+  for (size_t i = 0; i < ours.corners.size(); ++i) {
+    if (!ours.ok[i] || !peer.ok[i]) continue;
+    double s = 0;
+    for (int k = 0; k < 4; ++k) s += (ours.corners[i][k] - peer.corners[i][k]).norm() / 4.0;
+    d.push_back(s);
+  }
+  const double ms = ours.ms_per_frame;
+  return {{"peer", peer.name},
+          {"model_matches", peer.model_matches},
+          {"frames_compared", static_cast<int>(d.size())},
+          {"peer_frames_ok", static_cast<int>(std::count(peer.ok.begin(), peer.ok.end(), true))},
+          {"agreement_median_px", Median(d)},
+          {"agreement_max_px", d.empty() ? 0.0 : *std::max_element(d.begin(), d.end())},
+          {"peer_ms_per_frame", peer.ms_per_frame},
+          {"speedup", ms > 0 ? peer.ms_per_frame / ms : 0.0}};
+}
+
+nlohmann::json RunOurs(const Sequence& seq, tracker::Method method, tracker::WarpKind kind,
+                       const std::vector<PeerTrack>& peers) {
+  const OurTrack ours = TrackOurs(seq, method, kind);
+  nlohmann::json all = nlohmann::json::array();
+  for (const PeerTrack& p : peers) all.push_back(Compare(ours, p));
+  const nlohmann::json& main = all.front();
   return {{"sequence", seq.name},
           {"method", tracker::ToString(method)},
           {"warp", tracker::ToString(kind)},
-          {"frames_tracked", tracked},
-          {"frames_total", total},
-          {"frames_compared", peer_ok},
-          {"agreement_median_px", Median(agreement)},
-          {"agreement_max_px", agreement.empty() ? 0.0 : *std::max_element(agreement.begin(), agreement.end())},
-          {"zncc_median", Median(quality)},
-          {"ms_per_frame", ms},
-          {"peer", "cv::findTransformECC (same template, own chain)"},
-          {"peer_ms_per_frame", peer.ms_per_frame},
-          {"speedup", ms > 0 ? peer.ms_per_frame / ms : 0.0}};
+          {"frames_tracked", static_cast<int>(std::count(ours.ok.begin(), ours.ok.end(), true))},
+          {"frames_total", static_cast<int>(ours.ok.size())},
+          {"frames_compared", main["frames_compared"]},
+          {"agreement_median_px", main["agreement_median_px"]},
+          {"agreement_max_px", main["agreement_max_px"]},
+          {"zncc_median", Median(ours.quality)},
+          {"ms_per_frame", ours.ms_per_frame},
+          {"peer", main["peer"]},
+          {"peer_ms_per_frame", main["peer_ms_per_frame"]},
+          {"speedup", main["speedup"]},
+          {"peers", all}};
 }
 
 }  // namespace
@@ -171,8 +252,8 @@ nlohmann::json RunTrackingCases(const RealOptions& options) {
   }
   nlohmann::json out = nlohmann::json::array();
   for (tracker::WarpKind w : warps) {
-    const PeerTrack peer = RunEcc(seq, w);
-    for (tracker::Method m : methods) out.push_back(RunOurs(seq, m, w, peer));
+    const std::vector<PeerTrack> peers = RunPeers(seq, w);
+    for (tracker::Method m : methods) out.push_back(RunOurs(seq, m, w, peers));
   }
   return out;
 }

@@ -241,3 +241,42 @@ TEST(ZeroMotionTest, IdentityFrameGivesIdentityWarp) {
 
 }  // namespace
 }  // namespace semvs::tracker
+
+namespace semvs::tracker {
+namespace {
+
+// A motion the warp cannot represent (perspective and scale under a rigid
+// warp), in noise: Gauss-Newton has no exact solution to converge to. Each level must
+// end on its own (cost no longer decreasing) well before the iteration cap,
+// and keep its lowest-cost estimate: restarting from the result finds no
+// better fit.
+TEST(ConvergenceTest, ModelMisfitEndsEarlyAtTheLowestCost) {
+  const BlobTexture tex(256, 256, 5);
+  const cv::Mat ref = tex.Render(256, 256, Eigen::Matrix3d::Identity());
+  TrackerOptions opt;
+  opt.method = Method::kSsd;
+  opt.warp = WarpKind::kRigid;
+  opt.predict_motion = false;
+  auto tmpl = BuildTemplate(ref, cv::Rect(64, 64, 128, 128), opt);
+  ASSERT_TRUE(tmpl.ok()) << tmpl.status().ToString();
+  auto shared = std::make_shared<const Template>(std::move(tmpl).value());
+  Tracker tracker(shared);
+  const TrackState s0 = shared->InitialState();
+  Eigen::Matrix3d D;
+  D << 1.03, -0.03, 4.0, 0.03, 1.03, -3.0, 2e-4, -1.5e-4, 1;
+  const Eigen::Matrix3d truth = s0.warp.Matrix() * D;
+  cv::Mat frame = tex.Render(256, 256, truth * s0.warp.Matrix().inverse());
+  cv::Mat noise(frame.size(), CV_32F);
+  cv::RNG(7).fill(noise, cv::RNG::NORMAL, 0, 4.0);  // sensor noise: no step is ever exactly 0
+  frame += noise;
+  const TrackResult r = tracker.Step(frame, s0);
+  ASSERT_EQ(r.state.status, TrackStatus::kOk) << r.why_lost;
+  EXPECT_TRUE(r.converged);
+  EXPECT_LT(r.iterations, opt.pyramid_levels * opt.max_iterations / 2) << "iterations " << r.iterations;
+  const TrackResult again = tracker.Step(frame, r.state);
+  EXPECT_LE(again.quality, r.quality + 1e-3) << "restart found a better fit";
+  EXPECT_LT(CornerError(again.state.warp, r.state.warp, 128, 128), 0.5);
+}
+
+}  // namespace
+}  // namespace semvs::tracker
