@@ -1,6 +1,7 @@
 #include "semvs/tracker/template_tracker.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -19,7 +20,7 @@ constexpr int kMaxUnknowns = kMaxWarpParams + 1;  // warp + sigma
 // A level ends when kMaxStalledSteps steps in a row lowered the cost by less
 // than kMinCostDecrease (relative): the minimum is reached to that precision.
 constexpr double kMinCostDecrease = 1e-4;
-constexpr int kMaxStalledSteps = 3;
+constexpr int kMaxStalledSteps = 2;
 using MatN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxUnknowns, kMaxUnknowns>;
 using VecN = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxUnknowns, 1>;
 using MapVecf = Eigen::Map<Eigen::VectorXf>;
@@ -361,34 +362,32 @@ Result<Template> BuildTemplate(const cv::Mat& reference, const cv::Rect& roi,
 
 struct Tracker::Workspace {
   std::vector<cv::Mat> pyramid;     // CV_32F image per level
-  std::vector<float> warped, residual, model;
-  std::vector<int> out;             // template pixels falling outside the frame
+  // Two sampling buffers: one holds the lowest-cost evaluation of the level
+  // while the other takes the next one (no copy, no re-sampling at the end).
+  std::array<std::vector<float>, 2> warped;
+  std::array<std::vector<int>, 2> out;  // template pixels falling outside the frame
+  std::array<double, 2> interp_var{};   // resampling blur of each buffer (level 0)
+  int final = 0;                    // the buffer of the returned estimate
+  bool final_valid = false;         // it holds a level-0 sample of that estimate
+  std::vector<float> residual, model;
   cv::Mat score;                    // re-acquisition search map
 };
 
 Tracker::Tracker(std::shared_ptr<const Template> tmpl) : tmpl_(std::move(tmpl)), ws_(new Workspace) {
   SEMVS_THROW_UNLESS(tmpl_ != nullptr, "tracker needs a template");
   const int N = tmpl_->levels_.front()->n_px;
-  ws_->warped.resize(N);
+  for (int i = 0; i < 2; ++i) {
+    ws_->warped[i].resize(N);
+    ws_->out[i].reserve(N);
+  }
   ws_->residual.resize(N);
   ws_->model.resize(N);
-  ws_->out.reserve(N);
   ws_->pyramid.resize(tmpl_->levels_.size());
 }
 Tracker::~Tracker() = default;
 Tracker::Tracker(Tracker&&) noexcept = default;
 
 namespace {
-
-// Bilinear sample of I at (u, v), which must have its 4 neighbours inside.
-inline float Bilinear(const float* base, size_t stride, double u, double v, double* interp_var) {
-  const int iu = static_cast<int>(u), iv = static_cast<int>(v);
-  const float a = static_cast<float>(u - iu), b = static_cast<float>(v - iv);
-  const float* p = base + iv * stride + iu;
-  const float* q = p + stride;
-  if (interp_var) *interp_var += a * (1 - a) + b * (1 - b);
-  return (1 - b) * (p[0] + a * (p[1] - p[0])) + b * (q[0] + a * (q[1] - q[0]));
-}
 
 // True when the whole template grid maps strictly inside the frame (then no
 // pixel needs a bounds check): the image of the grid's rectangle is the
@@ -406,6 +405,50 @@ bool GridInside(const Eigen::Matrix3d& M, const Template::Level& lv, double umax
   return true;
 }
 
+// The sampling loop of WarpImage, one instance per case so that the inner
+// loop carries no test it does not need: projective division, bounds check
+// (kChecked: the grid is not wholly inside), resampling-blur accumulation.
+template <bool kProjective, bool kChecked, bool kVar>
+double WarpRows(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Level& lv, float* warped,
+                std::vector<int>* out) {
+  const double m00 = M(0, 0), m10 = M(1, 0), m20 = M(2, 0);
+  const double umax = I.cols - 1, vmax = I.rows - 1;
+  const size_t stride = I.step1();
+  const float* base = I.ptr<float>(0);
+  const double x0 = lv.x.front();
+  double var = 0;
+  for (int r = 0; r < lv.h; ++r) {
+    const double y = lv.y[static_cast<size_t>(r) * lv.w];
+    // Row start: (u, v, d) at x0, then + (m00, m10, m20) per column.
+    const double u0 = M(0, 0) * x0 + M(0, 1) * y + M(0, 2), v0 = M(1, 0) * x0 + M(1, 1) * y + M(1, 2);
+    const double d0 = M(2, 0) * x0 + M(2, 1) * y + M(2, 2);
+    float* row = warped + static_cast<size_t>(r) * lv.w;
+    for (int c = 0; c < lv.w; ++c) {
+      double u = u0 + m00 * c, v = v0 + m10 * c;
+      if constexpr (kProjective) {
+        const double inv = 1.0 / (d0 + m20 * c);
+        u *= inv;
+        v *= inv;
+      }
+      if constexpr (kChecked) {
+        if (!(u >= 0 && v >= 0 && u < umax && v < vmax)) {
+          row[c] = 0;
+          out->push_back(r * lv.w + c);
+          continue;
+        }
+      }
+      const int iu = static_cast<int>(u), iv = static_cast<int>(v);
+      const float a = static_cast<float>(u - iu), b = static_cast<float>(v - iv);
+      const float* p = base + static_cast<size_t>(iv) * stride + iu;
+      const float* q = p + stride;
+      const float top = p[0] + a * (p[1] - p[0]), bottom = q[0] + a * (q[1] - q[0]);
+      row[c] = top + b * (bottom - top);
+      if constexpr (kVar) var += a * (1 - a) + b * (1 - b);
+    }
+  }
+  return var;
+}
+
 // Samples I at w(x, u) for every template pixel (bilinear), row by row on
 // the template's regular grid. Pixels whose four neighbours are not all
 // inside the frame are listed in `out`, value 0. With interp_var, returns
@@ -414,37 +457,14 @@ bool GridInside(const Eigen::Matrix3d& M, const Template::Level& lv, double umax
 void WarpImage(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Level& lv, float* warped,
                std::vector<int>* out, double* interp_var = nullptr) {
   out->clear();
-  double var = 0;
-  double* var_p = interp_var ? &var : nullptr;
-  const double m00 = M(0, 0), m01 = M(0, 1), m02 = M(0, 2);
-  const double m10 = M(1, 0), m11 = M(1, 1), m12 = M(1, 2);
-  const double m20 = M(2, 0), m21 = M(2, 1), m22 = M(2, 2);
-  const bool projective = m20 != 0 || m21 != 0 || m22 != 1;
-  const double umax = I.cols - 1, vmax = I.rows - 1;
-  const bool inside = GridInside(M, lv, umax, vmax);
-  const size_t stride = I.step1();
-  const float* base = I.ptr<float>(0);
-  const double x0 = lv.x.front();
-  for (int r = 0; r < lv.h; ++r) {
-    const double y = lv.y[static_cast<size_t>(r) * lv.w];
-    const double bu = m01 * y + m02, bv = m11 * y + m12, bd = m21 * y + m22;
-    float* row = warped + static_cast<size_t>(r) * lv.w;
-    for (int c = 0; c < lv.w; ++c) {
-      const double x = x0 + c;
-      double u = m00 * x + bu, v = m10 * x + bv;
-      if (projective) {
-        const double d = 1.0 / (m20 * x + bd);
-        u *= d;
-        v *= d;
-      }
-      if (!inside && !(u >= 0 && v >= 0 && u < umax && v < vmax)) {
-        row[c] = 0;
-        out->push_back(r * lv.w + c);
-        continue;
-      }
-      row[c] = Bilinear(base, stride, u, v, var_p);
-    }
-  }
+  const bool projective = M(2, 0) != 0 || M(2, 1) != 0 || M(2, 2) != 1;
+  const bool checked = !GridInside(M, lv, I.cols - 1, I.rows - 1);
+  using Fn = double (*)(const cv::Mat&, const Eigen::Matrix3d&, const Template::Level&, float*, std::vector<int>*);
+  static constexpr Fn kTable[8] = {WarpRows<false, false, false>, WarpRows<false, false, true>,
+                                   WarpRows<false, true, false>,  WarpRows<false, true, true>,
+                                   WarpRows<true, false, false>,  WarpRows<true, false, true>,
+                                   WarpRows<true, true, false>,   WarpRows<true, true, true>};
+  const double var = kTable[(projective ? 4 : 0) + (checked ? 2 : 0) + (interp_var ? 1 : 0)](I, M, lv, warped, out);
   if (interp_var) {
     const size_t in = static_cast<size_t>(lv.n_px) - out->size();
     *interp_var = in > 0 ? 0.5 * var / static_cast<double>(in) : 0.0;
@@ -718,26 +738,31 @@ bool Tracker::RefineLevel(int L, Warp* w_io, double* sigma_io, int* iterations) 
   double best_cost = std::numeric_limits<double>::infinity();
   Warp best_w = w;
   double best_sigma = sigma;
+  int best = -1, cur = 0;  // sampling buffers of the best and of the current evaluation
   int stalled = 0;
-  bool converged = false;
+  bool converged = false, last_is_estimate = false;
   VecN b;
   MatN H;
   for (int it = 0; it < opt.max_iterations; ++it) {
     ++*iterations;
+    cur = best == 0 ? 1 : 0;
+    float* warped = ws.warped[cur].data();
+    std::vector<int>& out = ws.out[cur];
     const SigmaCell c = CellOf(defocus, sigma, opt.sigma_step_px, K);
-    WarpImage(ws.pyramid[L], w.Matrix(), lv, ws.warped.data(), &ws.out);
-    if (lv.n_px - static_cast<double>(ws.out.size()) < lv.n_unknowns + 2) break;
-    const double cost = Residual(lv, opt.method, c, ws.warped.data(), ws.out, ws.residual.data());
+    WarpImage(ws.pyramid[L], w.Matrix(), lv, warped, &out, L == 0 ? &ws.interp_var[cur] : nullptr);
+    if (lv.n_px - static_cast<double>(out.size()) < lv.n_unknowns + 2) break;
+    const double cost = Residual(lv, opt.method, c, warped, out, ws.residual.data());
     if (cost < best_cost) {
       stalled = cost < best_cost * (1 - kMinCostDecrease) ? 0 : stalled + 1;
       best_cost = cost;
       best_w = w;
       best_sigma = sigma;
+      best = cur;
     } else if (++stalled >= kMaxStalledSteps) {
       converged = true;
       break;
     }
-    NormalEquations(lv, defocus, c.k, ws.residual.data(), ws.out, &b, &H);
+    NormalEquations(lv, defocus, c.k, ws.residual.data(), out, &b, &H);
     VecN delta = VecN::Zero(lv.n_unknowns);
     if (joint_sigma) delta = H.ldlt().solve(b);
     else delta.head(nw) = H.topLeftCorner(nw, nw).ldlt().solve(b.head(nw));
@@ -751,20 +776,26 @@ bool Tracker::RefineLevel(int L, Warp* w_io, double* sigma_io, int* iterations) 
     } else if (defocus) {
       // The thesis's alternation (eq. 7.12, 7.18): sigma such that
       // G(T_sigma) matches G of the warped image.
-      sigma_new = SigmaFromGradient(lv.G, opt.sigma_step_px, MeanGradient(ws.warped.data(), lv.w, lv.h));
+      sigma_new = SigmaFromGradient(lv.G, opt.sigma_step_px, MeanGradient(warped, lv.w, lv.h));
     }
     const double dsigma = sigma_new - sigma;
     sigma = sigma_new;
     if (!w.AllFinite()) break;
     if (MaxCornerMotion(inc, lv.w, lv.h) < tol && std::abs(dsigma) < 0.005) {
-      converged = true;
-      best_cost = -1;  // the last step is the estimate
+      // The last step is the estimate; its sample (taken before this
+      // sub-tolerance step) stands for it.
+      converged = last_is_estimate = true;
       break;
     }
   }
-  if (best_cost >= 0 && std::isfinite(best_cost)) {
+  if (!last_is_estimate && best >= 0) {
     w = best_w;
     sigma = best_sigma;
+    cur = best;
+  }
+  if (L == 0) {
+    ws.final = cur;
+    ws.final_valid = last_is_estimate || best >= 0;
   }
   *w_io = w;
   *sigma_io = sigma;
@@ -777,20 +808,26 @@ void Tracker::Assess(const Warp& warp, double sigma, Refinement* run) {
   const Template::Level& l0 = *t.levels_.front();
   Workspace& ws = *ws_;
   const int N = l0.n_px;
-  WarpImage(ws.pyramid[0], warp.Matrix(), l0, ws.warped.data(), &ws.out, &run->interp_var_px2);
+  if (!ws.final_valid) {
+    ws.final = 0;
+    WarpImage(ws.pyramid[0], warp.Matrix(), l0, ws.warped[0].data(), &ws.out[0], &ws.interp_var[0]);
+  }
+  const float* warped = ws.warped[ws.final].data();
+  const std::vector<int>& out = ws.out[ws.final];
+  run->interp_var_px2 = ws.interp_var[ws.final];
   const bool defocus = t.options_.method == Method::kDefocus;
   const SigmaCell c = CellOf(defocus, sigma, t.options_.sigma_step_px, static_cast<int>(t.sigma_grid_px_.size()));
   MapVecf model(ws.model.data(), N);
   model = CMapVecf(l0.T[c.k].data(), N);
   if (defocus) model += c.a * CMapVecf(l0.D[c.k].data(), N);
-  run->visible = (N - static_cast<double>(ws.out.size())) / N;
-  run->quality = MaskedZncc(ws.warped.data(), ws.model.data(), N, ws.out);
-  run->gradient = MeanGradient(ws.warped.data(), l0.w, l0.h);
+  run->visible = (N - static_cast<double>(out.size())) / N;
+  run->quality = MaskedZncc(warped, ws.model.data(), N, out);
+  run->gradient = MeanGradient(warped, l0.w, l0.h);
 }
 
 cv::Mat Tracker::WarpedPatch() const {
   const Template::Level& l0 = *tmpl_->levels_.front();
-  return cv::Mat(l0.h, l0.w, CV_32F, ws_->warped.data());
+  return cv::Mat(l0.h, l0.w, CV_32F, ws_->warped[ws_->final].data());
 }
 
 double Zncc(const float* a, const float* b, int n) {
