@@ -21,6 +21,15 @@ constexpr int kMaxUnknowns = kMaxWarpParams + 1;  // warp + sigma
 // than kMinCostDecrease (relative): the minimum is reached to that precision.
 constexpr double kMinCostDecrease = 1e-4;
 constexpr int kMaxStalledSteps = 2;
+// The region of the frame a step works on: the predicted template's bounding
+// box grown by this (level-0 px: the motion the refinement may still make,
+// plus the pyrDown borders); the whole frame when the region would be more
+// than kMaxRegionFraction of it.
+constexpr double kRegionMarginPx = 40;
+constexpr double kMaxRegionFraction = 0.7;
+// Corner tolerance (level pixels) of the coarse levels: the next level
+// corrects the rest (0.01 was tried: more coarse iterations, no fewer fine ones).
+constexpr double kCoarseTolerancePx = 0.05;
 using MatN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxUnknowns, kMaxUnknowns>;
 using VecN = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxUnknowns, 1>;
 using MapVecf = Eigen::Map<Eigen::VectorXf>;
@@ -361,12 +370,16 @@ Result<Template> BuildTemplate(const cv::Mat& reference, const cv::Rect& roi,
 // Per-frame tracking.
 
 struct Tracker::Workspace {
-  std::vector<cv::Mat> pyramid;     // CV_32F image per level
+  // CV_32F image per level, of the region of the frame starting at `origin`
+  // (level-0 px, a multiple of the coarsest level's factor) or of it all.
+  std::vector<cv::Mat> pyramid;
+  cv::Point origin{0, 0};
+  bool full_frame = true;
+  const cv::Mat* frame = nullptr;   // the frame of the current Step
   // Two sampling buffers: one holds the lowest-cost evaluation of the level
   // while the other takes the next one (no copy, no re-sampling at the end).
   std::array<std::vector<float>, 2> warped;
   std::array<std::vector<int>, 2> out;  // template pixels falling outside the frame
-  std::array<double, 2> interp_var{};   // resampling blur of each buffer (level 0)
   int final = 0;                    // the buffer of the returned estimate
   bool final_valid = false;         // it holds a level-0 sample of that estimate
   std::vector<float> residual, model;
@@ -407,16 +420,15 @@ bool GridInside(const Eigen::Matrix3d& M, const Template::Level& lv, double umax
 
 // The sampling loop of WarpImage, one instance per case so that the inner
 // loop carries no test it does not need: projective division, bounds check
-// (kChecked: the grid is not wholly inside), resampling-blur accumulation.
-template <bool kProjective, bool kChecked, bool kVar>
-double WarpRows(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Level& lv, float* warped,
-                std::vector<int>* out) {
+// (kChecked: the grid is not wholly inside the frame).
+template <bool kProjective, bool kChecked>
+void WarpRows(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Level& lv, float* warped,
+              std::vector<int>* out) {
   const double m00 = M(0, 0), m10 = M(1, 0), m20 = M(2, 0);
   const double umax = I.cols - 1, vmax = I.rows - 1;
   const size_t stride = I.step1();
   const float* base = I.ptr<float>(0);
   const double x0 = lv.x.front();
-  double var = 0;
   for (int r = 0; r < lv.h; ++r) {
     const double y = lv.y[static_cast<size_t>(r) * lv.w];
     // Row start: (u, v, d) at x0, then + (m00, m10, m20) per column.
@@ -443,32 +455,43 @@ double WarpRows(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Leve
       const float* q = p + stride;
       const float top = p[0] + a * (p[1] - p[0]), bottom = q[0] + a * (q[1] - q[0]);
       row[c] = top + b * (bottom - top);
-      if constexpr (kVar) var += a * (1 - a) + b * (1 - b);
     }
   }
-  return var;
 }
 
 // Samples I at w(x, u) for every template pixel (bilinear), row by row on
 // the template's regular grid. Pixels whose four neighbours are not all
-// inside the frame are listed in `out`, value 0. With interp_var, returns
-// there the mean variance a(1-a) per axis of the bilinear kernels used: the
-// blur that resampling itself adds.
+// inside the frame are listed in `out`, value 0.
 void WarpImage(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Level& lv, float* warped,
-               std::vector<int>* out, double* interp_var = nullptr) {
+               std::vector<int>* out) {
   out->clear();
   const bool projective = M(2, 0) != 0 || M(2, 1) != 0 || M(2, 2) != 1;
   const bool checked = !GridInside(M, lv, I.cols - 1, I.rows - 1);
-  using Fn = double (*)(const cv::Mat&, const Eigen::Matrix3d&, const Template::Level&, float*, std::vector<int>*);
-  static constexpr Fn kTable[8] = {WarpRows<false, false, false>, WarpRows<false, false, true>,
-                                   WarpRows<false, true, false>,  WarpRows<false, true, true>,
-                                   WarpRows<true, false, false>,  WarpRows<true, false, true>,
-                                   WarpRows<true, true, false>,   WarpRows<true, true, true>};
-  const double var = kTable[(projective ? 4 : 0) + (checked ? 2 : 0) + (interp_var ? 1 : 0)](I, M, lv, warped, out);
-  if (interp_var) {
-    const size_t in = static_cast<size_t>(lv.n_px) - out->size();
-    *interp_var = in > 0 ? 0.5 * var / static_cast<double>(in) : 0.0;
+  if (projective) {
+    if (checked) WarpRows<true, true>(I, M, lv, warped, out);
+    else WarpRows<true, false>(I, M, lv, warped, out);
+  } else {
+    if (checked) WarpRows<false, true>(I, M, lv, warped, out);
+    else WarpRows<false, false>(I, M, lv, warped, out);
   }
+}
+
+// The blur that bilinear resampling at w adds: the mean over the grid of the
+// kernel variance a(1-a) per axis (a the fractional position), estimated on
+// every other row and column (a smooth statistic of the warp alone).
+double ResamplingVariance(const Eigen::Matrix3d& M, const Template::Level& lv) {
+  double sum = 0;
+  int n = 0;
+  for (int r = 0; r < lv.h; r += 2)
+    for (int c = 0; c < lv.w; c += 2) {
+      const size_t i = static_cast<size_t>(r) * lv.w + c;
+      const Eigen::Vector3d p = M * Eigen::Vector3d(lv.x[i], lv.y[i], 1);
+      const double u = p.x() / p.z(), v = p.y() / p.z();
+      const double a = u - std::floor(u), b = v - std::floor(v);
+      sum += a * (1 - a) + b * (1 - b);
+      ++n;
+    }
+  return n > 0 ? 0.5 * sum / n : 0.0;
 }
 
 double MaxCornerMotion(const Warp& inc, int w, int h) {
@@ -494,7 +517,48 @@ double SigmaFromGradient(const std::vector<double>& G, double step, double g) {
   return step * (K - 1);
 }
 
+// M (template point -> level-L image px) seen in the pyramid's region.
+Eigen::Matrix3d InRegion(const Eigen::Matrix3d& M, cv::Point origin, int L) {
+  Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
+  S(0, 2) = -static_cast<double>(origin.x >> L);
+  S(1, 2) = -static_cast<double>(origin.y >> L);
+  return S * M;
+}
+
 }  // namespace
+
+void Tracker::BuildPyramid(const Warp* around) {
+  // The refinement only samples near the predicted template: convert and
+  // pyramid that region (the template's bounding box plus a margin for the
+  // motion within the refinement and the pyrDown borders); the whole frame
+  // without a prediction or when the region is most of it.
+  Workspace& ws = *ws_;
+  const cv::Mat& image = *ws.frame;
+  const int n_levels = static_cast<int>(tmpl_->levels_.size());
+  const int align = 1 << (n_levels - 1);
+  cv::Rect region(0, 0, image.cols, image.rows);
+  if (around != nullptr && around->AllFinite()) {
+    const double hx = 0.5 * tmpl_->roi_.width, hy = 0.5 * tmpl_->roi_.height;
+    double u0 = 1e300, v0 = 1e300, u1 = -1e300, v1 = -1e300;
+    for (const Eigen::Vector2d& c : {Eigen::Vector2d(-hx, -hy), Eigen::Vector2d(hx, -hy), Eigen::Vector2d(hx, hy),
+                                    Eigen::Vector2d(-hx, hy)}) {
+      const Eigen::Vector2d p = around->Apply(c);
+      u0 = std::min(u0, p.x()), v0 = std::min(v0, p.y()), u1 = std::max(u1, p.x()), v1 = std::max(v1, p.y());
+    }
+    const double m = kRegionMarginPx;
+    const int x0 = std::max(0, static_cast<int>(std::floor((u0 - m) / align)) * align);
+    const int y0 = std::max(0, static_cast<int>(std::floor((v0 - m) / align)) * align);
+    const int x1 = std::min(image.cols, static_cast<int>(std::ceil(u1 + m)));
+    const int y1 = std::min(image.rows, static_cast<int>(std::ceil(v1 + m)));
+    if (x1 - x0 >= 8 * align && y1 - y0 >= 8 * align &&
+        static_cast<double>(x1 - x0) * (y1 - y0) < kMaxRegionFraction * image.cols * image.rows)
+      region = cv::Rect(x0, y0, x1 - x0, y1 - y0);
+  }
+  ws.origin = region.tl();
+  ws.full_frame = region.width == image.cols && region.height == image.rows;
+  image(region).convertTo(ws.pyramid[0], CV_32F);
+  for (int L = 1; L < n_levels; ++L) cv::pyrDown(ws.pyramid[L - 1], ws.pyramid[L]);
+}
 
 TrackResult Tracker::Step(const cv::Mat& image, const TrackState& state) {
   const Template& t = *tmpl_;
@@ -507,8 +571,10 @@ TrackResult Tracker::Step(const cv::Mat& image, const TrackState& state) {
   const int n_levels = static_cast<int>(t.levels_.size());
   SEMVS_THROW_UNLESS((image.cols >> (n_levels - 1)) >= 8 && (image.rows >> (n_levels - 1)) >= 8,
                      "image too small for the pyramid");
-  image.convertTo(ws.pyramid[0], CV_32F);
-  for (int L = 1; L < n_levels; ++L) cv::pyrDown(ws.pyramid[L - 1], ws.pyramid[L]);
+  ws.frame = &image;
+  Warp start = state.warp;
+  if (state.status != TrackStatus::kLost && opt.predict_motion) start = start.Compose(state.velocity);
+  BuildPyramid(state.status == TrackStatus::kLost ? nullptr : &start);
 
   TrackResult result;
   result.state = state;
@@ -530,12 +596,20 @@ TrackResult Tracker::Step(const cv::Mat& image, const TrackState& state) {
       return result;
     }
     searched = true;
-  } else if (opt.predict_motion) {
-    warp = warp.Compose(state.velocity);
+  } else {
+    warp = start;
   }
 
   Refinement run = Refine(&warp, &sigma);
   why = Judge(run, warp, sigma);
+  if (!why.empty() && !ws.full_frame) {
+    // The refinement may have left the region of the frame it had: again on the whole frame.
+    BuildPyramid(nullptr);
+    warp = searched ? warp : start;
+    sigma = sigma0;
+    run = Refine(&warp, &sigma);
+    why = Judge(run, warp, sigma);
+  }
   if (!why.empty() && !searched && opt.reacquire) {
     // The local optimum is bad (fast motion, occlusion): try the global
     // ZNCC search on this very frame before declaring the track lost.
@@ -606,6 +680,7 @@ bool Tracker::Search(const Warp& last, double sigma, Warp* found, std::string* w
   Workspace& ws = *ws_;
   const int n_levels = static_cast<int>(t.levels_.size());
   const int R = std::min(opt.reacquire_level, n_levels - 1);
+  if (!ws.full_frame) BuildPyramid(nullptr);
   const Eigen::Matrix3d M = last.Matrix();
   const Eigen::Matrix2d A = M.topLeftCorner<2, 2>();
   cv::Mat patch;
@@ -730,7 +805,7 @@ bool Tracker::RefineLevel(int L, Warp* w_io, double* sigma_io, int* iterations) 
   const bool defocus = opt.method == Method::kDefocus;
   const bool joint_sigma = defocus && opt.sigma_update == SigmaUpdate::kJointIntensity;
   const int K = static_cast<int>(t.sigma_grid_px_.size()), nw = lv.n_warp;
-  const double tol = L == 0 ? opt.convergence_px : 0.05;
+  const double tol = L == 0 ? opt.convergence_px : kCoarseTolerancePx;
   Warp w = *w_io;
   double sigma = *sigma_io;
   // The lowest cost seen and its estimate: a step that no longer lowers the
@@ -749,7 +824,7 @@ bool Tracker::RefineLevel(int L, Warp* w_io, double* sigma_io, int* iterations) 
     float* warped = ws.warped[cur].data();
     std::vector<int>& out = ws.out[cur];
     const SigmaCell c = CellOf(defocus, sigma, opt.sigma_step_px, K);
-    WarpImage(ws.pyramid[L], w.Matrix(), lv, warped, &out, L == 0 ? &ws.interp_var[cur] : nullptr);
+    WarpImage(ws.pyramid[L], InRegion(w.Matrix(), ws.origin, L), lv, warped, &out);
     if (lv.n_px - static_cast<double>(out.size()) < lv.n_unknowns + 2) break;
     const double cost = Residual(lv, opt.method, c, warped, out, ws.residual.data());
     if (cost < best_cost) {
@@ -810,11 +885,11 @@ void Tracker::Assess(const Warp& warp, double sigma, Refinement* run) {
   const int N = l0.n_px;
   if (!ws.final_valid) {
     ws.final = 0;
-    WarpImage(ws.pyramid[0], warp.Matrix(), l0, ws.warped[0].data(), &ws.out[0], &ws.interp_var[0]);
+    WarpImage(ws.pyramid[0], InRegion(warp.Matrix(), ws.origin, 0), l0, ws.warped[0].data(), &ws.out[0]);
   }
   const float* warped = ws.warped[ws.final].data();
   const std::vector<int>& out = ws.out[ws.final];
-  run->interp_var_px2 = ws.interp_var[ws.final];
+  run->interp_var_px2 = ResamplingVariance(warp.Matrix(), l0);
   const bool defocus = t.options_.method == Method::kDefocus;
   const SigmaCell c = CellOf(defocus, sigma, t.options_.sigma_step_px, static_cast<int>(t.sigma_grid_px_.size()));
   MapVecf model(ws.model.data(), N);

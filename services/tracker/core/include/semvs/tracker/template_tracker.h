@@ -154,6 +154,9 @@ class Tracker {
   // converged (step below tolerance, or the cost stopped decreasing: then
   // the lowest-cost estimate is kept). Adds its iterations to *iterations.
   bool RefineLevel(int L, Warp* warp, double* sigma, int* iterations);
+  // Converts and pyramids the frame of this Step around the template under
+  // *around (a region of it), or all of it (around == nullptr).
+  void BuildPyramid(const Warp* around);
   // Quality, visibility, gradient and resampling blur at the final estimate.
   void Assess(const Warp& warp, double sigma, Refinement* run);
   // ZNCC template search over the whole frame; false with a reason if none.
