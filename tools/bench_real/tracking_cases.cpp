@@ -16,6 +16,7 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 
 #include "real_bench.h"
@@ -70,6 +71,14 @@ const char* EccMotionName(int motion) {
   }
 }
 
+// CPU time of the whole process (all threads: OpenCV's parallel workers
+// included), ms: less sensitive to the machine's load than wall time.
+double ProcessCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
 // The template's corners in the image under a 3x3 map of template pixels.
 Corners MapCorners(const Eigen::Matrix3d& M, const cv::Rect& roi) {
   const std::array<Eigen::Vector2d, 4> c{Eigen::Vector2d(0, 0), Eigen::Vector2d(roi.width - 1, 0),
@@ -90,6 +99,7 @@ struct PeerTrack {
   std::vector<Corners> corners;  // per frame after the reference
   std::vector<bool> ok;
   double ms_per_frame = 0;
+  double cpu_ms_per_frame = 0;
 };
 
 PeerTrack RunEcc(const Sequence& seq, tracker::WarpKind kind) {
@@ -103,11 +113,12 @@ PeerTrack RunEcc(const Sequence& seq, tracker::WarpKind kind) {
   PeerTrack out;
   out.name = std::string("cv::findTransformECC ") + EccMotionName(motion);
   out.model_matches = kind != tracker::WarpKind::kSimilarity;
-  double total_ms = 0;
+  double total_ms = 0, total_cpu_ms = 0;
   for (size_t i = 1; i < seq.frames.size(); ++i) {
     cv::Mat img;
     seq.frames[i].convertTo(img, CV_32F);
     cv::Mat trial = W.clone();
+    const double c0 = ProcessCpuMs();
     const auto t0 = Clock::now();
     bool ok = true;
     try {
@@ -116,6 +127,7 @@ PeerTrack RunEcc(const Sequence& seq, tracker::WarpKind kind) {
       ok = false;  // did not converge: keep the last warp
     }
     total_ms += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    total_cpu_ms += ProcessCpuMs() - c0;
     if (ok) W = trial;
     Eigen::Matrix3d M = Eigen::Matrix3d::Identity();
     for (int r = 0; r < W.rows; ++r)
@@ -124,6 +136,7 @@ PeerTrack RunEcc(const Sequence& seq, tracker::WarpKind kind) {
     out.ok.push_back(ok);
   }
   out.ms_per_frame = total_ms / static_cast<double>(seq.frames.size() - 1);
+  out.cpu_ms_per_frame = total_cpu_ms / static_cast<double>(seq.frames.size() - 1);
   return out;
 }
 
@@ -135,6 +148,7 @@ PeerTrack RunVisp(const Sequence& seq, tracker::WarpKind kind) {
   out.name = t.name;
   out.ok = t.ok;
   out.ms_per_frame = t.ms_per_frame;
+  out.cpu_ms_per_frame = t.cpu_ms_per_frame;
   for (const auto& c : t.corners)
     out.corners.push_back({Eigen::Vector2d(c[0], c[1]), Eigen::Vector2d(c[2], c[3]), Eigen::Vector2d(c[4], c[5]),
                            Eigen::Vector2d(c[6], c[7])});
@@ -166,6 +180,7 @@ struct OurTrack {
   std::vector<bool> ok;
   std::vector<double> quality;
   double ms_per_frame = 0;
+  double cpu_ms_per_frame = 0;
 };
 
 OurTrack TrackOurs(const Sequence& seq, tracker::Method method, tracker::WarpKind kind) {
@@ -181,11 +196,13 @@ OurTrack TrackOurs(const Sequence& seq, tracker::Method method, tracker::WarpKin
   Eigen::Matrix3d centre = Eigen::Matrix3d::Identity();
   centre.block<2, 1>(0, 2) = -tmpl->centre_px();
   OurTrack out;
-  double total_ms = 0;
+  double total_ms = 0, total_cpu_ms = 0;
   for (size_t i = 1; i < seq.frames.size(); ++i) {
+    const double c0 = ProcessCpuMs();
     const auto t0 = Clock::now();
     const tracker::TrackResult r = trk.Step(seq.frames[i], state);
     total_ms += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    total_cpu_ms += ProcessCpuMs() - c0;
     state = r.state;
     const bool ok = r.state.status == tracker::TrackStatus::kOk;
     out.ok.push_back(ok);
@@ -193,6 +210,7 @@ OurTrack TrackOurs(const Sequence& seq, tracker::Method method, tracker::WarpKin
     if (ok) out.quality.push_back(r.quality);
   }
   out.ms_per_frame = total_ms / static_cast<double>(seq.frames.size() - 1);
+  out.cpu_ms_per_frame = total_cpu_ms / static_cast<double>(seq.frames.size() - 1);
   return out;
 }
 
@@ -213,7 +231,9 @@ nlohmann::json Compare(const OurTrack& ours, const PeerTrack& peer) {
           {"agreement_median_px", Median(d)},
           {"agreement_max_px", d.empty() ? 0.0 : *std::max_element(d.begin(), d.end())},
           {"peer_ms_per_frame", peer.ms_per_frame},
-          {"speedup", ms > 0 ? peer.ms_per_frame / ms : 0.0}};
+          {"speedup", ms > 0 ? peer.ms_per_frame / ms : 0.0},
+          {"peer_cpu_ms_per_frame", peer.cpu_ms_per_frame},
+          {"speedup_cpu", ours.cpu_ms_per_frame > 0 ? peer.cpu_ms_per_frame / ours.cpu_ms_per_frame : 0.0}};
 }
 
 nlohmann::json RunOurs(const Sequence& seq, tracker::Method method, tracker::WarpKind kind,
@@ -232,9 +252,13 @@ nlohmann::json RunOurs(const Sequence& seq, tracker::Method method, tracker::War
           {"agreement_max_px", main["agreement_max_px"]},
           {"zncc_median", Median(ours.quality)},
           {"ms_per_frame", ours.ms_per_frame},
+          {"cpu_ms_per_frame", ours.cpu_ms_per_frame},
           {"peer", main["peer"]},
           {"peer_ms_per_frame", main["peer_ms_per_frame"]},
           {"speedup", main["speedup"]},
+          {"peer_cpu_ms_per_frame", main["peer_cpu_ms_per_frame"]},
+          {"speedup_cpu", main["speedup_cpu"]},
+          {"opencv_threads", cv::getNumThreads()},
           {"peers", all}};
 }
 

@@ -1,6 +1,7 @@
 #include "visp_tracking_peer.h"
 
 #include <chrono>
+#include <ctime>
 #include <cstring>
 #include <memory>
 #include <stdexcept>
@@ -34,6 +35,12 @@ vpImage<unsigned char> ToVisp(const cv::Mat& m) {
   return I;
 }
 
+double ProcessCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
 }  // namespace
 
 Track TrackSequence(Model model, const std::vector<cv::Mat>& frames, const cv::Rect& roi) {
@@ -59,9 +66,10 @@ Track TrackSequence(Model model, const std::vector<cv::Mat>& frames, const cv::R
                                    vpImagePoint(v0, u0), vpImagePoint(v1, u1), vpImagePoint(v1, u0)};
   tracker.initFromPoints(images[0], tri, false);
   const double cu[4] = {u0, u1, u1, u0}, cv[4] = {v0, v0, v1, v1};
-  double total_ms = 0;
+  double total_ms = 0, total_cpu_ms = 0;
   for (size_t k = 1; k < images.size(); ++k) {
     bool ok = true;
+    const double c0 = ProcessCpuMs();
     const auto t0 = std::chrono::steady_clock::now();
     try {
       tracker.track(images[k]);
@@ -69,6 +77,7 @@ Track TrackSequence(Model model, const std::vector<cv::Mat>& frames, const cv::R
       ok = false;
     }
     total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    total_cpu_ms += ProcessCpuMs() - c0;
     const vpColVector p = tracker.getp();
     std::array<double, 8> c{};
     for (int i = 0; i < 4; ++i) {
@@ -84,6 +93,7 @@ Track TrackSequence(Model model, const std::vector<cv::Mat>& frames, const cv::R
     out.ok.push_back(ok);
   }
   out.ms_per_frame = total_ms / static_cast<double>(images.size() - 1);
+  out.cpu_ms_per_frame = total_cpu_ms / static_cast<double>(images.size() - 1);
   return out;
 }
 

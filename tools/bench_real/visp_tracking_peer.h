@@ -23,6 +23,7 @@ struct Track {
   std::vector<std::array<double, 8>> corners;
   std::vector<bool> ok;                           // false where track() threw
   double ms_per_frame = 0;                        // wall time of track() only
+  double cpu_ms_per_frame = 0;                    // process CPU time of track()
 };
 
 // frames: CV_8UC1, frames[0] the reference holding the template `roi`;
