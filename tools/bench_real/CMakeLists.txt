@@ -26,7 +26,7 @@ target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_bench_real.cpp)
 target_link_libraries(semvs PRIVATE semvs_bench_real)
 
 if(SEMVS_BUILD_TESTS)
-  add_executable(semvs_bench_real_tests tests/real_data_test.cpp)
+  add_executable(semvs_bench_real_tests tests/real_data_test.cpp tests/real_tracking_test.cpp)
   target_link_libraries(semvs_bench_real_tests PRIVATE semvs_bench_real semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_bench_real_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS real)
   add_test(NAME BenchRealSmoke
