@@ -49,11 +49,12 @@ int RunBenchReal(int argc, char** argv) {
                 b["texture"].get<std::string>().c_str(), b["sigma_max_abs_err_px"].get<double>(),
                 b["noise_max_rel_err"].get<double>(), b["noise_max_rel_err_whole_image_immerkaer"].get<double>());
   for (const auto& t : out.value("tracking", nlohmann::json::array()))
-    std::printf("track %-8s %-11s %3d/%3d frames  agreement %.2f px  %.2f ms/frame (ECC %.2f)\n",
+    std::printf("track %-8s %-11s %3d/%3d frames  agreement %.2f px  %.2f ms/frame (peer %.2f: %s)\n",
                 t["method"].get<std::string>().c_str(), t["warp"].get<std::string>().c_str(),
                 t["frames_tracked"].get<int>(), t["frames_total"].get<int>(),
                 t["agreement_median_px"].is_number() ? t["agreement_median_px"].get<double>() : -1.0,
-                t["ms_per_frame"].get<double>(), t["peer_ms_per_frame"].get<double>());
+                t["ms_per_frame"].get<double>(), t["peer_ms_per_frame"].get<double>(),
+                t["peer"].get<std::string>().c_str());
   for (const auto& c : out.value("calibration", nlohmann::json::array()))
     std::printf("calib %-22s fx %.2f fy %.2f rms %.3f | same detections: rel %.4f %.4f (OpenCV rms %.3f)\n",
                 c["set"].get<std::string>().c_str(), c["fx_px"].get<double>(), c["fy_px"].get<double>(),

@@ -40,6 +40,8 @@ struct TrackerOptions {
   int pyramid_levels = 3;          // 1 = no pyramid
   int max_iterations = 30;         // per pyramid level
   double convergence_px = 0.005;   // stop when the update moves no corner more than this
+                                   // (full resolution; coarse levels 0.05 level px), or after
+                                   // 2 steps lowering the cost < 1e-4: lowest-cost estimate kept
   bool predict_motion = true;      // constant-velocity prediction of the warp
   // Defocus-aware tracker: sigma grid of the precomputed blurred templates.
   double sigma_max_px = 6.0;
