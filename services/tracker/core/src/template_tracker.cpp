@@ -517,6 +517,36 @@ double SigmaFromGradient(const std::vector<double>& G, double step, double g) {
   return step * (K - 1);
 }
 
+// One Gauss-Newton update from the normal equations: the inverse-
+// compositional warp update w <- w o w(du)^-1 and sigma (joint step, or the
+// thesis's G matching on the warped image `warped`). False when the result
+// is not finite. *moved_px: the largest corner motion of the step.
+bool UpdateEstimate(const Template::Level& lv, const TrackerOptions& opt, double sigma_max, const VecN& b,
+                    const MatN& H, const float* warped, Warp* w, double* sigma, double* moved_px,
+                    double* dsigma) {
+  const int nw = lv.n_warp;
+  const bool defocus = opt.method == Method::kDefocus;
+  const bool joint_sigma = defocus && opt.sigma_update == SigmaUpdate::kJointIntensity;
+  VecN delta = VecN::Zero(lv.n_unknowns);
+  if (joint_sigma) delta = H.ldlt().solve(b);
+  else delta.head(nw) = H.topLeftCorner(nw, nw).ldlt().solve(b.head(nw));
+  if (!delta.allFinite()) return false;
+  const Warp inc(opt.warp, Warp(opt.warp).params() + delta.head(nw));
+  *w = w->Compose(inc.Inverse());
+  double sigma_new = *sigma;
+  if (joint_sigma) {
+    sigma_new = std::clamp(*sigma + delta(nw), 0.0, sigma_max);
+  } else if (defocus) {
+    // The thesis's alternation (eq. 7.12, 7.18): sigma such that
+    // G(T_sigma) matches G of the warped image.
+    sigma_new = SigmaFromGradient(lv.G, opt.sigma_step_px, MeanGradient(warped, lv.w, lv.h));
+  }
+  *dsigma = sigma_new - *sigma;
+  *sigma = sigma_new;
+  *moved_px = MaxCornerMotion(inc, lv.w, lv.h);
+  return w->AllFinite();
+}
+
 // M (template point -> level-L image px) seen in the pyramid's region.
 Eigen::Matrix3d InRegion(const Eigen::Matrix3d& M, cv::Point origin, int L) {
   Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
@@ -803,8 +833,7 @@ bool Tracker::RefineLevel(int L, Warp* w_io, double* sigma_io, int* iterations) 
   const Template::Level& lv = *t.levels_[L];
   Workspace& ws = *ws_;
   const bool defocus = opt.method == Method::kDefocus;
-  const bool joint_sigma = defocus && opt.sigma_update == SigmaUpdate::kJointIntensity;
-  const int K = static_cast<int>(t.sigma_grid_px_.size()), nw = lv.n_warp;
+  const int K = static_cast<int>(t.sigma_grid_px_.size());
   const double tol = L == 0 ? opt.convergence_px : kCoarseTolerancePx;
   Warp w = *w_io;
   double sigma = *sigma_io;
@@ -838,25 +867,9 @@ bool Tracker::RefineLevel(int L, Warp* w_io, double* sigma_io, int* iterations) 
       break;
     }
     NormalEquations(lv, defocus, c.k, ws.residual.data(), out, &b, &H);
-    VecN delta = VecN::Zero(lv.n_unknowns);
-    if (joint_sigma) delta = H.ldlt().solve(b);
-    else delta.head(nw) = H.topLeftCorner(nw, nw).ldlt().solve(b.head(nw));
-    if (!delta.allFinite()) break;
-    // Inverse-compositional update: w <- w o w(du)^-1.
-    const Warp inc(opt.warp, Warp(opt.warp).params() + delta.head(nw));
-    w = w.Compose(inc.Inverse());
-    double sigma_new = sigma;
-    if (joint_sigma) {
-      sigma_new = std::clamp(sigma + delta(nw), 0.0, t.sigma_grid_px_.back());
-    } else if (defocus) {
-      // The thesis's alternation (eq. 7.12, 7.18): sigma such that
-      // G(T_sigma) matches G of the warped image.
-      sigma_new = SigmaFromGradient(lv.G, opt.sigma_step_px, MeanGradient(warped, lv.w, lv.h));
-    }
-    const double dsigma = sigma_new - sigma;
-    sigma = sigma_new;
-    if (!w.AllFinite()) break;
-    if (MaxCornerMotion(inc, lv.w, lv.h) < tol && std::abs(dsigma) < 0.005) {
+    double moved_px = 0, dsigma = 0;
+    if (!UpdateEstimate(lv, opt, t.sigma_grid_px_.back(), b, H, warped, &w, &sigma, &moved_px, &dsigma)) break;
+    if (moved_px < tol && std::abs(dsigma) < 0.005) {
       // The last step is the estimate; its sample (taken before this
       // sub-tolerance step) stands for it.
       converged = last_is_estimate = true;
