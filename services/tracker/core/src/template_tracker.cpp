@@ -1,6 +1,7 @@
 #include "semvs/tracker/template_tracker.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -16,6 +17,19 @@ namespace semvs::tracker {
 namespace {
 
 constexpr int kMaxUnknowns = kMaxWarpParams + 1;  // warp + sigma
+// A level ends when kMaxStalledSteps steps in a row lowered the cost by less
+// than kMinCostDecrease (relative): the minimum is reached to that precision.
+constexpr double kMinCostDecrease = 1e-4;
+constexpr int kMaxStalledSteps = 2;
+// The region of the frame a step works on: the predicted template's bounding
+// box grown by this (level-0 px: the motion the refinement may still make,
+// plus the pyrDown borders); the whole frame when the region would be more
+// than kMaxRegionFraction of it.
+constexpr double kRegionMarginPx = 40;
+constexpr double kMaxRegionFraction = 0.7;
+// Corner tolerance (level pixels) of the coarse levels: the next level
+// corrects the rest (0.01 was tried: more coarse iterations, no fewer fine ones).
+constexpr double kCoarseTolerancePx = 0.05;
 using MatN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxUnknowns, kMaxUnknowns>;
 using VecN = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxUnknowns, 1>;
 using MapVecf = Eigen::Map<Eigen::VectorXf>;
@@ -356,19 +370,31 @@ Result<Template> BuildTemplate(const cv::Mat& reference, const cv::Rect& roi,
 // Per-frame tracking.
 
 struct Tracker::Workspace {
-  std::vector<cv::Mat> pyramid;     // CV_32F image per level
-  std::vector<float> warped, residual, model;
-  std::vector<int> out;             // template pixels falling outside the frame
+  // CV_32F image per level, of the region of the frame starting at `origin`
+  // (level-0 px, a multiple of the coarsest level's factor) or of it all.
+  std::vector<cv::Mat> pyramid;
+  cv::Point origin{0, 0};
+  bool full_frame = true;
+  const cv::Mat* frame = nullptr;   // the frame of the current Step
+  // Two sampling buffers: one holds the lowest-cost evaluation of the level
+  // while the other takes the next one (no copy, no re-sampling at the end).
+  std::array<std::vector<float>, 2> warped;
+  std::array<std::vector<int>, 2> out;  // template pixels falling outside the frame
+  int final = 0;                    // the buffer of the returned estimate
+  bool final_valid = false;         // it holds a level-0 sample of that estimate
+  std::vector<float> residual, model;
   cv::Mat score;                    // re-acquisition search map
 };
 
 Tracker::Tracker(std::shared_ptr<const Template> tmpl) : tmpl_(std::move(tmpl)), ws_(new Workspace) {
   SEMVS_THROW_UNLESS(tmpl_ != nullptr, "tracker needs a template");
   const int N = tmpl_->levels_.front()->n_px;
-  ws_->warped.resize(N);
+  for (int i = 0; i < 2; ++i) {
+    ws_->warped[i].resize(N);
+    ws_->out[i].reserve(N);
+  }
   ws_->residual.resize(N);
   ws_->model.resize(N);
-  ws_->out.reserve(N);
   ws_->pyramid.resize(tmpl_->levels_.size());
 }
 Tracker::~Tracker() = default;
@@ -376,44 +402,96 @@ Tracker::Tracker(Tracker&&) noexcept = default;
 
 namespace {
 
-// Samples I at w(x, u) for every template pixel (bilinear). Pixels whose
-// four neighbours are not all inside the frame are listed in `out`, value 0.
-// Returns the mean variance a(1-a) per axis of the bilinear kernels used:
-// the blur that resampling itself adds.
-double WarpImage(const cv::Mat& I, const Eigen::Matrix3d& M, const std::vector<float>& xs,
-                 const std::vector<float>& ys, float* warped, std::vector<int>* out) {
-  out->clear();
-  double interp_var = 0;
-  const int N = static_cast<int>(xs.size());
-  const double m00 = M(0, 0), m01 = M(0, 1), m02 = M(0, 2);
-  const double m10 = M(1, 0), m11 = M(1, 1), m12 = M(1, 2);
-  const double m20 = M(2, 0), m21 = M(2, 1), m22 = M(2, 2);
-  const bool projective = m20 != 0 || m21 != 0 || m22 != 1;
+// True when the whole template grid maps strictly inside the frame (then no
+// pixel needs a bounds check): the image of the grid's rectangle is the
+// convex hull of its mapped corners when the projective denominator stays
+// positive over it, which holds when it is positive at the corners.
+bool GridInside(const Eigen::Matrix3d& M, const Template::Level& lv, double umax, double vmax) {
+  const double x0 = lv.x.front(), y0 = lv.y.front(), x1 = lv.x.back(), y1 = lv.y.back();
+  for (const Eigen::Vector2d& c : {Eigen::Vector2d(x0, y0), Eigen::Vector2d(x1, y0), Eigen::Vector2d(x1, y1),
+                                  Eigen::Vector2d(x0, y1)}) {
+    const Eigen::Vector3d p = M * c.homogeneous();
+    if (!(p.z() > 1e-9)) return false;
+    const double u = p.x() / p.z(), v = p.y() / p.z();
+    if (!(u >= 0 && v >= 0 && u < umax - 1e-6 && v < vmax - 1e-6)) return false;
+  }
+  return true;
+}
+
+// The sampling loop of WarpImage, one instance per case so that the inner
+// loop carries no test it does not need: projective division, bounds check
+// (kChecked: the grid is not wholly inside the frame).
+template <bool kProjective, bool kChecked>
+void WarpRows(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Level& lv, float* warped,
+              std::vector<int>* out) {
+  const double m00 = M(0, 0), m10 = M(1, 0), m20 = M(2, 0);
   const double umax = I.cols - 1, vmax = I.rows - 1;
   const size_t stride = I.step1();
   const float* base = I.ptr<float>(0);
-  for (int i = 0; i < N; ++i) {
-    const double x = xs[i], y = ys[i];
-    double u = m00 * x + m01 * y + m02, v = m10 * x + m11 * y + m12;
-    if (projective) {
-      const double d = m20 * x + m21 * y + m22;
-      u /= d;
-      v /= d;
+  const double x0 = lv.x.front();
+  for (int r = 0; r < lv.h; ++r) {
+    const double y = lv.y[static_cast<size_t>(r) * lv.w];
+    // Row start: (u, v, d) at x0, then + (m00, m10, m20) per column.
+    const double u0 = M(0, 0) * x0 + M(0, 1) * y + M(0, 2), v0 = M(1, 0) * x0 + M(1, 1) * y + M(1, 2);
+    const double d0 = M(2, 0) * x0 + M(2, 1) * y + M(2, 2);
+    float* row = warped + static_cast<size_t>(r) * lv.w;
+    for (int c = 0; c < lv.w; ++c) {
+      double u = u0 + m00 * c, v = v0 + m10 * c;
+      if constexpr (kProjective) {
+        const double inv = 1.0 / (d0 + m20 * c);
+        u *= inv;
+        v *= inv;
+      }
+      if constexpr (kChecked) {
+        if (!(u >= 0 && v >= 0 && u < umax && v < vmax)) {
+          row[c] = 0;
+          out->push_back(r * lv.w + c);
+          continue;
+        }
+      }
+      const int iu = static_cast<int>(u), iv = static_cast<int>(v);
+      const float a = static_cast<float>(u - iu), b = static_cast<float>(v - iv);
+      const float* p = base + static_cast<size_t>(iv) * stride + iu;
+      const float* q = p + stride;
+      const float top = p[0] + a * (p[1] - p[0]), bottom = q[0] + a * (q[1] - q[0]);
+      row[c] = top + b * (bottom - top);
     }
-    if (!(u >= 0 && v >= 0 && u < umax && v < vmax)) {
-      warped[i] = 0;
-      out->push_back(i);
-      continue;
-    }
-    const int iu = static_cast<int>(u), iv = static_cast<int>(v);
-    const float a = static_cast<float>(u - iu), b = static_cast<float>(v - iv);
-    const float* p = base + iv * stride + iu;
-    const float* q = p + stride;
-    warped[i] = (1 - b) * (p[0] + a * (p[1] - p[0])) + b * (q[0] + a * (q[1] - q[0]));
-    interp_var += a * (1 - a) + b * (1 - b);
   }
-  const size_t inside = xs.size() - out->size();
-  return inside > 0 ? 0.5 * interp_var / inside : 0.0;
+}
+
+// Samples I at w(x, u) for every template pixel (bilinear), row by row on
+// the template's regular grid. Pixels whose four neighbours are not all
+// inside the frame are listed in `out`, value 0.
+void WarpImage(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Level& lv, float* warped,
+               std::vector<int>* out) {
+  out->clear();
+  const bool projective = M(2, 0) != 0 || M(2, 1) != 0 || M(2, 2) != 1;
+  const bool checked = !GridInside(M, lv, I.cols - 1, I.rows - 1);
+  if (projective) {
+    if (checked) WarpRows<true, true>(I, M, lv, warped, out);
+    else WarpRows<true, false>(I, M, lv, warped, out);
+  } else {
+    if (checked) WarpRows<false, true>(I, M, lv, warped, out);
+    else WarpRows<false, false>(I, M, lv, warped, out);
+  }
+}
+
+// The blur that bilinear resampling at w adds: the mean over the grid of the
+// kernel variance a(1-a) per axis (a the fractional position), estimated on
+// every other row and column (a smooth statistic of the warp alone).
+double ResamplingVariance(const Eigen::Matrix3d& M, const Template::Level& lv) {
+  double sum = 0;
+  int n = 0;
+  for (int r = 0; r < lv.h; r += 2)
+    for (int c = 0; c < lv.w; c += 2) {
+      const size_t i = static_cast<size_t>(r) * lv.w + c;
+      const Eigen::Vector3d p = M * Eigen::Vector3d(lv.x[i], lv.y[i], 1);
+      const double u = p.x() / p.z(), v = p.y() / p.z();
+      const double a = u - std::floor(u), b = v - std::floor(v);
+      sum += a * (1 - a) + b * (1 - b);
+      ++n;
+    }
+  return n > 0 ? 0.5 * sum / n : 0.0;
 }
 
 double MaxCornerMotion(const Warp& inc, int w, int h) {
@@ -439,7 +517,78 @@ double SigmaFromGradient(const std::vector<double>& G, double step, double g) {
   return step * (K - 1);
 }
 
+// One Gauss-Newton update from the normal equations: the inverse-
+// compositional warp update w <- w o w(du)^-1 and sigma (joint step, or the
+// thesis's G matching on the warped image `warped`). False when the result
+// is not finite. *moved_px: the largest corner motion of the step.
+bool UpdateEstimate(const Template::Level& lv, const TrackerOptions& opt, double sigma_max, const VecN& b,
+                    const MatN& H, const float* warped, Warp* w, double* sigma, double* moved_px,
+                    double* dsigma) {
+  const int nw = lv.n_warp;
+  const bool defocus = opt.method == Method::kDefocus;
+  const bool joint_sigma = defocus && opt.sigma_update == SigmaUpdate::kJointIntensity;
+  VecN delta = VecN::Zero(lv.n_unknowns);
+  if (joint_sigma) delta = H.ldlt().solve(b);
+  else delta.head(nw) = H.topLeftCorner(nw, nw).ldlt().solve(b.head(nw));
+  if (!delta.allFinite()) return false;
+  const Warp inc(opt.warp, Warp(opt.warp).params() + delta.head(nw));
+  *w = w->Compose(inc.Inverse());
+  double sigma_new = *sigma;
+  if (joint_sigma) {
+    sigma_new = std::clamp(*sigma + delta(nw), 0.0, sigma_max);
+  } else if (defocus) {
+    // The thesis's alternation (eq. 7.12, 7.18): sigma such that
+    // G(T_sigma) matches G of the warped image.
+    sigma_new = SigmaFromGradient(lv.G, opt.sigma_step_px, MeanGradient(warped, lv.w, lv.h));
+  }
+  *dsigma = sigma_new - *sigma;
+  *sigma = sigma_new;
+  *moved_px = MaxCornerMotion(inc, lv.w, lv.h);
+  return w->AllFinite();
+}
+
+// M (template point -> level-L image px) seen in the pyramid's region.
+Eigen::Matrix3d InRegion(const Eigen::Matrix3d& M, cv::Point origin, int L) {
+  Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
+  S(0, 2) = -static_cast<double>(origin.x >> L);
+  S(1, 2) = -static_cast<double>(origin.y >> L);
+  return S * M;
+}
+
 }  // namespace
+
+void Tracker::BuildPyramid(const Warp* around) {
+  // The refinement only samples near the predicted template: convert and
+  // pyramid that region (the template's bounding box plus a margin for the
+  // motion within the refinement and the pyrDown borders); the whole frame
+  // without a prediction or when the region is most of it.
+  Workspace& ws = *ws_;
+  const cv::Mat& image = *ws.frame;
+  const int n_levels = static_cast<int>(tmpl_->levels_.size());
+  const int align = 1 << (n_levels - 1);
+  cv::Rect region(0, 0, image.cols, image.rows);
+  if (around != nullptr && around->AllFinite()) {
+    const double hx = 0.5 * tmpl_->roi_.width, hy = 0.5 * tmpl_->roi_.height;
+    double u0 = 1e300, v0 = 1e300, u1 = -1e300, v1 = -1e300;
+    for (const Eigen::Vector2d& c : {Eigen::Vector2d(-hx, -hy), Eigen::Vector2d(hx, -hy), Eigen::Vector2d(hx, hy),
+                                    Eigen::Vector2d(-hx, hy)}) {
+      const Eigen::Vector2d p = around->Apply(c);
+      u0 = std::min(u0, p.x()), v0 = std::min(v0, p.y()), u1 = std::max(u1, p.x()), v1 = std::max(v1, p.y());
+    }
+    const double m = kRegionMarginPx;
+    const int x0 = std::max(0, static_cast<int>(std::floor((u0 - m) / align)) * align);
+    const int y0 = std::max(0, static_cast<int>(std::floor((v0 - m) / align)) * align);
+    const int x1 = std::min(image.cols, static_cast<int>(std::ceil(u1 + m)));
+    const int y1 = std::min(image.rows, static_cast<int>(std::ceil(v1 + m)));
+    if (x1 - x0 >= 8 * align && y1 - y0 >= 8 * align &&
+        static_cast<double>(x1 - x0) * (y1 - y0) < kMaxRegionFraction * image.cols * image.rows)
+      region = cv::Rect(x0, y0, x1 - x0, y1 - y0);
+  }
+  ws.origin = region.tl();
+  ws.full_frame = region.width == image.cols && region.height == image.rows;
+  image(region).convertTo(ws.pyramid[0], CV_32F);
+  for (int L = 1; L < n_levels; ++L) cv::pyrDown(ws.pyramid[L - 1], ws.pyramid[L]);
+}
 
 TrackResult Tracker::Step(const cv::Mat& image, const TrackState& state) {
   const Template& t = *tmpl_;
@@ -452,8 +601,10 @@ TrackResult Tracker::Step(const cv::Mat& image, const TrackState& state) {
   const int n_levels = static_cast<int>(t.levels_.size());
   SEMVS_THROW_UNLESS((image.cols >> (n_levels - 1)) >= 8 && (image.rows >> (n_levels - 1)) >= 8,
                      "image too small for the pyramid");
-  image.convertTo(ws.pyramid[0], CV_32F);
-  for (int L = 1; L < n_levels; ++L) cv::pyrDown(ws.pyramid[L - 1], ws.pyramid[L]);
+  ws.frame = &image;
+  Warp start = state.warp;
+  if (state.status != TrackStatus::kLost && opt.predict_motion) start = start.Compose(state.velocity);
+  BuildPyramid(state.status == TrackStatus::kLost ? nullptr : &start);
 
   TrackResult result;
   result.state = state;
@@ -475,12 +626,20 @@ TrackResult Tracker::Step(const cv::Mat& image, const TrackState& state) {
       return result;
     }
     searched = true;
-  } else if (opt.predict_motion) {
-    warp = warp.Compose(state.velocity);
+  } else {
+    warp = start;
   }
 
   Refinement run = Refine(&warp, &sigma);
   why = Judge(run, warp, sigma);
+  if (!why.empty() && !ws.full_frame) {
+    // The refinement may have left the region of the frame it had: again on the whole frame.
+    BuildPyramid(nullptr);
+    warp = searched ? warp : start;
+    sigma = sigma0;
+    run = Refine(&warp, &sigma);
+    why = Judge(run, warp, sigma);
+  }
   if (!why.empty() && !searched && opt.reacquire) {
     // The local optimum is bad (fast motion, occlusion): try the global
     // ZNCC search on this very frame before declaring the track lost.
@@ -551,6 +710,7 @@ bool Tracker::Search(const Warp& last, double sigma, Warp* found, std::string* w
   Workspace& ws = *ws_;
   const int n_levels = static_cast<int>(t.levels_.size());
   const int R = std::min(opt.reacquire_level, n_levels - 1);
+  if (!ws.full_frame) BuildPyramid(nullptr);
   const Eigen::Matrix3d M = last.Matrix();
   const Eigen::Matrix2d A = M.topLeftCorner<2, 2>();
   cv::Mat patch;
@@ -591,117 +751,171 @@ bool Tracker::Search(const Warp& last, double sigma, Warp* found, std::string* w
   return true;
 }
 
+namespace {
+
+// Where sigma falls on the blurred-template grid: T_sigma = T[k] + a D[k].
+struct SigmaCell {
+  int k = 0;
+  float a = 0;
+};
+SigmaCell CellOf(bool defocus, double sigma, double step, int K) {
+  if (!defocus) return {};
+  const double f = std::clamp(sigma / step, 0.0, K - 1.0);
+  const int k = std::min(static_cast<int>(f), K - 1);
+  return {k, static_cast<float>(sigma - k * step)};
+}
+
+// The residual e = I(w(x)) - T_sigma(x) (SSD, defocus) or the difference of
+// the zero-mean unit-norm patches (ZNCC), 0 on the pixels outside the frame.
+// Returns the cost |e|^2 per visible pixel (ZNCC: |e|^2 = 2 (1 - ZNCC)).
+double Residual(const Template::Level& lv, Method method, SigmaCell c, const float* warped,
+                const std::vector<int>& out, float* residual) {
+  const int N = lv.n_px;
+  CMapVecf Iw(warped, N);
+  MapVecf e(residual, N);
+  const double m = N - static_cast<double>(out.size());
+  if (method == Method::kZncc) {
+    const double sum = Iw.cast<double>().sum(), ss = Iw.cast<double>().squaredNorm();
+    const double mean = sum / m;  // the outside pixels are 0 in Iw
+    const double norm = std::sqrt(std::max(ss - m * mean * mean, 1e-12));
+    e = ((Iw.array() - static_cast<float>(mean)) / static_cast<float>(norm)).matrix() - CMapVecf(lv.Tn[c.k].data(), N);
+  } else if (method == Method::kDefocus) {
+    e = Iw - CMapVecf(lv.T[c.k].data(), N) - c.a * CMapVecf(lv.D[c.k].data(), N);
+  } else {
+    e = Iw - CMapVecf(lv.T[0].data(), N);
+  }
+  for (int i : out) e[i] = 0;
+  return static_cast<double>(e.squaredNorm()) / std::max(m, 1.0);
+}
+
+// The Gauss-Newton system of the inverse-compositional step (eq. 7.5, 7.6):
+// b = J^T e with J = [SD, D] precomputed, H the precomputed Hessian minus
+// the pixels that fell outside the frame.
+void NormalEquations(const Template::Level& lv, bool defocus, int k, const float* residual,
+                     const std::vector<int>& out, VecN* b, MatN* H) {
+  const int N = lv.n_px, n = lv.n_unknowns, nw = lv.n_warp;
+  CMapVecf e(residual, N);
+  b->resize(n);
+  for (int j = 0; j < nw; ++j) (*b)(j) = CMapVecf(lv.SD[k].data() + static_cast<size_t>(j) * N, N).dot(e);
+  if (defocus) (*b)(nw) = CMapVecf(lv.D[k].data(), N).dot(e);
+  *H = lv.H[k];
+  if (out.empty()) return;
+  VecN Ji(n);
+  for (int i : out) {
+    for (int j = 0; j < nw; ++j) Ji(j) = lv.SD[k][static_cast<size_t>(j) * N + i];
+    if (defocus) Ji(nw) = lv.D[k][i];
+    H->noalias() -= Ji * Ji.transpose();
+  }
+}
+
+}  // namespace
+
 Tracker::Refinement Tracker::Refine(Warp* warp_io, double* sigma_io) {
   const Template& t = *tmpl_;
-  const TrackerOptions& opt = t.options_;
-  Workspace& ws = *ws_;
-  const bool defocus = opt.method == Method::kDefocus;
-  const int K = static_cast<int>(t.sigma_grid_px_.size());
-  const double sigma_step = opt.sigma_step_px;
-  const double sigma_max = t.sigma_grid_px_.back();
-  const int n_levels = static_cast<int>(t.levels_.size());
   Warp warp = *warp_io;
   double sigma = *sigma_io;
   Refinement run;
-  for (int L = n_levels - 1; L >= 0; --L) {
-    const Template::Level& lv = *t.levels_[L];
-    const cv::Mat& I = ws.pyramid[L];
-    const int N = lv.n_px, n = lv.n_unknowns, nw = lv.n_warp;
-    Warp w_level = warp.Rescaled(lv.scale);
-    const double tol = L == 0 ? opt.convergence_px : 0.05;
-    run.converged = false;
-    for (int it = 0; it < opt.max_iterations; ++it) {
-      ++run.iterations;
-      const double f = std::clamp(sigma / sigma_step, 0.0, K - 1.0);
-      const int k = defocus ? std::min(static_cast<int>(f), K - 1) : 0;
-      const float a = defocus ? static_cast<float>(sigma - k * sigma_step) : 0.f;
-      const double interp_var = WarpImage(I, w_level.Matrix(), lv.x, lv.y, ws.warped.data(), &ws.out);
-      if (L == 0) run.interp_var_px2 = interp_var;
-      CMapVecf Iw(ws.warped.data(), N);
-      MapVecf e(ws.residual.data(), N);
-      MapVecf model(ws.model.data(), N);
-      const double m = N - static_cast<double>(ws.out.size());
-      if (m < n + 2) break;
-      if (opt.method == Method::kZncc) {
-        const double s = Iw.cast<double>().sum();
-        const double ss = Iw.cast<double>().squaredNorm();
-        const double mean = s / m;
-        const double norm = std::sqrt(std::max(ss - m * mean * mean, 1e-12));
-        e = ((Iw.array() - static_cast<float>(mean)) / static_cast<float>(norm)).matrix() -
-            CMapVecf(lv.Tn[k].data(), N);
-        model = CMapVecf(lv.Tn[k].data(), N);
-      } else if (defocus) {
-        // T_sigma, linear between the grid levels (eq. 7.14 precomputed).
-        model = CMapVecf(lv.T[k].data(), N) + a * CMapVecf(lv.D[k].data(), N);
-        e = Iw - model;
-      } else {
-        model = CMapVecf(lv.T[0].data(), N);
-        e = Iw - model;
-      }
-      for (int i : ws.out) e[i] = 0;
-      if (L == 0) {
-        run.visible = m / N;
-        run.quality = MaskedZncc(ws.warped.data(), ws.model.data(), N, ws.out);
-      }
-      // b = J^T e, J = [SD, D] (eq. 7.5 in inverse-compositional form).
-      VecN b(n);
-      for (int j = 0; j < nw; ++j)
-        b(j) = CMapVecf(lv.SD[k].data() + static_cast<size_t>(j) * N, N).dot(e);
-      const bool joint_sigma = defocus && opt.sigma_update == SigmaUpdate::kJointIntensity;
-      if (defocus) b(nw) = CMapVecf(lv.D[k].data(), N).dot(e);
-      // Hessian of the visible pixels: the precomputed one (eq. 7.6) minus
-      // the pixels that fell outside the frame.
-      MatN H = lv.H[k];
-      if (!ws.out.empty()) {
-        VecN Ji(n);
-        for (int i : ws.out) {
-          for (int j = 0; j < nw; ++j) Ji(j) = lv.SD[k][static_cast<size_t>(j) * N + i];
-          if (defocus) Ji(nw) = lv.D[k][i];
-          H.noalias() -= Ji * Ji.transpose();
-        }
-      }
-      VecN delta;
-      if (joint_sigma) {
-        delta = H.ldlt().solve(b);
-      } else {
-        delta = VecN::Zero(n);
-        delta.head(nw) = H.topLeftCorner(nw, nw).ldlt().solve(b.head(nw));
-      }
-      if (!delta.allFinite()) break;
-      // Inverse-compositional update: w <- w o w(du)^-1.
-      const Warp inc(opt.warp, Warp(opt.warp).params() + delta.head(nw));
-      w_level = w_level.Compose(inc.Inverse());
-      double dsigma = 0;
-      if (joint_sigma) {
-        const double s_new = std::clamp(sigma + delta(nw), 0.0, sigma_max);
-        dsigma = s_new - sigma;
-        sigma = s_new;
-      } else if (defocus) {
-        // The thesis's alternation (eq. 7.12, 7.18): sigma such that
-        // G(T_sigma) matches G of the warped image.
-        const double g = MeanGradient(ws.warped.data(), lv.w, lv.h);
-        const double s_new = SigmaFromGradient(lv.G, sigma_step, g);
-        dsigma = s_new - sigma;
-        sigma = s_new;
-      }
-      if (!w_level.AllFinite()) break;
-      if (MaxCornerMotion(inc, lv.w, lv.h) < tol && std::abs(dsigma) < 0.005) {
-        run.converged = true;
-        break;
-      }
-    }
-    warp = w_level.Rescaled(1.0 / lv.scale);
+  for (int L = static_cast<int>(t.levels_.size()) - 1; L >= 0; --L) {
+    const double scale = t.levels_[L]->scale;
+    Warp w_level = warp.Rescaled(scale);
+    run.converged = RefineLevel(L, &w_level, &sigma, &run.iterations);
+    warp = w_level.Rescaled(1.0 / scale);
   }
-  const Template::Level& l0 = *t.levels_.front();
-  run.gradient = MeanGradient(ws.warped.data(), l0.w, l0.h);
+  Assess(warp, sigma, &run);
   *warp_io = warp;
   *sigma_io = sigma;
   return run;
 }
 
+bool Tracker::RefineLevel(int L, Warp* w_io, double* sigma_io, int* iterations) {
+  const Template& t = *tmpl_;
+  const TrackerOptions& opt = t.options_;
+  const Template::Level& lv = *t.levels_[L];
+  Workspace& ws = *ws_;
+  const bool defocus = opt.method == Method::kDefocus;
+  const int K = static_cast<int>(t.sigma_grid_px_.size());
+  const double tol = L == 0 ? opt.convergence_px : kCoarseTolerancePx;
+  Warp w = *w_io;
+  double sigma = *sigma_io;
+  // The lowest cost seen and its estimate: a step that no longer lowers the
+  // cost (model misfit makes Gauss-Newton circle around the minimum) ends the level.
+  double best_cost = std::numeric_limits<double>::infinity();
+  Warp best_w = w;
+  double best_sigma = sigma;
+  int best = -1, cur = 0;  // sampling buffers of the best and of the current evaluation
+  int stalled = 0;
+  bool converged = false, last_is_estimate = false;
+  VecN b;
+  MatN H;
+  for (int it = 0; it < opt.max_iterations; ++it) {
+    ++*iterations;
+    cur = best == 0 ? 1 : 0;
+    float* warped = ws.warped[cur].data();
+    std::vector<int>& out = ws.out[cur];
+    const SigmaCell c = CellOf(defocus, sigma, opt.sigma_step_px, K);
+    WarpImage(ws.pyramid[L], InRegion(w.Matrix(), ws.origin, L), lv, warped, &out);
+    if (lv.n_px - static_cast<double>(out.size()) < lv.n_unknowns + 2) break;
+    const double cost = Residual(lv, opt.method, c, warped, out, ws.residual.data());
+    if (cost < best_cost) {
+      stalled = cost < best_cost * (1 - kMinCostDecrease) ? 0 : stalled + 1;
+      best_cost = cost;
+      best_w = w;
+      best_sigma = sigma;
+      best = cur;
+    } else if (++stalled >= kMaxStalledSteps) {
+      converged = true;
+      break;
+    }
+    NormalEquations(lv, defocus, c.k, ws.residual.data(), out, &b, &H);
+    double moved_px = 0, dsigma = 0;
+    if (!UpdateEstimate(lv, opt, t.sigma_grid_px_.back(), b, H, warped, &w, &sigma, &moved_px, &dsigma)) break;
+    if (moved_px < tol && std::abs(dsigma) < 0.005) {
+      // The last step is the estimate; its sample (taken before this
+      // sub-tolerance step) stands for it.
+      converged = last_is_estimate = true;
+      break;
+    }
+  }
+  if (!last_is_estimate && best >= 0) {
+    w = best_w;
+    sigma = best_sigma;
+    cur = best;
+  }
+  if (L == 0) {
+    ws.final = cur;
+    ws.final_valid = last_is_estimate || best >= 0;
+  }
+  *w_io = w;
+  *sigma_io = sigma;
+  return converged;
+}
+
+void Tracker::Assess(const Warp& warp, double sigma, Refinement* run) {
+  // The judged figures at the final estimate (full resolution).
+  const Template& t = *tmpl_;
+  const Template::Level& l0 = *t.levels_.front();
+  Workspace& ws = *ws_;
+  const int N = l0.n_px;
+  if (!ws.final_valid) {
+    ws.final = 0;
+    WarpImage(ws.pyramid[0], InRegion(warp.Matrix(), ws.origin, 0), l0, ws.warped[0].data(), &ws.out[0]);
+  }
+  const float* warped = ws.warped[ws.final].data();
+  const std::vector<int>& out = ws.out[ws.final];
+  run->interp_var_px2 = ResamplingVariance(warp.Matrix(), l0);
+  const bool defocus = t.options_.method == Method::kDefocus;
+  const SigmaCell c = CellOf(defocus, sigma, t.options_.sigma_step_px, static_cast<int>(t.sigma_grid_px_.size()));
+  MapVecf model(ws.model.data(), N);
+  model = CMapVecf(l0.T[c.k].data(), N);
+  if (defocus) model += c.a * CMapVecf(l0.D[c.k].data(), N);
+  run->visible = (N - static_cast<double>(out.size())) / N;
+  run->quality = MaskedZncc(warped, ws.model.data(), N, out);
+  run->gradient = MeanGradient(warped, l0.w, l0.h);
+}
+
 cv::Mat Tracker::WarpedPatch() const {
   const Template::Level& l0 = *tmpl_->levels_.front();
-  return cv::Mat(l0.h, l0.w, CV_32F, ws_->warped.data());
+  return cv::Mat(l0.h, l0.w, CV_32F, ws_->warped[ws_->final].data());
 }
 
 double Zncc(const float* a, const float* b, int n) {

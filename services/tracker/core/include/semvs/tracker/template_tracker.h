@@ -40,6 +40,8 @@ struct TrackerOptions {
   int pyramid_levels = 3;          // 1 = no pyramid
   int max_iterations = 30;         // per pyramid level
   double convergence_px = 0.005;   // stop when the update moves no corner more than this
+                                   // (full resolution; coarse levels 0.05 level px), or after
+                                   // 2 steps lowering the cost < 1e-4: lowest-cost estimate kept
   bool predict_motion = true;      // constant-velocity prediction of the warp
   // Defocus-aware tracker: sigma grid of the precomputed blurred templates.
   double sigma_max_px = 6.0;
@@ -150,6 +152,15 @@ class Tracker {
   };
   // Coarse-to-fine Gauss-Newton from *warp, *sigma (updated in place).
   Refinement Refine(Warp* warp, double* sigma);
+  // Gauss-Newton on pyramid level L (warp in level units); true when it
+  // converged (step below tolerance, or the cost stopped decreasing: then
+  // the lowest-cost estimate is kept). Adds its iterations to *iterations.
+  bool RefineLevel(int L, Warp* warp, double* sigma, int* iterations);
+  // Converts and pyramids the frame of this Step around the template under
+  // *around (a region of it), or all of it (around == nullptr).
+  void BuildPyramid(const Warp* around);
+  // Quality, visibility, gradient and resampling blur at the final estimate.
+  void Assess(const Warp& warp, double sigma, Refinement* run);
   // ZNCC template search over the whole frame; false with a reason if none.
   bool Search(const Warp& last, double sigma, Warp* found, std::string* why);
   // Empty when the refinement is a valid track, else why it is lost.
