@@ -1,44 +1,67 @@
 # supervisor: composes the services into the hybrid 6-DoF pipeline (thesis ch. 5).
-add_library(semvs_supervisor_core STATIC core/src/hybrid.cpp core/src/position_loop.cpp report/report.cpp
-  report/retention.cpp)
-target_include_directories(semvs_supervisor_core PUBLIC core/include ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(semvs_supervisor_core PUBLIC semvs_common_core semvs_stage_core opencv_imgproc opencv_imgcodecs PRIVATE semvs_warnings)
+# Layout (docs/adding-a-service.md): core/ (the law and the loop, DDS-free),
+# service/ (the DDS adapter), tools/ (the CLI commands, the benchmark, the
+# in-process loop sim/ and the run report report/), tests/.
+add_library(semvs_supervisor_core STATIC core/src/hybrid.cpp core/src/position_loop.cpp)
+target_include_directories(semvs_supervisor_core PUBLIC core/include)
+target_link_libraries(semvs_supervisor_core PUBLIC semvs_common_core semvs_stage_core opencv_imgproc PRIVATE semvs_warnings)
+
+# The run report (HTML, CSV, plots) and its retention: "report/report.h".
+add_library(semvs_supervisor_report STATIC tools/report/report.cpp tools/report/retention.cpp)
+target_include_directories(semvs_supervisor_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools)
+target_link_libraries(semvs_supervisor_report PUBLIC semvs_supervisor_core opencv_imgcodecs PRIVATE semvs_warnings)
 
 if(SEMVS_BUILD_TESTS)
-  add_executable(semvs_supervisor_core_tests core/tests/hybrid_test.cpp core/tests/position_loop_test.cpp
-    core/tests/retention_test.cpp)
+  add_executable(semvs_supervisor_core_tests core/tests/hybrid_test.cpp core/tests/position_loop_test.cpp)
   target_link_libraries(semvs_supervisor_core_tests PRIVATE semvs_supervisor_core semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_supervisor_core_tests DISCOVERY_MODE PRE_TEST)
+  add_executable(semvs_supervisor_report_tests tools/report/tests/retention_test.cpp)
+  target_link_libraries(semvs_supervisor_report_tests PRIVATE semvs_supervisor_report semvs_warnings GTest::gtest_main)
+  gtest_discover_tests(semvs_supervisor_report_tests DISCOVERY_MODE PRE_TEST)
 endif()
 
 # The in-process loop (simulator + servo + dfd cores + this core): benchmarks and tools.
+# "sim/sim_position.h", "pose_json.h" resolve under tools/.
 if(TARGET semvs_imaging_core AND TARGET semvs_servo_core AND TARGET semvs_dfd_core)
-  add_library(semvs_supervisor_sim STATIC sim/sim_position.cpp sim/sim_io.cpp)
-  target_include_directories(semvs_supervisor_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(semvs_supervisor_sim PUBLIC semvs_supervisor_core semvs_imaging_core semvs_servo_core
+  add_library(semvs_supervisor_sim STATIC tools/sim/sim_position.cpp tools/sim/sim_io.cpp)
+  target_include_directories(semvs_supervisor_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools)
+  target_link_libraries(semvs_supervisor_sim PUBLIC semvs_supervisor_core semvs_supervisor_report semvs_imaging_core semvs_servo_core
     semvs_dfd_core semvs_stage_core PRIVATE semvs_warnings)
   if(TARGET semvs_tracker_core)
     target_link_libraries(semvs_supervisor_sim PUBLIC semvs_tracker_core)
     target_compile_definitions(semvs_supervisor_sim PRIVATE SEMVS_HAVE_TRACKER)
   endif()
-  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_position.cpp ${CMAKE_CURRENT_SOURCE_DIR}/cli_demo.cpp)
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_position.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_position.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_demo.cpp)
   target_link_libraries(semvs PRIVATE semvs_supervisor_sim)
   if(SEMVS_BUILD_TESTS)
-    add_executable(semvs_supervisor_sim_tests sim/tests/sim_position_test.cpp)
+    add_executable(semvs_supervisor_sim_tests tools/sim/tests/sim_position_test.cpp)
     target_link_libraries(semvs_supervisor_sim_tests PRIVATE semvs_supervisor_sim semvs_warnings GTest::gtest_main)
     gtest_discover_tests(semvs_supervisor_sim_tests DISCOVERY_MODE PRE_TEST)
   endif()
 endif()
 
-semvs_add_service_executable(supervisor SOURCES service/supervisor_service.cpp service/supervisor_options.cpp
-  service/position_io_dds.cpp
-  LIBS semvs_supervisor_core semvs_stage_core)
+semvs_add_options_library(supervisor SOURCES service/supervisor_options.cpp LIBS semvs_supervisor_report)
+if(SEMVS_BUILD_TESTS AND TARGET semvs_common_dds)
+  # The adapter's IDL <-> core conversions (no processes).
+  add_executable(semvs_supervisor_msg_tests tests/supervisor_msg_test.cpp service/supervisor_msg.cpp)
+  target_include_directories(semvs_supervisor_msg_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(semvs_supervisor_msg_tests PRIVATE semvs_supervisor_core semvs_common_dds semvs_warnings
+    GTest::gtest_main)
+  gtest_discover_tests(semvs_supervisor_msg_tests DISCOVERY_MODE PRE_TEST)
+endif()
+semvs_add_service_executable(supervisor SOURCES service/supervisor_service.cpp service/supervisor_teach.cpp
+  service/position_io_dds.cpp service/supervisor_msg.cpp
+  LIBS semvs_supervisor_core semvs_supervisor_report semvs_supervisor_options semvs_stage_core)
 
 if(TARGET semvs-servo AND TARGET semvs-dfd AND TARGET semvs-imaging AND TARGET semvs-stage)
   semvs_add_service_test(semvs_supervisor_service_tests SOURCES tests/supervisor_service_test.cpp
     DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
   # Issue 15: teach → depth map (dfd) → position, no truth inputs.
   semvs_add_service_test(semvs_supervisor_teach_depth_map_tests SOURCES tests/supervisor_teach_depth_map_test.cpp
+    DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
+  # Issue 15, item 2: the G-peak step sizes from dfd's learned optics (refused with none, configured fallback).
+  semvs_add_service_test(semvs_supervisor_optics_tests SOURCES tests/supervisor_optics_test.cpp
     DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)
   semvs_add_service_test(semvs_supervisor_modes_tests SOURCES tests/supervisor_modes_test.cpp
     DEPENDS semvs-supervisor semvs-servo semvs-dfd semvs-imaging semvs-stage)

@@ -58,6 +58,11 @@ const EnumNames<msg::TrackWarp, 6> kTrackWarp{{"TRACK_WARP_UNSET", "TRACK_WARP_T
                                                 "TRACK_WARP_SIMILARITY", "TRACK_WARP_AFFINE", "TRACK_WARP_HOMOGRAPHY"}};
 const EnumNames<msg::SupervisorCommandKind, 5> kSupKind{
     {"SUP_TEACH", "SUP_POSITION", "SUP_AUTOFOCUS", "SUP_CALIBRATE", "SUP_ABORT"}};
+const EnumNames<msg::SupervisorMode, 3> kSupMode{{"SUP_MODE_UNSET", "SUP_MODE_STEP", "SUP_MODE_CONTINUOUS"}};
+const EnumNames<msg::SupervisorLaw, 3> kSupLaw{{"SUP_LAW_UNSET", "SUP_LAW_HYBRID", "SUP_LAW_POSE"}};
+const EnumNames<msg::ServoLaw, 3> kServoLaw{{"SERVO_LAW_UNSET", "SERVO_LAW_GN", "SERVO_LAW_LM"}};
+const EnumNames<msg::ServoJacobian, 4> kServoJacobian{
+    {"SERVO_JACOBIAN_UNSET", "SERVO_JACOBIAN_DESIRED", "SERVO_JACOBIAN_CURRENT", "SERVO_JACOBIAN_MEAN"}};
 
 // ---- reading request fields ----
 template <typename V>
@@ -181,7 +186,7 @@ json ToJson(const msg::SharpnessEstimate& m) {
   SEMVS_PUT(j, m, roi_x); SEMVS_PUT(j, m, roi_y); SEMVS_PUT(j, m, roi_width); SEMVS_PUT(j, m, roi_height);
   SEMVS_PUT(j, m, gradient_g); SEMVS_PUT(j, m, dg_dz_per_um); SEMVS_PUT(j, m, sigma_valid); SEMVS_PUT(j, m, sigma_px);
   SEMVS_PUT(j, m, depth_valid); SEMVS_PUT(j, m, depth_um); SEMVS_PUT(j, m, depth_std_um);
-  SEMVS_PUT(j, m, noise_level); SEMVS_PUT(j, m, message);
+  SEMVS_PUT(j, m, noise_level); SEMVS_PUT(j, m, message); SEMVS_PUT(j, m, compute_ms);
   return j;
 }
 json ToJson(const msg::DfdModel& m) {
@@ -194,7 +199,7 @@ json ToJson(const msg::ServoOutput& m) {
   json j = {{"header", HeaderJson(m.header())}, {"twist", TwistJson(m.twist())}, {"status", kReplyCode.Name(m.status())}};
   SEMVS_PUT(j, m, frame_seq); SEMVS_PUT(j, m, dof_mask); SEMVS_PUT(j, m, error_mean_abs); SEMVS_PUT(j, m, error_sq_sum);
   SEMVS_PUT(j, m, condition_number); SEMVS_PUT(j, m, singular_values); SEMVS_PUT(j, m, weak_dof_mask);
-  SEMVS_PUT(j, m, message);
+  SEMVS_PUT(j, m, message); SEMVS_PUT(j, m, frame_path_ms); SEMVS_PUT(j, m, compute_ms);
   return j;
 }
 json ToJson(const msg::ServoDesired& m) {
@@ -233,8 +238,10 @@ json ToJson(const msg::TrackerState& m) {
 json ToJson(const msg::TrackerReply& m) { return {{"status", StatusOf(m.status())}}; }
 json ToJson(const msg::SupervisorStatus& m) {
   json j = {{"header", HeaderJson(m.header())}, {"error", PoseJson(m.error())}};
-  SEMVS_PUT(j, m, phase); SEMVS_PUT(j, m, iteration); SEMVS_PUT(j, m, error_norm); SEMVS_PUT(j, m, acquire_ms);
+  SEMVS_PUT(j, m, phase); SEMVS_PUT(j, m, iteration); SEMVS_PUT(j, m, error_mean_abs); SEMVS_PUT(j, m, acquire_ms);
   SEMVS_PUT(j, m, servo_ms); SEMVS_PUT(j, m, dfd_ms); SEMVS_PUT(j, m, supervisor_ms); SEMVS_PUT(j, m, message);
+  SEMVS_PUT(j, m, frame_path_ms); SEMVS_PUT(j, m, servo_compute_ms); SEMVS_PUT(j, m, dfd_compute_ms);
+  SEMVS_PUT(j, m, frame_to_command_ms); SEMVS_PUT(j, m, frame_receipt_ms);
   return j;
 }
 json ToJson(const msg::SupervisorReply& m) {
@@ -254,8 +261,9 @@ json ToJson(const msg::DfdRequest& m) {
           {"z_to_um", m.z_to_um()}, {"z_step_um", m.z_step_um()}, {"output_file", m.output_file()}};
 }
 json ToJson(const msg::ServoRequest& m) {
-  json j = {{"kind", kServoKind.Name(m.kind())}};
-  SEMVS_PUT(j, m, law); SEMVS_PUT(j, m, jacobian); SEMVS_PUT(j, m, gain); SEMVS_PUT(j, m, mu);
+  json j = {{"kind", kServoKind.Name(m.kind())}, {"law", kServoLaw.Name(m.law())},
+            {"jacobian", kServoJacobian.Name(m.jacobian())}};
+  SEMVS_PUT(j, m, gain); SEMVS_PUT(j, m, mu);
   SEMVS_PUT(j, m, dof_mask); SEMVS_PUT(j, m, coarse);
   return j;
 }
@@ -274,14 +282,13 @@ json ToJson(const msg::CalibrationRequest& m) {
 }
 json ToJson(const msg::TrackerRequest& m) {
   json j = {{"track_method", kTrackMethod.Name(m.track_method())}, {"track_warp", kTrackWarp.Name(m.track_warp())}};
-  SEMVS_PUT(j, m, method); SEMVS_PUT(j, m, warp); SEMVS_PUT(j, m, roi_x); SEMVS_PUT(j, m, roi_y);
-  SEMVS_PUT(j, m, roi_width); SEMVS_PUT(j, m, roi_height);
+  SEMVS_PUT(j, m, roi_x); SEMVS_PUT(j, m, roi_y); SEMVS_PUT(j, m, roi_width); SEMVS_PUT(j, m, roi_height);
   return j;
 }
 json ToJson(const msg::SupervisorRequest& m) {
-  json j = {{"kind", kSupKind.Name(m.kind())}, {"start_offset", PoseJson(m.start_offset())}};
-  SEMVS_PUT(j, m, move_to_start); SEMVS_PUT(j, m, coarse); SEMVS_PUT(j, m, max_iterations); SEMVS_PUT(j, m, mode);
-  SEMVS_PUT(j, m, law);
+  json j = {{"kind", kSupKind.Name(m.kind())}, {"start_offset", PoseJson(m.start_offset())},
+            {"mode", kSupMode.Name(m.mode())}, {"law", kSupLaw.Name(m.law())}};
+  SEMVS_PUT(j, m, move_to_start); SEMVS_PUT(j, m, coarse); SEMVS_PUT(j, m, max_iterations);
   return j;
 }
 
@@ -325,7 +332,9 @@ void FromJson(const json& j, msg::DfdRequest* m) {
 void FromJson(const json& j, msg::ServoRequest* m) {
   CheckObject(j, "servo");
   if (j.contains("kind")) m->kind(kServoKind.Parse(j["kind"], "kind"));
-  SEMVS_READ(j, m, law); SEMVS_READ(j, m, jacobian); SEMVS_READ(j, m, gain); SEMVS_READ(j, m, mu);
+  if (j.contains("law")) m->law(kServoLaw.Parse(j["law"], "law"));
+  if (j.contains("jacobian")) m->jacobian(kServoJacobian.Parse(j["jacobian"], "jacobian"));
+  SEMVS_READ(j, m, gain); SEMVS_READ(j, m, mu);
   SEMVS_READ(j, m, dof_mask); SEMVS_READ(j, m, coarse);
 }
 void FromJson(const json& j, msg::AutofocusRequest* m) {
@@ -343,15 +352,15 @@ void FromJson(const json& j, msg::TrackerRequest* m) {
   CheckObject(j, "tracker");
   if (j.contains("track_method")) m->track_method(kTrackMethod.Parse(j["track_method"], "track_method"));
   if (j.contains("track_warp")) m->track_warp(kTrackWarp.Parse(j["track_warp"], "track_warp"));
-  SEMVS_READ(j, m, method); SEMVS_READ(j, m, warp); SEMVS_READ(j, m, roi_x); SEMVS_READ(j, m, roi_y);
-  SEMVS_READ(j, m, roi_width); SEMVS_READ(j, m, roi_height);
+  SEMVS_READ(j, m, roi_x); SEMVS_READ(j, m, roi_y); SEMVS_READ(j, m, roi_width); SEMVS_READ(j, m, roi_height);
 }
 void FromJson(const json& j, msg::SupervisorRequest* m) {
   CheckObject(j, "supervisor");
   if (j.contains("kind")) m->kind(kSupKind.Parse(j["kind"], "kind"));
   ReadPose(j, "start_offset", &m->start_offset());
   SEMVS_READ(j, m, move_to_start); SEMVS_READ(j, m, coarse); SEMVS_READ(j, m, max_iterations);
-  SEMVS_READ(j, m, mode); SEMVS_READ(j, m, law);
+  if (j.contains("mode")) m->mode(kSupMode.Parse(j["mode"], "mode"));
+  if (j.contains("law")) m->law(kSupLaw.Parse(j["law"], "law"));
 }
 
 }  // namespace semvs::console

@@ -133,7 +133,7 @@
   function renderSupervisor() {
     const m = state.supervisor;
     $("sup-phase").textContent = m.phase; $("sup-phase-pill").textContent = "phase: " + m.phase;
-    $("sup-iteration").textContent = m.iteration; $("sup-norm").textContent = fmt(m.error_norm, 3);
+    $("sup-iteration").textContent = m.iteration; $("sup-norm").textContent = fmt(m.error_mean_abs, 3);
     fillPose($("sup-error").querySelector("tbody tr"), m.error);
     $("sup-message").textContent = m.message;
   }
@@ -248,7 +248,8 @@
     const off = { x_um: num("off-x"), y_um: num("off-y"), z_um: num("off-z"),
       rx_rad: num("off-rx") / DEG, ry_rad: num("off-ry") / DEG, rz_rad: num("off-rz") / DEG };
     const mode = $("pos-mode").value, law = $("pos-law").value;
-    const text = `The stage moves to the start offset (x ${off.x_um}, y ${off.y_um}, z ${off.z_um} µm; rx ${num("off-rx")}, ry ${num("off-ry")}, rz ${num("off-rz")}°) from the goal, then servos back in ${mode} mode with the ${law} law. Go on?`;
+    const modeText = $("pos-mode").selectedOptions[0].textContent, lawText = $("pos-law").selectedOptions[0].textContent;
+    const text = `The stage moves to the start offset (x ${off.x_um}, y ${off.y_um}, z ${off.z_um} µm; rx ${num("off-rx")}, ry ${num("off-ry")}, rz ${num("off-rz")}°) from the goal, then servos back in ${modeText} mode with the ${lawText} law. Go on?`;
     if (await confirmMove("POSITION", text))
       run("/semvs/supervisor", { kind: "SUP_POSITION", move_to_start: true, start_offset: off, mode, law,
         coarse: $("pos-coarse").checked, max_iterations: Math.max(0, Math.round(num("pos-max"))) }, "POSITION");

@@ -247,6 +247,7 @@ class DfdService : public dds::ManagedService {
  private:
   // `ref.frame` may view a loaned sample: whatever outlives the call is Keep()-copied.
   void OnFrame(const dds::FrameRef& ref) {
+    const auto t0 = std::chrono::steady_clock::now();  // compute_ms: this handler's own processing
     const Frame& frame = ref.frame;
     if (pending_reference_) {
       const msg::DfdRequest req = *pending_reference_;
@@ -265,7 +266,9 @@ class DfdService : public dds::ManagedService {
     }
     EstimatorOutput out = EstimateFrame(frame, state_, estimator_);
     state_ = std::move(out.next);
-    estimates_->Write(ToMsg(out, frame));
+    msg::SharpnessEstimate estimate = ToMsg(out, frame);
+    estimate.compute_ms(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    estimates_->Write(estimate);
     // A frame stamped with the stage's readback must show the stage where the
     // sweep put it: under load the imaging side can scan once more at the old pose.
     const bool at_pose = !capture_expect_z_ || !frame.stage_pose ||

@@ -14,6 +14,7 @@ msg::ServoOutput Stamped(const OutputStamp& stamp) {
   out.header().seq(stamp.seq);
   out.frame_seq(stamp.frame_seq);
   out.frame_path_ms(stamp.frame_path_ms);
+  out.compute_ms(stamp.compute_ms);
   return out;
 }
 }  // namespace
@@ -24,7 +25,6 @@ msg::ServoOutput ToMsg(const ServoOutput& r, const ServoOptions& options, const 
   out.dof_mask(r.dof_mask);
   const auto& d = r.diagnostics;
   out.error_mean_abs(d.error_mean_abs);
-  out.error_norm(d.error_mean_abs);  // deprecated duplicate (Servo.idl)
   out.error_sq_sum(d.error_sq_sum);
   out.condition_number(d.condition_number);
   out.singular_values(std::vector<double>(d.singular_values.begin(), d.singular_values.begin() + d.singular_value_count));
@@ -70,16 +70,53 @@ ServoOptions WithGains(const msg::ServoRequest& req, ServoOptions o) {
 
 ServoOptions WithLaw(const msg::ServoRequest& req, ServoOptions o) {
   o.coarse.enabled = req.coarse();
-  if (!req.law().empty()) {
-    SEMVS_THROW_UNLESS(Parse(req.law(), &o.law), "law must be gn or lm, not '" << req.law() << "'");
-    if (!req.jacobian().empty())
-      SEMVS_THROW_UNLESS(Parse(req.jacobian(), &o.jacobian),
-                         "jacobian must be desired, current or mean, not '" << req.jacobian() << "'");
+  if (req.law() != msg::SERVO_LAW_UNSET) {
+    const auto law = FromMsg(req.law());
+    SEMVS_THROW_UNLESS(law, "law must be SERVO_LAW_GN, SERVO_LAW_LM or UNSET, not " << int(req.law()));
+    o.law = *law;
+    if (req.jacobian() != msg::SERVO_JACOBIAN_UNSET) {
+      const auto jac = FromMsg(req.jacobian());
+      SEMVS_THROW_UNLESS(jac, "jacobian must be SERVO_JACOBIAN_DESIRED, _CURRENT, _MEAN or UNSET, not "
+                                  << int(req.jacobian()));
+      o.jacobian = *jac;
+    }
     o.dof_mask = req.dof_mask();
   }
   std::string why;
   SEMVS_THROW_UNLESS(o.IsValid(&why), why);
   return o;
+}
+
+std::optional<ControlLaw> FromMsg(msg::ServoLaw law) {
+  switch (law) {
+    case msg::SERVO_LAW_GN: return ControlLaw::kGaussNewton;
+    case msg::SERVO_LAW_LM: return ControlLaw::kLevenbergMarquardt;
+    case msg::SERVO_LAW_UNSET: break;
+  }
+  return std::nullopt;
+}
+
+std::optional<JacobianAt> FromMsg(msg::ServoJacobian jacobian) {
+  switch (jacobian) {
+    case msg::SERVO_JACOBIAN_DESIRED: return JacobianAt::kDesired;
+    case msg::SERVO_JACOBIAN_CURRENT: return JacobianAt::kCurrent;
+    case msg::SERVO_JACOBIAN_MEAN: return JacobianAt::kMean;
+    case msg::SERVO_JACOBIAN_UNSET: break;
+  }
+  return std::nullopt;
+}
+
+msg::ServoLaw ToMsg(ControlLaw law) {
+  return law == ControlLaw::kGaussNewton ? msg::SERVO_LAW_GN : msg::SERVO_LAW_LM;
+}
+
+msg::ServoJacobian ToMsg(JacobianAt jacobian) {
+  switch (jacobian) {
+    case JacobianAt::kDesired: return msg::SERVO_JACOBIAN_DESIRED;
+    case JacobianAt::kCurrent: return msg::SERVO_JACOBIAN_CURRENT;
+    case JacobianAt::kMean: break;
+  }
+  return msg::SERVO_JACOBIAN_MEAN;
 }
 
 }  // namespace semvs::servo

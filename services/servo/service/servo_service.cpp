@@ -251,6 +251,7 @@ class ServoService : public dds::ManagedService {
 
   // `ref.frame` may view a loaned sample: the desired image is Keep()-copied.
   void OnFrame(const dds::FrameRef& ref) {
+    const auto t0 = std::chrono::steady_clock::now();
     const double frame_path_ms = (WallNowS() - ref.frame.stamp_s) * 1e3;  // imaging stamps at publish
     const Frame& frame = ref.frame;
     if (take_next_) {
@@ -263,8 +264,9 @@ class ServoService : public dds::ManagedService {
       return;
     }
     if (!desired_) return;  // nothing to servo to: no output
-    const OutputStamp stamp{++seq_, frame.seq, frame_path_ms};
+    OutputStamp stamp{++seq_, frame.seq, frame_path_ms, 0};
     const ServoOutput r = ServoStep(frame, *desired_, options_.servo, state_, &workspace_);
+    stamp.compute_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (!r.status.ok()) {
       dds_->output->Write(ErrorMsg(r.status, stamp));
       ReportError("frame " + std::to_string(frame.seq) + ": " + r.status.ToString());

@@ -100,7 +100,8 @@ TEST_F(ServoServiceTest, FramesInTwistsOutWithMatchingFrameIds) {
     EXPECT_LT(out->twist().vx_um_s(), 0) << seq;
     EXPECT_GT(std::fabs(out->twist().vx_um_s()), 5 * std::fabs(out->twist().vy_um_s()));
     EXPECT_GT(out->error_mean_abs(), 0);
-    EXPECT_EQ(out->error_norm(), out->error_mean_abs());  // the deprecated duplicate
+    EXPECT_GT(out->compute_ms(), 0) << "the servo reports its own compute per frame";
+    EXPECT_LT(out->compute_ms(), out->frame_path_ms() + 1e4);
     EXPECT_EQ(out->singular_values().size(), 3u);
   }
   EXPECT_EQ(proc_->Stop(), 0) << proc_->Log();
@@ -132,9 +133,19 @@ TEST_F(ServoServiceTest, BadRequestsAreRefused) {
   ASSERT_FALSE(rep.ok());
   EXPECT_EQ(rep.status().code(), StatusCode::kRefused);
   req.kind(msg::SERVO_SET_LAW);
-  req.law("newton");
+  req.law(static_cast<msg::ServoLaw>(7));  // no such enumerator on the wire
   rep = client_->Call(req, 10s);
   EXPECT_EQ(rep.status().code(), StatusCode::kRefused);
+  req.law(msg::SERVO_LAW_GN);
+  req.jacobian(static_cast<msg::ServoJacobian>(9));
+  rep = client_->Call(req, 10s);
+  EXPECT_EQ(rep.status().code(), StatusCode::kRefused);
+  // UNSET keeps the service's law and Jacobian (lm at desired by default).
+  req.law(msg::SERVO_LAW_UNSET);
+  req.jacobian(msg::SERVO_JACOBIAN_UNSET);
+  rep = client_->Call(req, 10s);
+  ASSERT_TRUE(rep.ok()) << rep.status().ToString();
+  EXPECT_NE(rep->status().message().find("law lm (L at desired)"), std::string::npos) << rep->status().message();
   // A texture-less desired image is refused too.
   req.kind(msg::SERVO_SET_DESIRED);
   req.use_frame(true);
@@ -149,10 +160,18 @@ TEST_F(ServoServiceTest, BadRequestsAreRefused) {
   req.mu(1e-3);
   EXPECT_TRUE(client_->Call(req, 10s).ok());
   req.kind(msg::SERVO_SET_LAW);
-  req.law("gn");
-  req.jacobian("mean");
+  req.law(msg::SERVO_LAW_GN);
+  req.jacobian(msg::SERVO_JACOBIAN_MEAN);
   req.dof_mask(35);
-  EXPECT_TRUE(client_->Call(req, 10s).ok());
+  rep = client_->Call(req, 10s);
+  ASSERT_TRUE(rep.ok()) << rep.status().ToString();
+  EXPECT_NE(rep->status().message().find("law gn (L at mean)"), std::string::npos) << rep->status().message();
+  // A law with an UNSET Jacobian keeps the Jacobian (mean, set just now).
+  req.law(msg::SERVO_LAW_LM);
+  req.jacobian(msg::SERVO_JACOBIAN_UNSET);
+  rep = client_->Call(req, 10s);
+  ASSERT_TRUE(rep.ok()) << rep.status().ToString();
+  EXPECT_NE(rep->status().message().find("law lm (L at mean)"), std::string::npos) << rep->status().message();
   EXPECT_EQ(proc_->Stop(), 0) << proc_->Log();
 }
 

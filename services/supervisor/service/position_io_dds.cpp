@@ -13,54 +13,10 @@ using namespace std::chrono_literals;
 using Ms = std::chrono::duration<double, std::milli>;
 namespace topics = dds::topics;
 
-Acquired ToAcquired(const AcquiredMsg& m, bool with_servo, bool with_tracker) {
-  Acquired a;
-  a.frame_seq = m.frame.header().seq();
-  a.image = cv::Mat(static_cast<int>(m.frame.height()), static_cast<int>(m.frame.width()), CV_8UC1,
-                    const_cast<uint8_t*>(m.frame.pixels().data()))
-                .clone();
-  if (m.frame.stage_pose_known()) a.stage_pose = dds::FromMsg(m.frame.stage_pose());
-  // semvs-imaging renders a frame at the stage pose of its scan start (and
-  // stamps that pose): the image shows the stamp, not a mid-scan pose. A
-  // bridge to a column that scans while the stage moves would report its
-  // scan time here (the Frame does not carry it yet).
-  a.scan_s = 0;
-  a.g_ok = m.dfd.status() == msg::REPLY_OK || m.dfd.status() == msg::REPLY_ACCEPTED;
-  a.g = m.dfd.gradient_g();
-  a.g_message = m.dfd.message();
-  if (with_servo) {
-    ServoReading& s = a.servo;
-    s.ok = m.servo.status() == msg::REPLY_OK;
-    s.twist = dds::FromMsg(m.servo.twist());
-    s.period_s = m.servo.period_s() > 0 ? m.servo.period_s() : 1.0;
-    s.phase = m.servo.phase() == msg::SERVO_PHASE_COARSE ? ServoPhase::kCoarse : ServoPhase::kFine;
-    s.held_dof_mask = m.servo.held_dof_mask();
-    s.dofs_pending = m.servo.dofs_pending();
-    s.error_mean_abs = m.servo.error_norm();
-    s.condition_number = m.servo.condition_number();
-    s.frame_path_ms = m.servo.frame_path_ms();
-  }
-  if (with_tracker) {
-    a.track.ok = m.tracker.status() == msg::TRACK_OK;
-    a.track.pose = dds::FromMsg(m.tracker.pose());
-  }
-  a.acquire_ms = m.acquire_ms;
-  a.servo_ms = m.servo_ms;
-  a.dfd_ms = m.dfd_ms;
-  return a;
-}
-
-msg::SupervisorStage ToMsg(Stage s) {
-  switch (s) {
-    case Stage::kDepth: return msg::SUP_STAGE_DEPTH;
-    case Stage::kInPlane: return msg::SUP_STAGE_INPLANE;
-    case Stage::kAll: return msg::SUP_STAGE_ALL;
-    case Stage::kConverged: return msg::SUP_STAGE_CONVERGED;
-    case Stage::kDiverged: return msg::SUP_STAGE_DIVERGED;
-    case Stage::kLimit: break;
-  }
-  return msg::SUP_STAGE_LIMIT;
-}
+namespace {
+double SteadyNowS() { return std::chrono::duration<double>(dds::Clock::now().time_since_epoch()).count(); }
+double WallNowS() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
+}  // namespace
 
 DdsPositionIo::DdsPositionIo(dds::Participant& p, const Options& options, std::function<void()> check)
     : o_(options), check_(std::move(check)) {
@@ -135,6 +91,10 @@ AcquiredMsg DdsPositionIo::AcquireMsg(const std::optional<Pose6>& expected_pose,
     if (!WaitFor(*frames_, &a.frame, [&](const msg::Frame& f) { return f.request_id() == id; }, timeout))
       throw std::runtime_error("no frame from imaging within " + std::to_string(o_.frame_timeout_s) + " s");
     const auto t1 = dds::Clock::now();
+    // Imaging stamps the header (wall clock) as it publishes; on the steady clock of NowS().
+    const double age_s = WallNowS() - dds::ToSeconds(a.frame.header().stamp());
+    a.frame_stamp_s = SteadyNowS() - age_s;
+    a.frame_receipt_ms = 1e3 * age_s;
     const uint64_t seq = a.frame.header().seq();
     if (with_servo &&
         !WaitFor(*servo_out_, &a.servo, [&](const msg::ServoOutput& s) { return s.frame_seq() == seq; }, timeout))
@@ -243,22 +203,9 @@ double DdsPositionIo::StopStageMs(const std::string& reason, std::optional<Pose6
   return -1;
 }
 
-void DdsPositionIo::PublishStatus(const std::string& phase, uint32_t it, const Pose6& err, double enorm,
-                                  const IterationRecord& rec, const std::string& message) {
-  msg::SupervisorStatus s;
-  s.header().stamp(dds::NowTime());
-  s.header().seq(++status_seq_);
-  s.phase(phase);
-  s.iteration(it);
-  s.error(dds::ToMsg(err));
-  s.error_norm(enorm);
-  s.acquire_ms(rec.acquire_ms);
-  s.servo_ms(rec.servo_ms);
-  s.dfd_ms(rec.dfd_ms);
-  s.supervisor_ms(rec.supervisor_ms);
-  s.frame_path_ms(rec.frame_path_ms);
-  s.message(message);
-  status_->Write(s);
+void DdsPositionIo::PublishStatus(const std::string& phase, uint32_t it, const IterationRecord& rec,
+                                  const std::string& message) {
+  status_->Write(StatusMsg(phase, it, rec, message, ++status_seq_));
 }
 
 Result<Acquired> DdsPositionIo::Acquire(const AcquireRequest& req) {
@@ -322,8 +269,8 @@ Status DdsPositionIo::StartTracking() {
   if (!desired_) return Failed("pose law: no taught frame for the tracker's template");
   return Guard([&] {
     msg::TrackerRequest tr;
-    tr.method("zncc");
-    tr.warp("srt");
+    tr.track_method(msg::TRACK_METHOD_ZNCC);
+    tr.track_warp(msg::TRACK_WARP_RIGID);
     tr.roi_x(desired_->width() / 4);
     tr.roi_y(desired_->height() / 4);
     tr.roi_width(desired_->width() / 2);
@@ -338,7 +285,7 @@ Status DdsPositionIo::StartTracking() {
 
 void DdsPositionIo::Publish(const LoopStatus& s) {
   const IterationRecord rec = s.record ? *s.record : IterationRecord{};
-  PublishStatus(s.phase, static_cast<uint32_t>(s.iteration), rec.error, rec.error_mean_abs, rec, s.message);
+  PublishStatus(s.phase, static_cast<uint32_t>(s.iteration), rec, s.message);
   if (!s.message.empty()) spdlog::info("iteration {}: {}", s.iteration, s.message);
 }
 
@@ -346,6 +293,6 @@ Status DdsPositionIo::Check() {
   return Guard([&] { check_(); });
 }
 
-double DdsPositionIo::NowS() { return std::chrono::duration<double>(dds::Clock::now().time_since_epoch()).count(); }
+double DdsPositionIo::NowS() { return SteadyNowS(); }
 
 }  // namespace semvs::supervisor

@@ -17,6 +17,7 @@
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
 #include "semvs/supervisor/position_loop.h"
+#include "supervisor_msg.h"
 #include "supervisor_options.h"
 
 namespace semvs::supervisor {
@@ -26,18 +27,10 @@ class RunAborted : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// What one acquisition brought back, as messages.
-struct AcquiredMsg {
-  msg::Frame frame;
-  msg::ServoOutput servo;
-  msg::SharpnessEstimate dfd;
-  msg::TrackerState tracker;          // pose law only
-  double acquire_ms = 0, servo_ms = 0, dfd_ms = 0;
+// A run that ended with the stage already stopped by the loop (its status says how).
+struct RunStopped {
+  Status status;
 };
-
-// msg → the loop's types (position_io_dds.cpp).
-Acquired ToAcquired(const AcquiredMsg& a, bool with_servo, bool with_tracker);
-msg::SupervisorStage ToMsg(Stage s);
 
 class DdsPositionIo final : public PositionIo {
  public:
@@ -51,8 +44,8 @@ class DdsPositionIo final : public PositionIo {
   Pose6 CurrentStagePose();
   // Zero velocity (if streaming), stop topic; the time to rest (ms, −1: no state after the stop).
   double StopStageMs(const std::string& reason, std::optional<Pose6>* rest = nullptr);
-  void PublishStatus(const std::string& phase, uint32_t it, const Pose6& err, double enorm,
-                     const IterationRecord& rec, const std::string& message);
+  // One SupervisorStatus (supervisor_msg.h: StatusMsg); outside iterations `rec` is empty.
+  void PublishStatus(const std::string& phase, uint32_t it, const IterationRecord& rec, const std::string& message);
   dds::Client<msg::ServoRequest, msg::ServoReply>& servo() { return *servo_; }
   void set_desired(const msg::Frame& f) { desired_ = f; }  // the tracker's template
 

@@ -1,12 +1,12 @@
 #pragma once
-// The supervisor service's options (YAML / --set; docs/supervisor.md): read,
-// refused when unknown or invalid, at configure time.
-#include <yaml-cpp/yaml.h>
-
+// The supervisor service's options, declared once (OptionTable): the same
+// table rejects unknown or repeated keys, parses, validates, prints --help
+// and generates the option block of docs/supervisor.md (tests/options).
 #include <string>
 #include <vector>
 
 #include "report/retention.h"
+#include "semvs/common/option_table.h"
 #include "semvs/supervisor/hybrid.h"
 #include "semvs/supervisor/position_loop.h"
 
@@ -18,7 +18,18 @@ struct Options {
   std::string report_dir = "semvs-reports";
   ReportRetention retention;            // newest runs kept in report_dir (count, total size)
   std::string scenario;                 // a label for the report and the thesis figures
-  double aperture_radius_um = 90;       // column optics: α = R_a / W (depth of field)
+  // The column's optics (depth of field, eq. 1.2) for the G-peak and sweep
+  // step sizes: the dfd's learned model (rt/semvs/dfd/model) when it has one;
+  // else this lab-measured aperture; 0: none configured (a G-peak run without
+  // a learned model is then refused).
+  double aperture_radius_um = 0;
+  // Teach: when no learned optics are on rt/semvs/dfd/model, ask dfd for a
+  // training sweep (DFD_TRAIN_SWEEP, ± optics_sweep_half_um about the goal,
+  // optics_sweep_frames frames) that learns them. auto: when dfd runs; on:
+  // always (refused without dfd); off: never.
+  std::string teach_learn_optics = "auto";
+  double optics_sweep_half_um = 150;
+  int optics_sweep_frames = 41;
   int grab_retries = 5;                 // frames taken before the stage state reached imaging
   double frame_timeout_s = 20;
   double move_timeout_s = 60;
@@ -46,9 +57,13 @@ struct Options {
   std::string priors_note;
   double pose_gain = 0.8;               // pose law: step = −gain × pose error (x, y, θz)
   HybridOptions hybrid;
+
+  bool IsValid(std::string* why) const;
 };
 
+const OptionTable<Options>& OptionsTable();
+
 // Throws InputError naming the option when a key is unknown or a value invalid.
-Options ReadOptions(const YAML::Node& n);
+inline Options ReadOptions(const YAML::Node& n) { return OptionsTable().Parse(n); }
 
 }  // namespace semvs::supervisor

@@ -23,6 +23,7 @@
 #include "report/retention.h"
 #include "position_io_dds.h"
 #include "supervisor_options.h"
+#include "supervisor_teach.h"
 #include "semvs/common/log.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/convert.h"
@@ -49,18 +50,14 @@ class SupervisorService : public dds::ManagedService {
     autofocus_ = std::make_unique<dds::Client<msg::AutofocusRequest, msg::AutofocusReply>>(p, topics::kAutofocusRequest);
     calibration_ =
         std::make_unique<dds::Client<msg::CalibrationRequest, msg::CalibrationReply>>(p, topics::kCalibrationRequest);
-    dfd_ = std::make_unique<dds::Client<msg::DfdRequest, msg::DfdReply>>(p, topics::kDfdRequest);
-    imaging_command_ = std::make_unique<dds::Client<msg::ColumnCommand, msg::ColumnReply>>(p, topics::kImagingCommand);
-    depth_map_ = p.MakeReader<msg::DepthMap>(topics::kDfdDepthMap, dds::qos::kState);
-    column_state_ = p.MakeReader<msg::ColumnState>(topics::kImagingState, dds::qos::kState);
     // Every blocking call of a run ends within ~0.1 s of a required service's
     // loss (its health liveliness, 1 s lease) or an abort, instead of waiting
     // out its timeout; not while the stage is being stopped (best effort).
     io_ = std::make_unique<DdsPositionIo>(p, o_, [this] { Check(); });
     const auto check = [this] { Check(); };
+    teacher_ = std::make_unique<Teacher>(p, o_, *io_, *health_, check);
     autofocus_->SetWaitCheck(check);
     calibration_->SetWaitCheck(check);
-    dfd_->SetWaitCheck(check);
     server_ = std::make_unique<dds::Server<msg::SupervisorRequest, msg::SupervisorReply>>(
         p, dispatcher(), topics::kSupervisorRequest,
         [this](const msg::SupervisorRequest& req, msg::SupervisorReply* rep) { OnRequest(req, rep); });
@@ -73,11 +70,8 @@ class SupervisorService : public dds::ManagedService {
   }
   void OnShutdown() override {
     server_.reset();
+    teacher_.reset();
     io_.reset();
-    column_state_.reset();
-    depth_map_.reset();
-    imaging_command_.reset();
-    dfd_.reset();
     autofocus_.reset();
     calibration_.reset();
     health_.reset();
@@ -92,20 +86,16 @@ class SupervisorService : public dds::ManagedService {
       return;
     }
     SEMVS_THROW_UNLESS(!busy_, "busy: a run is in progress (abort it first)");
-    if (req.kind() == msg::SUP_POSITION && !req.mode().empty()) {
-      Mode m;
-      SEMVS_THROW_UNLESS(ParseMode(req.mode(), &m), "mode must be step, continuous or empty, not '" << req.mode() << "'");
-    }
-    SEMVS_THROW_UNLESS(req.kind() != msg::SUP_POSITION || req.law().empty() || req.law() == "hybrid" ||
-                           req.law() == "pose",
-                       "law must be hybrid, pose or empty, not '" << req.law() << "'");
+    // An enum value outside the IDL's is refused here (InputError), UNSET is the service's.
+    const std::optional<Law> law = req.kind() == msg::SUP_POSITION ? LawFromMsg(req.law()) : std::nullopt;
+    if (req.kind() == msg::SUP_POSITION) ModeFromMsg(req.mode());
     if (worker_.joinable()) worker_.join();
     // Bring-up check, in the declared order. A service that just started may
     // not have been discovered yet: allow it a short discovery window.
     std::vector<std::string> need = o_.required;
     if (req.kind() == msg::SUP_AUTOFOCUS) need.push_back("autofocus");
     if (req.kind() == msg::SUP_CALIBRATE) need.push_back("calibration");
-    if (req.kind() == msg::SUP_POSITION && req.law() == "pose") need.push_back("tracker");
+    if (law == Law::kPose) need.push_back("tracker");
     if (req.kind() == msg::SUP_TEACH && o_.teach_depth_map == "on") {
       SEMVS_THROW_UNLESS(health_->WaitHealthy("dfd", 15s),
                          "teach_depth_map is on but the dfd service is not running (it measures the height map)");
@@ -113,7 +103,7 @@ class SupervisorService : public dds::ManagedService {
     }
     for (const auto& s : need)
       SEMVS_THROW_UNLESS(health_->WaitHealthy(s, 15s), "required service '" << s << "' is not running or not healthy");
-    if (req.kind() == msg::SUP_POSITION) SEMVS_THROW_UNLESS(taught_, "no goal taught: send SUP_TEACH first");
+    if (req.kind() == msg::SUP_POSITION) SEMVS_THROW_UNLESS(goal_, "no goal taught: send SUP_TEACH first");
     watched_ = need;  // the worker is joined: no run reads it now
     busy_ = true;
     abort_ = false;
@@ -141,7 +131,7 @@ class SupervisorService : public dds::ManagedService {
       rep.status().code(e.status.code() == StatusCode::kCancelled ? msg::REPLY_CANCELLED : msg::REPLY_ERROR);
       rep.status().message(e.status.code() == StatusCode::kCancelled ? e.status.message()
                                                                       : "fault: " + e.status.message());
-      if (e.status.code() != StatusCode::kCancelled) PublishStatus("fault", 0, {}, 0, {}, rep.status().message());
+      if (e.status.code() != StatusCode::kCancelled) PublishStatus("fault", rep.status().message());
     } catch (const RunAborted& e) {
       const double halt_ms = StopStage(e.what());
       rep.status().code(msg::REPLY_CANCELLED);
@@ -150,7 +140,7 @@ class SupervisorService : public dds::ManagedService {
       const double halt_ms = StopStage(e.what());
       rep.status().code(msg::REPLY_ERROR);
       rep.status().message(std::string("fault: ") + e.what() + "; " + HaltText(halt_ms));
-      PublishStatus("fault", 0, {}, 0, {}, rep.status().message());
+      PublishStatus("fault", rep.status().message());
     }
     rep.wall_s(std::chrono::duration<double>(dds::Clock::now() - t0).count());
     spdlog::info("{}", rep.status().message());
@@ -169,13 +159,11 @@ class SupervisorService : public dds::ManagedService {
 
   static std::string HaltText(double halt_ms) { return supervisor::HaltText(StopReport{halt_ms, std::nullopt}); }
 
-  void PublishStatus(const std::string& phase, uint32_t it, const Pose6& err, double enorm,
-                     const IterationRecord& rec, const std::string& message) {
-    io_->PublishStatus(phase, it, err, enorm, rec, message);
-  }
+  // A status outside the loop's iterations (teach, autofocus, faults).
+  void PublishStatus(const std::string& phase, const std::string& message) { io_->PublishStatus(phase, 0, {}, message); }
 
   void RunAutofocus(msg::SupervisorReply* rep) {
-    PublishStatus("autofocus", 0, {}, 0, {}, "autofocus (" + o_.autofocus_method + ")");
+    PublishStatus("autofocus", "autofocus (" + o_.autofocus_method + ")");
     msg::AutofocusRequest req;
     req.method(o_.autofocus_method);
     uint64_t id = 0;
@@ -191,205 +179,12 @@ class SupervisorService : public dds::ManagedService {
                           (r->status().message().empty() ? "" : " (" + r->status().message() + ")"));
   }
 
-  // SUP_TEACH: the desired image at the current pose (the goal), its G*, the
-  // G-peak offset and — teach_depth_map — the goal view's height map measured
-  // by dfd, on which the servo builds the desired image.
+  // SUP_TEACH (supervisor_teach.cpp): what later POSITION runs servo to.
   void RunTeach(msg::SupervisorReply* rep) {
-    PublishStatus("teach", 0, {}, 0, {}, "recording the desired image");
-    taught_ = false;
-    // The servo still has no (or an old) desired image: its output is not used here.
-    AcquiredMsg a = io_->AcquireMsg(std::nullopt, /*with_servo=*/false);
-    if (a.dfd.status() != msg::REPLY_OK && a.dfd.status() != msg::REPLY_ACCEPTED)
-      throw std::runtime_error("no gradient on the desired image: " + a.dfd.message());
-    std::string servo_said = SetDesired(a.frame);
-    std::string map_note;
-    if (WantDepthMap(servo_said, &map_note)) {
-      const msg::DepthMap map = MeasureDepthMap(a.frame, rep);
-      servo_said = SetDesiredOnMap(a.frame, map);
-      map_note = "; height map measured (" + std::to_string(map.frames()) + " frames, coverage " +
-                 std::to_string(map.coverage()) + ")";
-    }
-    FillPriors(servo_said, rep);
-    desired_ = a.frame;
-    io_->set_desired(a.frame);
-    g_desired_ = a.dfd.gradient_g();
-    goal_truth_ = a.frame.stage_pose_known() ? std::optional<Pose6>(dds::FromMsg(a.frame.stage_pose())) : std::nullopt;
-    g_peak_offset_um_ = 0;
-    std::string peak_note;
-    if (o_.teach_g_peak) {
-      auto off = MeasureGPeak(*io_, DepthOfFieldUm(a.frame));
-      if (!off.ok()) throw RunStopped{off.status()};  // an abort, a lost service, a refused move
-      if (off->measured) {
-        g_peak_offset_um_ = off->offset_um;
-        peak_note = "; G peaks " + std::to_string(off->offset_um) + " um from the goal";
-      } else {
-        peak_note = "; G peak not measured (" + off->why + "): z aims at the peak";
-      }
-    }
-    taught_ = true;
+    goal_.reset();
+    TaughtGoal g = teacher_->Teach(rep);
+    goal_ = std::move(g);
     teach_reply_ = *rep;
-    rep->status().message("taught: frame " + std::to_string(a.frame.header().seq()) + ", G* = " +
-                          std::to_string(g_desired_) + peak_note + map_note + "; servo depth: " +
-                          rep->height_map_source());
-  }
-
-  // SERVO_SET_DESIRED with `f`; returns the servo's reply message (it names
-  // the depth and the camera-to-stage transform it used).
-  std::string SetDesired(const msg::Frame& f) {
-    msg::ServoRequest sr;
-    sr.kind(msg::SERVO_SET_DESIRED);
-    sr.use_frame(true);
-    sr.desired(f);
-    auto r = io_->servo().Call(sr, 20s);
-    if (!r.ok()) throw std::runtime_error("servo refused the desired image: " + r.status().message());
-    return r->status().message();
-  }
-
-  // Whether this teach measures a height map (teach_depth_map); `note` says
-  // why not when it does not. A servo that takes maps from the topic says so
-  // in its SET_DESIRED reply.
-  bool WantDepthMap(const std::string& servo_said, std::string* note) {
-    if (o_.teach_depth_map == "off") return false;
-    const bool takes_topic = servo_said.find(topics::kDfdDepthMap) != std::string::npos;
-    if (o_.teach_depth_map == "on") {
-      if (!health_->IsHealthy("dfd"))
-        throw std::runtime_error("teach_depth_map is on but the dfd service is not running (it measures the map)");
-      if (!takes_topic)
-        throw std::runtime_error(std::string("teach_depth_map is on but the servo does not take maps from ") +
-                                 topics::kDfdDepthMap + " (start it with --set height_map_source=topic); it said: " +
-                                 servo_said);
-      return true;
-    }
-    if (!takes_topic) return false;  // the servo has its own depth (a file, or none)
-    if (!health_->IsHealthy("dfd")) {
-      *note = "; no height map measured: the dfd service is not running";
-      return false;
-    }
-    return true;
-  }
-
-  // DFD_DEPTH_MAP at the current pose: a focus sweep of 41 frames over ±1.6
-  // depths of field through the stage (dfd returns it to the start), imaging
-  // streaming for its duration. Returns the published map of this sweep.
-  msg::DepthMap MeasureDepthMap(const msg::Frame& goal, msg::SupervisorReply* rep) {
-    const auto t0 = dds::Clock::now();
-    const double half_um = 1.6 * DepthOfFieldUm(goal);
-    msg::DfdRequest r;
-    r.kind(msg::DFD_DEPTH_MAP);
-    r.z_from_um(-half_um);
-    r.z_to_um(half_um);
-    r.z_step_um(2 * half_um / 40);
-    PublishStatus("teach", 0, {}, 0, {}, "measuring the height map: focus sweep of 41 frames over +-" +
-                                             std::to_string(half_um) + " um");
-    const bool was_streaming = StreamingNow();
-    if (!was_streaming) SetStreaming(true);
-    Result<msg::DfdReply> done = Status(StatusCode::kFailed, "");
-    try {
-      done = CallDfd(r);
-    } catch (...) {
-      if (!was_streaming) SetStreaming(false);
-      throw;
-    }
-    if (!was_streaming) SetStreaming(false);
-    if (!done.ok()) throw std::runtime_error("depth map: " + done.status().ToString());
-    if (done->status().code() != msg::REPLY_OK)
-      throw std::runtime_error("depth map: dfd: " + done->status().message());
-    msg::DepthMap map;
-    dds::SampleInfo info;
-    bool got = false;
-    const auto deadline = dds::Clock::now() + 10s;
-    while (!got && dds::Clock::now() < deadline) {
-      Check();
-      if (depth_map_->WaitTake(&map, 100ms, &info)) got = info.valid_data && map.frame_seq() > goal.header().seq();
-    }
-    if (!got) throw std::runtime_error("depth map: dfd replied OK but no new map on rt/semvs/dfd/depth_map");
-    rep->height_map_measured(true);
-    rep->height_map_coverage(map.coverage());
-    rep->height_map_frames(map.frames());
-    rep->height_map_sweep_s(std::chrono::duration<double>(dds::Clock::now() - t0).count());
-    return map;
-  }
-
-  // Sends `r` to dfd and waits its final reply (Check() between waits).
-  Result<msg::DfdReply> CallDfd(const msg::DfdRequest& r) {
-    uint64_t id = 0;
-    Result<msg::DfdReply> done = dfd_->Call(r, 20s, &id);
-    const auto deadline = dds::Clock::now() + 600s;
-    while (done.ok() && done->status().code() == msg::REPLY_ACCEPTED) {
-      do {
-        Check();
-        if (dds::Clock::now() > deadline) return Timeout("no depth map within 600 s");
-        done = dfd_->WaitReply(id, 1000ms);
-      } while (!done.ok() && done.status().code() == StatusCode::kTimeout);
-    }
-    return done;
-  }
-
-  // Imaging's stream mode on/off (the dfd sweep takes the frames scanned at each z).
-  void SetStreaming(bool on) {
-    msg::ColumnCommand c;
-    c.kind(msg::COLUMN_SET_STREAMING);
-    c.value(on ? 1 : 0);
-    auto r = imaging_command_->Call(c, 10s);
-    if (!r.ok()) throw std::runtime_error(std::string("imaging: streaming ") + (on ? "on" : "off") + ": " +
-                                          r.status().ToString());
-    if (r->status().code() != msg::REPLY_OK)
-      throw std::runtime_error(std::string("imaging refused streaming ") + (on ? "on" : "off") + ": " +
-                               r->status().message());
-    column_ = r->state();
-  }
-
-  // Whether imaging streams (its latest column state; false when none was seen).
-  bool StreamingNow() {
-    ImagingModel();  // refreshes column_
-    return column_ && column_->streaming();
-  }
-
-  // SET_DESIRED again until the servo names `map` (it reaches the servo
-  // asynchronously); the servo's reply message.
-  std::string SetDesiredOnMap(const msg::Frame& f, const msg::DepthMap& map) {
-    const std::string want = std::string(topics::kDfdDepthMap) + " (frame " + std::to_string(map.frame_seq()) + ",";
-    const auto deadline = dds::Clock::now() + 20s;
-    std::string said;
-    do {
-      Check();
-      said = SetDesired(f);
-      if (said.find(want) != std::string::npos) return said;
-    } while (dds::Clock::now() < deadline);
-    throw std::runtime_error("the servo did not take the measured depth map within 20 s; it said: " + said);
-  }
-
-  // The reply's prior sources from the servo's SET_DESIRED message
-  // ("...; depth: <source>, camera_T_stage <source>").
-  static void FillPriors(const std::string& servo_said, msg::SupervisorReply* rep) {
-    const std::string depth_key = "; depth: ", cts_key = ", camera_T_stage ";
-    const size_t d = servo_said.find(depth_key), c = servo_said.rfind(cts_key);
-    if (d != std::string::npos && c != std::string::npos && c > d) {
-      rep->height_map_source(servo_said.substr(d + depth_key.size(), c - d - depth_key.size()));
-      rep->camera_t_stage_source(servo_said.substr(c + cts_key.size()));
-    } else {
-      rep->height_map_source("unknown (servo: " + servo_said + ")");
-      rep->camera_t_stage_source("unknown");
-    }
-  }
-
-  // Eq. 1.2 with this frame's pixel size and working distance.
-  double DepthOfFieldUm(const msg::Frame& f) const {
-    return 2 * f.pixel_size_um() / (o_.aperture_radius_um / (f.working_distance_mm() * 1000));
-  }
-
-  // The projection model of the running imaging scenario (its column state),
-  // "" when imaging has published none (the calibration service's default).
-  std::string ImagingModel() {
-    msg::ColumnState st;
-    dds::SampleInfo info;
-    if (!column_) {
-      if (column_state_->WaitTake(&st, 2000ms)) column_ = st;
-    }
-    while (column_state_->TakeNext(&st, &info))
-      if (info.valid_data) column_ = st;
-    if (!column_) return "";
-    return column_->projection() == msg::PROJECTION_PERSPECTIVE ? "perspective" : "parallel";
   }
 
   // Forwards to semvs-calibration: it drives the stage through its rig pose
@@ -398,8 +193,8 @@ class SupervisorService : public dds::ManagedService {
   // service from its rig and the frames' pixel size. The stage is brought
   // back to where it was, so a taught goal and a following POSITION hold.
   void RunCalibrate(msg::SupervisorReply* rep) {
-    const std::string model = ImagingModel();
-    PublishStatus("calibrate", 0, {}, 0, {}, "calibrating (" + (model.empty() ? "default" : model) + " model)");
+    const std::string model = teacher_->ImagingModel();
+    PublishStatus("calibrate", "calibrating (" + (model.empty() ? "default" : model) + " model)");
     const Pose6 start = io_->CurrentStagePose();
     msg::CalibrationRequest cr;
     cr.model(model);
@@ -430,9 +225,8 @@ class SupervisorService : public dds::ManagedService {
   // The loop's options for this request (mode, law, coarse, limits).
   PositionOptions LoopOptions(const msg::SupervisorRequest& req) const {
     PositionOptions po;
-    po.mode = o_.mode;
-    if (!req.mode().empty()) ParseMode(req.mode(), &po.mode);  // checked when the request came in
-    if (!req.law().empty()) ParseLaw(req.law(), &po.law);
+    po.mode = ModeFromMsg(req.mode()).value_or(o_.mode);  // checked when the request came in
+    po.law = LawFromMsg(req.law()).value_or(Law::kHybrid);
     po.coarse = req.coarse();
     if (req.move_to_start()) po.start_offset = dds::FromMsg(req.start_offset());
     po.hybrid = o_.hybrid;
@@ -466,7 +260,8 @@ class SupervisorService : public dds::ManagedService {
       map = "measured at teach (dfd focus sweep, " + std::to_string(t.height_map_frames()) + " frames, coverage " +
             std::to_string(t.height_map_coverage()) + "): " + map;
     return {{"height map", map},
-            {"optics", "given: aperture_radius_um option " + std::to_string(o_.aperture_radius_um) + " um"},
+            {"optics", t.optics_source() + " (depth of field " + std::to_string(t.optics_depth_of_field_um()) +
+                           " um at the goal)"},
             {"camera_T_stage", t.camera_t_stage_source()}};
   }
 
@@ -474,14 +269,15 @@ class SupervisorService : public dds::ManagedService {
   void RunPosition(const msg::SupervisorRequest& req, msg::SupervisorReply* rep) {
     const auto t0 = dds::Clock::now();
     const PositionOptions po = LoopOptions(req);
+    const TaughtGoal& g = *goal_;
     Teach teach;
-    teach.desired = cv::Mat(static_cast<int>(desired_.height()), static_cast<int>(desired_.width()), CV_8UC1,
-                            desired_.pixels().data())
+    teach.desired = cv::Mat(static_cast<int>(g.desired.height()), static_cast<int>(g.desired.width()), CV_8UC1,
+                            const_cast<uint8_t*>(g.desired.pixels().data()))
                         .clone();
-    teach.g_desired = g_desired_;
-    teach.g_peak_offset_um = g_peak_offset_um_;
-    teach.depth_of_field_um = DepthOfFieldUm(desired_);
-    teach.goal_pose = goal_truth_;
+    teach.g_desired = g.g_desired;
+    teach.g_peak_offset_um = g.g_peak_offset_um;
+    teach.depth_of_field_um = g.optics.depth_of_field_um;  // learned at teach, or the configured aperture's
+    teach.goal_pose = g.goal_pose;
     auto run = supervisor::RunPosition(*io_, po, teach);
     if (!run.ok()) throw RunStopped{run.status()};
     HybridOptions ho = po.hybrid;
@@ -530,31 +326,18 @@ class SupervisorService : public dds::ManagedService {
                           " iterations (" + ToString(po.mode) + " mode" + rest_note + "); report " + report);
   }
 
-  // A run that ended with the stage already stopped by the loop.
-  struct RunStopped {
-    Status status;
-  };
-
   Options o_;
   std::unique_ptr<dds::HealthMonitor> health_;
   std::unique_ptr<DdsPositionIo> io_;
   std::unique_ptr<dds::Client<msg::AutofocusRequest, msg::AutofocusReply>> autofocus_;
   std::unique_ptr<dds::Client<msg::CalibrationRequest, msg::CalibrationReply>> calibration_;
-  std::unique_ptr<dds::Client<msg::DfdRequest, msg::DfdReply>> dfd_;
-  std::unique_ptr<dds::Client<msg::ColumnCommand, msg::ColumnReply>> imaging_command_;
-  std::unique_ptr<dds::Reader<msg::ColumnState>> column_state_;
-  std::unique_ptr<dds::Reader<msg::DepthMap>> depth_map_;
-  std::optional<msg::ColumnState> column_;  // the latest imaging column state seen
+  std::unique_ptr<Teacher> teacher_;
   std::unique_ptr<dds::Server<msg::SupervisorRequest, msg::SupervisorReply>> server_;
   std::thread worker_;
   std::atomic<bool> busy_{false}, abort_{false};
   std::vector<std::string> watched_;  // services the run in progress needs (set before it starts)
-  bool taught_ = false;
-  msg::Frame desired_;
-  msg::SupervisorReply teach_reply_;  // the last TEACH's priors (height_map_*, camera_t_stage_source)
-  double g_desired_ = 0;
-  double g_peak_offset_um_ = 0;       // measured at teach (MeasureGPeak)
-  std::optional<Pose6> goal_truth_;
+  std::optional<TaughtGoal> goal_;     // the last TEACH's (none: POSITION refused)
+  msg::SupervisorReply teach_reply_;  // the last TEACH's priors (height_map_*, optics_*, camera_t_stage_source)
 };
 
 }  // namespace
@@ -562,5 +345,6 @@ class SupervisorService : public dds::ManagedService {
 
 int main(int argc, char** argv) {
   return semvs::dds::ServiceMain(argc, argv, "supervisor", "semvs supervisor: the hybrid 6-DoF positioning pipeline",
-                                 [] { return std::make_unique<semvs::supervisor::SupervisorService>(); });
+                                 [] { return std::make_unique<semvs::supervisor::SupervisorService>(); },
+                                 semvs::supervisor::OptionsTable().Help());
 }

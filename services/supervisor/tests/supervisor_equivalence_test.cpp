@@ -38,7 +38,7 @@ TEST(SupervisorEquivalence, ServiceAndInProcessRunsTakeTheSameStagesToTheSameGoa
   auto taught = RunToEnd(c, req, 60s);
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
   const Pose6 offset{3, -2, 20, 0, 0, 1.0 * kDegToRad};
-  auto svc = RunToEnd(c, Position(offset, "step"), 300s);
+  auto svc = RunToEnd(c, Position(offset, msg::SUP_MODE_STEP), 300s);
   ASSERT_TRUE(svc.ok()) << svc.status().ToString();
   ASSERT_TRUE(svc->converged()) << svc->status().message();
 

@@ -27,16 +27,16 @@ TEST_F(SupervisorModes, ContinuousConvergesFromTheSmallOffsetLikeStep) {
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
 
   // An unknown mode is refused at once, nothing moves.
-  auto bad = c.Call(Position({}, "spiral"), 20s);
+  auto bad = c.Call(Position({}, static_cast<msg::SupervisorMode>(5)), 20s);
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.status().code(), StatusCode::kRefused);
   EXPECT_NE(bad.status().message().find("mode must be"), std::string::npos) << bad.status().message();
 
   const Pose6 offset{3, -2, 20, 0, 0, 1.0 * kDegToRad};
-  auto step = RunToEnd(c, Position(offset, "step"), 300s);
+  auto step = RunToEnd(c, Position(offset, msg::SUP_MODE_STEP), 300s);
   ASSERT_TRUE(step.ok()) << step.status().ToString();
   EXPECT_TRUE(step->converged()) << step->status().message();
-  auto cont = RunToEnd(c, Position(offset, "continuous"), 300s);
+  auto cont = RunToEnd(c, Position(offset, msg::SUP_MODE_CONTINUOUS), 300s);
   ASSERT_TRUE(cont.ok()) << cont.status().ToString();
   EXPECT_TRUE(cont->converged()) << cont->status().message();
   EXPECT_NE(cont->status().message().find("continuous mode"), std::string::npos) << cont->status().message();
@@ -91,7 +91,7 @@ TEST_F(SupervisorModes, CoarseReachesTheServoOnlyAfterTheDepthStage) {
       if (info.valid_data && o.message() == "coarse") coarse_s.push_back(stamp_s(o.header().stamp()));
   };
   uint64_t id = 0;
-  auto accepted = c.Call(Position({10, -4, 20, 0, 0, 2.0 * kDegToRad}, "step", /*coarse=*/true), 20s, &id);
+  auto accepted = c.Call(Position({10, -4, 20, 0, 0, 2.0 * kDegToRad}, msg::SUP_MODE_STEP, /*coarse=*/true), 20s, &id);
   ASSERT_TRUE(accepted.ok()) << accepted.status().ToString();
   Result<msg::SupervisorReply> pos = Timeout("no final reply within 150 s");
   const auto deadline = std::chrono::steady_clock::now() + 150s;

@@ -18,12 +18,13 @@ TEST(SupervisorPose, RefusedWithoutTrackerThenConvergesOnTheTrackersPose) {
   auto taught = RunToEnd(c, req, 60s);
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
 
-  msg::SupervisorRequest pos = Position({3, -2, 20, 0, 0, 1.0 * kDegToRad}, "", /*coarse=*/true, "spiral");
+  msg::SupervisorRequest pos = Position({3, -2, 20, 0, 0, 1.0 * kDegToRad}, msg::SUP_MODE_UNSET, /*coarse=*/true,
+                                        static_cast<msg::SupervisorLaw>(9));
   auto bad = c.Call(pos, 20s);
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("law must be"), std::string::npos) << bad.status().message();
 
-  pos.law("pose");
+  pos.law(msg::SUP_LAW_POSE);
   auto missing = c.Call(pos, 40s);  // after the 15 s discovery window
   ASSERT_FALSE(missing.ok());
   EXPECT_NE(missing.status().message().find("'tracker' is not running"), std::string::npos)

@@ -50,8 +50,21 @@ TEST_F(SupervisorPipeline, ServoKilledMidRunStopsTheStageAndNamesItThenRecovers)
   // Wait until the run is iterating, then kill the servo.
   msg::SupervisorStatus s;
   bool iterating = false;
-  while (!iterating && status->WaitTake(&s, 60s)) iterating = s.iteration() >= 3;
+  std::vector<msg::SupervisorStatus> iterations;
+  while (!iterating && status->WaitTake(&s, 60s)) {
+    if (s.iteration() >= 1) iterations.push_back(s);
+    iterating = s.iteration() >= 3;
+  }
   ASSERT_TRUE(iterating);
+  // Each iteration's status (sent once its stage command has gone out) carries
+  // the frame → command latency and each service's own compute for the frame.
+  for (const auto& it : iterations) {
+    EXPECT_GT(it.frame_to_command_ms(), 0) << "iteration " << it.iteration();
+    EXPECT_LT(it.frame_to_command_ms(), 10000) << "iteration " << it.iteration();
+    EXPECT_GE(it.frame_to_command_ms(), it.frame_receipt_ms() + it.dfd_ms()) << "iteration " << it.iteration();
+    EXPECT_GT(it.servo_compute_ms(), 0) << "iteration " << it.iteration();
+    EXPECT_GT(it.dfd_compute_ms(), 0) << "iteration " << it.iteration();
+  }
   t_.Find("servo")->Kill();
   auto fin = c.WaitReply(id, 60s);
   ASSERT_FALSE(fin.ok());

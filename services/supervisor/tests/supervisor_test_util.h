@@ -26,8 +26,8 @@ inline Result<msg::SupervisorReply> RunToEnd(SupClient& c, msg::SupervisorReques
 }
 
 // A POSITION request from `offset` (moved to first).
-inline msg::SupervisorRequest Position(const Pose6& offset, const std::string& mode = "", bool coarse = false,
-                                       const std::string& law = "") {
+inline msg::SupervisorRequest Position(const Pose6& offset, msg::SupervisorMode mode = msg::SUP_MODE_UNSET,
+                                       bool coarse = false, msg::SupervisorLaw law = msg::SUP_LAW_UNSET) {
   msg::SupervisorRequest req;
   req.kind(msg::SUP_POSITION);
   req.move_to_start(true);

@@ -9,32 +9,29 @@
 namespace semvs::tracker {
 namespace {
 
+// UNSET: the service's default (defocus, rigid); a value outside the enum is refused.
 Method MethodOf(const msg::TrackerRequest& r) {
   switch (r.track_method()) {
     case msg::TRACK_METHOD_SSD: return Method::kSsd;
     case msg::TRACK_METHOD_ZNCC: return Method::kZncc;
-    case msg::TRACK_METHOD_DEFOCUS: return Method::kDefocus;
-    case msg::TRACK_METHOD_UNSET: break;
+    case msg::TRACK_METHOD_DEFOCUS:
+    case msg::TRACK_METHOD_UNSET: return Method::kDefocus;
   }
-  SEMVS_THROW_UNLESS(r.track_method() == msg::TRACK_METHOD_UNSET, "unknown track_method " << int(r.track_method()));
-  auto m = ParseMethod(r.method().empty() ? "defocus" : r.method());
-  SEMVS_THROW_UNLESS(m.ok(), m.status().message());
-  return *m;
+  SEMVS_THROW_UNLESS(false, "unknown track_method " << int(r.track_method()));
+  return Method::kDefocus;
 }
 
 WarpKind WarpOf(const msg::TrackerRequest& r) {
   switch (r.track_warp()) {
     case msg::TRACK_WARP_TRANSLATION: return WarpKind::kTranslation;
-    case msg::TRACK_WARP_RIGID: return WarpKind::kRigid;
+    case msg::TRACK_WARP_RIGID:
+    case msg::TRACK_WARP_UNSET: return WarpKind::kRigid;
     case msg::TRACK_WARP_SIMILARITY: return WarpKind::kSimilarity;
     case msg::TRACK_WARP_AFFINE: return WarpKind::kAffine;
     case msg::TRACK_WARP_HOMOGRAPHY: return WarpKind::kHomography;
-    case msg::TRACK_WARP_UNSET: break;
   }
-  SEMVS_THROW_UNLESS(r.track_warp() == msg::TRACK_WARP_UNSET, "unknown track_warp " << int(r.track_warp()));
-  auto w = ParseWarpKind(r.warp().empty() ? "srt" : r.warp());
-  SEMVS_THROW_UNLESS(w.ok(), w.status().message());
-  return *w;
+  SEMVS_THROW_UNLESS(false, "unknown track_warp " << int(r.track_warp()));
+  return WarpKind::kRigid;
 }
 
 }  // namespace

@@ -96,7 +96,8 @@ class TrackerService : public dds::ManagedService {
     warp_ = r.warp;
     rep->status().code(msg::REPLY_OK);
     rep->status().message("template " + std::to_string(r.roi.width) + "x" + std::to_string(r.roi.height) +
-                          " cut from frame " + std::to_string(ref.seq) + (r.reference ? " (given)" : ""));
+                          " cut from frame " + std::to_string(ref.seq) + (r.reference ? " (given)" : "") + "; method " +
+                          ToString(r.method) + ", warp " + ToString(r.warp));
     spdlog::info("template set: {} {} roi {},{} {}x{} on frame {}", ToString(r.method), ToString(r.warp), r.roi.x,
                  r.roi.y, r.roi.width, r.roi.height, ref.seq);
   }

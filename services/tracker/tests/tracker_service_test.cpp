@@ -84,11 +84,11 @@ class TrackerServiceTest : public ::testing::Test {
   std::unique_ptr<TrackerClient> client_;
 };
 
-msg::TrackerRequest Request(const std::string& method, const std::string& warp, uint32_t x, uint32_t y,
-                            uint32_t w, uint32_t h) {
+msg::TrackerRequest Request(msg::TrackMethod method, msg::TrackWarp warp, uint32_t x, uint32_t y, uint32_t w,
+                            uint32_t h) {
   msg::TrackerRequest r;
-  r.method(method);
-  r.warp(warp);
+  r.track_method(method);
+  r.track_warp(warp);
   r.roi_x(x);
   r.roi_y(y);
   r.roi_width(w);
@@ -99,7 +99,7 @@ msg::TrackerRequest Request(const std::string& method, const std::string& warp, 
 TEST_F(TrackerServiceTest, TemplateSetThenFramesInStatesOutWithFrameIds) {
   const cv::Mat canvas = Canvas();
   Send(Window(canvas, 100, 500));
-  auto rep = SetTemplate(Request("ssd", "srt", 96, 96, 128, 128));
+  auto rep = SetTemplate(Request(msg::TRACK_METHOD_SSD, msg::TRACK_WARP_RIGID, 96, 96, 128, 128));
   ASSERT_TRUE(rep.ok()) << rep.status().ToString() << tracker_->Log();
   EXPECT_EQ(rep->status().code(), msg::REPLY_OK);
   // The template sits at x = 96..223 of window 100: its centre at 159.5.
@@ -123,24 +123,24 @@ TEST_F(TrackerServiceTest, TemplateSetThenFramesInStatesOutWithFrameIds) {
 TEST_F(TrackerServiceTest, RefusesBadTemplateAndReportsLoss) {
   const cv::Mat canvas = Canvas();
   Send(Window(canvas, 0, 1));
-  auto outside = SetTemplate(Request("zncc", "srt", 300, 300, 128, 128));
+  auto outside = SetTemplate(Request(msg::TRACK_METHOD_ZNCC, msg::TRACK_WARP_RIGID, 300, 300, 128, 128));
   ASSERT_FALSE(outside.ok());
   EXPECT_EQ(outside.status().code(), StatusCode::kRefused);
   EXPECT_NE(outside.status().message().find("ROI"), std::string::npos) << outside.status().message();
-  auto bad_method = SetTemplate(Request("mutual-information", "srt", 0, 0, 64, 64));
+  auto bad_method = SetTemplate(Request(static_cast<msg::TrackMethod>(17), msg::TRACK_WARP_RIGID, 0, 0, 64, 64));
   ASSERT_FALSE(bad_method.ok());
-  EXPECT_NE(bad_method.status().message().find("unknown method"), std::string::npos);
-  msg::TrackerRequest bad_warp = Request("", "", 0, 0, 64, 64);
-  bad_warp.track_warp(static_cast<msg::TrackWarp>(42));
-  auto refused_warp = SetTemplate(bad_warp);
+  EXPECT_NE(bad_method.status().message().find("unknown track_method"), std::string::npos)
+      << bad_method.status().message();
+  auto refused_warp = SetTemplate(Request(msg::TRACK_METHOD_UNSET, static_cast<msg::TrackWarp>(42), 0, 0, 64, 64));
   ASSERT_FALSE(refused_warp.ok());
   EXPECT_NE(refused_warp.status().message().find("unknown track_warp"), std::string::npos)
       << refused_warp.status().message();
-  // The typed fields win over the strings.
-  msg::TrackerRequest typed = Request("mutual-information", "bogus", 64, 64, 96, 96);
-  typed.track_method(msg::TRACK_METHOD_ZNCC);
-  typed.track_warp(msg::TRACK_WARP_AFFINE);
-  auto ok = SetTemplate(typed);
+  // UNSET: the service's defaults (defocus, rigid), named in the reply.
+  auto defaults = SetTemplate(Request(msg::TRACK_METHOD_UNSET, msg::TRACK_WARP_UNSET, 64, 64, 96, 96));
+  ASSERT_TRUE(defaults.ok()) << defaults.status().ToString();
+  EXPECT_NE(defaults->status().message().find("defocus"), std::string::npos) << defaults->status().message();
+  EXPECT_NE(defaults->status().message().find("rigid"), std::string::npos) << defaults->status().message();
+  auto ok = SetTemplate(Request(msg::TRACK_METHOD_ZNCC, msg::TRACK_WARP_AFFINE, 64, 64, 96, 96));
   ASSERT_TRUE(ok.ok()) << ok.status().ToString();
   // A blank frame: the track is lost, and the state says so with its frame id.
   Frame blank = Window(canvas, 0, 2);

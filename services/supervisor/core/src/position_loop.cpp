@@ -189,6 +189,9 @@ void Record(Loop& l, int it, Stage before, const Acquired& a, const Observation&
   rec.servo_ms = a.servo_ms;
   rec.dfd_ms = a.dfd_ms;
   rec.supervisor_ms = supervisor_ms;
+  rec.servo_compute_ms = a.servo.compute_ms;
+  rec.dfd_compute_ms = a.dfd_compute_ms;
+  rec.frame_receipt_ms = a.frame_receipt_ms;
   l.compute_sum_ms += rec.servo_ms + rec.dfd_ms + rec.supervisor_ms;
   if (it == 0) l.sum.initial = a.image.clone();
   const int every = l.o.snapshot_every;
@@ -201,7 +204,12 @@ void Record(Loop& l, int it, Stage before, const Acquired& a, const Observation&
   }
   if (l.sum.stages.empty() || l.sum.stages.back().stage != before) l.sum.stages.push_back({before, it});
   l.sum.history.push_back(rec);
-  l.io.Publish({ToString(before), it, &l.sum.history.back(), cmd.event});
+}
+
+// The record's frame → command latency, just before the command goes out.
+void MarkCommand(Loop& l, const Acquired& a) {
+  if (a.frame_stamp_s >= 0 && !l.sum.history.empty())
+    l.sum.history.back().frame_to_command_ms = 1e3 * (l.io.NowS() - a.frame_stamp_s);
 }
 
 // Applies the step: a relative move (step mode, or a coarse relocation in
@@ -216,6 +224,7 @@ Status Actuate(Loop& l, const Acquired& a, const std::optional<Pose6>& mid, cons
       l.streaming = false;
       l.rates_in_force.setZero();
     }
+    MarkCommand(l, a);
     auto p = l.io.MoveRelative(Pose6::FromVector(cmd.step));
     if (!p.ok()) return p.status();
     l.settled = *p;
@@ -231,6 +240,7 @@ Status Actuate(Loop& l, const Acquired& a, const std::optional<Pose6>& mid, cons
   const VelocityCommand v = ContinuousVelocity(*mid, now, cmd.step, l.period_s, l.o);
   l.rates_in_force = v.coord_rates;
   l.streaming = true;  // from the send on: a refusal may still follow a motion in force
+  MarkCommand(l, a);
   return l.io.SendVelocity(v.twist, v.watchdog_s);
 }
 
@@ -261,11 +271,18 @@ Status Iterate(Loop& l, int it, bool* done) {
   if (a.stage_pose) l.last_frame_pose = a.stage_pose;
   Record(l, it, before, a, obs, cmd, Ms(std::chrono::steady_clock::now() - t0).count());
   *done = cmd.done;
-  if (cmd.done) return Status::Ok();
+  // The iteration's status goes out once its command has (it carries frame → command).
+  const auto publish = [&] { l.io.Publish({ToString(before), it, &l.sum.history.back(), cmd.event}); };
+  if (cmd.done) {
+    publish();
+    return Status::Ok();
+  }
+  Status s = Status::Ok();
   // The in-plane stages begin: the coarse alignment may run from now on.
-  if (before == Stage::kDepth && l.hs.stage != Stage::kDepth)
-    if (Status s = l.io.SetServoCoarse(l.o.coarse); !s.ok()) return s;
-  return Actuate(l, a, mid, cmd, frame_start_s);
+  if (before == Stage::kDepth && l.hs.stage != Stage::kDepth) s = l.io.SetServoCoarse(l.o.coarse);
+  if (s.ok()) s = Actuate(l, a, mid, cmd, frame_start_s);
+  publish();
+  return s;
 }
 
 void Finish(Loop& l) {

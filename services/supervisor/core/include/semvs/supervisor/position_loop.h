@@ -2,7 +2,7 @@
 // The positioning loop (thesis ch. 5), the only one: DDS-free, driven through
 // a narrow port, PositionIo. The service implements the port over DDS
 // (service/position_io_dds.cpp), the in-process simulation with the renderer
-// and the stage core (sim/sim_position.cpp); `semvs bench position`,
+// and the stage core (tools/sim/sim_io.cpp); `semvs bench position`,
 // `semvs position-sim` and the service therefore run this same code.
 //
 // One iteration: acquire a frame with the servo's output and G for it →
@@ -23,10 +23,10 @@
 
 #include <opencv2/core.hpp>
 
-#include "report/report.h"
 #include "semvs/common/pose.h"
 #include "semvs/common/status.h"
 #include "semvs/supervisor/hybrid.h"
+#include "semvs/supervisor/iteration_record.h"
 
 namespace semvs::supervisor {
 
@@ -54,6 +54,7 @@ struct ServoReading {
   double error_mean_abs = 0;          // intensity error per pixel
   double condition_number = 0;
   double frame_path_ms = 0;           // transport imaging → servo (service only)
+  double compute_ms = 0;              // the servo's own processing of the frame
 };
 
 struct TrackReading {
@@ -73,6 +74,11 @@ struct Acquired {
   ServoReading servo;                 // when asked with_servo
   TrackReading track;                 // when asked with_tracker
   double acquire_ms = 0, servo_ms = 0, dfd_ms = 0;
+  double dfd_compute_ms = 0;          // the G estimator's own processing of the frame
+  // When the frame was published (imaging's header stamp), on the io's clock
+  // (NowS); < 0: unknown. The loop measures frame → stage command from it.
+  double frame_stamp_s = -1;
+  double frame_receipt_ms = 0;        // frame published → received by the loop's io (transport; service only)
 };
 
 struct AcquireRequest {

@@ -13,20 +13,9 @@
 
 #include "semvs/common/pose.h"
 #include "semvs/common/status.h"
+#include "semvs/supervisor/iteration_record.h"
 
 namespace semvs::supervisor {
-
-struct IterationRecord {
-  int iteration = 0;
-  std::string stage;
-  Pose6 error;                  // stage pose − goal (simulator truth, for the report only)
-  Twist6 step = Twist6::Zero(); // commanded displacement (µm, rad)
-  double error_mean_abs = 0;    // intensity error per pixel
-  double g = 0, g_desired = 0;  // gradient feature and its desired value
-  double condition_number = 0;
-  double acquire_ms = 0, servo_ms = 0, dfd_ms = 0, supervisor_ms = 0;
-  double frame_path_ms = 0;     // imaging's publish → servo's handler (the transport alone)
-};
 
 struct ThesisFigures {          // the thesis's result for the same experiment, if any
   std::string source;           // e.g. "thesis §5.3.3, first experiment (real SEM)"

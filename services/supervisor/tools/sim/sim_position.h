@@ -75,6 +75,11 @@ struct SimPositionResult {
   cv::Mat initial, desired;
   std::vector<std::pair<int, cv::Mat>> error_images;  // (iteration, |I − I*| as 8-bit)
   double g_peak_offset_um = 0;  // measured at teach
+  // The optics the G-peak and z steps used: learned from the loop's own
+  // stage sweep at teach (SimIo::LearnOptics), never the scenario's.
+  std::string optics_source;
+  double depth_of_field_um = 0, depth_of_field_std_um = 0;
+  double aperture_radius_um = 0, aperture_radius_std_um = 0;
   double sim_time_s = 0;        // simulated lab time: scans + compute (+ moves and settling in step mode)
   double compute_ms_mean = 0;   // servo + dfd + supervisor per iteration
   double period_s = 0;          // continuous: the loop period the loop measured
@@ -85,9 +90,9 @@ struct SimPositionResult {
 Result<SimPositionResult> RunSimPosition(const SimPositionOptions& options);
 
 // The simulator truths a run with `options` hands the loop (issue 15): the
-// per-pixel depth ("height_map", use_depth), the in-focus working distance
-// ("in_focus_wd": ideal autofocus) and the scenario's depth of field
-// ("depth_of_field": the optics). For the benches' "uses_truth".
+// per-pixel depth ("height_map", use_depth) and the in-focus working distance
+// ("in_focus_wd": ideal autofocus). The optics are learned (no truth). For
+// the benches' "uses_truth".
 std::vector<std::string> UsesTruth(const SimPositionOptions& options);
 
 }  // namespace semvs::supervisor

@@ -112,6 +112,7 @@ Result<Acquired> SimIo::Acquire(const AcquireRequest& req) {
   const auto t0 = Now();
   const sim::SimImage cur = Scan();
   const auto t1 = Now();
+  a.frame_stamp_s = sim_time_s_;  // the scan has ended: the frame is "published" now
   a.frame_seq = frames_;
   a.image = cur.frame.image;
   a.stage_pose = cur.frame.stage_pose;
@@ -134,6 +135,8 @@ Result<Acquired> SimIo::Acquire(const AcquireRequest& req) {
   a.acquire_ms = Ms(t1 - t0).count();
   a.servo_ms = Ms(t2 - t1).count() + Ms(t4 - t3).count();
   a.dfd_ms = Ms(t3 - t2).count();
+  a.servo.compute_ms = Ms(t2 - t1).count();
+  a.dfd_compute_ms = a.dfd_ms;
   AdvanceTime(1e-3 * (a.servo_ms + a.dfd_ms));  // the analyses' compute is lab time; the render is not
   MarkWall();
   return a;
@@ -156,6 +159,27 @@ Result<Teach> SimIo::TeachHere(double depth_of_field_um) {
   t.goal_pose = desired_image_.frame.stage_pose;
   MarkWall();
   return t;
+}
+
+Result<dfd::LearnedOptics> SimIo::LearnOptics(double half_um, int frames) {
+  if (!(half_um > 0) || frames < 6) return InvalidInput("optics sweep: half_um > 0 and frames >= 6");
+  std::vector<dfd::SweepImage> sweep;
+  double at = 0, wd_mm = 0, pixel_um = 0;
+  for (int i = 0; i < frames; ++i) {
+    const double z = -half_um + 2 * half_um * i / (frames - 1);
+    Pose6 d;
+    d.z_um = z - at;
+    if (auto p = MoveRelative(d); !p.ok()) return p.status();
+    at = z;
+    const sim::SimImage img = Scan();
+    wd_mm = img.frame.working_distance_mm;
+    pixel_um = img.frame.pixel_size_um;
+    sweep.push_back({z, img.frame.image.clone()});
+  }
+  Pose6 back;
+  back.z_um = -at;
+  if (auto p = MoveRelative(back); !p.ok()) return p.status();
+  return dfd::LearnOpticsFromSweep(sweep, wd_mm, pixel_um);
 }
 
 Result<Pose6> SimIo::MoveRelative(const Pose6& delta) {

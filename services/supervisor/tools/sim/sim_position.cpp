@@ -28,8 +28,21 @@ std::vector<std::string> UsesTruth(const SimPositionOptions& o) {
   std::vector<std::string> t;
   if (o.use_depth) t.push_back("height_map");
   t.push_back("in_focus_wd");
-  t.push_back("depth_of_field");
   return t;
+}
+
+// The optics from the loop's own stage sweep about the goal: ±150 µm first,
+// widened (×2, up to 1.2 mm) until the sweep spans ±2.5 learned depths of
+// field (a 60x optical column's is several times the SEM's).
+Result<dfd::LearnedOptics> LearnSimOptics(SimIo& io) {
+  Status last = Failed("no sweep");
+  for (double half_um = 150; half_um <= 1200; half_um *= 2) {
+    auto o = io.LearnOptics(half_um, 41);
+    if (o.ok() && 2.5 * o->depth_of_field_um <= half_um) return o;
+    last = o.ok() ? Failed("sweep of +-" + std::to_string(half_um) + " um spans less than 2.5 depths of field")
+                  : o.status();
+  }
+  return Status(last.code(), "optics not learned: " + last.message());
 }
 
 // Teach at the goal (ideal autofocus there), G peak about it, the focus
@@ -53,10 +66,13 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   so.motion_bands = o.motion_bands;
   so.seed = o.seed;
   SimIo io(scn, column, scn.goal_pose, so);
-  auto taught = io.TeachHere(mic.DepthOfFieldUm(column));
+  auto taught = io.TeachHere(0);
   if (!taught.ok()) return taught.status();
   Teach taught_value = std::move(taught).value();
   Teach* teach = &taught_value;
+  auto optics = LearnSimOptics(io);
+  if (!optics.ok()) return optics.status();
+  teach->depth_of_field_um = optics->DepthOfFieldUmAt(column.working_distance_mm, optics->pixel_size_um);
   if (o.teach_g_peak) {
     auto peak = MeasureGPeak(io, teach->depth_of_field_um);
     if (!peak.ok()) return peak.status();
@@ -70,6 +86,11 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   if (!run.ok()) return run.status();
   SimPositionResult res;
   res.g_peak_offset_um = teach->g_peak_offset_um;
+  res.optics_source = "learned: the loop's own stage sweep at teach (LearnOpticsFromSweep)";
+  res.depth_of_field_um = teach->depth_of_field_um;
+  res.depth_of_field_std_um = optics->depth_of_field_std_um;
+  res.aperture_radius_um = optics->aperture_radius_um;
+  res.aperture_radius_std_um = optics->aperture_radius_std_um;
   res.start_error = servo::PoseDifference(Pose6::FromVector(scn.goal_pose.AsVector() + offset.AsVector()), scn.goal_pose);
   res.converged = run->converged;
   res.final_stage = ToString(run->outcome);

@@ -16,6 +16,7 @@
 #include <random>
 
 #include "semvs/dfd/gradient.h"
+#include "semvs/dfd/optics.h"
 #include "semvs/imaging/sim.h"
 #include "semvs/servo/photometric.h"
 #include "semvs/stage/motion.h"
@@ -47,6 +48,11 @@ class SimIo final : public PositionIo {
 
   // Teach: a frame at the current pose becomes the servo's desired image.
   Result<Teach> TeachHere(double depth_of_field_um);
+  // The column's optics learned the way dfd's training sweep learns them
+  // (LearnOpticsFromSweep): `frames` frames scanned at stage z offsets
+  // −half_um..+half_um about the current pose, the stage brought back. Never
+  // the scenario's aperture.
+  Result<dfd::LearnedOptics> LearnOptics(double half_um, int frames);
   sim::ColumnState& column() { return column_; }
   Pose6 TruePose() const { return stage::ToPose(stage_.q); }  // for the report's errors only
   double sim_time_s() const { return sim_time_s_; }
