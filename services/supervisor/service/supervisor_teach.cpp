@@ -133,7 +133,7 @@ void Teacher::LearnOptics() {
   io_.PublishStatus("teach", 0, {}, "learning the optics: dfd training sweep of " +
                                         std::to_string(o_.optics_sweep_frames) + " frames over +-" +
                                         std::to_string(h) + " um");
-  const Result<msg::DfdReply> done = WhileStreaming([&] { return CallDfd(r); });
+  const Result<msg::DfdReply> done = SweepWhileStreaming(r);
   if (!done.ok()) throw std::runtime_error("optics training sweep: " + done.status().ToString());
   const auto deadline = dds::Clock::now() + 10s;
   while (!LearnedModel() && dds::Clock::now() < deadline) {
@@ -195,7 +195,7 @@ msg::DepthMap Teacher::MeasureDepthMap(const msg::Frame& goal, double depth_of_f
   r.z_step_um(2 * half_um / 40);
   io_.PublishStatus("teach", 0, {}, "measuring the height map: focus sweep of 41 frames over +-" +
                                         std::to_string(half_um) + " um");
-  const Result<msg::DfdReply> done = WhileStreaming([&] { return CallDfd(r); });
+  const Result<msg::DfdReply> done = SweepWhileStreaming(r);
   if (!done.ok()) throw std::runtime_error("depth map: " + done.status().ToString());
   if (done->status().code() != msg::REPLY_OK) throw std::runtime_error("depth map: dfd: " + done->status().message());
   msg::DepthMap map;
@@ -229,10 +229,10 @@ Result<msg::DfdReply> Teacher::CallDfd(const msg::DfdRequest& r) {
   return done;
 }
 
-// Runs `f` with imaging streaming (a dfd sweep takes the frames scanned at
-// each z); streaming is switched back off on every path if it was off.
-template <typename F>
-auto Teacher::WhileStreaming(F&& f) {
+// Sends the sweep `r` to dfd with imaging streaming (a dfd sweep takes the
+// frames scanned at each z); streaming is switched back off on every path
+// if it was off.
+Result<msg::DfdReply> Teacher::SweepWhileStreaming(const msg::DfdRequest& r) {
   const bool was_streaming = StreamingNow();
   if (!was_streaming) SetStreaming(true);
   struct Restore {
@@ -247,7 +247,7 @@ auto Teacher::WhileStreaming(F&& f) {
       }
     }
   } restore{this, was_streaming};
-  return f();
+  return CallDfd(r);
 }
 
 // Imaging's stream mode on/off.

@@ -60,8 +60,7 @@ class Teacher {
   std::optional<msg::DfdModel> LearnedModel();
   void LearnOptics();
   Result<msg::DfdReply> CallDfd(const msg::DfdRequest& r);
-  template <typename F>
-  auto WhileStreaming(F&& f);
+  Result<msg::DfdReply> SweepWhileStreaming(const msg::DfdRequest& r);
   void SetStreaming(bool on);
   bool StreamingNow();
 
