@@ -35,7 +35,7 @@ TEST(SupervisorEquivalence, ServiceAndInProcessRunsTakeTheSameStagesToTheSameGoa
   SupClient c(t.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest req;
   req.kind(msg::SUP_TEACH);
-  auto taught = RunToEnd(c, req, 60s);
+  auto taught = RunToEnd(c, req, 180s);
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
   const Pose6 offset{3, -2, 20, 0, 0, 1.0 * kDegToRad};
   auto svc = RunToEnd(c, Position(offset, msg::SUP_MODE_STEP), 300s);

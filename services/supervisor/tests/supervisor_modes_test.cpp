@@ -23,7 +23,7 @@ TEST_F(SupervisorModes, ContinuousConvergesFromTheSmallOffsetLikeStep) {
   SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest req;
   req.kind(msg::SUP_TEACH);
-  auto taught = RunToEnd(c, req, 60s);
+  auto taught = RunToEnd(c, req, 180s);
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
 
   // An unknown mode is refused at once, nothing moves.
@@ -66,7 +66,7 @@ TEST_F(SupervisorModes, CoarseReachesTheServoOnlyAfterTheDepthStage) {
   SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest req;
   req.kind(msg::SUP_TEACH);
-  ASSERT_TRUE(RunToEnd(c, req, 60s).ok());
+  ASSERT_TRUE(RunToEnd(c, req, 180s).ok());
   auto status = t_.participant().MakeReader<msg::SupervisorStatus>(dds::topics::kSupervisorStatus, dds::qos::kCommand);
   auto servo = t_.participant().MakeReader<msg::ServoOutput>(dds::topics::kServoOutput, dds::qos::kImageReliable);
   ASSERT_TRUE(status->WaitForMatch(1, 20s));

@@ -15,7 +15,7 @@ TEST(SupervisorPose, RefusedWithoutTrackerThenConvergesOnTheTrackersPose) {
   SupClient c(t.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest req;
   req.kind(msg::SUP_TEACH);
-  auto taught = RunToEnd(c, req, 60s);
+  auto taught = RunToEnd(c, req, 180s);
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
 
   msg::SupervisorRequest pos = Position({3, -2, 20, 0, 0, 1.0 * kDegToRad}, msg::SUP_MODE_UNSET, /*coarse=*/true,

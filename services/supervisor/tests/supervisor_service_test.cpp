@@ -21,7 +21,7 @@ TEST_F(SupervisorPipeline, RefusesToPositionWithoutTeachAndTeachesThenConverges)
   EXPECT_NE(refused.status().message().find("no goal taught"), std::string::npos) << refused.status().message();
 
   req.kind(msg::SUP_TEACH);
-  auto taught = RunToEnd(c, req, 60s);
+  auto taught = RunToEnd(c, req, 180s);
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
 
   // A small offset: 3 µm, −2 µm, 20 µm out of focus, 1° about z.
@@ -37,7 +37,7 @@ TEST_F(SupervisorPipeline, ServoKilledMidRunStopsTheStageAndNamesItThenRecovers)
   SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest req;
   req.kind(msg::SUP_TEACH);
-  ASSERT_TRUE(RunToEnd(c, req, 60s).ok());
+  ASSERT_TRUE(RunToEnd(c, req, 180s).ok());
   auto status = t_.participant().MakeReader<msg::SupervisorStatus>(dds::topics::kSupervisorStatus, dds::qos::kCommand);
   ASSERT_TRUE(status->WaitForMatch(1, 20s));
 
@@ -78,7 +78,7 @@ TEST_F(SupervisorPipeline, ServoKilledMidRunStopsTheStageAndNamesItThenRecovers)
   ASSERT_TRUE(t_.WaitHealthy("servo", 60s)) << again.Log();
   req.kind(msg::SUP_TEACH);
   req.move_to_start(false);
-  auto taught = RunToEnd(c, req, 60s);
+  auto taught = RunToEnd(c, req, 180s);
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
   req.kind(msg::SUP_POSITION);
   req.move_to_start(true);

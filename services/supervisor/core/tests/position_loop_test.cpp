@@ -32,6 +32,7 @@ class FakeIo : public PositionIo {
   Twist6 velocity = Twist6::Zero();
   double velocity_deadline_s = 0;
   double t_s = 0;
+  double frame_age_s = 0.004;  // frame published → the analyses in
 
   double G(double z) const { return 1000.0 / (1.0 + std::pow((z - z_peak_um) / dof_um, 2)); }
 
@@ -42,6 +43,8 @@ class FakeIo : public PositionIo {
     a.image = cv::Mat(8, 8, CV_8UC1, cv::Scalar(100));
     a.stage_pose = Pose6::FromVector(pose);
     Advance(scan_s);
+    a.frame_stamp_s = t_s;  // published as the scan ends
+    Advance(frame_age_s);   // the transport and the analyses
     a.g_ok = true;
     a.g = G(a.stage_pose->z_um);
     if (req.with_servo) {
@@ -127,6 +130,11 @@ TEST(PositionLoop, StepModeConvergesThroughTheThreeStages) {
   EXPECT_FALSE(io.coarse_calls[0]);
   EXPECT_TRUE(io.coarse_calls[1]);
   EXPECT_EQ(io.phases.front(), "move-to-start");
+  // Every iteration but the last sent a command: frame → command is the
+  // frame's age when the move went out (the io's clock).
+  for (size_t i = 0; i + 1 < r->history.size(); ++i)
+    EXPECT_NEAR(r->history[i].frame_to_command_ms, 4.0, 1e-6) << "iteration " << i;
+  EXPECT_LT(r->history.back().frame_to_command_ms, 0) << "the converged frame sends no command";
   ASSERT_TRUE(r->final_error.has_value());
   EXPECT_LT(std::abs(r->final_error->x_um), 0.05);
   EXPECT_LT(std::abs(r->final_error->rz_rad), 1e-4);

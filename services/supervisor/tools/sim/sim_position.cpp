@@ -34,7 +34,7 @@ std::vector<std::string> UsesTruth(const SimPositionOptions& o) {
 // The optics from the loop's own stage sweep about the goal: ±150 µm first,
 // widened (×2, up to 1.2 mm) until the sweep spans ±2.5 learned depths of
 // field (a 60x optical column's is several times the SEM's).
-Result<dfd::LearnedOptics> LearnSimOptics(SimIo& io) {
+static Result<dfd::LearnedOptics> LearnSimOptics(SimIo& io) {
   Status last = Failed("no sweep");
   for (double half_um = 150; half_um <= 1200; half_um *= 2) {
     auto o = io.LearnOptics(half_um, 41);
