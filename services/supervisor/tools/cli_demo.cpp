@@ -28,6 +28,8 @@
 #include "semvs/launcher/launcher.h"
 #include "semvs/security/pki.h"
 
+#include <fastdds/dds/log/Log.hpp>
+#include <fastdds/dds/log/StdoutErrConsumer.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 namespace semvs::supervisor {
@@ -433,6 +435,10 @@ int RunDemo(int argc, char** argv) {
   DemoArgs a;
   AddDemoOptions(app, a);
   CLI11_PARSE(app, argc, argv);
+  // --json: stdout carries the JSON document only; Fast DDS's own log lines
+  // (e.g. at the participant's shutdown) go to stderr.
+  eprosima::fastdds::dds::Log::ClearConsumers();
+  eprosima::fastdds::dds::Log::RegisterConsumer(std::make_unique<eprosima::fastdds::dds::StdoutErrConsumer>());
   const sim::Scenario scn = sim::LoadScenario(a.scenario);  // validates the name
   const auto out_abs = std::filesystem::absolute(a.out).string();
   std::filesystem::create_directories(out_abs);
