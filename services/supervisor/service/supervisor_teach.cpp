@@ -34,9 +34,10 @@ TaughtGoal Teacher::Teach(msg::SupervisorReply* rep) {
   if (a.dfd.status() != msg::REPLY_OK && a.dfd.status() != msg::REPLY_ACCEPTED)
     throw std::runtime_error("no gradient on the desired image: " + a.dfd.message());
   TaughtGoal goal;
+  // The desired image first: viewers match it to the frames they just saw.
+  std::string servo_said = SetDesired(a.frame);
   goal.optics = Optics(a.frame);
   FillOptics(goal.optics, rep);
-  std::string servo_said = SetDesired(a.frame);
   std::string map_note;
   if (WantDepthMap(servo_said, &map_note)) {
     const msg::DepthMap map = MeasureDepthMap(a.frame, goal.optics.depth_of_field_um, rep);

@@ -101,7 +101,7 @@ Result<msg::SupervisorReply> Run(SupClient& client, dds::Reader<msg::SupervisorS
   if (!r.ok()) return r.status();
   if (!quiet) std::fprintf(stderr, "[demo] %s ...\n", what);
   const auto deadline = dds::Clock::now() + timeout;
-  while (r->status().code() == msg::REPLY_ACCEPTED) {
+  const auto drain = [&] {
     msg::SupervisorStatus s;
     dds::SampleInfo info;
     while (status.TakeNext(&s, &info)) {
@@ -112,6 +112,9 @@ Result<msg::SupervisorReply> Run(SupClient& client, dds::Reader<msg::SupervisorS
                      s.phase().c_str(), s.iteration(), s.error_mean_abs(), s.error().x_um(), s.error().y_um(),
                      s.error().z_um(), s.error().rz_rad() * kRadToDeg, s.message().c_str());
     }
+  };
+  while (r->status().code() == msg::REPLY_ACCEPTED) {
+    drain();
     if (dds::TerminationRequested()) return Cancelled("interrupted");
     if (dds::Clock::now() > deadline) return Timeout(std::string(what) + " took too long");
     // Any final reply, with its body: a run that did not converge still
@@ -125,6 +128,7 @@ Result<msg::SupervisorReply> Run(SupClient& client, dds::Reader<msg::SupervisorS
     if (next.ok()) r = next;
     else if (next.status().code() != StatusCode::kTimeout) return next.status();
   }
+  drain();  // the run's last statuses (sent before its final reply)
   return r;
 }
 
