@@ -2,6 +2,7 @@
 // semvs::dfd::EstimateFrame (services/dfd/core). Topics and requests:
 // docs/dfd.md. Everything runs on the dispatcher thread except the training
 // sweep's worker, which talks to the stage and Post()s back.
+#include <chrono>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -63,6 +64,7 @@ class DfdService : public dds::ManagedService {
  private:
   // `ref.frame` may view a loaned sample: whatever outlives the call is Keep()-copied.
   void OnFrame(const dds::FrameRef& ref) {
+    const auto t0 = std::chrono::steady_clock::now();  // compute_ms: this handler's own processing
     const Frame& frame = ref.frame;
     if (pending_reference_) {
       const msg::DfdRequest req = *pending_reference_;
@@ -81,7 +83,9 @@ class DfdService : public dds::ManagedService {
     }
     EstimatorOutput out = EstimateFrame(frame, state_, estimator_);
     state_ = std::move(out.next);
-    dds_->estimates->Write(ToMsg(out, frame));
+    msg::SharpnessEstimate estimate = ToMsg(out, frame);
+    estimate.compute_ms(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    dds_->estimates->Write(estimate);
     dds_->sweep->OnFrame(ref, out);  // a sweep waiting for this frame takes it
   }
 

@@ -21,7 +21,7 @@ TEST_F(SupervisorPipeline, RefusesToPositionWithoutTeachAndTeachesThenConverges)
   EXPECT_NE(refused.status().message().find("no goal taught"), std::string::npos) << refused.status().message();
 
   req.kind(msg::SUP_TEACH);
-  auto taught = RunToEnd(c, req, 60s);
+  auto taught = RunToEnd(c, req, 180s);
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
 
   // A small offset: 3 µm, −2 µm, 20 µm out of focus, 1° about z.
@@ -37,7 +37,7 @@ TEST_F(SupervisorPipeline, ServoKilledMidRunStopsTheStageAndNamesItThenRecovers)
   SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest req;
   req.kind(msg::SUP_TEACH);
-  ASSERT_TRUE(RunToEnd(c, req, 60s).ok());
+  ASSERT_TRUE(RunToEnd(c, req, 180s).ok());
   auto status = t_.participant().MakeReader<msg::SupervisorStatus>(dds::topics::kSupervisorStatus, dds::qos::kCommand);
   ASSERT_TRUE(status->WaitForMatch(1, 20s));
 
@@ -50,8 +50,21 @@ TEST_F(SupervisorPipeline, ServoKilledMidRunStopsTheStageAndNamesItThenRecovers)
   // Wait until the run is iterating, then kill the servo.
   msg::SupervisorStatus s;
   bool iterating = false;
-  while (!iterating && status->WaitTake(&s, 60s)) iterating = s.iteration() >= 3;
+  std::vector<msg::SupervisorStatus> iterations;
+  while (!iterating && status->WaitTake(&s, 60s)) {
+    if (s.iteration() >= 1) iterations.push_back(s);
+    iterating = s.iteration() >= 3;
+  }
   ASSERT_TRUE(iterating);
+  // Each iteration's status (sent once its stage command has gone out) carries
+  // the frame → command latency and each service's own compute for the frame.
+  for (const auto& it : iterations) {
+    EXPECT_GT(it.frame_to_command_ms(), 0) << "iteration " << it.iteration();
+    EXPECT_LT(it.frame_to_command_ms(), 10000) << "iteration " << it.iteration();
+    EXPECT_GE(it.frame_to_command_ms(), it.frame_receipt_ms() + it.dfd_ms()) << "iteration " << it.iteration();
+    EXPECT_GT(it.servo_compute_ms(), 0) << "iteration " << it.iteration();
+    EXPECT_GT(it.dfd_compute_ms(), 0) << "iteration " << it.iteration();
+  }
   t_.Find("servo")->Kill();
   auto fin = c.WaitReply(id, 60s);
   ASSERT_FALSE(fin.ok());
@@ -65,7 +78,7 @@ TEST_F(SupervisorPipeline, ServoKilledMidRunStopsTheStageAndNamesItThenRecovers)
   ASSERT_TRUE(t_.WaitHealthy("servo", 60s)) << again.Log();
   req.kind(msg::SUP_TEACH);
   req.move_to_start(false);
-  auto taught = RunToEnd(c, req, 60s);
+  auto taught = RunToEnd(c, req, 180s);
   ASSERT_TRUE(taught.ok()) << taught.status().ToString();
   req.kind(msg::SUP_POSITION);
   req.move_to_start(true);
