@@ -27,7 +27,7 @@ endif()
 
 # Benchmark (needs the simulator).
 if(TARGET semvs_imaging_core)
-  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/bench_autofocus.cpp)
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_autofocus.cpp)
   target_link_libraries(semvs PRIVATE semvs_autofocus_core semvs_imaging_core)
   if(SEMVS_BUILD_TESTS)
     add_test(NAME AutofocusBenchSmoke
@@ -41,7 +41,7 @@ if(TARGET semvs_common_dds)
   semvs_add_options_library(autofocus SOURCES service/autofocus_options.cpp)
   semvs_add_service_executable(autofocus SOURCES service/autofocus_service.cpp
                                LIBS semvs_autofocus_core semvs_autofocus_options)
-  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli_autofocus.cpp)
+  target_sources(semvs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_autofocus.cpp)
   target_link_libraries(semvs PRIVATE semvs_autofocus_core semvs_common_dds)
   if(TARGET semvs_imaging_core)
     semvs_add_service_test(semvs_autofocus_service_tests SOURCES tests/autofocus_service_test.cpp

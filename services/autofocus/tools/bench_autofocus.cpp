@@ -208,26 +208,30 @@ struct Stats {
   }
 };
 
-int RunBench(int argc, char** argv) {
+// Parses the command line into cfg; -1 to go on, else the exit code.
+int ParseBenchArgs(int argc, char** argv, Config* cfg, bool* json, bool* smoke) {
   CLI::App app{"Autofocus benchmark: closed loop vs search, Brent, model fit on the simulator"};
-  Config cfg;
-  bool json = false, smoke = false;
-  app.add_flag("--json", json, "print JSON");
-  app.add_flag("--smoke", smoke, "a run of a few seconds (1 condition, 1 start, 256 px)");
-  app.add_option("--starts", cfg.starts, "seeded starts per condition")->check(CLI::Range(1, 100));
-  app.add_option("--seed", cfg.seed, "base seed");
-  app.add_option("--hysteresis-um", cfg.hysteresis_um, "lens hysteresis of the simulated column (full width)")
+  app.add_flag("--json", *json, "print JSON");
+  app.add_flag("--smoke", *smoke, "a run of a few seconds (1 condition, 1 start, 256 px)");
+  app.add_option("--starts", cfg->starts, "seeded starts per condition")->check(CLI::Range(1, 100));
+  app.add_option("--seed", cfg->seed, "base seed");
+  app.add_option("--hysteresis-um", cfg->hysteresis_um, "lens hysteresis of the simulated column (full width)")
       ->check(CLI::Range(0.0, 1000.0));
-  app.add_option("--range-mm", cfg.range_half_mm, "half-width of the WD range around the nominal WD")
+  app.add_option("--range-mm", cfg->range_half_mm, "half-width of the WD range around the nominal WD")
       ->check(CLI::Range(0.1, 5.0));
-  app.add_option("--width", cfg.width, "frame width = height (px)")->check(CLI::Range(64, 2048));
-  app.add_option("--threads", cfg.threads, "worker threads")->check(CLI::Range(1, 16));
+  app.add_option("--width", cfg->width, "frame width = height (px)")->check(CLI::Range(64, 2048));
+  app.add_option("--threads", cfg->threads, "worker threads")->check(CLI::Range(1, 16));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
+  return -1;
+}
 
+// Tables 6.2–6.5: the rig at 300–1200x and the membrane at 100–400x, two
+// scan speeds; the smoke run keeps one condition, one start, 256 px.
+std::vector<Condition> MakeConditions(bool smoke, Config* cfg) {
   std::vector<Condition> conditions;
   for (double dwell : {0.72, 0.18}) {
     for (double mag : {300, 600, 900, 1200}) conditions.push_back({"sample-1", "calibration-rig", mag, dwell});
@@ -235,54 +239,42 @@ int RunBench(int argc, char** argv) {
   }
   if (smoke) {
     conditions = {{"sample-1", "calibration-rig", 1200, 0.72}};
-    cfg.starts = 1;
-    cfg.width = 256;
+    cfg->starts = 1;
+    cfg->width = 256;
   }
-  // "compensated" methods use the learned hysteresis; search-uncompensated none.
-  const std::vector<MethodSpec> methods = {{"closed-loop", Method::kClosedLoop, true},
-                                           {"search", Method::kSearch, true},
-                                           {"search-uncompensated", Method::kSearch, false},
-                                           {"brent", Method::kBrent, true},
-                                           {"model", Method::kModel, true}};
-  std::map<std::string, std::shared_ptr<sim::Microscope>> scopes;
-  try {
-    for (const Condition& c : conditions) {
-      if (scopes.count(c.scenario)) continue;
-      sim::Scenario sc = sim::LoadScenario(c.scenario);
-      sc.physics.lens_hysteresis_um = cfg.hysteresis_um;
-      scopes[c.scenario] = std::make_shared<sim::Microscope>(sc);
-    }
-  } catch (const std::exception& e) {
-    std::cerr << "bench autofocus: " << e.what() << "\n";
-    return 2;
-  }
+  return conditions;
+}
 
-  // The column's optics, learned per condition from its own sweeps.
-  std::vector<LearnedColumn> learned(conditions.size());
-  try {
-    for (size_t c = 0; c < conditions.size(); ++c)
-      learned[c] = LearnColumn(*scopes[conditions[c].scenario], conditions[c], cfg);
-  } catch (const std::exception& e) {
-    std::cerr << "bench autofocus: " << e.what() << "\n";
-    return 1;
-  }
+using Scopes = std::map<std::string, std::shared_ptr<sim::Microscope>>;
 
-  struct Job { size_t cond, method; int start; };
-  std::vector<Job> jobs;
-  for (size_t c = 0; c < conditions.size(); ++c)
-    for (size_t m = 0; m < methods.size(); ++m)
-      for (int s = 0; s < cfg.starts; ++s) jobs.push_back({c, m, s});
+Scopes LoadScopes(const std::vector<Condition>& conditions, const Config& cfg) {
+  Scopes scopes;
+  for (const Condition& c : conditions) {
+    if (scopes.count(c.scenario)) continue;
+    sim::Scenario sc = sim::LoadScenario(c.scenario);
+    sc.physics.lens_hysteresis_um = cfg.hysteresis_um;
+    scopes[c.scenario] = std::make_shared<sim::Microscope>(sc);
+  }
+  return scopes;
+}
+
+struct Job { size_t cond, method; int start; };
+
+// Every (condition, method, start) on cfg.threads workers; throws the last
+// error any run raised.
+std::vector<RunResult> RunJobs(const std::vector<Job>& jobs, const Scopes& scopes,
+                               const std::vector<Condition>& conditions, const std::vector<MethodSpec>& methods,
+                               const std::vector<LearnedColumn>& learned, const Config& cfg) {
   std::vector<RunResult> results(jobs.size());
   std::atomic<size_t> next{0};
   std::mutex err_mu;
   std::string error;
-  const auto wall0 = std::chrono::steady_clock::now();
   auto worker = [&] {
     for (size_t i; (i = next++) < jobs.size();) {
       const Job& j = jobs[i];
       try {
-        results[i] = RunOne(*scopes[conditions[j.cond].scenario], conditions[j.cond],
-                            methods[j.method], cfg, j.start, learned[j.cond]);
+        results[i] = RunOne(*scopes.at(conditions[j.cond].scenario), conditions[j.cond], methods[j.method], cfg,
+                            j.start, learned[j.cond]);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(err_mu);
         error = e.what();
@@ -292,19 +284,87 @@ int RunBench(int argc, char** argv) {
   std::vector<std::thread> pool;
   for (int t = 0; t < cfg.threads; ++t) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
-  if (!error.empty()) {
-    std::cerr << "bench autofocus: " << error << "\n";
-    return 1;
-  }
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  SEMVS_THROW_UNLESS(error.empty(), error);
+  return results;
+}
 
+// Per condition: the true and learned optics and each method's statistics.
+nlohmann::json ConditionJson(const Condition& c, const sim::Microscope& scope, const LearnedColumn& l,
+                             const std::vector<MethodSpec>& methods, const std::vector<Stats>& per,
+                             const Config& cfg) {
+  sim::ColumnState col = scope.scenario().column;
+  col.magnification = c.magnification;
+  col.width = col.height = cfg.width;
+  nlohmann::json jc = {{"sample", c.sample},
+                       {"scenario", c.scenario},
+                       {"magnification", c.magnification},
+                       {"dwell_us", c.dwell_us},
+                       {"dof_um", scope.DepthOfFieldUm(col)},
+                       {"learned_dof_um", l.dof.DepthOfFieldUmAt(col.working_distance_mm, 1.0 / col.PixelsPerUm())},
+                       {"learned_dof_std_um", l.dof.depth_of_field_std_um},
+                       {"learned_aperture_um", l.dof.aperture_radius_um},
+                       {"true_aperture_um", scope.scenario().physics.aperture_radius_um},
+                       {"learned_hysteresis_um", l.hysteresis_um},
+                       {"learned_hysteresis_std_um", l.dof.hysteresis_std_um},
+                       {"learning_frames", l.frames}};
+  for (size_t m = 0; m < methods.size(); ++m) jc["methods"].push_back(per[m].Json(methods[m].name));
+  return jc;
+}
+
+// The targets, checked on the measured figures (method 0 is the
+// closed loop, 1 and 2 the searches).
+nlohmann::json TargetsJson(const std::vector<Stats>& overall, const std::vector<std::vector<Stats>>& per) {
+  const Stats& cl = overall[0];
+  double worst_cond_err = 0, worst_cond_images = 0;
+  for (const auto& pc : per) {
+    worst_cond_err = std::max(worst_cond_err, pc[0].error_dof / std::max(1, pc[0].n));
+    worst_cond_images = std::max(worst_cond_images, pc[0].images_max);
+  }
+  return {{"closed_loop_worst_condition_error_dof_mean", worst_cond_err},
+          {"closed_loop_worst_run_error_dof", cl.error_dof_max},
+          {"closed_loop_images_max", worst_cond_images},
+          {"closed_loop_within_quarter_dof_in_15_images", worst_cond_err <= 0.25 && worst_cond_images <= 15},
+          {"closed_loop_every_run_within_quarter_dof", cl.error_dof_max <= 0.25},
+          {"closed_loop_more_accurate_than_search",
+           cl.error_um < overall[1].error_um && cl.error_um < overall[2].error_um}};
+}
+
+void PrintText(const nlohmann::json& out) {
+  std::printf("%-22s %6s %8s %10s %9s %8s %6s\n", "method", "images", "time_s", "err_um", "err_DoF", "success",
+              "conf");
+  for (const auto& j : out["methods"])
+    std::printf("%-22s %6.1f %8.2f %10.2f %9.3f %8.2f %6.2f\n", j["name"].get<std::string>().c_str(),
+                j["images_mean"].get<double>(), j["time_s_mean"].get<double>(), j["error_um_mean"].get<double>(),
+                j["error_dof_mean"].get<double>(), j["success_rate"].get<double>(),
+                j["confidence_mean"].get<double>());
+  std::printf("per condition (closed-loop | search):\n");
+  for (const auto& jc : out["conditions"])
+    std::printf("  %s %5.0fx %.2fus DoF %6.1f um: cl %4.1f img %6.2f um (max %.2f DoF) | search %4.1f img %6.2f um\n",
+                jc["sample"].get<std::string>().c_str(), jc["magnification"].get<double>(),
+                jc["dwell_us"].get<double>(), jc["dof_um"].get<double>(),
+                jc["methods"][0]["images_mean"].get<double>(), jc["methods"][0]["error_um_mean"].get<double>(),
+                jc["methods"][0]["error_dof_max"].get<double>(), jc["methods"][1]["images_mean"].get<double>(),
+                jc["methods"][1]["error_um_mean"].get<double>());
+  for (const auto& jc : out["conditions"])
+    std::printf("  learned %s %5.0fx: D %.1f um (true %.1f), aperture %.1f um, hysteresis %.1f um, %d frames\n",
+                jc["sample"].get<std::string>().c_str(), jc["magnification"].get<double>(),
+                jc["learned_dof_um"].get<double>(), jc["dof_um"].get<double>(),
+                jc["learned_aperture_um"].get<double>(), jc["learned_hysteresis_um"].get<double>(),
+                jc["learning_frames"].get<int>());
+  std::printf("wall %.1f s\n", out["wall_s"].get<double>());
+}
+
+// The report: settings, methods, conditions, targets.
+nlohmann::json BenchJson(const Config& cfg, bool smoke, double wall_s, const std::vector<Condition>& conditions,
+                         const Scopes& scopes, const std::vector<LearnedColumn>& learned,
+                         const std::vector<MethodSpec>& methods, const std::vector<Job>& jobs,
+                         const std::vector<RunResult>& results) {
   std::vector<Stats> overall(methods.size());
   std::vector<std::vector<Stats>> per(conditions.size(), std::vector<Stats>(methods.size()));
   for (size_t i = 0; i < jobs.size(); ++i) {
     overall[jobs[i].method].Add(results[i], cfg.success_dof);
     per[jobs[i].cond][jobs[i].method].Add(results[i], cfg.success_dof);
   }
-
   nlohmann::json out;
   out["bench"] = "autofocus";
   out["smoke"] = smoke;
@@ -319,65 +379,53 @@ int RunBench(int argc, char** argv) {
   out["wall_s"] = wall_s;
   out["threads"] = cfg.threads;
   for (size_t m = 0; m < methods.size(); ++m) out["methods"].push_back(overall[m].Json(methods[m].name));
-  for (size_t c = 0; c < conditions.size(); ++c) {
-    sim::ColumnState col = scopes[conditions[c].scenario]->scenario().column;
-    col.magnification = conditions[c].magnification;
-    col.width = col.height = cfg.width;
-    nlohmann::json jc = {{"sample", conditions[c].sample},
-                         {"scenario", conditions[c].scenario},
-                         {"magnification", conditions[c].magnification},
-                         {"dwell_us", conditions[c].dwell_us},
-                         {"dof_um", scopes[conditions[c].scenario]->DepthOfFieldUm(col)},
-                         {"learned_dof_um", learned[c].dof.DepthOfFieldUmAt(col.working_distance_mm, 1.0 / col.PixelsPerUm())},
-                         {"learned_dof_std_um", learned[c].dof.depth_of_field_std_um},
-                         {"learned_aperture_um", learned[c].dof.aperture_radius_um},
-                         {"true_aperture_um", scopes[conditions[c].scenario]->scenario().physics.aperture_radius_um},
-                         {"learned_hysteresis_um", learned[c].hysteresis_um},
-                         {"learned_hysteresis_std_um", learned[c].dof.hysteresis_std_um},
-                         {"learning_frames", learned[c].frames}};
-    for (size_t m = 0; m < methods.size(); ++m) jc["methods"].push_back(per[c][m].Json(methods[m].name));
-    out["conditions"].push_back(jc);
-  }
-  // The targets, checked on the measured figures.
-  const Stats& cl = overall[0];
-  double worst_cond_err = 0, worst_cond_images = 0;
-  for (size_t c = 0; c < conditions.size(); ++c) {
-    worst_cond_err = std::max(worst_cond_err, per[c][0].error_dof / std::max(1, per[c][0].n));
-    worst_cond_images = std::max(worst_cond_images, per[c][0].images_max);
-  }
-  out["targets"] = {{"closed_loop_worst_condition_error_dof_mean", worst_cond_err},
-                    {"closed_loop_images_max", worst_cond_images},
-                    {"closed_loop_within_quarter_dof_in_15_images",
-                     worst_cond_err <= 0.25 && worst_cond_images <= 15},
-                    {"closed_loop_more_accurate_than_search",
-                     cl.error_um < overall[1].error_um && cl.error_um < overall[2].error_um}};
+  for (size_t c = 0; c < conditions.size(); ++c)
+    out["conditions"].push_back(
+        ConditionJson(conditions[c], *scopes.at(conditions[c].scenario), learned[c], methods, per[c], cfg));
+  out["targets"] = TargetsJson(overall, per);
+  return out;
+}
 
-  if (json) {
-    std::cout << out.dump(2) << "\n";
-  } else {
-    std::printf("%-22s %6s %8s %10s %9s %8s %6s\n", "method", "images", "time_s", "err_um", "err_DoF",
-                "success", "conf");
-    for (const auto& j : out["methods"])
-      std::printf("%-22s %6.1f %8.2f %10.2f %9.3f %8.2f %6.2f\n", j["name"].get<std::string>().c_str(),
-                  j["images_mean"].get<double>(), j["time_s_mean"].get<double>(),
-                  j["error_um_mean"].get<double>(), j["error_dof_mean"].get<double>(),
-                  j["success_rate"].get<double>(), j["confidence_mean"].get<double>());
-    std::printf("per condition (closed-loop | search):\n");
-    for (const auto& jc : out["conditions"])
-      std::printf("  %s %5.0fx %.2fus DoF %6.1f um: cl %4.1f img %6.2f um (max %.2f DoF) | search %4.1f img %6.2f um\n",
-                  jc["sample"].get<std::string>().c_str(), jc["magnification"].get<double>(),
-                  jc["dwell_us"].get<double>(), jc["dof_um"].get<double>(),
-                  jc["methods"][0]["images_mean"].get<double>(), jc["methods"][0]["error_um_mean"].get<double>(),
-                  jc["methods"][0]["error_dof_max"].get<double>(),
-                  jc["methods"][1]["images_mean"].get<double>(), jc["methods"][1]["error_um_mean"].get<double>());
-    for (const auto& jc : out["conditions"])
-      std::printf("  learned %s %5.0fx: D %.1f um (true %.1f), aperture %.1f um, hysteresis %.1f um, %d frames\n",
-                  jc["sample"].get<std::string>().c_str(), jc["magnification"].get<double>(),
-                  jc["learned_dof_um"].get<double>(), jc["dof_um"].get<double>(),
-                  jc["learned_aperture_um"].get<double>(), jc["learned_hysteresis_um"].get<double>(),
-                  jc["learning_frames"].get<int>());
-    std::printf("wall %.1f s\n", wall_s);
+int RunBench(int argc, char** argv) {
+  Config cfg;
+  bool json = false, smoke = false;
+  if (const int rc = ParseBenchArgs(argc, argv, &cfg, &json, &smoke); rc >= 0) return rc;
+  const std::vector<Condition> conditions = MakeConditions(smoke, &cfg);
+  // "compensated" methods use the learned hysteresis; search-uncompensated none.
+  const std::vector<MethodSpec> methods = {{"closed-loop", Method::kClosedLoop, true},
+                                           {"search", Method::kSearch, true},
+                                           {"search-uncompensated", Method::kSearch, false},
+                                           {"brent", Method::kBrent, true},
+                                           {"model", Method::kModel, true}};
+  Scopes scopes;
+  try {
+    scopes = LoadScopes(conditions, cfg);
+  } catch (const std::exception& e) {
+    std::cerr << "bench autofocus: " << e.what() << "\n";
+    return 2;
   }
+  std::vector<Job> jobs;
+  for (size_t c = 0; c < conditions.size(); ++c)
+    for (size_t m = 0; m < methods.size(); ++m)
+      for (int s = 0; s < cfg.starts; ++s) jobs.push_back({c, m, s});
+  nlohmann::json out;
+  try {
+    // The column's optics, learned per condition from its own sweeps.
+    std::vector<LearnedColumn> learned(conditions.size());
+    for (size_t c = 0; c < conditions.size(); ++c)
+      learned[c] = LearnColumn(*scopes.at(conditions[c].scenario), conditions[c], cfg);
+    const auto wall0 = std::chrono::steady_clock::now();
+    const std::vector<RunResult> results = RunJobs(jobs, scopes, conditions, methods, learned, cfg);
+    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    out = BenchJson(cfg, smoke, wall_s, conditions, scopes, learned, methods, jobs, results);
+  } catch (const std::exception& e) {
+    std::cerr << "bench autofocus: " << e.what() << "\n";
+    return 1;
+  }
+  if (json)
+    std::cout << out.dump(2) << "\n";
+  else
+    PrintText(out);
   return 0;
 }
 
