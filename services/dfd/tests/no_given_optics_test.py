@@ -44,7 +44,10 @@ def deployment_offences(root):
 
 def demo_offences(root):
     out = []
-    text = (root / "services/supervisor/cli_demo.cpp").read_text()
+    text = (root / "services/supervisor/tools/cli_demo.cpp").read_text()
+    # The check reads the launch table; a rewrite that drops it must not pass silently.
+    if not re.search(r'service_args\["[a-z_-]+"\]', text):
+        return ["cli_demo.cpp: no service_args[...] launch table found (the check needs updating)"]
     # Each `service_args["name"]` statement up to its semicolon, and every
     # later push_back onto that service's arguments.
     for m in re.finditer(r'service_args\["([a-z_-]+)"\]([^;]*);', text):
@@ -62,7 +65,7 @@ def main():
     # The check must see what it checks: the deployment and the demo exist.
     assert list((root / "deploy").glob("*.yaml")), "no deploy/*.yaml under " + str(root)
     assert any(s.endswith(":autofocus") for s in SCANNED), "no autofocus service section found: " + str(SCANNED)
-    assert "service_args" in (root / "services/supervisor/cli_demo.cpp").read_text(), "demo launch arguments not found"
+    assert "service_args" in (root / "services/supervisor/tools/cli_demo.cpp").read_text(), "demo launch arguments not found"
     for o in offences:
         print("optics given to a service other than imaging:", o)
     if offences:
