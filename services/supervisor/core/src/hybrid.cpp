@@ -54,6 +54,18 @@ bool HybridOptions::IsValid(std::string* why) const {
   if (max_iterations < 1 || settle_iterations < 1 || diverge_iterations < 1) return fail("iteration counts must be >= 1");
   if (!(diverge_factor > 1)) return fail("diverge_factor must be > 1");
   if (tilt_mean_window < 0 || tilt_mean_window > 1000) return fail("tilt_mean_window must be in [0, 1000]");
+  if (!std::isfinite(g_peak_offset_um)) return fail("g_peak_offset_um must be finite");
+  if (!(z_bin_um > 0) || !std::isfinite(z_bin_um)) return fail("z_bin_um must be > 0");
+  if (!(inplane_done_error > 0) || !std::isfinite(inplane_done_error)) return fail("inplane_done_error must be > 0");
+  if (inplane_min_iterations < 0) return fail("inplane_min_iterations must be >= 0");
+  if (!(schedule_threshold >= 0) || !std::isfinite(schedule_threshold)) return fail("schedule_threshold must be >= 0");
+  if (!(converge_translation_um > 0) || !(converge_rotation_rad > 0) || !(converge_z_um > 0) ||
+      !std::isfinite(converge_translation_um) || !std::isfinite(converge_rotation_rad) || !std::isfinite(converge_z_um))
+    return fail("converge_translation_um, converge_rotation_rad and converge_z_um must be > 0 and finite");
+  if (!(plateau_tolerance >= 0 && plateau_tolerance < 1)) return fail("plateau_tolerance must be in [0, 1)");
+  if (plateau_iterations < 1) return fail("plateau_iterations must be >= 1");
+  if (!std::isfinite(probe_step_um) || !std::isfinite(max_z_step_um) || !std::isfinite(depth_of_field_um))
+    return fail("probe_step_um, max_z_step_um and depth_of_field_um must be finite");
   return true;
 }
 

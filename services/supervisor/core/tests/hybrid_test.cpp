@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <functional>
+#include <vector>
 
 #include "semvs/supervisor/hybrid.h"
 
@@ -209,6 +210,15 @@ TEST(Hybrid, OptionsValidation) {
   o.z_refine_fraction = 0;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_FALSE(why.empty());
+  for (auto bad : std::vector<std::function<void(HybridOptions&)>>{
+           [](HybridOptions& h) { h.z_bin_um = 0; }, [](HybridOptions& h) { h.inplane_done_error = NAN; },
+           [](HybridOptions& h) { h.converge_rotation_rad = 0; }, [](HybridOptions& h) { h.plateau_tolerance = 1; },
+           [](HybridOptions& h) { h.plateau_iterations = 0; }, [](HybridOptions& h) { h.g_peak_offset_um = INFINITY; },
+           [](HybridOptions& h) { h.schedule_threshold = -1; }, [](HybridOptions& h) { h.inplane_min_iterations = -1; }}) {
+    o = HybridOptions{};
+    bad(o);
+    EXPECT_FALSE(o.IsValid(&why));
+  }
   o = HybridOptions{};
   o.tilt_mean_window = -1;
   EXPECT_FALSE(o.IsValid(&why));
