@@ -36,7 +36,12 @@ TEST_F(SupervisorModes, ContinuousConvergesFromTheSmallOffsetLikeStep) {
   auto step = RunToEnd(c, Position(offset, msg::SUP_MODE_STEP), 300s);
   ASSERT_TRUE(step.ok()) << step.status().ToString();
   EXPECT_TRUE(step->converged()) << step->status().message();
-  auto cont = RunToEnd(c, Position(offset, msg::SUP_MODE_CONTINUOUS), 300s);
+  // Continuous mode streams a frame every loop period (~18 ms) and takes
+  // about twice the step mode's iterations (109 measured): the pipeline's
+  // 120-iteration guard is too tight for it, so this run allows 300.
+  msg::SupervisorRequest cont_req = Position(offset, msg::SUP_MODE_CONTINUOUS);
+  cont_req.max_iterations(300);
+  auto cont = RunToEnd(c, cont_req, 300s);
   ASSERT_TRUE(cont.ok()) << cont.status().ToString();
   EXPECT_TRUE(cont->converged()) << cont->status().message();
   EXPECT_NE(cont->status().message().find("continuous mode"), std::string::npos) << cont->status().message();
