@@ -210,6 +210,9 @@ async def steps(cdp, a):
     await cdp.viewport(1280, 800, False)
 
     # STAGE STOP stops a moving stage: a 3 mm move (1.5 s at full speed), stopped early.
+    # The viewport change can reload the page: wait for a stage state first.
+    await cdp.wait("!!(semvsState.stage && semvsState.stage.pose && typeof semvsState.stage.pose.x_um === 'number')",
+                   10, "the stage state after the viewport change")
     x0 = await cdp.eval("semvsState.stage.pose.x_um")
     await cdp.eval("document.getElementById('mv-x').value = '3000'; window.__seen__semvs_stage_command ="
                    " semvsState.replies.filter((m) => m.service === '/semvs/stage/command' && m.final).length")
