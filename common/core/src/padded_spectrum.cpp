@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace semvs {
 
@@ -25,6 +26,22 @@ cv::Mat PaddedSpectrum(const cv::Mat& img, const cv::Mat& taper) {
   cv::Mat spec;
   cv::dft(padded, spec, cv::DFT_COMPLEX_OUTPUT);
   return spec;
+}
+
+cv::Mat PhaseCorrelationSurface(const cv::Mat& moving_spectrum, const cv::Mat& ref_spectrum) {
+  cv::Mat cross;
+  cv::mulSpectrums(moving_spectrum, ref_spectrum, cross, 0, /*conjB=*/true);
+  std::vector<cv::Mat> planes;
+  cv::split(cross, planes);
+  cv::Mat mag;
+  cv::magnitude(planes[0], planes[1], mag);
+  mag += 1e-12f;
+  cv::divide(planes[0], mag, planes[0]);
+  cv::divide(planes[1], mag, planes[1]);
+  cv::merge(planes, cross);
+  cv::Mat surface;
+  cv::idft(cross, surface, cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+  return surface;
 }
 
 }  // namespace semvs

@@ -32,22 +32,10 @@ cv::Mat PlainDoubleSpectrum(const cv::Mat& img, const cv::Mat& taper) {
 
 // Location of the whitened cross-correlation peak of two spectra.
 cv::Point PeakOf(const cv::Mat& a, const cv::Mat& b) {
-  cv::Mat cross;
-  cv::mulSpectrums(a, b, cross, 0, true);
-  std::vector<cv::Mat> planes;
-  cv::split(cross, planes);
-  cv::Mat mag;
-  cv::magnitude(planes[0], planes[1], mag);
-  mag += 1e-12f;
-  cv::divide(planes[0], mag, planes[0]);
-  cv::divide(planes[1], mag, planes[1]);
-  cv::merge(planes, cross);
-  cv::Mat surface;
-  cv::idft(cross, surface, cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+  const cv::Mat surface = PhaseCorrelationSurface(a, b);
   cv::Point at;
   cv::minMaxLoc(surface, nullptr, nullptr, nullptr, &at);
-  auto signed_of = [](int i, int n) { return i >= n / 2 ? i - n : i; };
-  return {signed_of(at.x, surface.cols), signed_of(at.y, surface.rows)};
+  return {SignedShift(at.x, surface.cols), SignedShift(at.y, surface.rows)};
 }
 
 TEST(PaddedSpectrum, BorderTaperIsOneInsideAndARaisedCosineAtTheEdge) {

@@ -23,22 +23,10 @@ cv::Mat ToFloat(const cv::Mat& in) {
 // and the peak height (0..1).
 cv::Point2d PhaseCorrelationShift(const cv::Mat& ref, const cv::Mat& mov, double* peak) {
   const cv::Mat taper = BorderTaper(ref.size(), std::max(4, std::min(ref.cols, ref.rows) / 16));
-  cv::Mat cross;
-  cv::mulSpectrums(PaddedSpectrum(mov, taper), PaddedSpectrum(ref, taper), cross, 0, /*conjB=*/true);
-  std::vector<cv::Mat> planes;
-  cv::split(cross, planes);
-  cv::Mat mag;
-  cv::magnitude(planes[0], planes[1], mag);
-  mag += 1e-12f;
-  cv::divide(planes[0], mag, planes[0]);
-  cv::divide(planes[1], mag, planes[1]);
-  cv::merge(planes, cross);
-  cv::Mat surface;
-  cv::idft(cross, surface, cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+  const cv::Mat surface = PhaseCorrelationSurface(PaddedSpectrum(mov, taper), PaddedSpectrum(ref, taper));
   cv::Point at;
   cv::minMaxLoc(surface, nullptr, peak, nullptr, &at);
-  auto signed_of = [](int i, int n) { return i >= n / 2 ? i - n : i; };
-  return {double(signed_of(at.x, surface.cols)), double(signed_of(at.y, surface.rows))};
+  return {double(SignedShift(at.x, surface.cols)), double(SignedShift(at.y, surface.rows))};
 }
 
 }  // namespace

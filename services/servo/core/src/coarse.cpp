@@ -43,28 +43,16 @@ struct PeakResult {
 PeakResult PhaseCorrelationPeak(const cv::Mat& ref_spectrum, const cv::Mat& moving, const cv::Mat& taper,
                                 double min_overlap) {
   const cv::Mat spec = PaddedSpectrum(moving, taper);
-  cv::Mat cross;
-  cv::mulSpectrums(spec, ref_spectrum, cross, 0, /*conjB=*/true);
-  std::vector<cv::Mat> planes;
-  cv::split(cross, planes);
-  cv::Mat mag;
-  cv::magnitude(planes[0], planes[1], mag);
-  mag += 1e-12f;
-  cv::divide(planes[0], mag, planes[0]);
-  cv::divide(planes[1], mag, planes[1]);
-  cv::merge(planes, cross);
-  cv::Mat surface;
-  cv::idft(cross, surface, cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+  const cv::Mat surface = PhaseCorrelationSurface(spec, ref_spectrum);
   const int w = surface.cols, h = surface.rows, fw = moving.cols, fh = moving.rows;
-  auto signed_of = [](int i, int n) { return i >= n / 2 ? i - n : i; };
   double max_v = -1e300;
   cv::Point loc(0, 0);
   for (int y = 0; y < h; ++y) {
-    const double oy = 1.0 - std::abs(signed_of(y, h)) / double(fh);
+    const double oy = 1.0 - std::abs(SignedShift(y, h)) / double(fh);
     if (oy <= 0) continue;
     const float* row = surface.ptr<float>(y);
     for (int x = 0; x < w; ++x) {
-      const double ox = 1.0 - std::abs(signed_of(x, w)) / double(fw);
+      const double ox = 1.0 - std::abs(SignedShift(x, w)) / double(fw);
       if (ox <= 0 || ox * oy < min_overlap) continue;
       if (row[x] > max_v) max_v = row[x], loc = cv::Point(x, y);
     }
@@ -78,8 +66,8 @@ PeakResult PhaseCorrelationPeak(const cv::Mat& ref_spectrum, const cv::Mat& movi
   const double sy = parabola(at(loc.x, loc.y - 1), max_v, at(loc.x, loc.y + 1));
   PeakResult r;
   r.peak = max_v;
-  r.shift.x = signed_of(loc.x, w) + sx;
-  r.shift.y = signed_of(loc.y, h) + sy;
+  r.shift.x = SignedShift(loc.x, w) + sx;
+  r.shift.y = SignedShift(loc.y, h) + sy;
   return r;
 }
 

@@ -18,4 +18,13 @@ cv::Mat BorderTaper(cv::Size size, int edge);
 // 2^a·3^b·5^c, e.g. 512) the padding is exactly 2·n.
 cv::Mat PaddedSpectrum(const cv::Mat& img, const cv::Mat& taper);
 
+// The phase-correlation surface (CV_32F, the padded size) of two such
+// spectra: the cross-power spectrum of `moving` against `ref`, whitened to
+// unit magnitude, back-transformed. Its peak at (x, y) is the shift
+// (SignedShift(x, cols), SignedShift(y, rows)) of moving against ref.
+cv::Mat PhaseCorrelationSurface(const cv::Mat& moving_spectrum, const cv::Mat& ref_spectrum);
+
+// Index i of a circular axis of length n as a signed shift in [-n/2, n/2).
+inline int SignedShift(int i, int n) { return i >= n / 2 ? i - n : i; }
+
 }  // namespace semvs
