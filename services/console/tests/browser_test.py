@@ -67,7 +67,10 @@ class Cdp:
         r = await self.send("Runtime.evaluate", expression=expr, returnByValue=True, awaitPromise=True)
         if "exceptionDetails" in r:
             fail("evaluate %s: %s" % (expr, r["exceptionDetails"]))
-        return r["result"].get("value")
+        res = r["result"]
+        if "unserializableValue" in res:  # CDP sends -0, NaN, ±Infinity this way (a stage at x = -0.0)
+            return float(res["unserializableValue"].replace("Infinity", "inf"))
+        return res.get("value")
 
     async def wait(self, expr, timeout, what):
         deadline = time.monotonic() + timeout
@@ -210,9 +213,6 @@ async def steps(cdp, a):
     await cdp.viewport(1280, 800, False)
 
     # STAGE STOP stops a moving stage: a 3 mm move (1.5 s at full speed), stopped early.
-    # The viewport change can reload the page: wait for a stage state first.
-    await cdp.wait("!!(semvsState.stage && semvsState.stage.pose && typeof semvsState.stage.pose.x_um === 'number')",
-                   10, "the stage state after the viewport change")
     x0 = await cdp.eval("semvsState.stage.pose.x_um")
     await cdp.eval("document.getElementById('mv-x').value = '3000'; window.__seen__semvs_stage_command ="
                    " semvsState.replies.filter((m) => m.service === '/semvs/stage/command' && m.final).length")
