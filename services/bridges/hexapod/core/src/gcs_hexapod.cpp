@@ -163,16 +163,19 @@ Status GcsHexapod::SendMove(const Coords& target, double velocity) {
   return SetCommand(AxisCommand("MOV", options_.axes, ToControllerUnits(target)));
 }
 
-// POS?, #5, ERR?: the readings of one poll. kRefused = a controller error.
+// #5, POS?, ERR?: the readings of one poll. kRefused = a controller error.
+// The motion status is read before the position: a stage that comes to rest
+// between the two replies is then reported at rest only with a position read
+// after it stopped (the other order reported a stale pose as settled).
 Status GcsHexapod::Refresh(double now_s) {
-  auto pos = link_.Query(AxisList("POS?", options_.axes), options_.reply_timeout_s);
-  if (!pos.ok()) return pos.status();
-  auto values = ValuesOf(*pos, options_.axes);
-  if (!values.ok()) return Failed("bad POS? reply: " + values.status().message());
   auto status = link_.Query(kMotionStatus, options_.reply_timeout_s);
   if (!status.ok()) return status.status();
   auto mask = ParseHexMask(*status);
   if (!mask.ok()) return mask.status();
+  auto pos = link_.Query(AxisList("POS?", options_.axes), options_.reply_timeout_s);
+  if (!pos.ok()) return pos.status();
+  auto values = ValuesOf(*pos, options_.axes);
+  if (!values.ok()) return Failed("bad POS? reply: " + values.status().message());
   const Coords q = FromControllerUnits(*values);
   if (read_s_ >= 0 && now_s > read_s_ + 1e-4) qdot_ = (q - q_) / (now_s - read_s_);
   moving_mask_ = *mask;
