@@ -106,6 +106,8 @@ void PutResult(const SimPositionResult& r, const std::string& scenario, nlohmann
     (*s)["drift_end_um"] = {r.drift_end_um.x(), r.drift_end_um.y()};
   }
   (*s)["g_peak_offset_um"] = r.g_peak_offset_um;
+  (*s)["g_peak_sweeps"] = r.g_peak_sweeps;
+  (*s)["g_peak_brightness_change"] = r.g_peak_brightness_change;
   (*s)["optics"] = OpticsJson(r);
   (*s)["sim_time_s"] = r.sim_time_s;
   (*s)["compute_ms_per_iteration"] = r.compute_ms_mean;

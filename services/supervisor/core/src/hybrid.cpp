@@ -51,6 +51,8 @@ bool HybridOptions::IsValid(std::string* why) const {
   if (!(schedule_factor > 0 && schedule_factor <= 1)) return fail("schedule_factor must be in (0, 1]");
   if (z_refine_frames < 0 || !(z_refine_fraction > 0 && z_refine_fraction < 1))
     return fail("z_refine_frames must be >= 0 and z_refine_fraction in (0, 1)");
+  if (!(max_brightness_change > 0 && max_brightness_change < 1) || brightness_restarts < 0)
+    return fail("max_brightness_change must be in (0, 1) and brightness_restarts >= 0");
   if (max_iterations < 1 || settle_iterations < 1 || diverge_iterations < 1) return fail("iteration counts must be >= 1");
   if (!(diverge_factor > 1)) return fail("diverge_factor must be > 1");
   if (tilt_mean_window < 0 || tilt_mean_window > 1000) return fail("tilt_mean_window must be in [0, 1000]");
@@ -268,8 +270,19 @@ bool UpdatePlateau(const Observation& obs, const HybridOptions& o, HybridState& 
   return n.plateau >= o.plateau_iterations;
 }
 
-void StartRefineSlot(HybridState& n, int slot) {
-  n.refine_slot = slot;
+bool BrightnessChanged(const Observation& obs, const HybridOptions& o, const HybridState& n) {
+  return obs.mean_grey > 0 && n.last_mean_grey > 0 &&
+         std::abs(obs.mean_grey - n.last_mean_grey) > o.max_brightness_change * n.last_mean_grey;
+}
+
+// The refinement visits its slots (−h, +h, 0) in passes up and down
+// alternately, one frame per visit: −h, +h, 0, 0, +h, −h, … Each slot's
+// frames then have the same mean time, so a G drifting linearly in time
+// (brightness wander) biases every slot alike and not the vertex.
+void StartRefineStep(HybridState& n, int step) {
+  const int pass = step / 3, k = step % 3;
+  n.refine_step = step;
+  n.refine_slot = pass % 2 == 0 ? k : 2 - k;
   n.refine_count = 0;
   n.refine_waited = 0;
 }
@@ -280,6 +293,12 @@ double RefineZStep(const Observation& obs, const HybridOptions& o, HybridState& 
   const double h = o.z_refine_fraction * o.depth_of_field_um;
   const double slot_z[3] = {-h, +h, 0};
   const int N = o.z_refine_frames;
+  if (BrightnessChanged(obs, o, n) && n.brightness_restarts < o.brightness_restarts) {
+    ++n.brightness_restarts;
+    n.refine_g = {};
+    StartRefineStep(n, 0);
+    *event = "z refinement: the brightness changed, started again";
+  }
   const double want = n.refine_center_um + slot_z[n.refine_slot];
   // A frame off the slot (the stage still moving there) is not counted;
   // after 10 such frames it counts anyway (a stage that cannot get closer).
@@ -287,9 +306,9 @@ double RefineZStep(const Observation& obs, const HybridOptions& o, HybridState& 
     n.refine_g[n.refine_slot] += obs.g;
     ++n.refine_count;
   }
-  if (n.refine_count >= N && n.refine_slot < 2) {
-    StartRefineSlot(n, n.refine_slot + 1);
-  } else if (n.refine_count >= N) {
+  if (n.refine_count >= 1 && n.refine_step + 1 < 3 * N) {
+    StartRefineStep(n, n.refine_step + 1);
+  } else if (n.refine_count >= 1) {
     const double gm = n.refine_g[0] / N, gp = n.refine_g[1] / N, g0 = n.refine_g[2] / N;
     const double curv = gm + gp - 2 * g0;
     // Vertex of the parabola through (−h, gm), (0, g0), (+h, gp); a
@@ -300,7 +319,7 @@ double RefineZStep(const Observation& obs, const HybridOptions& o, HybridState& 
       ++n.refine_rounds;
       n.refine_center_um += v;
       n.refine_g = {};
-      StartRefineSlot(n, 0);
+      StartRefineStep(n, 0);
       *event = "z refinement: re-centred";
     } else {
       n.refine_slot = 3;
@@ -318,7 +337,7 @@ double OnSettled(bool plateau, double dz, const HybridOptions& o, HybridState& n
   if (o.z_refine_frames > 0 && n.refine_slot < 0 && !plateau) {
     n.settled = 0;  // settled but still improving: wait for the plateau
   } else if (o.z_refine_frames > 0 && n.refine_slot < 0) {
-    StartRefineSlot(n, 0);
+    StartRefineStep(n, 0);
     n.refine_center_um = n.z_um + dz;
     n.refine_g = {};
     dz = n.refine_center_um - o.z_refine_fraction * o.depth_of_field_um - n.z_um;
@@ -418,6 +437,7 @@ HybridCommand HybridStep(const Observation& obs, const HybridState& state, const
   cmd.step = inplane;
   cmd.step[2] = dz;
   n.last_g = obs.g;
+  n.last_mean_grey = obs.mean_grey;
   n.last_z_step = dz;
   n.last_q_step = InPlane(inplane);
   n.have_last = true;

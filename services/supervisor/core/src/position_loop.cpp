@@ -1,10 +1,12 @@
 #include "semvs/supervisor/position_loop.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <deque>
+#include <optional>
 
 #include <opencv2/core.hpp>
 
@@ -55,8 +57,9 @@ bool PositionOptions::IsValid(std::string* why) const {
 }
 
 bool GPeakOptions::IsValid(std::string* why) const {
-  if (!(step_fraction > 0 && step_fraction <= 1) || frames < 1) {
-    if (why) *why = "G peak teach: step_fraction in (0, 1] and frames >= 1";
+  if (!(step_fraction > 0 && step_fraction <= 1) || frames < 1 || attempts < 1 ||
+      !(max_brightness_change > 0 && max_brightness_change < 1)) {
+    if (why) *why = "G peak teach: step_fraction in (0, 1], frames >= 1, attempts >= 1, max_brightness_change in (0, 1)";
     return false;
   }
   return true;
@@ -101,6 +104,7 @@ Observation MakeObservation(const Acquired& a, const Teach& teach, const Observa
   obs.intensity_twist = a.servo.ok ? a.servo.twist : Twist6::Zero();
   obs.period_s = a.servo.period_s;
   obs.dofs_pending = a.servo.dofs_pending;
+  obs.mean_grey = a.image.empty() ? 0.0 : cv::mean(a.image)[0];
   if (ctx.z_measured_um) obs.z_measured_um = *ctx.z_measured_um;
   if (ctx.law != Law::kPose || ctx.stage == Stage::kDepth) return obs;
   // Pose law: a coarse servo step is a one-shot relocation, taken as is; the
@@ -339,45 +343,77 @@ Status BackToGoal(PositionIo& io, double at) {
   return p.ok() ? Status::Ok() : p.status();
 }
 
+// One sweep of G at z = −2h … 2h about the goal, `passes` passes up and down
+// alternately (−2h … 2h, 2h … −2h, …) one frame per z per pass, so that a
+// G drifting linearly in time (brightness wander, charging) weighs every z
+// alike and leaves the vertex where it is; the stage ends back at the goal.
+// Defocus keeps a frame's mean grey level, a brightness change does not: the
+// largest change of the mean between consecutive frames tells whether G was
+// read under one brightness.
+struct GSweep {
+  std::deque<ZSample> samples;
+  double brightness_change = 0;  // max |Δ mean| / mean between consecutive frames
+  std::string failure;           // why G could not be read (the sweep is unusable)
+};
+
+Result<GSweep> SweepG(PositionIo& io, double h, int passes) {
+  GSweep out;
+  std::array<ZSample, 5> sum{};
+  double at = 0, last_mean = 0;
+  for (int pass = 0; pass < passes && out.failure.empty(); ++pass) {
+    for (int k = 0; k < 5 && out.failure.empty(); ++k) {
+      const int i = pass % 2 == 0 ? k - 2 : 2 - k;
+      Pose6 d;
+      d.z_um = i * h - at;
+      auto pose = io.MoveRelative(d);
+      if (!pose.ok()) return pose.status();
+      at = i * h;
+      auto a = io.Acquire({*pose, false, false});
+      if (!a.ok()) {
+        // A lost service or an abort fails the teach; an unanswered frame does not.
+        if (Status c = io.Check(); !c.ok()) return c;
+        out.failure = a.status().message();
+      } else if (!a->g_ok) {
+        out.failure = "dfd: " + a->g_message;
+      } else {
+        sum[i + 2] = {at, sum[i + 2].g + a->g, sum[i + 2].count + 1};
+        const double mean = a->image.empty() ? 0.0 : cv::mean(a->image)[0];
+        if (last_mean > 0 && mean > 0)
+          out.brightness_change = std::max(out.brightness_change, std::abs(mean - last_mean) / last_mean);
+        last_mean = mean;
+      }
+    }
+  }
+  if (Status s = BackToGoal(io, at); !s.ok()) return s;
+  for (const ZSample& z : sum)
+    if (z.count > 0) out.samples.push_back({z.z_um, z.g / z.count, z.count});
+  return out;
+}
+
 }  // namespace
 
 Result<GPeak> MeasureGPeak(PositionIo& io, double depth_of_field_um, const GPeakOptions& options) {
   if (std::string why; !options.IsValid(&why)) return InvalidInput(why);
   if (!(depth_of_field_um > 0)) return InvalidInput("G peak teach: the depth of field must be positive");
-  io.Publish({"teach", 0, nullptr, "measuring G about the goal"});
   const double h = options.step_fraction * depth_of_field_um;
-  std::deque<ZSample> samples;
-  double at = 0;
-  std::string g_failure;
-  for (int i = -2; i <= 2 && g_failure.empty(); ++i) {
-    Pose6 d;
-    d.z_um = i * h - at;
-    auto pose = io.MoveRelative(d);
-    if (!pose.ok()) return pose.status();
-    at = i * h;
-    ZSample smp{at, 0, 0};
-    for (int k = 0; k < options.frames && g_failure.empty(); ++k) {
-      auto a = io.Acquire({*pose, false, false});
-      if (!a.ok()) {
-        // A lost service or an abort fails the teach; an unanswered frame does not.
-        if (Status c = io.Check(); !c.ok()) return c;
-        g_failure = a.status().message();
-      } else if (!a->g_ok) {
-        g_failure = "dfd: " + a->g_message;
-      } else {
-        smp.g += a->g;
-        ++smp.count;
-      }
-    }
-    if (g_failure.empty()) samples.push_back({smp.z_um, smp.g / smp.count, smp.count});
-  }
-  if (Status s = BackToGoal(io, at); !s.ok()) return s;
+  std::optional<GSweep> best;
   GPeak out;
-  if (!g_failure.empty()) {
-    out.why = g_failure;
-    return out;
+  for (int attempt = 1; attempt <= options.attempts; ++attempt) {
+    io.Publish({"teach", 0, nullptr,
+                attempt == 1 ? "measuring G about the goal"
+                             : "the brightness changed during the G sweep: measuring again"});
+    auto sweep = SweepG(io, h, options.frames);
+    if (!sweep.ok()) return sweep.status();
+    if (!sweep->failure.empty()) {
+      out.why = sweep->failure;
+      return out;
+    }
+    out.sweeps = attempt;
+    if (!best || sweep->brightness_change < best->brightness_change) best = std::move(*sweep);
+    if (best->brightness_change <= options.max_brightness_change) break;
   }
-  auto off = TeachGPeak(samples);
+  out.brightness_change = best->brightness_change;
+  auto off = TeachGPeak(best->samples);
   out.measured = off.ok();
   if (off.ok()) out.offset_um = *off;
   else out.why = off.status().message();

@@ -117,6 +117,45 @@ TEST(Hybrid, ZRefinementFindsThePeakMinusTheTaughtOffset) {
   }
 }
 
+// A gain step during the refinement (G × 1.3, the frame mean × 1.08 from
+// the 2nd refinement frame on): without the brightness check the vertex is
+// read across two gains and lands well off; with it the refinement starts
+// again under the new gain and lands on the peak.
+TEST(Hybrid, ZRefinementStartsAgainAfterABrightnessChange) {
+  auto run = [](double max_change, int* restarts) {
+    HybridOptions o;
+    o.max_brightness_change = max_change;
+    HybridState s;
+    s.stage = Stage::kAll;
+    const double z_goal = 4.0;
+    double z = 0;
+    int refine_frames = 0;
+    bool done = false;
+    for (int i = 0; i < 80 && !done; ++i) {
+      const bool stepped = s.refine_slot >= 0 && ++refine_frames > 1;
+      Observation obs;
+      obs.g = G(z, z_goal, 100, 60) * (stepped ? 1.3 : 1.0);
+      obs.g_desired = G(z_goal, z_goal, 100, 60);
+      obs.error_mean_abs = 0.5;
+      obs.mean_grey = stepped ? 108 : 100;
+      auto c = HybridStep(obs, s, o);
+      z += c.step[2];
+      done = c.done;
+      s = c.next;
+    }
+    EXPECT_EQ(s.stage, Stage::kConverged);
+    *restarts = s.brightness_restarts;
+    return z - z_goal;
+  };
+  int restarts = 0;
+  const double blind = run(0.5, &restarts);  // a 50 % threshold: the 8 % step is not seen
+  EXPECT_EQ(restarts, 0);
+  EXPECT_GT(std::abs(blind), 0.5) << "the fake's step should bias the blind refinement";
+  const double checked = run(0.01, &restarts);
+  EXPECT_EQ(restarts, 1);
+  EXPECT_NEAR(checked, 0, 0.15) << "blind " << blind;
+}
+
 // Continuous mode: the stage reaches each z target one frame late and the
 // law sees the measured z; frames taken on the way are not counted.
 TEST(Hybrid, ZRefinementWithALaggingStageUsesTheMeasuredZ) {

@@ -25,6 +25,10 @@ class FakeIo : public PositionIo {
   bool dofs_pending = false;
   // Scripts: fail the n-th Acquire / abort at the n-th Check (-1: never).
   int lose_servo_at = -1, abort_at = -1;
+  // A detector gain step at this Acquire (-1: none): the frames' mean grey
+  // level and G (per unit variance, not invariant to it) both jump.
+  int gain_step_at = -1;
+  double gain_step_g = 1.1, gain_step_mean = 1.08;
 
   int acquires = 0, checks = 0, moves = 0, velocities = 0, stops = 0;
   std::vector<bool> coarse_calls;
@@ -40,13 +44,14 @@ class FakeIo : public PositionIo {
     if (acquires++ == lose_servo_at) return Failed("required service 'servo' disappeared");
     Acquired a;
     a.frame_seq = static_cast<uint64_t>(acquires);
-    a.image = cv::Mat(8, 8, CV_8UC1, cv::Scalar(100));
+    const bool stepped = gain_step_at >= 0 && acquires > gain_step_at;
+    a.image = cv::Mat(8, 8, CV_8UC1, cv::Scalar(stepped ? 100 * gain_step_mean : 100));
     a.stage_pose = Pose6::FromVector(pose);
     Advance(scan_s);
     a.frame_stamp_s = t_s;  // published as the scan ends
     Advance(frame_age_s);   // the transport and the analyses
     a.g_ok = true;
-    a.g = G(a.stage_pose->z_um);
+    a.g = G(a.stage_pose->z_um) * (stepped ? gain_step_g : 1.0);
     if (req.with_servo) {
       Vector6d e = a.stage_pose->AsVector();
       e[2] = 0;
@@ -227,6 +232,43 @@ TEST(PositionLoop, MeasureGPeakFindsThePeakAndReturnsToTheGoal) {
   EXPECT_NEAR(p->offset_um, 4, 0.5);
   EXPECT_NEAR(io.pose[2], 0, 1e-9);
   EXPECT_EQ(io.acquires, 10);
+}
+
+TEST(PositionLoop, MeasureGPeakTakesTheSweepAgainAfterABrightnessStep) {
+  // A 10 % G step on the 7th of 10 frames (z = +h): one sweep alone puts the
+  // peak far off; the step is seen in the frame means and the sweep repeated.
+  FakeIo io;
+  io.z_peak_um = 4;
+  io.gain_step_at = 7;
+  GPeakOptions one;
+  one.attempts = 1;
+  auto biased = MeasureGPeak(io, io.dof_um, one);
+  ASSERT_TRUE(biased.ok() && biased->measured);
+  EXPECT_GT(std::abs(biased->offset_um - 4), 2.0) << "the fake's step should bias a single sweep";
+  EXPECT_NEAR(biased->brightness_change, 0.08, 0.01);
+
+  FakeIo again;
+  again.z_peak_um = 4;
+  again.gain_step_at = 7;
+  auto p = MeasureGPeak(again, again.dof_um);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  ASSERT_TRUE(p->measured) << p->why;
+  EXPECT_EQ(p->sweeps, 2);
+  EXPECT_LT(p->brightness_change, 1e-9);
+  EXPECT_NEAR(p->offset_um, 4, 0.5);
+  EXPECT_EQ(again.acquires, 20);
+  EXPECT_NEAR(again.pose[2], 0, 1e-9);
+}
+
+TEST(PositionLoop, MeasureGPeakRefusesBadOptions) {
+  FakeIo io;
+  GPeakOptions o;
+  o.max_brightness_change = 0;
+  EXPECT_EQ(MeasureGPeak(io, io.dof_um, o).status().code(), StatusCode::kInvalidInput);
+  o = {};
+  o.attempts = 0;
+  EXPECT_EQ(MeasureGPeak(io, io.dof_um, o).status().code(), StatusCode::kInvalidInput);
+  EXPECT_EQ(io.moves, 0);
 }
 
 TEST(PositionLoop, MeasureGPeakFailsOnAnAbort) {

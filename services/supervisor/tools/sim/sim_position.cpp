@@ -78,6 +78,8 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   if (!taught.ok()) return taught.status();
   Teach taught_value = std::move(taught).value();
   Teach* teach = &taught_value;
+  int g_peak_sweeps = 0;
+  double g_peak_brightness_change = 0;
   auto optics = LearnSimOptics(io);
   if (!optics.ok()) return optics.status();
   teach->depth_of_field_um = optics->DepthOfFieldUmAt(column.working_distance_mm, optics->pixel_size_um);
@@ -86,6 +88,8 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
     if (!peak.ok()) return peak.status();
     if (!peak->measured) return Failed("G peak not measured: " + peak->why);
     teach->g_peak_offset_um = peak->offset_um;
+    g_peak_sweeps = peak->sweeps;
+    g_peak_brightness_change = peak->brightness_change;
   }
   // A focus change after the teach (see the options), restored or not.
   if (!o.restore_taught_wd) io.column().working_distance_mm += o.wd_change_mm;
@@ -94,6 +98,8 @@ Result<SimPositionResult> RunSimPosition(const SimPositionOptions& o) {
   if (!run.ok()) return run.status();
   SimPositionResult res;
   res.g_peak_offset_um = teach->g_peak_offset_um;
+  res.g_peak_sweeps = g_peak_sweeps;
+  res.g_peak_brightness_change = g_peak_brightness_change;
   res.optics_source = "learned: the loop's own stage sweep at teach (LearnOpticsFromSweep)";
   res.depth_of_field_um = teach->depth_of_field_um;
   res.depth_of_field_std_um = optics->depth_of_field_std_um;

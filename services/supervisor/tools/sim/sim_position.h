@@ -84,6 +84,8 @@ struct SimPositionResult {
   cv::Mat initial, desired;
   std::vector<std::pair<int, cv::Mat>> error_images;  // (iteration, |I − I*| as 8-bit)
   double g_peak_offset_um = 0;  // measured at teach
+  int g_peak_sweeps = 0;        // G sweeps taken at teach (> 1: a brightness change was seen)
+  double g_peak_brightness_change = 0;  // of the sweep used (GPeak::brightness_change)
   // The optics the G-peak and z steps used: learned from the loop's own
   // stage sweep at teach (SimIo::LearnOptics), never the scenario's.
   std::string optics_source;

@@ -55,11 +55,17 @@ struct HybridOptions {
   // Final z refinement (stage 3, once the in-plane DoFs have settled): G is
   // flat at its peak, so the samples the run happened to take leave the
   // vertex uncertain by a few µm. Visit z_c − h, z_c + h, z_c (h =
-  // z_refine_fraction × depth of field), `z_refine_frames` frames each,
-  // and move to the vertex of the parabola through the three means
+  // z_refine_fraction × depth of field), `z_refine_frames` frames each (in
+  // passes up and down: linear drift cancels), and move to the vertex of the parabola through the three means
   // (re-centred up to twice when the vertex lies beyond ±h). 0 frames: off.
   int z_refine_frames = 2;
   double z_refine_fraction = 0.2;
+  // A brightness change during the refinement (the frame mean grey level
+  // moved by more than this fraction from the previous frame's: defocus and
+  // a few-µm z step keep it) mixes G of two gains: the refinement starts
+  // again, at most `brightness_restarts` times per run.
+  double max_brightness_change = 0.01;
+  int brightness_restarts = 3;
   double z_bin_um = 0.5;              // samples closer than this in z are merged
   // Stage 2/3 (intensity)
   double lambda = 0.8;                // applied to the servo twist (it has its own gain)
@@ -119,6 +125,7 @@ struct Observation {
   // The servo still holds weakly observable DoFs it will release once the
   // others settle (its staged schedule): a flat error then is not a plateau.
   bool dofs_pending = false;
+  double mean_grey = 0;               // the frame's mean grey level (0: unknown)
 };
 
 // G observed at one z (bins of `z_bin_um`; repeated frames at the same z are
@@ -147,16 +154,19 @@ struct HybridState {
   double plateau_ref = 1e300;         // stage 3 error the plateau is judged against
   int plateau = 0;                    // iterations without improvement on it
   int pending_waited = 0;             // stage 3 iterations the servo held DoFs back
-  // Slots visited in order z_c − h, z_c + h, z_c; a frame counts for the
+  // Slots z_c − h, z_c + h, z_c, visited up and down; a frame counts for the
   // current slot only when its (measured) z is within a quarter of h of it,
   // so a stage still on its way (continuous mode) is not sampled early.
   int refine_slot = -1;               // -1: not started; 0..2: sampling; 3: done
-  int refine_count = 0;               // frames taken in the current slot
+  int refine_step = 0;                // visit index (see StartRefineStep): slot order −h, +h, 0, 0, +h, −h, …
+  int refine_count = 0;               // frames taken in the current visit
   int refine_rounds = 0;
   int refine_waited = 0;              // frames spent off the slot's z (bounded)
   double refine_center_um = 0;
   double refine_target_um = 0;        // the final z once done: held there
   std::array<double, 3> refine_g{};   // G summed per slot
+  int brightness_restarts = 0;        // refinements restarted on a brightness change
+  double last_mean_grey = 0;          // the previous frame's mean grey level
   double best_error = 1e300;
   int worse = 0;
   std::deque<Eigen::Vector2d> tilt_steps;  // the last tilt_mean_window (wx, wy) steps of stage 3

@@ -189,13 +189,21 @@ Result<RunSummary> RunPosition(PositionIo& io, const PositionOptions& options, c
 // Teach-time G about the goal: z offsets −2h..2h (h = step_fraction × depth
 // of field), `frames` frames each, then back to the goal.
 struct GPeakOptions {
-  double step_fraction = 0.15;
-  int frames = 2;
+  double step_fraction = 0.15;        // z step of the sweep, fraction of the depth of field
+  int frames = 2;                     // frames averaged at each z (one per pass, up and down)
+  // A sweep whose frame mean grey level changed by more than this fraction
+  // between consecutive frames mixed two brightnesses (a gain or offset
+  // step: G per unit variance is not invariant to it) and is taken again,
+  // up to `attempts` sweeps; the steadiest one is used.
+  double max_brightness_change = 0.01;
+  int attempts = 3;
   bool IsValid(std::string* why) const;
 };
 struct GPeak {
   bool measured = false;              // false: G could not be measured (why), the stage is back
   double offset_um = 0;               // where G peaks relative to the goal
+  int sweeps = 0;                     // sweeps taken (> 1: a brightness change was seen)
+  double brightness_change = 0;       // of the sweep used: max |Δ mean| / mean between frames
   std::string why;
 };
 // An io failure (abort, lost service, a refused move) is an error; a G that
