@@ -9,6 +9,10 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#include <xmmintrin.h>
+#endif
 
 #include "semvs/common/check.h"
 
@@ -46,34 +50,53 @@ cv::Mat ToFloat(const cv::Mat& image) {
   return f;
 }
 
+// Sums are taken in single precision over chunks of kChunk values (vector
+// arithmetic) and the chunks added in double: 8-bit to 16-bit grey levels
+// over a chunk keep a relative error below 1e-5.
+constexpr int kChunk = 256;
+
 // Mean over the interior of the squared central-difference gradient: the
 // gradient feature G of eq. 7.13 divided by the pixel count (so it does not
 // depend on the template size).
 double MeanGradient(const float* img, int w, int h) {
+  if (w < 3 || h < 3) return 0.0;
   double sum = 0;
-  int count = 0;
+  const int n = w - 2;
   for (int r = 1; r + 1 < h; ++r) {
     const float* p = img + r * w;
-    for (int c = 1; c + 1 < w; ++c) {
-      const double gx = 0.5 * (p[c + 1] - p[c - 1]);
-      const double gy = 0.5 * (p[c + w] - p[c - w]);
-      sum += gx * gx + gy * gy;
+    for (int c0 = 1; c0 <= n; c0 += kChunk) {
+      const int len = std::min(kChunk, n + 1 - c0);
+      const auto gx = 0.5f * (CMapVecf(p + c0 + 1, len) - CMapVecf(p + c0 - 1, len));
+      const auto gy = 0.5f * (CMapVecf(p + c0 + w, len) - CMapVecf(p + c0 - w, len));
+      sum += static_cast<double>(gx.squaredNorm() + gy.squaredNorm());
     }
-    count += w - 2;
   }
-  return count > 0 ? sum / count : 0.0;
+  return sum / (static_cast<double>(n) * (h - 2));
+}
+
+// Σa, Σa² of n values.
+void SumAndSquares(const float* a, int n, double* sum, double* squares) {
+  double s = 0, ss = 0;
+  for (int i = 0; i < n; i += kChunk) {
+    const CMapVecf v(a + i, std::min(kChunk, n - i));
+    s += static_cast<double>(v.sum());
+    ss += static_cast<double>(v.squaredNorm());
+  }
+  *sum = s;
+  *squares = ss;
 }
 
 // ZNCC of a and b over the pixels not listed in `out` (whose a values are 0).
 double MaskedZncc(const float* a, const float* b, int n, const std::vector<int>& out) {
   double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
-  for (int i = 0; i < n; ++i) {
-    const double x = a[i], y = b[i];
-    sa += x;
-    sb += y;
-    saa += x * x;
-    sbb += y * y;
-    sab += x * y;
+  for (int i = 0; i < n; i += kChunk) {
+    const int len = std::min(kChunk, n - i);
+    const CMapVecf x(a + i, len), y(b + i, len);
+    sa += static_cast<double>(x.sum());
+    sb += static_cast<double>(y.sum());
+    saa += static_cast<double>(x.squaredNorm());
+    sbb += static_cast<double>(y.squaredNorm());
+    sab += static_cast<double>(x.dot(y));
   }
   for (int i : out) {  // remove the masked pixels (a = 0 there)
     const double y = b[i];
@@ -373,6 +396,9 @@ struct Tracker::Workspace {
   // CV_32F image per level, of the region of the frame starting at `origin`
   // (level-0 px, a multiple of the coarsest level's factor) or of it all.
   std::vector<cv::Mat> pyramid;
+  // Their storage, kept across frames (the regions vary in size: allocating
+  // each frame costs page faults): pyramid[L] is a view of store[L].
+  std::vector<cv::Mat> store;
   cv::Point origin{0, 0};
   bool full_frame = true;
   const cv::Mat* frame = nullptr;   // the frame of the current Step
@@ -396,6 +422,7 @@ Tracker::Tracker(std::shared_ptr<const Template> tmpl) : tmpl_(std::move(tmpl)),
   ws_->residual.resize(N);
   ws_->model.resize(N);
   ws_->pyramid.resize(tmpl_->levels_.size());
+  ws_->store.resize(tmpl_->levels_.size());
 }
 Tracker::~Tracker() = default;
 Tracker::Tracker(Tracker&&) noexcept = default;
@@ -406,14 +433,17 @@ namespace {
 // pixel needs a bounds check): the image of the grid's rectangle is the
 // convex hull of its mapped corners when the projective denominator stays
 // positive over it, which holds when it is positive at the corners.
+// The margin (px) keeps the single-precision sampling of the inside case
+// (its rounding is ~1e-4 px) within the frame too.
 bool GridInside(const Eigen::Matrix3d& M, const Template::Level& lv, double umax, double vmax) {
+  constexpr double kMarginPx = 0.01;
   const double x0 = lv.x.front(), y0 = lv.y.front(), x1 = lv.x.back(), y1 = lv.y.back();
   for (const Eigen::Vector2d& c : {Eigen::Vector2d(x0, y0), Eigen::Vector2d(x1, y0), Eigen::Vector2d(x1, y1),
                                   Eigen::Vector2d(x0, y1)}) {
     const Eigen::Vector3d p = M * c.homogeneous();
     if (!(p.z() > 1e-9)) return false;
     const double u = p.x() / p.z(), v = p.y() / p.z();
-    if (!(u >= 0 && v >= 0 && u < umax - 1e-6 && v < vmax - 1e-6)) return false;
+    if (!(u >= kMarginPx && v >= kMarginPx && u < umax - kMarginPx && v < vmax - kMarginPx)) return false;
   }
   return true;
 }
@@ -459,6 +489,55 @@ void WarpRows(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Level&
   }
 }
 
+#if defined(__SSE2__)
+// WarpRows for a grid wholly inside the frame, four pixels per step in single
+// precision (SSE2): coordinates, weights and the interpolation are vector
+// operations, only the four neighbours are fetched one by one. Every (u, v)
+// is ≥ 0 there, so truncation is floor.
+template <bool kProjective>
+void WarpRowsInsideSse2(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Level& lv, float* warped) {
+  const size_t stride = I.step1();
+  const float* base = I.ptr<float>(0);
+  const double x0 = lv.x.front();
+  const __m128 m00 = _mm_set1_ps(static_cast<float>(M(0, 0))), m10 = _mm_set1_ps(static_cast<float>(M(1, 0)));
+  const __m128 m20 = _mm_set1_ps(static_cast<float>(M(2, 0))), one = _mm_set1_ps(1.f);
+  alignas(16) int iu[4], iv[4];
+  for (int r = 0; r < lv.h; ++r) {
+    const double y = lv.y[static_cast<size_t>(r) * lv.w];
+    const __m128 u0 = _mm_set1_ps(static_cast<float>(M(0, 0) * x0 + M(0, 1) * y + M(0, 2)));
+    const __m128 v0 = _mm_set1_ps(static_cast<float>(M(1, 0) * x0 + M(1, 1) * y + M(1, 2)));
+    const __m128 d0 = _mm_set1_ps(static_cast<float>(M(2, 0) * x0 + M(2, 1) * y + M(2, 2)));
+    float* row = warped + static_cast<size_t>(r) * lv.w;
+    for (int c = 0; c < lv.w; c += 4) {
+      const int c4 = std::min(c, lv.w - 4);  // the last block overlaps the previous one
+      const __m128 cc = _mm_add_ps(_mm_set1_ps(static_cast<float>(c4)), _mm_setr_ps(0, 1, 2, 3));
+      __m128 u = _mm_add_ps(u0, _mm_mul_ps(m00, cc)), v = _mm_add_ps(v0, _mm_mul_ps(m10, cc));
+      if constexpr (kProjective) {
+        const __m128 inv = _mm_div_ps(one, _mm_add_ps(d0, _mm_mul_ps(m20, cc)));
+        u = _mm_mul_ps(u, inv);
+        v = _mm_mul_ps(v, inv);
+      }
+      const __m128i ui = _mm_cvttps_epi32(u), vi = _mm_cvttps_epi32(v);
+      const __m128 a = _mm_sub_ps(u, _mm_cvtepi32_ps(ui)), b = _mm_sub_ps(v, _mm_cvtepi32_ps(vi));
+      _mm_store_si128(reinterpret_cast<__m128i*>(iu), ui);
+      _mm_store_si128(reinterpret_cast<__m128i*>(iv), vi);
+      // Pixel k's neighbours as one vector (p00 p01 p10 p11), then transposed
+      // into one vector per neighbour.
+      __m128 n[4];
+      for (int k = 0; k < 4; ++k) {
+        const float* p = base + static_cast<size_t>(iv[k]) * stride + iu[k];
+        n[k] = _mm_loadh_pi(_mm_loadl_pi(_mm_setzero_ps(), reinterpret_cast<const __m64*>(p)),
+                            reinterpret_cast<const __m64*>(p + stride));
+      }
+      _MM_TRANSPOSE4_PS(n[0], n[1], n[2], n[3]);
+      const __m128 top = _mm_add_ps(n[0], _mm_mul_ps(a, _mm_sub_ps(n[1], n[0])));
+      const __m128 bottom = _mm_add_ps(n[2], _mm_mul_ps(a, _mm_sub_ps(n[3], n[2])));
+      _mm_storeu_ps(row + c4, _mm_add_ps(top, _mm_mul_ps(b, _mm_sub_ps(bottom, top))));
+    }
+  }
+}
+#endif
+
 // Samples I at w(x, u) for every template pixel (bilinear), row by row on
 // the template's regular grid. Pixels whose four neighbours are not all
 // inside the frame are listed in `out`, value 0.
@@ -467,6 +546,13 @@ void WarpImage(const cv::Mat& I, const Eigen::Matrix3d& M, const Template::Level
   out->clear();
   const bool projective = M(2, 0) != 0 || M(2, 1) != 0 || M(2, 2) != 1;
   const bool checked = !GridInside(M, lv, I.cols - 1, I.rows - 1);
+#if defined(__SSE2__)
+  if (!checked && lv.w >= 4) {
+    if (projective) WarpRowsInsideSse2<true>(I, M, lv, warped);
+    else WarpRowsInsideSse2<false>(I, M, lv, warped);
+    return;
+  }
+#endif
   if (projective) {
     if (checked) WarpRows<true, true>(I, M, lv, warped, out);
     else WarpRows<true, false>(I, M, lv, warped, out);
@@ -586,6 +672,14 @@ void Tracker::BuildPyramid(const Warp* around) {
   }
   ws.origin = region.tl();
   ws.full_frame = region.width == image.cols && region.height == image.rows;
+  cv::Size size = region.size();
+  for (int L = 0; L < n_levels; ++L) {
+    cv::Mat& store = ws.store[L];
+    if (store.rows < size.height || store.cols < size.width)
+      store.create(std::max(store.rows, size.height), std::max(store.cols, size.width), CV_32F);
+    ws.pyramid[L] = store(cv::Rect(0, 0, size.width, size.height));
+    size = cv::Size((size.width + 1) / 2, (size.height + 1) / 2);  // pyrDown's size
+  }
   image(region).convertTo(ws.pyramid[0], CV_32F);
   for (int L = 1; L < n_levels; ++L) cv::pyrDown(ws.pyramid[L - 1], ws.pyramid[L]);
 }
@@ -775,7 +869,8 @@ double Residual(const Template::Level& lv, Method method, SigmaCell c, const flo
   MapVecf e(residual, N);
   const double m = N - static_cast<double>(out.size());
   if (method == Method::kZncc) {
-    const double sum = Iw.cast<double>().sum(), ss = Iw.cast<double>().squaredNorm();
+    double sum = 0, ss = 0;
+    SumAndSquares(warped, N, &sum, &ss);
     const double mean = sum / m;  // the outside pixels are 0 in Iw
     const double norm = std::sqrt(std::max(ss - m * mean * mean, 1e-12));
     e = ((Iw.array() - static_cast<float>(mean)) / static_cast<float>(norm)).matrix() - CMapVecf(lv.Tn[c.k].data(), N);
