@@ -23,6 +23,8 @@ namespace {
 const std::string kFruits = OpencvDataDir() + "/fruits.jpg";
 const std::string kBaboon = OpencvDataDir() + "/baboon.jpg";
 const std::string kKlimt = VispImagesDir() + "/Klimt/Klimt.png";
+const std::string kSolvay = VispImagesDir() + "/Solvay/Solvay_conference_1927_Version2_640x440.png";
+const std::string kAero3 = OpencvDataDir() + "/aero3.jpg";
 
 TEST(RealNoise, WithinTwentyPercentOnARealTextureAtFocusAndBlurred) {
   const BlurStack st = MakeBlurStack(LoadGrey(kFruits), {0.0, 2.0, 4.0}, 2.0, 11);
@@ -31,6 +33,40 @@ TEST(RealNoise, WithinTwentyPercentOnARealTextureAtFocusAndBlurred) {
     ASSERT_TRUE(e.ok()) << e.status().ToString();
     EXPECT_NEAR(e->sigma / st.noise_truth, 1.0, 0.2) << "sigma_blur " << st.sigma_px[i];
   }
+}
+
+TEST(RealNoise, WithinTwentyPercentOnFilmGrainAndAerialTextureAtFocus) {
+  // Solvay (a scanned 1927 photograph: film grain) and aero3 (aerial view):
+  // the sharpest frames are the hardest (16-px blocks read +21 % and +13 %).
+  for (const std::string& file : {kSolvay, kAero3}) {
+    const BlurStack st = MakeBlurStack(LoadGrey(file), {0.0, 0.5, 1.0, 3.0}, 2.0, 15);
+    for (size_t i = 0; i < st.frames.size(); ++i) {
+      auto e = EstimateNoiseLevelRobust(st.frames[i]);
+      ASSERT_TRUE(e.ok()) << e.status().ToString();
+      EXPECT_NEAR(e->sigma / st.noise_truth, 1.0, 0.2) << file << " sigma_blur " << st.sigma_px[i];
+    }
+  }
+}
+
+TEST(RealNoise, SharpKlimtCarriesItsOwnPixelScaleNoise) {
+  // The known miss (docs/dfd.md): the source file itself, without any added
+  // noise and not rounded, reads several grey levels of white-like content,
+  // and the sharp frame of the stack reads what that plus the added noise
+  // make in quadrature: the estimator sees the file's own noise, not texture.
+  cv::Mat source;
+  LoadGrey(kKlimt).convertTo(source, CV_32F, 215.0 / 255.0, 20.0);
+  auto own = EstimateNoiseLevelRobust(source);
+  ASSERT_TRUE(own.ok());
+  const BlurStack st = MakeBlurStack(LoadGrey(kKlimt), {0.0, 1.0}, 2.0, 16);
+  EXPECT_GT(own->sigma, 2.0 * st.noise_truth);
+  auto sharp = EstimateNoiseLevelRobust(st.frames[0]);
+  ASSERT_TRUE(sharp.ok());
+  const double quadrature = std::hypot(own->sigma, st.noise_truth);
+  EXPECT_NEAR(sharp->sigma / quadrature, 1.0, 0.15);
+  // One pixel of blur removes the file's pixel-scale content: the added noise alone.
+  auto blurred = EstimateNoiseLevelRobust(st.frames[1]);
+  ASSERT_TRUE(blurred.ok());
+  EXPECT_NEAR(blurred->sigma / st.noise_truth, 1.0, 0.05);
 }
 
 TEST(RealNoise, BlurredFineTextureIsNotTakenForNoise) {

@@ -24,6 +24,12 @@
 // max_saturated_fraction of their pixels at the type's limits (0 or 255 for
 // mono8, 0 or 65535 for mono16) are skipped: clipping hides noise.
 //
+// Defaults (32-px blocks, 2 % quantile): larger blocks make each block's χ²
+// tighter, so fewer textured blocks pass as noise-consistent in the refinement
+// (on real textures at focus: solvay +21 % → +9 %, aero3 +13 % → +6 % against
+// 16-px blocks at 5 %); unbiased on pure noise down to 32 × 32 images (the
+// block shrinks to fit min_blocks). About 1.5 ms per 512 × 512 frame.
+//
 // Contract: needs flat-enough blocks to exist (q of them): an image textured at
 // the pixel scale everywhere (no block with texture energy ≪ noise) is
 // over-estimated; signal-dependent (shot) noise is estimated at the level of
@@ -40,8 +46,8 @@
 namespace semvs {
 
 struct RobustNoiseOptions {
-  int block_px = 16;                     // block side (residual pixels); shrinks to fit small images
-  double quantile = 0.05;                // which flattest fraction of the blocks carries the noise
+  int block_px = 32;                     // block side (residual pixels); shrinks to fit small images
+  double quantile = 0.02;                // which flattest fraction of the blocks carries the noise
   double max_saturated_fraction = 0.05;  // blocks with more pixels at the type's limits are skipped
   int min_blocks = 8;                    // fewer usable blocks → InvalidInput
   int refine_iterations = 3;             // mean over the noise-consistent blocks (0: quantile only)
