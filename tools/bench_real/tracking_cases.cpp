@@ -100,6 +100,7 @@ struct PeerTrack {
   std::vector<bool> ok;
   double ms_per_frame = 0;
   double cpu_ms_per_frame = 0;
+  std::vector<double> frame_ms;  // wall time of each frame
 };
 
 PeerTrack RunEcc(const Sequence& seq, tracker::WarpKind kind) {
@@ -126,7 +127,9 @@ PeerTrack RunEcc(const Sequence& seq, tracker::WarpKind kind) {
     } catch (const cv::Exception&) {
       ok = false;  // did not converge: keep the last warp
     }
-    total_ms += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    total_ms += ms;
+    out.frame_ms.push_back(ms);
     total_cpu_ms += ProcessCpuMs() - c0;
     if (ok) W = trial;
     Eigen::Matrix3d M = Eigen::Matrix3d::Identity();
@@ -149,6 +152,7 @@ PeerTrack RunVisp(const Sequence& seq, tracker::WarpKind kind) {
   out.ok = t.ok;
   out.ms_per_frame = t.ms_per_frame;
   out.cpu_ms_per_frame = t.cpu_ms_per_frame;
+  out.frame_ms = t.frame_ms;
   for (const auto& c : t.corners)
     out.corners.push_back({Eigen::Vector2d(c[0], c[1]), Eigen::Vector2d(c[2], c[3]), Eigen::Vector2d(c[4], c[5]),
                            Eigen::Vector2d(c[6], c[7])});
@@ -181,6 +185,7 @@ struct OurTrack {
   std::vector<double> quality;
   double ms_per_frame = 0;
   double cpu_ms_per_frame = 0;
+  std::vector<double> frame_ms;  // wall time of each frame
 };
 
 OurTrack TrackOurs(const Sequence& seq, tracker::Method method, tracker::WarpKind kind) {
@@ -201,7 +206,9 @@ OurTrack TrackOurs(const Sequence& seq, tracker::Method method, tracker::WarpKin
     const double c0 = ProcessCpuMs();
     const auto t0 = Clock::now();
     const tracker::TrackResult r = trk.Step(seq.frames[i], state);
-    total_ms += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    total_ms += ms;
+    out.frame_ms.push_back(ms);
     total_cpu_ms += ProcessCpuMs() - c0;
     state = r.state;
     const bool ok = r.state.status == tracker::TrackStatus::kOk;
@@ -224,6 +231,9 @@ nlohmann::json Compare(const OurTrack& ours, const PeerTrack& peer) {
     d.push_back(s);
   }
   const double ms = ours.ms_per_frame;
+  // Medians of the per-frame wall times: robust to the frames where the
+  // process was descheduled (a loaded machine), on both sides alike.
+  const double median_ms = Median(ours.frame_ms), peer_median_ms = Median(peer.frame_ms);
   return {{"peer", peer.name},
           {"model_matches", peer.model_matches},
           {"frames_compared", static_cast<int>(d.size())},
@@ -233,7 +243,9 @@ nlohmann::json Compare(const OurTrack& ours, const PeerTrack& peer) {
           {"peer_ms_per_frame", peer.ms_per_frame},
           {"speedup", ms > 0 ? peer.ms_per_frame / ms : 0.0},
           {"peer_cpu_ms_per_frame", peer.cpu_ms_per_frame},
-          {"speedup_cpu", ours.cpu_ms_per_frame > 0 ? peer.cpu_ms_per_frame / ours.cpu_ms_per_frame : 0.0}};
+          {"speedup_cpu", ours.cpu_ms_per_frame > 0 ? peer.cpu_ms_per_frame / ours.cpu_ms_per_frame : 0.0},
+          {"peer_ms_per_frame_median", peer_median_ms},
+          {"speedup_median", median_ms > 0 ? peer_median_ms / median_ms : 0.0}};
 }
 
 nlohmann::json RunOurs(const Sequence& seq, tracker::Method method, tracker::WarpKind kind,
@@ -258,6 +270,9 @@ nlohmann::json RunOurs(const Sequence& seq, tracker::Method method, tracker::War
           {"speedup", main["speedup"]},
           {"peer_cpu_ms_per_frame", main["peer_cpu_ms_per_frame"]},
           {"speedup_cpu", main["speedup_cpu"]},
+          {"ms_per_frame_median", Median(ours.frame_ms)},
+          {"peer_ms_per_frame_median", main["peer_ms_per_frame_median"]},
+          {"speedup_median", main["speedup_median"]},
           {"opencv_threads", cv::getNumThreads()},
           {"peers", all}};
 }

@@ -76,7 +76,9 @@ Track TrackSequence(Model model, const std::vector<cv::Mat>& frames, const cv::R
     } catch (const std::exception&) {
       ok = false;
     }
-    total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    total_ms += ms;
+    out.frame_ms.push_back(ms);
     total_cpu_ms += ProcessCpuMs() - c0;
     const vpColVector p = tracker.getp();
     std::array<double, 8> c{};

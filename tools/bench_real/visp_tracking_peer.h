@@ -24,6 +24,7 @@ struct Track {
   std::vector<bool> ok;                           // false where track() threw
   double ms_per_frame = 0;                        // wall time of track() only
   double cpu_ms_per_frame = 0;                    // process CPU time of track()
+  std::vector<double> frame_ms;                   // wall time of each track()
 };
 
 // frames: CV_8UC1, frames[0] the reference holding the template `roi`;

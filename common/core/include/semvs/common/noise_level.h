@@ -28,7 +28,7 @@
 // tighter, so fewer textured blocks pass as noise-consistent in the refinement
 // (on real textures at focus: solvay +21 % → +9 %, aero3 +13 % → +6 % against
 // 16-px blocks at 5 %); unbiased on pure noise down to 32 × 32 images (the
-// block shrinks to fit min_blocks). About 1.5 ms per 512 × 512 frame.
+// block shrinks to fit min_blocks). 0.6 ms CPU per 512 × 512 frame (docs/dfd.md).
 //
 // Contract: needs flat-enough blocks to exist (q of them): an image textured at
 // the pixel scale everywhere (no block with texture energy ≪ noise) is
