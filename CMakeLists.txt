@@ -67,6 +67,7 @@ endif()
 add_subdirectory(services)
 add_subdirectory(tools/selftest)  # `semvs selftest`
 add_subdirectory(tools/bench_real)  # `semvs bench real` (needs the service cores)
+add_subdirectory(tools/bench_faults)  # `semvs bench faults`, `semvs bench soak` (issue 19)
 if(SEMVS_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
