@@ -36,10 +36,11 @@ void EnsurePrivateNetns(int argc, char** argv) {
   std::vector<std::string> args{"/usr/bin/unshare", "-n", "--", "/bin/sh", "-c", "ip link set lo up && exec \"$@\"", "sh",
                                 self};
   for (int i = 0; i < argc; ++i) {
-    // argv[0] is the command's full name ("bench faults"): two words again.
+    // argv[0] is the command's full name ("semvs bench faults"): its words after "semvs".
     if (i == 0) {
+      const std::string full = argv[0];
       args.push_back("bench");
-      args.push_back(std::string(argv[0]).substr(6));
+      args.push_back(full.substr(full.rfind(' ') + 1));
     } else {
       args.push_back(argv[i]);
     }
@@ -125,7 +126,7 @@ struct Bench {
     RigOptions ro;
     ro.run_dir = dir + "/" + (far.empty() ? "rig" : "partition-" + far) + "-" + std::to_string(results.size());
     ro.bin_dir = bin_dir;
-    if (link) ro.profile = kNetnsProfile, ro.frame_transport = "copy", ro.far_service = far, ro.link = link;
+    if (link) ro.profile = kNetnsNearProfile, ro.far_profile = kNetnsFarProfile, ro.frame_transport = "copy", ro.far_service = far, ro.link = link;
     auto rig = std::make_unique<Rig>(ro);
     Progress("[bench faults] starting the pipeline in %s\n", ro.run_dir);
     Status s = rig->Start();

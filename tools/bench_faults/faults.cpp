@@ -130,6 +130,16 @@ void DetectByClient(Rig& rig, uint64_t id, Injector& inj, const FaultRowOptions&
                                          : "no stage state at rest within 10 s of the detection";
 }
 
+// What the bench's health monitor last knew of `service`.
+std::string HealthText(Rig& rig, const std::string& service) {
+  const auto snap = rig.health().Snapshot();
+  const auto it = snap.find(service);
+  if (it == snap.end()) return "never seen";
+  const dds::ServiceHealth& h = it->second;
+  return std::string(h.alive ? "alive" : "not alive") + ", " + dds::ToString(h.last.lifecycle()) + ", " +
+         dds::ToString(h.last.level()) + (h.last.message().empty() ? "" : ": " + h.last.message());
+}
+
 // After a hang or partition of the supervisor its old run may still be in
 // progress: abort it and wait for its end.
 void EndOldRun(Rig& rig, uint64_t id) {
@@ -158,7 +168,8 @@ void Recover(Rig& rig, uint64_t id, Injector& inj, const FaultRowOptions& o, boo
       return;
     }
   } else if (!rig.health().WaitHealthy(row->service, Ms(static_cast<int64_t>(o.recover_timeout_s * 1000)))) {
-    row->recovery = row->service + " not healthy within " + std::to_string(o.recover_timeout_s) + " s of the end of the fault";
+    row->recovery = row->service + " not healthy within " + std::to_string(o.recover_timeout_s) +
+                    " s of the end of the fault (" + HealthText(rig, row->service) + ")";
     return;
   }
   row->healthy_again_s = Since(t0);

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "semvs/common/process.h"
 
@@ -104,11 +105,27 @@ bool NetnsLink::Make(std::string* why) {
       {"-n", ns_, "link", "set", far_dev_, "up"}};
   for (const auto& s : steps)
     if (!Ip(s, why)) return false;
-  return true;
+  return WaitCarrier(why);
+}
+
+// Fast DDS leaves out a whitelisted interface without carrier: a process
+// started (or a link healed) before both ends are LOWER_UP would not use it.
+bool NetnsLink::WaitCarrier(std::string* why) {
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  std::string near, far;
+  while (std::chrono::steady_clock::now() < deadline) {
+    RunIp({"-o", "link", "show", near_dev_}, log_dir_ + "/netns-link.log", &near);
+    RunIp({"-n", ns_, "-o", "link", "show", far_dev_}, log_dir_ + "/netns-link.log", &far);
+    if (near.find("LOWER_UP") != std::string::npos && far.find("LOWER_UP") != std::string::npos) return true;
+    std::this_thread::sleep_for(50ms);  // polling the link state: no event to wait on here
+  }
+  *why = "the veth link has no carrier 10 s after it was set up";
+  return false;
 }
 
 bool NetnsLink::SetFarLink(bool up, std::string* why) {
-  return Ip({"-n", ns_, "link", "set", far_dev_, up ? "up" : "down"}, why);
+  if (!Ip({"-n", ns_, "link", "set", far_dev_, up ? "up" : "down"}, why)) return false;
+  return !up || WaitCarrier(why);
 }
 
 std::vector<std::string> NetnsLink::InFar(const std::vector<std::string>& cmd) const {
@@ -117,38 +134,50 @@ std::vector<std::string> NetnsLink::InFar(const std::vector<std::string>& cmd) c
   return v;
 }
 
+namespace {
+
+// A UDP transport on one address only (the whitelist keeps Fast DDS off
+// loopback, where the two namespaces' ports would collide).
+std::string Transport(const std::string& id, const std::string& ip) {
+  return "      <transport_descriptor>\n        <transport_id>" + id +
+         "</transport_id>\n        <type>UDPv4</type>\n"
+         "        <sendBufferSize>4194304</sendBufferSize>\n        <receiveBufferSize>4194304</receiveBufferSize>\n"
+         "        <maxInitialPeersRange>40</maxInitialPeersRange>\n"
+         "        <interfaceWhiteList><address>" + ip + "</address></interfaceWhiteList>\n"
+         "      </transport_descriptor>\n";
+}
+
+std::string Participant(const std::string& profile, const std::string& transport, const std::string& near_ip,
+                        const std::string& far_ip) {
+  return "    <participant profile_name=\"" + profile + "\">\n      <rtps>\n        <userTransports><transport_id>" +
+         transport + "</transport_id></userTransports>\n"
+         "        <useBuiltinTransports>false</useBuiltinTransports>\n        <builtin>\n          <discovery_config>\n"
+         "            <leaseDuration><sec>3</sec></leaseDuration>\n"
+         "            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>\n          </discovery_config>\n"
+         "          <initialPeersList>\n            <locator><udpv4><address>" + near_ip +
+         "</address></udpv4></locator>\n            <locator><udpv4><address>" + far_ip +
+         "</address></udpv4></locator>\n          </initialPeersList>\n        </builtin>\n      </rtps>\n"
+         "    </participant>\n";
+}
+
+}  // namespace
+
 bool WriteNetnsQosFile(const std::string& repo_qos, const std::string& path, const std::string& near_ip,
                        const std::string& far_ip, std::string* why) {
   std::ifstream in(repo_qos);
   std::stringstream ss;
   ss << in.rdbuf();
   std::string xml = ss.str();
-  const std::string transport =
-      "      <transport_descriptor>\n"
-      "        <transport_id>semvs_udp_bench_netns</transport_id>\n"
-      "        <type>UDPv4</type>\n"
-      "        <sendBufferSize>4194304</sendBufferSize>\n"
-      "        <receiveBufferSize>4194304</receiveBufferSize>\n"
-      "        <maxInitialPeersRange>40</maxInitialPeersRange>\n"
-      "      </transport_descriptor>\n";
-  const std::string participant =
-      "    <participant profile_name=\"" + std::string(kNetnsProfile) +
-      "\">\n      <rtps>\n        <userTransports><transport_id>semvs_udp_bench_netns</transport_id></userTransports>\n"
-      "        <useBuiltinTransports>false</useBuiltinTransports>\n        <builtin>\n          <discovery_config>\n"
-      "            <leaseDuration><sec>3</sec></leaseDuration>\n"
-      "            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>\n          </discovery_config>\n"
-      "          <initialPeersList>\n            <locator><udpv4><address>" + near_ip +
-      "</address></udpv4></locator>\n            <locator><udpv4><address>" + far_ip +
-      "</address></udpv4></locator>\n          </initialPeersList>\n        </builtin>\n      </rtps>\n"
-      "    </participant>\n";
   const auto t = xml.find("    </transport_descriptors>");
   const auto p = xml.find("    <participant ");
   if (t == std::string::npos || p == std::string::npos || p < t) {
     *why = repo_qos + ": no <transport_descriptors> block or participant profile to extend";
     return false;
   }
-  xml.insert(p, participant);
-  xml.insert(t, transport);
+  xml.insert(p, "    <!-- semvs bench faults: the partition rig (tools/bench_faults/netns_link.h). -->\n" +
+                    Participant(kNetnsNearProfile, "semvs_udp_bench_near", near_ip, far_ip) +
+                    Participant(kNetnsFarProfile, "semvs_udp_bench_far", near_ip, far_ip));
+  xml.insert(t, Transport("semvs_udp_bench_near", near_ip) + Transport("semvs_udp_bench_far", far_ip));
   std::ofstream out(path);
   out << xml;
   if (!out) {

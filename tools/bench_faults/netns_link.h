@@ -38,16 +38,20 @@ class NetnsLink {
 
  private:
   bool Ip(const std::vector<std::string>& args, std::string* why);
+  bool WaitCarrier(std::string* why);
   std::string tag_, log_dir_, ns_, near_dev_, far_dev_, near_ip_, far_ip_;
   bool made_ = false;
 };
 
-// The QoS library of the repo with one more participant profile,
-// `semvs_bench_netns`: UDP on every interface (no SHM: a shared-memory
-// segment would cross the partition), unicast discovery through both ends'
-// addresses. Written to `path`; returns false with the reason.
+// The QoS library of the repo with two more participant profiles:
+// `semvs_bench_near` (UDP on the near address only) for the bench and every
+// service in its namespace, `semvs_bench_far` (the far address only) for the
+// service behind the link; no SHM (a shared-memory segment would cross the
+// partition), unicast discovery through both addresses. Written to `path`;
+// returns false with the reason.
 bool WriteNetnsQosFile(const std::string& repo_qos, const std::string& path, const std::string& near_ip,
                        const std::string& far_ip, std::string* why);
-inline constexpr char kNetnsProfile[] = "semvs_bench_netns";
+inline constexpr char kNetnsNearProfile[] = "semvs_bench_near";
+inline constexpr char kNetnsFarProfile[] = "semvs_bench_far";
 
 }  // namespace semvs::bench_faults

@@ -29,7 +29,8 @@ bool RigOptions::IsValid(std::string* why) const {
   };
   if (run_dir.empty()) return fail("run_dir must be set");
   if (!std::filesystem::is_directory(bin_dir)) return fail("no bin directory " + bin_dir);
-  if (!far_service.empty() && link == nullptr) return fail("far_service '" + far_service + "' needs a link");
+  if (!far_service.empty() && (link == nullptr || far_profile.empty()))
+    return fail("far_service '" + far_service + "' needs a link and a far_profile");
   if (!far_service.empty()) {
     bool known = false;
     for (const auto& s : PipelineServices()) known = known || s == far_service;
@@ -96,13 +97,14 @@ Rig::~Rig() {
 
 // The service's command line; the far one through `ip netns exec`.
 std::vector<std::string> Rig::Command(const std::string& name) const {
+  const bool far = name == o_.far_service;
   std::vector<std::string> c{o_.bin_dir + "/semvs-" + name, "--domain", std::to_string(domain_), "--profile",
-                             o_.profile, "--frame-transport", o_.frame_transport};
+                             far ? o_.far_profile : o_.profile, "--frame-transport", o_.frame_transport};
   if (name == "stage") c.insert(c.end(), {"--set", "rate_hz=100"});
   if (name == "imaging") c.insert(c.end(), {"--scenario", "thesis-sem-1000x"});
   if (name == "supervisor")
     c.insert(c.end(), {"--set", "report_dir=" + o_.run_dir + "/reports", "--set", "max_iterations=300"});
-  return name == o_.far_service ? o_.link->InFar(c) : c;
+  return far ? o_.link->InFar(c) : c;
 }
 
 Status Rig::StartService(const std::string& name) {

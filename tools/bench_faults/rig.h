@@ -33,6 +33,7 @@ struct RigOptions {
   std::string profile = "semvs_loopback";
   std::string frame_transport = "auto";
   std::string far_service;             // the one in `link`'s namespace ("" = none)
+  std::string far_profile;             // its participant profile
   const NetnsLink* link = nullptr;
   double start_timeout_s = 90;         // per service, to healthy
   bool verbose = true;                 // progress on stderr

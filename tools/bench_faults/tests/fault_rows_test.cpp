@@ -102,7 +102,8 @@ TEST(FaultRows, PartitionedImagingIsNamedAndHealsWithoutRestart) {
   std::string why;
   if (!link.Make(&why)) GTEST_SKIP() << "no partition rig on this machine: " << why;
   RigOptions o = Options();
-  o.profile = kNetnsProfile;
+  o.profile = kNetnsNearProfile;
+  o.far_profile = kNetnsFarProfile;
   o.frame_transport = "copy";
   o.far_service = "imaging";
   o.link = &link;

@@ -71,10 +71,12 @@ TEST(NetnsQos, TheBenchProfileIsAddedBesideTheRepoProfiles) {
   std::stringstream ss;
   ss << std::ifstream(out).rdbuf();
   const std::string xml = ss.str();
-  EXPECT_NE(xml.find("profile_name=\"semvs_bench_netns\""), std::string::npos);
+  EXPECT_NE(xml.find("profile_name=\"semvs_bench_near\""), std::string::npos);
+  EXPECT_NE(xml.find("profile_name=\"semvs_bench_far\""), std::string::npos);
+  EXPECT_NE(xml.find("<interfaceWhiteList><address>10.253.9.1</address>"), std::string::npos);
   EXPECT_NE(xml.find("profile_name=\"semvs_loopback\""), std::string::npos);
   EXPECT_NE(xml.find("<address>10.253.9.2</address>"), std::string::npos);
-  EXPECT_LT(xml.find("semvs_udp_bench_netns"), xml.find("</transport_descriptors>"));
+  EXPECT_LT(xml.find("semvs_udp_bench_far"), xml.find("</transport_descriptors>"));
   std::ofstream(repo) << "<dds/>";
   EXPECT_FALSE(WriteNetnsQosFile(repo, out, "a", "b", &why));
 }
