@@ -82,9 +82,11 @@ class Injector {
 };
 
 // Waits for the run's end while the fault lasts; the reply or the client's error.
-Result<msg::SupervisorReply> WaitRunEnd(Rig& rig, uint64_t id, Injector& inj, double timeout_s) {
+// `health_lost_s`: when the bench's own health monitor saw the service lost.
+Result<msg::SupervisorReply> WaitRunEnd(Rig& rig, uint64_t id, Injector& inj, double timeout_s, FaultRow* row) {
   while (Since(inj.t_fault()) < timeout_s) {
     inj.Poll();
+    if (!row->health_lost_s && !rig.health().IsHealthy(row->service)) row->health_lost_s = Since(inj.t_fault());
     auto r = rig.WaitFinal(id, 100ms);
     if (r.ok() || r.status().code() != StatusCode::kTimeout) return r;
   }
@@ -94,7 +96,7 @@ Result<msg::SupervisorReply> WaitRunEnd(Rig& rig, uint64_t id, Injector& inj, do
 // A service other than the supervisor: the supervisor's reply names it and
 // states the halt (from its first stage state after the stop).
 void DetectByReply(Rig& rig, uint64_t id, Injector& inj, const FaultRowOptions& o, FaultRow* row) {
-  auto r = WaitRunEnd(rig, id, inj, o.detect_timeout_s);
+  auto r = WaitRunEnd(rig, id, inj, o.detect_timeout_s, row);
   const double reply_s = Since(inj.t_fault());
   row->message = r.ok() ? r->status().message() : r.status().ToString();
   if (!r.ok()) return;
@@ -115,7 +117,7 @@ void DetectByReply(Rig& rig, uint64_t id, Injector& inj, const FaultRowOptions& 
 // The supervisor itself: its client names it; the stage's rest is read by
 // the bench (the stage stops on its commander's loss or its watchdog).
 void DetectByClient(Rig& rig, uint64_t id, Injector& inj, const FaultRowOptions& o, FaultRow* row) {
-  auto r = WaitRunEnd(rig, id, inj, o.detect_timeout_s);
+  auto r = WaitRunEnd(rig, id, inj, o.detect_timeout_s, row);
   const auto t_detect = dds::Clock::now();
   if (r.ok()) {
     row->message = "the run ended before its client saw the supervisor lost: " + r->status().message();
@@ -177,7 +179,10 @@ void Recover(Rig& rig, uint64_t id, Injector& inj, const FaultRowOptions& o, boo
   for (size_t i = 0; i < pids.size(); ++i)
     if (PipelineServices()[i] != row->service && pids[i] != pids_before[i]) row->others_restarted = true;
   if (row->service == "supervisor" && row->fault != Fault::kKill) EndOldRun(rig, id);
-  if (row->service == "supervisor" && row->fault == Fault::kKill) {
+  // A restarted supervisor has no goal, a restarted servo no desired image
+  // (the supervisor does not send it again): both need a new teach.
+  row->reteach = row->fault == Fault::kKill && (row->service == "supervisor" || row->service == "servo");
+  if (row->reteach) {
     if (Status s = rig.Teach(240s); !s.ok()) {
       row->recovery = s.message();
       return;
@@ -255,8 +260,8 @@ nlohmann::json FaultRow::Json() const {
   auto opt = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); };
   nlohmann::json j{{"service", service}, {"fault", ToString(fault)}, {"mode", mode}, {"measured", measured},
                    {"detected_s", opt(detected_s)}, {"stage_halted_s", opt(stage_halted_s)}, {"named", named},
-                   {"recovered", recovered}, {"healthy_again_s", opt(healthy_again_s)},
-                   {"others_restarted", others_restarted}, {"message", message}};
+                   {"recovered", recovered}, {"healthy_again_s", opt(healthy_again_s)}, {"health_lost_s", opt(health_lost_s)},
+                   {"others_restarted", others_restarted}, {"reteach", reteach}, {"message", message}};
   if (!halted_from.empty()) j["halted_from"] = halted_from;
   if (!why_not.empty()) j["why_not"] = why_not;
   if (!recovery.empty()) j["recovery"] = recovery;

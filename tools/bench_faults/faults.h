@@ -39,8 +39,10 @@ struct FaultRow {
   std::string halted_from;               // where stage_halted_s comes from
   bool named = false;
   bool recovered = false;
+  std::optional<double> health_lost_s;    // fault → the bench's own health monitor saw it lost
   std::optional<double> healthy_again_s;  // restart / resume / heal → healthy
   bool others_restarted = false;
+  bool reteach = false;                   // the recovery needed a new teach (restarted servo / supervisor)
   std::string message;                    // the reply or the client's error
   std::string recovery;                   // why not recovered, when not
   nlohmann::json Json() const;
