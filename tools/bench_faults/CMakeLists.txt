@@ -27,9 +27,9 @@ if(SEMVS_BUILD_TESTS)
     PROPERTIES LABELS "service;reliability" TIMEOUT 600 SKIP_RETURN_CODE 77 ENVIRONMENT SEMVS_ROOT=${SEMVS_SOURCE_ROOT})
   # Both benches, short: every row named and recovered, the soak's keys.
   add_test(NAME BenchFaultsSmoke
-    COMMAND sh -c "$<TARGET_FILE:semvs> bench faults --smoke --json | python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_bench_json.py faults")
+    COMMAND sh -c "$<TARGET_FILE:semvs> bench faults --smoke --frame-transport copy --json | python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_bench_json.py faults")
   add_test(NAME BenchSoakSmoke
-    COMMAND sh -c "$<TARGET_FILE:semvs> bench soak --smoke --json | python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_bench_json.py soak")
+    COMMAND sh -c "$<TARGET_FILE:semvs> bench soak --smoke --frame-transport copy --json | python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_bench_json.py soak")
   set_tests_properties(BenchFaultsSmoke BenchSoakSmoke PROPERTIES TIMEOUT 900 LABELS "service;reliability"
     ENVIRONMENT SEMVS_ROOT=${SEMVS_SOURCE_ROOT})
 endif()

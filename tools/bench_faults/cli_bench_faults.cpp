@@ -72,7 +72,7 @@ void LogToStderr() {
 struct FaultsArgs {
   bool json = false, smoke = false;
   std::vector<std::string> services, faults, modes;
-  std::string out;
+  std::string out, frame_transport = "auto";
   FaultRowOptions row;
 };
 
@@ -126,6 +126,7 @@ struct Bench {
     RigOptions ro;
     ro.run_dir = dir + "/" + (far.empty() ? "rig" : "partition-" + far) + "-" + std::to_string(results.size());
     ro.bin_dir = bin_dir;
+    ro.frame_transport = a.frame_transport;
     if (link) ro.profile = kNetnsNearProfile, ro.far_profile = kNetnsFarProfile, ro.frame_transport = "copy", ro.far_service = far, ro.link = link;
     auto rig = std::make_unique<Rig>(ro);
     Progress("[bench faults] starting the pipeline in %s\n", ro.run_dir);
@@ -189,6 +190,8 @@ void AddFaultsOptions(CLI::App& app, FaultsArgs& a) {
   app.add_option("--hang-s", a.row.hang_s, "SIGSTOP → SIGCONT after this long")->capture_default_str();
   app.add_option("--partition-s", a.row.partition_s, "link down → up after this long")->capture_default_str();
   app.add_option("--out", a.out, "folder for logs and run reports (default /tmp/semvs-bench-faults-<pid>)");
+  app.add_option("--frame-transport", a.frame_transport, "the services' frames: auto (as semvs up), copy, zero-copy "
+                 "(the partition rig always copies)")->capture_default_str()->check(CLI::IsMember({"auto", "copy", "zero-copy"}));
 }
 
 // The QoS library with the partition rig's profile, for this process and its children.
@@ -251,7 +254,10 @@ int RunSoakBench(int argc, char** argv) {
                "file descriptors, threads and /dev/shm files (from /proc)", "semvs bench soak"};
   SoakOptions o;
   bool json = false, smoke = false;
-  std::string out_dir;
+  std::string out_dir, frame_transport = "auto";
+  app.add_option("--frame-transport", frame_transport, "the services' frames: auto (as semvs up), copy, zero-copy")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "copy", "zero-copy"}));
   app.add_option("--minutes", o.minutes, "how long to run")->capture_default_str();
   app.add_option("--max-runs", o.max_runs, "stop after this many runs (0: the time decides)")->capture_default_str();
   app.add_option("--warmup-runs", o.warmup_runs, "runs before the baseline sample")->capture_default_str();
@@ -268,6 +274,7 @@ int RunSoakBench(int argc, char** argv) {
   RigOptions ro;
   ro.run_dir = out_dir.empty() ? "/tmp/semvs-bench-soak-" + std::to_string(getpid()) : std::filesystem::absolute(out_dir).string();
   ro.bin_dir = cli::BinaryDir();
+  ro.frame_transport = frame_transport;
   Rig rig(ro);
   const std::string load0 = LoadAverage();
   Status s = rig.Start();

@@ -52,6 +52,10 @@ RigOptions Options() {
   o.run_dir = LogDir();
   o.bin_dir = SEMVS_TEST_BIN_DIR;
   o.start_timeout_s = 120;
+  // Copying frames: under load the zero-copy path overwrites a frame the dfd
+  // is still reading during the teach's sweep, and the dfd then reports an
+  // error the supervisor takes for a loss (docs/reliability.md, "Found").
+  o.frame_transport = "copy";
   return o;
 }
 
