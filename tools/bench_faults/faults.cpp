@@ -188,7 +188,11 @@ void Recover(Rig& rig, uint64_t id, Injector& inj, const FaultRowOptions& o, boo
       return;
     }
   }
-  Status s = rig.PositionConverges(kRecoveryOffset, continuous, std::chrono::seconds(static_cast<int64_t>(o.run_timeout_s)));
+  // The recovery run in step mode whatever the faulted run's mode: a
+  // continuous run sometimes diverges under load on its own (soak: 5 of ~98
+  // at load 8-17, no step run failed), which says nothing of the recovery.
+  (void)continuous;
+  Status s = rig.PositionConverges(kRecoveryOffset, false, std::chrono::seconds(static_cast<int64_t>(o.run_timeout_s)));
   row->recovered = s.ok() && !row->others_restarted;
   if (!s.ok()) row->recovery = s.message();
 }
@@ -240,8 +244,14 @@ FaultRow RunFaultRow(Rig& rig, const std::string& service, Fault fault, bool con
   row.mode = continuous ? "continuous" : "step";
   const std::vector<int> pids_before = rig.Pids();
   auto id = rig.StartPosition(kFaultOffset, continuous);
-  if (!id.ok() || !rig.WaitIteration(2, 180s)) {
-    row.why_not = id.ok() ? "the run did not reach iteration 2 in 180 s" : id.status().message();
+  if (!id.ok()) {
+    row.why_not = id.status().message();
+    return row;
+  }
+  if (!rig.WaitIteration(2, 180s)) {
+    auto end = rig.WaitFinal(*id, 1000ms);  // a run that ended before the fault could come
+    row.why_not = "the run did not reach iteration 2 in 180 s" +
+                  (end.ok() ? ": it ended with " + end->status().message() : std::string());
     return row;
   }
   Injector inj(rig, service, fault, link, fault == Fault::kHang ? o.hang_s : o.partition_s);
