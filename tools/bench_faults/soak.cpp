@@ -6,6 +6,7 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "semvs/common/pose.h"
 
@@ -81,6 +82,20 @@ Pose6 StartOf(int run) {
   return starts[run % 3];
 }
 
+// A process's stats once its thread and fd counts read the same twice,
+// 50 ms apart (at most 2 s): right after a run's reply the supervisor's
+// worker thread is still ending, a transient the growth figures must not count.
+ProcStats SettledStats(int pid) {
+  ProcStats last = ReadProcStats(pid);
+  for (int i = 0; i < 40; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));  // polling /proc: no event to wait on
+    const ProcStats now = ReadProcStats(pid);
+    if (now.threads == last.threads && now.fds == last.fds) return now;
+    last = now;
+  }
+  return last;
+}
+
 struct Series {
   std::vector<ProcStats> samples;  // the baseline, then one per run
 };
@@ -110,7 +125,7 @@ nlohmann::json RunSoak(Rig& rig, const SoakOptions& o, bool verbose) {
   int runs = 0, failures = 0, shm_start = 0;
   std::vector<std::string> failure_messages;
   auto sample = [&] {
-    for (size_t i = 0; i < pids.size(); ++i) series[i].samples.push_back(ReadProcStats(pids[i]));
+    for (size_t i = 0; i < pids.size(); ++i) series[i].samples.push_back(SettledStats(pids[i]));
   };
   if (o.warmup_runs == 0) {
     sample();
