@@ -71,13 +71,14 @@ double MedianStep(const std::vector<OpticsSample>& s) {
 }
 
 
-// Residual of the best affine match a·x + b to y, per pixel.
-double AffineResidual(const cv::Mat& x, const cv::Mat& y) {
+// Residual of the best affine match a·x + b to y, per pixel, over the
+// non-zero pixels of `mask` (all pixels when it is empty).
+double AffineResidual(const cv::Mat& x, const cv::Mat& y, const cv::Mat& mask = {}) {
   cv::Scalar mx, sx, my, sy;
-  cv::meanStdDev(x, mx, sx);
-  cv::meanStdDev(y, my, sy);
-  const double n = static_cast<double>(x.total());
-  const double cov = x.dot(y) / n - mx[0] * my[0];
+  cv::meanStdDev(x, mx, sx, mask);
+  cv::meanStdDev(y, my, sy, mask);
+  const double cov = (mask.empty() ? x.dot(y) / static_cast<double>(x.total()) : cv::mean(x.mul(y), mask)[0]) -
+                     mx[0] * my[0];
   const double var_x = sx[0] * sx[0], var_y = sy[0] * sy[0];
   if (!(var_x > 0)) return var_y;
   return var_y - cov * cov / var_x;
@@ -90,29 +91,112 @@ cv::Mat Blurred(const cv::Mat& ref, double s_px) {
   return out;
 }
 
-// The current frame's interior against the blurred reference shifted by (dx, dy) px.
-double MatchResidual(const cv::Mat& ref, const cv::Mat& cur, double s_px, const cv::Rect& inner, cv::Point d) {
-  return AffineResidual(Blurred(ref, s_px)(inner + d), cur(inner));
+// Pixels at the type's limits (a clipped detector: 0 and 255 for CV_8U, 0
+// and 65535 for CV_16U) as a CV_8U mask; empty when there are none (or for
+// floating-point images, which are not clipped).
+cv::Mat SaturatedMask(const cv::Mat& img) {
+  double hi = 0;
+  if (img.depth() == CV_8U) hi = 255;
+  else if (img.depth() == CV_16U) hi = 65535;
+  else return {};
+  cv::Mat m = (img <= 0) | (img >= hi);
+  return cv::countNonZero(m) > 0 ? m : cv::Mat();
 }
 
-// Golden-section search of the residual over s in [0, s_max] at a fixed shift.
-double SearchSigma(const cv::Mat& r, const cv::Mat& c, double s_max, const cv::Rect& inner, cv::Point d) {
-  const double phi = 0.5 * (std::sqrt(5.0) - 1);
-  double a = 0, b = s_max;
-  double x1 = b - phi * (b - a), x2 = a + phi * (b - a);
-  double f1 = MatchResidual(r, c, x1, inner, d), f2 = MatchResidual(r, c, x2, inner, d);
-  while (b - a > 0.01) {
-    if (f1 < f2) {
-      b = x2, x2 = x1, f2 = f1;
-      x1 = b - phi * (b - a);
-      f1 = MatchResidual(r, c, x1, inner, d);
-    } else {
-      a = x1, x1 = x2, f1 = f2;
-      x2 = a + phi * (b - a);
-      f2 = MatchResidual(r, c, x2, inner, d);
-    }
+// The blur match of one current frame against the reference. A clipped
+// pixel breaks the linear model current = a·(G_s ∗ reference) + b: the
+// current frame's own clipped pixels, and every pixel within 3 s of a clipped
+// reference pixel (G_s spreads the clipped value there), are left out of the
+// residual. (Measured on the membrane at 1000x, where 1.1–1.7 % of the pixels
+// of a sweep saturate on bright wrinkle edges: with them, σ² read 18 % low at
+// 3 px of blur and the aperture 81 µm for 90.)
+class BlurMatcher {
+ public:
+  BlurMatcher(const cv::Mat& reference, const cv::Mat& current, const cv::Rect& inner)
+      : inner_(inner), ref_sat_(SaturatedMask(reference)), cur_sat_(SaturatedMask(current)) {
+    reference.convertTo(r_, CV_32F);
+    current.convertTo(c_, CV_32F);
   }
-  return 0.5 * (a + b);
+  bool clipped() const { return !ref_sat_.empty() || !cur_sat_.empty(); }
+
+  // The pixels of the inner region (current-frame coordinates) the match
+  // uses at blur s and reference shift d; empty: all of them.
+  cv::Mat Mask(double s_px, cv::Point d) const {
+    if (!clipped()) return {};
+    cv::Mat keep(inner_.size(), CV_8U, cv::Scalar(255));
+    if (!cur_sat_.empty()) keep.setTo(0, cur_sat_(inner_));
+    if (!ref_sat_.empty()) keep.setTo(0, NearRefSaturated(s_px)(inner_ + d));
+    return keep;
+  }
+  double Residual(double s_px, cv::Point d, const cv::Mat& mask) const {
+    return AffineResidual(Blurred(r_, s_px)(inner_ + d), c_(inner_), mask);
+  }
+  // Golden-section search of the residual over s in [lo, hi] at a fixed shift and mask.
+  double Search(double lo, double hi, cv::Point d, const cv::Mat& mask) const {
+    const double phi = 0.5 * (std::sqrt(5.0) - 1);
+    double a = lo, b = hi;
+    double x1 = b - phi * (b - a), x2 = a + phi * (b - a);
+    double f1 = Residual(x1, d, mask), f2 = Residual(x2, d, mask);
+    while (b - a > 0.01) {
+      if (f1 < f2) {
+        b = x2, x2 = x1, f2 = f1;
+        x1 = b - phi * (b - a);
+        f1 = Residual(x1, d, mask);
+      } else {
+        a = x1, x1 = x2, f1 = f2;
+        x2 = a + phi * (b - a);
+        f2 = Residual(x2, d, mask);
+      }
+    }
+    return 0.5 * (a + b);
+  }
+  // The best whole-pixel shift of the reference within ±range px at blur s.
+  cv::Point BestShift(double s_px, int range) const {
+    const cv::Mat b = Blurred(r_, s_px);
+    cv::Point best{0, 0};
+    double best_res = AffineResidual(b(inner_), c_(inner_), Mask(s_px, best));
+    for (int dy = -range; dy <= range; ++dy)
+      for (int dx = -range; dx <= range; ++dx) {
+        const double res = AffineResidual(b(inner_ + cv::Point(dx, dy)), c_(inner_), Mask(s_px, {dx, dy}));
+        if (res < best_res) best_res = res, best = {dx, dy};
+      }
+    return best;
+  }
+
+ private:
+  // The reference's clipped pixels dilated by 3 s + 1 px (whole frame; cached per radius).
+  const cv::Mat& NearRefSaturated(double s_px) const {
+    const int radius = static_cast<int>(std::ceil(3 * s_px)) + 1;
+    if (radius != near_radius_) {
+      cv::dilate(ref_sat_, near_,
+                 cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1)));
+      near_radius_ = radius;
+    }
+    return near_;
+  }
+
+  cv::Rect inner_;
+  cv::Mat r_, c_, ref_sat_, cur_sat_;
+  mutable cv::Mat near_;
+  mutable int near_radius_ = -1;
+};
+
+// s with the clipped pixels' mask of s itself: re-searched (near the last s)
+// until the mask's radius no longer changes. Refused when too few pixels remain.
+Result<double> SearchMasked(const BlurMatcher& m, double s_px, double max_sigma_px, cv::Point d, int inner_px) {
+  int radius = -1;
+  for (int it = 0; it < 4; ++it) {
+    const int next_radius = static_cast<int>(std::ceil(3 * s_px)) + 1;
+    if (next_radius == radius) break;
+    radius = next_radius;
+    const cv::Mat mask = m.Mask(s_px, d);
+    const int kept = cv::countNonZero(mask);
+    if (kept < std::max(1000, inner_px / 20))
+      return Refused("blur matching: only " + std::to_string(kept) + " of " + std::to_string(inner_px) +
+                     " pixels are clear of saturated pixels at a blur of " + std::to_string(s_px) + " px");
+    s_px = m.Search(std::max(0.0, s_px - 1.0), std::min(max_sigma_px, s_px + 1.0), d, mask);
+  }
+  return s_px;
 }
 
 }  // namespace
@@ -127,27 +211,24 @@ Result<double> MatchBlurSigmaPx(const cv::Mat& reference, const cv::Mat& current
   if (reference.cols <= 4 * margin || reference.rows <= 4 * margin)
     return InvalidInput("blur matching: image too small for a blur of " + std::to_string(max_sigma_px) + " px");
   const cv::Rect inner(margin, margin, reference.cols - 2 * margin, reference.rows - 2 * margin);
-  cv::Mat r, c;
-  reference.convertTo(r, CV_32F);
-  current.convertTo(c, CV_32F);
+  const BlurMatcher m(reference, current, inner);
+  const int inner_px = inner.area();
   // A drifting beam or stage shifts the view along a sweep, and a shift would
   // read as blur: at the blur matched without a shift, the best whole-pixel
   // shift within ±shift_px is found (a local search: periodic targets would
   // fool a global correlation), then the blur is matched again at that shift.
-  const double s0 = SearchSigma(r, c, max_sigma_px, inner, {0, 0});
-  const cv::Mat b0 = Blurred(r, s0);
-  cv::Point best{0, 0};
-  double best_res = AffineResidual(b0(inner), c(inner));
-  for (int dy = -shift_px; dy <= shift_px; ++dy)
-    for (int dx = -shift_px; dx <= shift_px; ++dx) {
-      const double res = AffineResidual(b0(inner + cv::Point(dx, dy)), c(inner));
-      if (res < best_res) best_res = res, best = {dx, dy};
-    }
-  return best == cv::Point(0, 0) ? s0 : SearchSigma(r, c, max_sigma_px, inner, best);
+  double s0 = m.Search(0, max_sigma_px, {0, 0}, m.Mask(0, {0, 0}));
+  if (m.clipped()) {
+    auto s = SearchMasked(m, s0, max_sigma_px, {0, 0}, inner_px);
+    if (!s.ok()) return s.status();
+    s0 = *s;
+  }
+  const cv::Point best = m.BestShift(s0, shift_px);
+  if (best == cv::Point(0, 0)) return s0;
+  const double s1 = m.Search(0, max_sigma_px, best, m.Mask(s0, best));
+  return m.clipped() ? SearchMasked(m, s1, max_sigma_px, best, inner_px) : Result<double>(s1);
 }
 
-namespace {
-}  // namespace
 
 bool OpticsLearningOptions::IsValid(std::string* why) const {
   std::string w;
@@ -246,6 +327,7 @@ Result<LearnedOptics> LearnOpticsFromSweep(const std::vector<SweepImage>& sweep,
   const cv::Mat& ref = sweep[index[best]].image;
   for (size_t i = 0; i < samples.size(); ++i) {
     auto s = MatchBlurSigmaPx(ref, sweep[index[i]].image, options.max_sigma_px + 1);
+    if (s.status().code() == StatusCode::kRefused) continue;  // too saturated to match: no σ
     if (!s.ok()) return s.status();
     // At the search's upper end the match is unreliable (blur beyond the range): no σ.
     samples[i].sigma_valid = *s < options.max_sigma_px + 0.95;

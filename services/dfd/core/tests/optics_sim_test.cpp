@@ -6,6 +6,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "semvs/dfd/optics.h"
 #include "semvs/imaging/sim.h"
@@ -20,12 +21,11 @@ struct Learned {
 
 // A sweep of ±span_dof depths of field in steps of D/4 around focus (the span
 // is chosen from the nominal magnification only: D is not known to the learner).
-Learned LearnAt(const std::string& scenario, double magnification, double z_offset_um, double span_um) {
+Learned LearnAt(const std::string& scenario, double magnification, double z_offset_um, double span_um, int n = 33) {
   sim::Scenario sc = sim::LoadScenario(scenario);
   sc.column.magnification = magnification;
   const sim::Microscope scope(sc);
   std::vector<SweepImage> sweep;
-  const int n = 33;
   for (int i = 0; i < n; ++i) {
     const double z = -span_um + 2 * span_um * i / (n - 1);
     Pose6 pose = sc.goal_pose;
@@ -68,6 +68,54 @@ TEST(OpticsSim, RecoversApertureAt600x) {
   EXPECT_NEAR(l.optics.depth_of_field_um, l.true_dof_um, 0.05 * l.true_dof_um);
   EXPECT_NEAR(l.optics.focus_z_um, -60, 0.25 * l.true_dof_um);
   EXPECT_EQ(l.optics.SideOf(0), DefocusSide::kAboveFocus);
+}
+
+// The relief sample (membrane, thesis-sem-1000x) with the supervisor's teach
+// sweep (±150 µm, 41 frames): 1–2 % of its pixels saturate on bright wrinkle
+// edges, which read the aperture 81 µm (−10 %) before clipped pixels were
+// left out of the blur match.
+TEST(OpticsSim, RecoversApertureOnTheReliefAt1000x) {
+  const Learned l = LearnAt("thesis-sem-1000x", 1000, 0, 150, 41);
+  EXPECT_NEAR(l.optics.aperture_radius_um, l.true_aperture_um, 0.05 * l.true_aperture_um);
+  EXPECT_NEAR(l.optics.depth_of_field_um, l.true_dof_um, 0.05 * l.true_dof_um);
+  EXPECT_NEAR(l.optics.focus_z_um, 0, 0.25 * l.true_dof_um);
+}
+
+// The same sample at 500x: the second magnification on the relief.
+TEST(OpticsSim, RecoversApertureOnTheReliefAt500x) {
+  const Learned l = LearnAt("thesis-sem-1000x", 500, -40, 200, 33);
+  EXPECT_NEAR(l.optics.aperture_radius_um, l.true_aperture_um, 0.05 * l.true_aperture_um);
+  EXPECT_NEAR(l.optics.focus_z_um, 40, 0.25 * l.true_dof_um);
+}
+
+// Blur matching with clipped bright features: a random texture with spikes
+// well above full scale, blurred by a known s, both frames clipped to 8 bits.
+TEST(OpticsMatch, ClippedPixelsDoNotBiasTheBlur) {
+  cv::Mat sharp(256, 256, CV_32F);
+  cv::RNG rng(5);
+  rng.fill(sharp, cv::RNG::UNIFORM, 40, 160);
+  cv::GaussianBlur(sharp, sharp, cv::Size(0, 0), 0.8);
+  for (int i = 0; i < 60; ++i) {  // bright edges up to three times full scale
+    const int x = rng.uniform(0, 250), y = rng.uniform(0, 256);
+    sharp(cv::Rect(x, y, 6, 1)) += 600;
+  }
+  for (double s : {1.5, 2.5, 3.5}) {
+    cv::Mat blurred;
+    cv::GaussianBlur(sharp, blurred, cv::Size(0, 0), s);
+    cv::Mat ref8, cur8;
+    sharp.convertTo(ref8, CV_8U);
+    blurred.convertTo(cur8, CV_8U);
+    ASSERT_GT(cv::countNonZero(ref8 == 255), 200);  // the reference is clipped
+    auto m = MatchBlurSigmaPx(ref8, cur8, 6);
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    EXPECT_NEAR(*m, s, 0.03 * s) << "true blur " << s;
+  }
+  // A reference clipped nearly everywhere leaves nothing to match: refused.
+  cv::Mat white(256, 256, CV_8U, cv::Scalar(255));
+  white(cv::Rect(0, 0, 256, 4)).setTo(100);
+  auto r = MatchBlurSigmaPx(white, white, 6);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kRefused);
 }
 
 TEST(OpticsSim, RefusesASweepThatDoesNotCrossFocus) {
