@@ -80,6 +80,8 @@ struct Config {
   double success_dof = 0.25;
   int width = 512;
   int threads = 2;
+  std::vector<std::string> methods;   // empty: all; else only these (targets then partial)
+  std::vector<double> magnifications; // empty: all conditions; else only these magnifications
 };
 
 RunResult RunOne(const sim::Microscope& scope, const Condition& c, const MethodSpec& m,
@@ -221,6 +223,12 @@ int ParseBenchArgs(int argc, char** argv, Config* cfg, bool* json, bool* smoke) 
       ->check(CLI::Range(0.1, 5.0));
   app.add_option("--width", cfg->width, "frame width = height (px)")->check(CLI::Range(64, 2048));
   app.add_option("--threads", cfg->threads, "worker threads")->check(CLI::Range(1, 16));
+  app.add_option("--methods", cfg->methods,
+                 "only these methods (closed-loop, search, search-uncompensated, brent, model); the targets "
+                 "need closed-loop and both searches")
+      ->delimiter(',');
+  app.add_option("--magnifications", cfg->magnifications, "only the conditions at these magnifications")
+      ->delimiter(',');
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -242,6 +250,11 @@ std::vector<Condition> MakeConditions(bool smoke, Config* cfg) {
     cfg->starts = 1;
     cfg->width = 256;
   }
+  if (!cfg->magnifications.empty())
+    std::erase_if(conditions, [&](const Condition& c) {
+      return std::find(cfg->magnifications.begin(), cfg->magnifications.end(), c.magnification) ==
+             cfg->magnifications.end();
+    });
   return conditions;
 }
 
@@ -313,7 +326,15 @@ nlohmann::json ConditionJson(const Condition& c, const sim::Microscope& scope, c
 
 // The targets, checked on the measured figures (method 0 is the
 // closed loop, 1 and 2 the searches).
-nlohmann::json TargetsJson(const std::vector<Stats>& overall, const std::vector<std::vector<Stats>>& per) {
+nlohmann::json TargetsJson(const std::vector<MethodSpec>& methods, const std::vector<Stats>& overall,
+                           const std::vector<std::vector<Stats>>& per) {
+  const auto index = [&](const std::string& name) {
+    for (size_t m = 0; m < methods.size(); ++m)
+      if (methods[m].name == name) return static_cast<int>(m);
+    return -1;
+  };
+  const int icl = index("closed-loop"), is = index("search"), isu = index("search-uncompensated");
+  if (icl != 0 || is < 0 || isu < 0) return nullptr;  // a partial run (--methods): no targets
   const Stats& cl = overall[0];
   double worst_cond_err = 0, worst_cond_images = 0;
   for (const auto& pc : per) {
@@ -326,7 +347,11 @@ nlohmann::json TargetsJson(const std::vector<Stats>& overall, const std::vector<
           {"closed_loop_within_quarter_dof_in_15_images", worst_cond_err <= 0.25 && worst_cond_images <= 15},
           {"closed_loop_every_run_within_quarter_dof", cl.error_dof_max <= 0.25},
           {"closed_loop_more_accurate_than_search",
-           cl.error_um < overall[1].error_um && cl.error_um < overall[2].error_um}};
+           cl.error_um < overall[is].error_um && cl.error_um < overall[isu].error_um},
+          {"closed_loop_fewer_images_than_search", cl.images < overall[is].images},
+          {"closed_loop_ahead_of_search",
+           cl.error_um < overall[is].error_um && cl.error_um < overall[isu].error_um &&
+               cl.images < overall[is].images}};
 }
 
 void PrintText(const nlohmann::json& out) {
@@ -337,14 +362,16 @@ void PrintText(const nlohmann::json& out) {
                 j["images_mean"].get<double>(), j["time_s_mean"].get<double>(), j["error_um_mean"].get<double>(),
                 j["error_dof_mean"].get<double>(), j["success_rate"].get<double>(),
                 j["confidence_mean"].get<double>());
-  std::printf("per condition (closed-loop | search):\n");
-  for (const auto& jc : out["conditions"])
-    std::printf("  %s %5.0fx %.2fus DoF %6.1f um: cl %4.1f img %6.2f um (max %.2f DoF) | search %4.1f img %6.2f um\n",
-                jc["sample"].get<std::string>().c_str(), jc["magnification"].get<double>(),
-                jc["dwell_us"].get<double>(), jc["dof_um"].get<double>(),
-                jc["methods"][0]["images_mean"].get<double>(), jc["methods"][0]["error_um_mean"].get<double>(),
-                jc["methods"][0]["error_dof_max"].get<double>(), jc["methods"][1]["images_mean"].get<double>(),
-                jc["methods"][1]["error_um_mean"].get<double>());
+  std::printf("per condition (images, error um, worst-run error DoF per method):\n");
+  for (const auto& jc : out["conditions"]) {
+    std::printf("  %s %5.0fx %.2fus DoF %6.1f um:", jc["sample"].get<std::string>().c_str(),
+                jc["magnification"].get<double>(), jc["dwell_us"].get<double>(), jc["dof_um"].get<double>());
+    for (const auto& jm : jc["methods"])
+      std::printf(" | %s %4.1f img %6.2f um (max %.2f DoF)", jm["name"].get<std::string>().c_str(),
+                  jm["images_mean"].get<double>(), jm["error_um_mean"].get<double>(),
+                  jm["error_dof_max"].get<double>());
+    std::printf("\n");
+  }
   for (const auto& jc : out["conditions"])
     std::printf("  learned %s %5.0fx: D %.1f um (true %.1f), aperture %.1f um, hysteresis %.1f um, %d frames\n",
                 jc["sample"].get<std::string>().c_str(), jc["magnification"].get<double>(),
@@ -382,7 +409,7 @@ nlohmann::json BenchJson(const Config& cfg, bool smoke, double wall_s, const std
   for (size_t c = 0; c < conditions.size(); ++c)
     out["conditions"].push_back(
         ConditionJson(conditions[c], *scopes.at(conditions[c].scenario), learned[c], methods, per[c], cfg));
-  out["targets"] = TargetsJson(overall, per);
+  out["targets"] = TargetsJson(methods, overall, per);
   return out;
 }
 
@@ -392,11 +419,24 @@ int RunBench(int argc, char** argv) {
   if (const int rc = ParseBenchArgs(argc, argv, &cfg, &json, &smoke); rc >= 0) return rc;
   const std::vector<Condition> conditions = MakeConditions(smoke, &cfg);
   // "compensated" methods use the learned hysteresis; search-uncompensated none.
-  const std::vector<MethodSpec> methods = {{"closed-loop", Method::kClosedLoop, true},
-                                           {"search", Method::kSearch, true},
-                                           {"search-uncompensated", Method::kSearch, false},
-                                           {"brent", Method::kBrent, true},
-                                           {"model", Method::kModel, true}};
+  std::vector<MethodSpec> methods = {{"closed-loop", Method::kClosedLoop, true},
+                                     {"search", Method::kSearch, true},
+                                     {"search-uncompensated", Method::kSearch, false},
+                                     {"brent", Method::kBrent, true},
+                                     {"model", Method::kModel, true}};
+  for (const std::string& name : cfg.methods)
+    if (std::none_of(methods.begin(), methods.end(), [&](const MethodSpec& m) { return m.name == name; })) {
+      std::cerr << "bench autofocus: unknown method '" << name << "'\n";
+      return 2;
+    }
+  if (!cfg.methods.empty())
+    std::erase_if(methods, [&](const MethodSpec& m) {
+      return std::find(cfg.methods.begin(), cfg.methods.end(), m.name) == cfg.methods.end();
+    });
+  if (conditions.empty()) {
+    std::cerr << "bench autofocus: no condition at the given magnifications\n";
+    return 2;
+  }
   Scopes scopes;
   try {
     scopes = LoadScopes(conditions, cfg);

@@ -93,27 +93,39 @@ cv::Mat Blurred(const cv::Mat& ref, double s_px) {
 
 // Pixels at the type's limits (a clipped detector: 0 and 255 for CV_8U, 0
 // and 65535 for CV_16U) as a CV_8U mask; empty when there are none (or for
-// floating-point images, which are not clipped).
-cv::Mat SaturatedMask(const cv::Mat& img) {
+// floating-point images, which are not clipped). With `features_only`, only
+// clipped pixels with at least two clipped 8-neighbours: a clipped feature
+// (an edge or a blob whose signal exceeds full scale), not the isolated
+// pixels where noise on a bright but unclipped area crossed the limit (the
+// rig's white squares at a fast scan: 1.5 % of the pixels, scattered; their
+// lost tail is a few grey levels, which the affine grey map absorbs).
+cv::Mat SaturatedMask(const cv::Mat& img, bool features_only) {
   double hi = 0;
   if (img.depth() == CV_8U) hi = 255;
   else if (img.depth() == CV_16U) hi = 65535;
   else return {};
   cv::Mat m = (img <= 0) | (img >= hi);
-  return cv::countNonZero(m) > 0 ? m : cv::Mat();
+  if (cv::countNonZero(m) == 0) return {};
+  if (features_only) {
+    cv::Mat count;
+    cv::boxFilter(m / 255, count, CV_8U, cv::Size(3, 3), cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+    m &= (count >= 3);
+    if (cv::countNonZero(m) == 0) return {};
+  }
+  return m;
 }
 
 // The blur match of one current frame against the reference. A clipped
 // pixel breaks the linear model current = a·(G_s ∗ reference) + b: the
-// current frame's own clipped pixels, and every pixel within 3 s of a clipped
-// reference pixel (G_s spreads the clipped value there), are left out of the
-// residual. (Measured on the membrane at 1000x, where 1.1–1.7 % of the pixels
+// current frame's own clipped pixels, and every pixel within 3 s + 1 px of a
+// clipped feature of the reference (G_s spreads the clipped value there), are
+// left out of the residual. (Measured on the membrane at 1000x, where 1.1–1.7 % of the pixels
 // of a sweep saturate on bright wrinkle edges: with them, σ² read 18 % low at
 // 3 px of blur and the aperture 81 µm for 90.)
 class BlurMatcher {
  public:
   BlurMatcher(const cv::Mat& reference, const cv::Mat& current, const cv::Rect& inner)
-      : inner_(inner), ref_sat_(SaturatedMask(reference)), cur_sat_(SaturatedMask(current)) {
+      : inner_(inner), ref_sat_(SaturatedMask(reference, true)), cur_sat_(SaturatedMask(current, false)) {
     reference.convertTo(r_, CV_32F);
     current.convertTo(c_, CV_32F);
   }
