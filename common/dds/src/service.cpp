@@ -54,6 +54,11 @@ void ManagedService::ReportError(const std::string& message) {
 
 void ManagedService::ReportOk(const std::string& message) { PublishHealth(msg::HEALTH_OK, message); }
 
+void ManagedService::ReportDegraded(const std::string& message) {
+  spdlog::warn("{}", message);
+  PublishHealth(msg::HEALTH_DEGRADED, message);
+}
+
 void ManagedService::Fault(const std::string& message) {
   spdlog::critical("fault: {}", message);
   faulted_ = true;

@@ -207,11 +207,28 @@ class DfdService : public dds::ManagedService {
         if (optics.ok()) PublishModel();
         rep.status().code(model.status().code() == StatusCode::kRefused ? msg::REPLY_REFUSED : msg::REPLY_ERROR);
         rep.status().message("training failed: " + model.status().message() + optics_note);
-        ReportError(rep.status().message());
       }
+      ReportTrainingHealth(rep, back);
       dds_->server->Reply(req, rep);
       training_ = false;
     });
+  }
+
+  // A failed training sweep degrades the health with the reason (the service
+  // still estimates every frame: HEALTH_ERROR would make a supervisor drop it
+  // as a required service); a stage not back at the start is an error; the
+  // next sweep that trains clears the degradation.
+  void ReportTrainingHealth(const msg::DfdReply& rep, const Status& back) {
+    if (!back.ok()) {
+      ReportError("training sweep: returning to the start failed: " + back.message());
+      training_degraded_ = false;
+    } else if (rep.status().code() != msg::REPLY_OK) {
+      ReportDegraded(rep.status().message());
+      training_degraded_ = true;
+    } else if (training_degraded_) {
+      ReportOk(rep.status().message());
+      training_degraded_ = false;
+    }
   }
 
   // DFD_DEPTH_MAP (depth_map_request.h); the map is published and the request answered on the dispatcher.
@@ -251,6 +268,7 @@ class DfdService : public dds::ManagedService {
   std::optional<LearnedOptics> optics_;  // from the last sweep that crossed focus
   std::optional<msg::DfdRequest> pending_reference_;
   std::atomic<bool> training_{false}, cancel_{false};
+  bool training_degraded_ = false;  // the health says the last training sweep failed (dispatcher thread)
   std::thread worker_;
   // Every DDS entity of the adapter, made in OnConfigure, dropped at once in
   // OnShutdown in reverse order (the server and the frames first, the sweep's

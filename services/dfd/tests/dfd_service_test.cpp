@@ -289,6 +289,49 @@ TEST(DfdServiceChain, TrainingSweepLearnsTheOptics) {
   EXPECT_EQ(stage.Stop(), 0) << stage.Log();
 }
 
+// A training sweep that cannot train (a texture-less sample: no frame has
+// focus information) is refused with the reason, and dfd's health turns
+// DEGRADED with that reason — not ERROR: it still estimates every frame, and
+// a supervisor keeps it as a required service. No optics are published.
+TEST(DfdServiceChain, FailedTrainingSweepDegradesTheHealthWithTheReason) {
+  ServiceTest t;
+  auto& stage = t.Start("stage");
+  auto& imaging = t.Start("imaging", {"--scenario", "textureless", "--set", "streaming=true", "--set",
+                                      "pacing=fast"});
+  auto& dfd = t.Start("dfd");
+  ASSERT_TRUE(t.WaitHealthy("stage")) << stage.Log();
+  ASSERT_TRUE(t.WaitHealthy("imaging")) << imaging.Log();
+  ASSERT_TRUE(t.WaitHealthy("dfd")) << dfd.Log();
+  DfdClient client(t.participant(), dds::topics::kDfdRequest);
+  msg::DfdRequest sweep;
+  sweep.kind(msg::DFD_TRAIN_SWEEP);
+  sweep.z_from_um(-60);
+  sweep.z_to_um(60);
+  sweep.z_step_um(20);
+  uint64_t id = 0;
+  auto accepted = client.Call(sweep, 10s, &id);
+  ASSERT_TRUE(accepted.ok()) << accepted.status().ToString();
+  auto done = client.WaitReply(id, 240s);
+  ASSERT_TRUE(done.ok()) << done.status().ToString() << "\n" << dfd.Log();
+  EXPECT_EQ(done->status().code(), msg::REPLY_REFUSED) << done->status().message();
+  EXPECT_EQ(done->status().message().rfind("training failed: ", 0), 0u) << done->status().message();
+  EXPECT_NE(done->status().message().find("optics not learned: "), std::string::npos) << done->status().message();
+  // The health says so (wait for the sample that carries it).
+  const auto deadline = dds::Clock::now() + 20s;
+  dds::ServiceHealth h;
+  while (dds::Clock::now() < deadline) {
+    h = t.health().Snapshot()["dfd"];
+    if (h.last.level() != msg::HEALTH_OK) break;
+    t.health().WaitForChange(500ms);
+  }
+  EXPECT_EQ(h.last.level(), msg::HEALTH_DEGRADED) << h.last.message();
+  EXPECT_EQ(h.last.message(), done->status().message());
+  EXPECT_TRUE(t.health().IsHealthy("dfd"));
+  EXPECT_EQ(dfd.Stop(), 0) << dfd.Log();
+  EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
+  EXPECT_EQ(stage.Stop(), 0) << stage.Log();
+}
+
 // DFD_DEPTH_MAP end to end: semvs-dfd sweeps semvs-stage, semvs-imaging renders
 // where the stage is; the map crosses the wire (transient local: a reader
 // created after the reply still gets it), is saved as a float TIFF, and the

@@ -113,13 +113,22 @@ OpticsPrior Teacher::Optics(const msg::Frame& goal) {
   } else {
     throw std::runtime_error(
         "no optics for the G-peak and z step sizes: dfd has published no learned model on rt/semvs/dfd/model "
-        "(teach_learn_optics=" + o_.teach_learn_optics + (dfd_up ? "" : ", dfd not running") +
+        "(teach_learn_optics=" + o_.teach_learn_optics + (dfd_up ? "" : ", dfd not healthy: " + DfdHealth()) +
         ") and aperture_radius_um is not configured");
   }
   if (!(s_um > 0 && w_um > 0)) throw std::runtime_error("the goal frame carries no pixel size or working distance");
   p.depth_of_field_um = 2 * s_um * w_um / p.aperture_radius_um;
   p.depth_of_field_std_um = p.depth_of_field_um * p.aperture_radius_std_um / p.aperture_radius_um;
   return p;
+}
+
+// dfd's health as the monitor last saw it ("not running" when never seen).
+std::string Teacher::DfdHealth() {
+  const auto all = health_.Snapshot();
+  const auto it = all.find("dfd");
+  if (it == all.end() || !it->second.alive) return "not running";
+  return std::string(dds::ToString(it->second.last.level())) +
+         (it->second.last.message().empty() ? "" : " (" + it->second.last.message() + ")");
 }
 
 // DFD_TRAIN_SWEEP about the current pose (dfd moves the stage and brings it
@@ -136,6 +145,14 @@ void Teacher::LearnOptics() {
                                         std::to_string(h) + " um");
   const Result<msg::DfdReply> done = SweepWhileStreaming(r);
   if (!done.ok()) throw std::runtime_error("optics training sweep: " + done.status().ToString());
+  // dfd's reply says why the optics were not learned ("optics not learned: ..."):
+  // no model with them will come, so say so now.
+  const std::string& said = done->status().message();
+  const size_t why = said.find("optics not learned: ");
+  if (done->status().code() != msg::REPLY_OK || why != std::string::npos)
+    throw std::runtime_error("the optics could not be learned: dfd's training sweep of " +
+                             std::to_string(o_.optics_sweep_frames) + " frames over +-" + std::to_string(h) +
+                             " um: " + (why != std::string::npos ? said.substr(why) : said));
   const auto deadline = dds::Clock::now() + 10s;
   while (!LearnedModel() && dds::Clock::now() < deadline) {
     check_();

@@ -59,6 +59,7 @@ class Teacher {
   OpticsPrior Optics(const msg::Frame& goal);
   std::optional<msg::DfdModel> LearnedModel();
   void LearnOptics();
+  std::string DfdHealth();
   Result<msg::DfdReply> CallDfd(const msg::DfdRequest& r);
   Result<msg::DfdReply> SweepWhileStreaming(const msg::DfdRequest& r);
   void SetStreaming(bool on);

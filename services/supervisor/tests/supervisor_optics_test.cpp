@@ -77,8 +77,9 @@ TEST(SupervisorOptics, TeachRefusesWithoutOpticsFallsBackToConfiguredAndUsesTheL
   ASSERT_TRUE(r.ok()) << r.status().ToString() << sup.Log();
   std::printf("teach: %s\n", r->status().message().c_str());
   EXPECT_EQ(r->optics_source().rfind("learned: rt/semvs/dfd/model", 0), 0u) << r->optics_source();
-  // The simulator's aperture (90 um) is the yardstick only; dfd's learner reads ~10 % low at 1000x.
-  EXPECT_NEAR(r->optics_aperture_radius_um(), 90, 0.15 * 90);
+  // The simulator's aperture (90 um) is the yardstick only: within 5 % on the relief (the membrane at
+  // 1000x, whose clipped wrinkle edges read it 10 % low until the blur match left them out).
+  EXPECT_NEAR(r->optics_aperture_radius_um(), 90, 0.05 * 90);
   EXPECT_GT(r->optics_aperture_radius_std_um(), 0);
   const double dof = r->optics_depth_of_field_um();
   EXPECT_GT(dof, 0);

@@ -103,6 +103,11 @@ bool ClosedLoopOptions::IsValid(std::string* why) const {
     os << "closed_loop.max_step_fraction must be in (0, 1]";
   else if (!(significance >= 0 && significance < 0.5))
     os << "closed_loop.significance must be in [0, 0.5)";
+  else if (!(polish_step_dof >= 0 && polish_step_dof <= 5))
+    os << "closed_loop.polish_step_dof must be in [0, 5]";
+  else if (polish_image_limit < 3) os << "closed_loop.polish_image_limit must be >= 3";
+  else if (!(approach_premove_dof >= 0 && approach_premove_dof <= 2))
+    os << "closed_loop.approach_premove_dof must be in [0, 2]";
   if (why) *why = os.str();
   return os.str().empty();
 }
@@ -194,15 +199,30 @@ StepOutput Autofocus::Start(double column_wd_mm) const {
   return {Command{Command::kAcquire, {}}, std::move(s)};
 }
 
-StepOutput Autofocus::Acquire(State s, double target_mm) const {
-  double cmd = std::clamp(s.lens.CommandFor(Clamp(target_mm)), options_.wd_min_mm,
-                          options_.wd_max_mm);
+// The pre-move (µm) of an approach from a given side: past the hysteresis
+// and the clearance, and for the closed loop at least approach_premove_dof·DoF.
+double Autofocus::PremoveUm() const {
+  const double h_um = options_.hysteresis_um;
+  const double known = h_um > 0 ? h_um + options_.hysteresis_clearance_um : 0.0;
+  if (options_.method != Method::kClosedLoop) return known;
+  return std::max(known, options_.closed_loop.approach_premove_dof * options_.depth_of_field_um);
+}
+
+StepOutput Autofocus::Acquire(State s, double target_mm, int approach) const {
   Command c{Command::kAcquire, {}};
-  if (cmd != s.command_mm) {
+  const double target = Clamp(target_mm);
+  const auto move_to = [&](double wd_mm) {
+    const double cmd = std::clamp(s.lens.CommandFor(Clamp(wd_mm)), options_.wd_min_mm, options_.wd_max_mm);
+    if (cmd == s.command_mm) return;
     c.wd_mm.push_back(cmd);
     s.lens = s.lens.After(cmd);
     s.command_mm = cmd;
-  }
+  };
+  // Reach the target moving `approach`-wards: pre-move past it when needed.
+  const int move = target > s.lens.effective_mm ? 1 : -1;
+  const double pre_um = PremoveUm();
+  if (approach != 0 && pre_um > 0 && move != approach) move_to(target - approach * pre_um * 1e-3);
+  move_to(target);
   return {std::move(c), std::move(s)};
 }
 
@@ -217,8 +237,11 @@ StepOutput Autofocus::Finish(State s, Outcome outcome, double target_mm,
     int want = 0;
     if (s.best >= 0) want = s.samples[s.best].approach;
     const int move = target > s.lens.effective_mm ? 1 : -1;
-    if (h_um > 0 && want != 0 && move != want) {
-      const double pre = target - want * (h_um + options_.hysteresis_clearance_um) * 1e-3;
+    const double pre_um = options_.method == Method::kClosedLoop ? PremoveUm()
+                          : h_um > 0 ? h_um + options_.hysteresis_clearance_um
+                                     : 0.0;
+    if (pre_um > 0 && want != 0 && move != want) {
+      const double pre = target - want * pre_um * 1e-3;
       const double cmd = std::clamp(s.lens.CommandFor(Clamp(pre)), options_.wd_min_mm,
                                     options_.wd_max_mm);
       c.wd_mm.push_back(cmd);
@@ -323,119 +346,172 @@ StepOutput Autofocus::Step(const Frame& frame, const State& state) const {
     return Finish(std::move(s), Outcome::kNotConverged, s.samples[s.best].wd_mm,
                   "image budget of " + std::to_string(options_.max_images) +
                       " exhausted; left at the best WD seen");
-  return Acquire(std::move(s), next.target_mm);
+  return Acquire(std::move(s), next.target_mm, next.approach);
 }
 
 // ---------------------------------------------------------------- closed loop
+namespace {
+
+// Distance to focus predicted by the blur model (eq. 4.19 with
+// ∂σ/∂W = α p / 2 = 1/D px per µm): |W − W*| ≈ σ_defocus · D.
+double DefocusMm(const Sample& x, const ClosedLoopOptions& o, double dof_mm) {
+  const double sig = x.measures.sigma_px, sf = o.in_focus_sigma_px;
+  return sig > sf ? std::sqrt(sig * sig - sf * sf) * dof_mm : 0.0;
+}
+
+}  // namespace
+
 Autofocus::Next Autofocus::NextClosedLoop(State& s) const {
+  if (s.samples.size() == 1) return ClosedLoopProbe(s);
+  if (s.cl.polishing) return ClosedLoopPolish(s);
+  int lo = -1, hi = -1;
+  Neighbours(s.samples, s.best, &lo, &hi);
+  ClosedLoopDirection(s, lo, hi);
+  const bool bracketed = lo >= 0 && hi >= 0;
+  double step_mm = 0;
+  if (ClosedLoopLawStep(s, bracketed, &step_mm))
+    return ClosedLoopConverged(s, "converged: epsilon " + Fmt(s.cl.epsilon, 3) + " < gamma " +
+                                      Fmt(options_.closed_loop.gamma, 3));
+  return ClosedLoopMove(s, lo, hi, step_mm);
+}
+
+// First frame: the direction probe G(W0) vs G(W0 + dW) (§6.3, ERRATA on
+// eq. 6.11), towards the middle of the range.
+Autofocus::Next Autofocus::ClosedLoopProbe(State& s) const {
   const ClosedLoopOptions& o = options_.closed_loop;
   const double dof_mm = options_.depth_of_field_um * 1e-3;
   const double range_mm = options_.wd_max_mm - options_.wd_min_mm;
-  const double stop_mm = o.stop_step_dof * dof_mm;
-  const int k = static_cast<int>(s.samples.size()) - 1;
+  const Sample& x = s.samples[0];
+  int d0 = x.wd_mm < 0.5 * (options_.wd_min_mm + options_.wd_max_mm) ? 1 : -1;
+  double probe = std::max(o.probe_step_dof * dof_mm, 0.1 * DefocusMm(x, o, dof_mm));
+  probe = std::min(probe, 0.25 * range_mm);
+  if (Clamp(x.wd_mm + d0 * probe) == x.wd_mm) d0 = -d0;
+  s.cl.max_step_um = o.max_step_fraction * range_mm * 1e3;
+  s.cl.current = 0;
+  return Go(x.wd_mm + d0 * probe);
+}
+
+// Which way the peak lies: the probe's sign after the second frame; then a
+// frame that is not the new best means the peak was passed (or not reached):
+// reverse, and halve the step bound. Once the best frame is bracketed, the
+// side the 1/G parabola through it and its neighbours points to.
+void Autofocus::ClosedLoopDirection(State& s, int lo, int hi) const {
+  const ClosedLoopOptions& o = options_.closed_loop;
   ClosedLoopState& cl = s.cl;
-
-  // Distance to focus predicted by the blur model (eq. 4.19 with
-  // ∂σ/∂W = α p / 2 = 1/D px per µm): |W − W*| ≈ σ_defocus · D.
-  const auto defocus_mm = [&](const Sample& x) {
-    const double sig = x.measures.sigma_px, sf = o.in_focus_sigma_px;
-    return sig > sf ? std::sqrt(sig * sig - sf * sf) * dof_mm : 0.0;
-  };
-
-  if (k == 0) {
-    // Direction probe G(W0) vs G(W0 + dW) (§6.3, ERRATA on eq. 6.11),
-    // towards the middle of the range.
-    const Sample& x = s.samples[0];
-    int d0 = x.wd_mm < 0.5 * (options_.wd_min_mm + options_.wd_max_mm) ? 1 : -1;
-    double probe = std::max(o.probe_step_dof * dof_mm, 0.1 * defocus_mm(x));
-    probe = std::min(probe, 0.25 * range_mm);
-    if (Clamp(x.wd_mm + d0 * probe) == x.wd_mm) d0 = -d0;
-    cl.max_step_um = o.max_step_fraction * range_mm * 1e3;
-    cl.current = 0;
-    return Go(x.wd_mm + d0 * probe);
-  }
-
+  const int k = static_cast<int>(s.samples.size()) - 1;
   if (k == 1) {
     const Sample &a = s.samples[0], &b = s.samples[1];
     const int d0 = b.wd_mm > a.wd_mm ? 1 : -1;
     const double rel = (b.g - a.g) / std::max({a.g, b.g, 1e-300});
     cl.dir = rel < -o.significance ? -d0 : d0;  // a tie keeps going towards the middle
-  } else {
-    // A frame that is not the new best means the peak was passed (or not
-    // reached): reverse, and halve the step bound.
-    if (s.best != k) {
-      cl.dir = -cl.dir;
-      ++cl.reversals;
-      cl.max_step_um = std::max(stop_mm * 1e3,
-                                0.5 * std::abs(s.samples[k].wd_mm - s.samples[cl.current].wd_mm) * 1e3);
-    }
+  } else if (s.best != k) {
+    cl.dir = -cl.dir;
+    ++cl.reversals;
+    const double stop_um = o.stop_step_dof * options_.depth_of_field_um;
+    cl.max_step_um = std::max(stop_um, 0.5 * std::abs(s.samples[k].wd_mm - s.samples[cl.current].wd_mm) * 1e3);
   }
   cl.current = s.best;
-  const Sample& b = s.samples[s.best];
-  int lo = -1, hi = -1;
-  Neighbours(s.samples, s.best, &lo, &hi);
-  const bool bracketed = lo >= 0 && hi >= 0;
-  if (bracketed) {
-    // The peak lies between the best frame's neighbours; go to the side the
-    // parabola through the three frames points to.
-    double v = 0;
-    if (PeakFromNeighbours(s.samples, lo, s.best, hi, true, &v) && std::abs(v - b.wd_mm) > 1e-12)
-      cl.dir = v > b.wd_mm ? 1 : -1;
-  }
+  const double wb = s.samples[s.best].wd_mm;
+  double v = 0;
+  if (lo >= 0 && hi >= 0 && PeakFromNeighbours(s.samples, lo, s.best, hi, true, &v) && std::abs(v - wb) > 1e-12)
+    cl.dir = v > wb ? 1 : -1;
+}
 
-  // Control law on the best frame: ε = α e^(−βG) − γ (eq. 6.6) with the
-  // adaptive β = ln(α/γ)/Ĝ*, J_G = ∂G/∂σ · ∂σ/∂W (eq. 6.5; ∂G/∂σ from
-  // focus_measures.h, |∂σ/∂W| = 1/D), ξ = λε / ((ε+γ) β J_G) (eq. 6.9),
-  // ΔW = ξ Δt (eq. 6.10, Δt = one frame).
+// The control law on the best frame: ε = α e^(−βG) − γ (eq. 6.6) with the
+// adaptive β = ln(α/γ)/Ĝ*, J_G = ∂G/∂σ · ∂σ/∂W (eq. 6.5; ∂G/∂σ from
+// focus_measures.h, |∂σ/∂W| = 1/D), ξ = λε / ((ε+γ) β J_G) (eq. 6.9),
+// ΔW = ξ Δt (eq. 6.10, Δt = one frame), never past the focus the blur model
+// predicts, within the step bound. True when ε < γ with the peak bracketed.
+bool Autofocus::ClosedLoopLawStep(State& s, bool bracketed, double* step_mm) const {
+  const ClosedLoopOptions& o = options_.closed_loop;
+  const double dof_mm = options_.depth_of_field_um * 1e-3;
+  const double stop_mm = o.stop_step_dof * dof_mm;
+  const Sample& b = s.samples[s.best];
   const FocusMeasures& m = b.measures;
   const double g = m.g_signal_per_px;
-  const double g_best_signal = g;
-  double g_star = g_best_signal;
+  double g_star = g;
   if (m.sigma_px > o.in_focus_sigma_px)
     g_star = g * (m.sigma_px * m.sigma_px) / (o.in_focus_sigma_px * o.in_focus_sigma_px);
-  double step_mm = 0;
+  *step_mm = s.cl.max_step_um * 1e-3;  // no measurable gradient signal: the bound
   if (g > 0 && g_star > 0) {
     const double beta = std::log(o.alpha / o.gamma) / g_star;
     const double eps = o.alpha * std::exp(-beta * g) - o.gamma;
-    cl.epsilon = s.epsilon = eps;
+    s.cl.epsilon = s.epsilon = eps;
+    if (eps < o.gamma && bracketed) return true;
     const double j_g = std::abs(m.dg_dsigma_per_px) / options_.depth_of_field_um;  // per µm
-    if (eps < o.gamma && bracketed)
-      return Stop(b.wd_mm, Outcome::kConverged,
-              "converged: epsilon " + Fmt(eps, 3) + " < gamma " + Fmt(o.gamma, 3));
     const double xi_um = j_g > 0 ? o.lambda * std::max(eps, 0.0) / ((eps + o.gamma) * beta * j_g)
                                  : std::numeric_limits<double>::infinity();
-    // Never step past the focus predicted by the same blur model.
-    step_mm = std::min(xi_um * 1e-3, std::max(defocus_mm(b), stop_mm));
-  } else {
-    // No measurable gradient signal: step by the bound towards the middle.
-    step_mm = cl.max_step_um * 1e-3;
+    *step_mm = std::min(xi_um * 1e-3, std::max(DefocusMm(b, o, dof_mm), stop_mm));
   }
-  step_mm = std::min(step_mm, cl.max_step_um * 1e-3);
-  cl.xi_um = cl.dir * step_mm * 1e3;
+  *step_mm = std::min(*step_mm, s.cl.max_step_um * 1e-3);
+  s.cl.xi_um = s.cl.dir * *step_mm * 1e3;
+  return false;
+}
 
-  const auto finish_at_peak = [&](const std::string& why) {
-    double target = b.wd_mm;
-    if (o.refine_vertex && bracketed) PeakFromNeighbours(s.samples, lo, s.best, hi, true, &target);
-    return Stop(target, Outcome::kConverged, why);
-  };
-  if (bracketed) {
+// The next WD from the law's step: converged when the step falls below
+// stop_step_dof·DoF or the bracket is that narrow; inside a bracket at most
+// half-way to the neighbour; unbracketed at least the stop step.
+Autofocus::Next Autofocus::ClosedLoopMove(State& s, int lo, int hi, double step_mm) const {
+  const ClosedLoopOptions& o = options_.closed_loop;
+  const double stop_mm = o.stop_step_dof * options_.depth_of_field_um * 1e-3;
+  const double wb = s.samples[s.best].wd_mm;
+  const int dir = s.cl.dir;
+  if (lo >= 0 && hi >= 0) {
     if (step_mm < stop_mm)
-      return finish_at_peak("converged: step " + Fmt(step_mm * 1e3, 3) + " um below " +
-                            Fmt(o.stop_step_dof, 3) + " DoF");
-    // Stay strictly inside the bracket: at most half-way to the neighbour.
-    const double edge = cl.dir > 0 ? s.samples[hi].wd_mm : s.samples[lo].wd_mm;
-    step_mm = std::min(step_mm, 0.5 * std::abs(edge - b.wd_mm));
+      return ClosedLoopConverged(s, "converged: step " + Fmt(step_mm * 1e3, 3) + " um below " +
+                                        Fmt(o.stop_step_dof, 3) + " DoF");
+    const double edge = dir > 0 ? s.samples[hi].wd_mm : s.samples[lo].wd_mm;
+    step_mm = std::min(step_mm, 0.5 * std::abs(edge - wb));
     if (std::abs(s.samples[hi].wd_mm - s.samples[lo].wd_mm) < 2 * stop_mm)
-      return finish_at_peak("converged: peak bracketed within " +
-                            Fmt((s.samples[hi].wd_mm - s.samples[lo].wd_mm) * 1e3, 3) + " um");
+      return ClosedLoopConverged(s, "converged: peak bracketed within " +
+                                        Fmt((s.samples[hi].wd_mm - s.samples[lo].wd_mm) * 1e3, 3) + " um");
   } else {
     step_mm = std::max(step_mm, stop_mm);  // unbracketed: keep looking for the far side
   }
-  const double target = Clamp(b.wd_mm + cl.dir * step_mm);
-  if (std::abs(target - b.wd_mm) < 0.5 * stop_mm)
-    return Stop(b.wd_mm, Outcome::kNotConverged,
-            "sharpness still rising at the working-distance limit " + Fmt(target, 6) + " mm");
+  const double target = Clamp(wb + dir * step_mm);
+  if (std::abs(target - wb) < 0.5 * stop_mm)
+    return Stop(wb, Outcome::kNotConverged,
+                "sharpness still rising at the working-distance limit " + Fmt(target, 6) + " mm");
   return Go(target);
+}
+
+// Converged with the peak bracketed: the vertex of 1/G through the best frame
+// and its neighbours (eq. 4.40), then the polish around it when enabled and
+// within the image limit.
+Autofocus::Next Autofocus::ClosedLoopConverged(State& s, std::string why) const {
+  const ClosedLoopOptions& o = options_.closed_loop;
+  const Sample& b = s.samples[s.best];
+  int lo = -1, hi = -1;
+  Neighbours(s.samples, s.best, &lo, &hi);
+  double v = b.wd_mm;
+  if (o.refine_vertex) PeakFromNeighbours(s.samples, lo, s.best, hi, true, &v);
+  const double delta_mm = o.polish_step_dof * options_.depth_of_field_um * 1e-3;
+  const bool room = s.images + 2 <= std::min(o.polish_image_limit, options_.max_images);
+  if (!(o.refine_vertex && delta_mm > 0 && room)) return Stop(v, Outcome::kConverged, std::move(why));
+  ClosedLoopState& cl = s.cl;
+  cl.polishing = true;
+  cl.converged_reason = std::move(why);
+  cl.polish_approach = b.approach != 0 ? b.approach : 1;
+  // Both frames approached from the best frame's side: the first on that side.
+  const double first = Clamp(v - cl.polish_approach * delta_mm);
+  cl.polish_second_mm = Clamp(v + cl.polish_approach * delta_mm);
+  cl.polish_frames_left = 1;
+  return Go(first, cl.polish_approach);
+}
+
+// The polish frames, then the final vertex through the best frame and its
+// neighbours (the polish frames when they bracket it).
+Autofocus::Next Autofocus::ClosedLoopPolish(State& s) const {
+  ClosedLoopState& cl = s.cl;
+  if (cl.polish_frames_left > 0) {
+    --cl.polish_frames_left;
+    return Go(cl.polish_second_mm, cl.polish_approach);
+  }
+  int lo = -1, hi = -1;
+  Neighbours(s.samples, s.best, &lo, &hi);
+  double v = s.samples[s.best].wd_mm;
+  const bool refined = PeakFromNeighbours(s.samples, lo, s.best, hi, true, &v);
+  return Stop(v, Outcome::kConverged, cl.converged_reason + (refined ? "; polished" : "; polish not bracketed"));
 }
 
 // ---------------------------------------------------------------- three-fold search

@@ -337,6 +337,10 @@ Result<LearnedOptics> LearnOpticsFromSweep(const std::vector<SweepImage>& sweep,
   for (size_t i = 1; i < samples.size(); ++i)
     if (samples[i].g > samples[best].g) best = i;
   const cv::Mat& ref = sweep[index[best]].image;
+  // A sweep with no texture even at its sharpest frame has no blur to match.
+  if (auto g = ComputeGradientFeature(ref, {}, gradient); !g.ok())
+    return Refused("optics learning: the sweep's sharpest frame (z " + std::to_string(sweep[index[best]].z_um) +
+                   " um) has " + g.status().message());
   for (size_t i = 0; i < samples.size(); ++i) {
     auto s = MatchBlurSigmaPx(ref, sweep[index[i]].image, options.max_sigma_px + 1);
     if (s.status().code() == StatusCode::kRefused) continue;  // too saturated to match: no σ

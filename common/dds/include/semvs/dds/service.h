@@ -71,6 +71,10 @@ class ManagedService {
   // Publishes an error on the health topic and in the log; the service stays up.
   void ReportError(const std::string& message);
   void ReportOk(const std::string& message = "");
+  // Publishes HEALTH_DEGRADED with the reason: the service still serves (a
+  // supervisor keeps it as a required service) but something it was asked
+  // for failed.
+  void ReportDegraded(const std::string& message);
   // A fault the service cannot serve through: logs, deactivates, stops Serve().
   void Fault(const std::string& message);
 

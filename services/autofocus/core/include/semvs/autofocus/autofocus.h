@@ -82,6 +82,22 @@ struct ClosedLoopOptions {
   double max_step_fraction = 0.5;  // |ΔW| ≤ this × range (first bound)
   double significance = 0.01;    // relative G change below which two frames tie
   bool refine_vertex = true;     // final WD: parabola vertex through best and neighbours
+  // Polish (ours): once converged, two more frames at v ± polish_step_dof·DoF
+  // around the vertex v, both approached from the best frame's side, and the
+  // vertex again through the best frame and its (now close) neighbours: a
+  // nearly symmetric bracket, so the 1/G law's departure from a parabola far
+  // from focus no longer biases v. 0: off. Skipped when the run would exceed
+  // polish_image_limit images.
+  double polish_step_dof = 0.5;
+  int polish_image_limit = 15;
+  // The polish frames and the final WD are reached moving the best frame's
+  // way, with a pre-move past the target of at least this many DoF (or
+  // h + clearance when larger), also when no hysteresis is known
+  // (hysteresis_um = 0): a lens hysteresis too small to be learned then
+  // offsets every frame of the final bracket and the final WD alike, and
+  // cancels (measured: 16–21 µm error at 100x, D ≈ 500 µm, where the learned
+  // 20 µm hysteresis is below its own 1-σ and not used). 0: only with h > 0.
+  double approach_premove_dof = 0.1;
   bool IsValid(std::string* why) const;
 };
 
@@ -150,6 +166,11 @@ struct ClosedLoopState {
   double epsilon = 0;            // ε of the last frame (eq. 6.6)
   double xi_um = 0;              // last ΔW (eq. 6.10), signed
   int reversals = 0;
+  bool polishing = false;        // the two polish frames are being taken
+  int polish_frames_left = 0;    // polish frames still to take after the one requested
+  double polish_second_mm = 0;   // the second polish frame's WD
+  int polish_approach = 0;       // side both polish frames are approached from
+  std::string converged_reason;  // why the loop converged (before the polish)
 };
 
 struct SearchState {
@@ -225,18 +246,29 @@ class Autofocus {
     double target_mm = 0;        // effective WD to acquire at, or the final WD
     Outcome outcome = Outcome::kConverged;
     std::string message;
+    int approach = 0;            // ±1: reach target_mm moving this way (pre-move if needed)
   };
-  static Next Go(double target_mm) { return Next{false, target_mm, Outcome::kRunning, {}}; }
+  static Next Go(double target_mm, int approach = 0) {
+    return Next{false, target_mm, Outcome::kRunning, {}, approach};
+  }
   static Next Stop(double target_mm, Outcome outcome, std::string message) {
-    return Next{true, target_mm, outcome, std::move(message)};
+    return Next{true, target_mm, outcome, std::move(message), 0};
   }
   Next NextClosedLoop(State& s) const;
+  // Closed-loop steps (services/autofocus/core/src/autofocus.cpp).
+  Next ClosedLoopProbe(State& s) const;
+  void ClosedLoopDirection(State& s, int lo, int hi) const;
+  bool ClosedLoopLawStep(State& s, bool bracketed, double* step_mm) const;
+  Next ClosedLoopMove(State& s, int lo, int hi, double step_mm) const;
+  Next ClosedLoopConverged(State& s, std::string why) const;
+  Next ClosedLoopPolish(State& s) const;
   Next NextSearch(State& s) const;
   Next NextBrent(State& s) const;
   Next NextModel(State& s) const;
-  StepOutput Acquire(State s, double target_mm) const;
+  StepOutput Acquire(State s, double target_mm, int approach = 0) const;
   StepOutput Finish(State s, Outcome outcome, double target_mm, std::string message) const;
   double Clamp(double wd_mm) const;
+  double PremoveUm() const;
   double Confidence(const State& s, Outcome outcome) const;
   std::vector<double> SearchPlan(double center_mm, double half_span_steps, double step) const;
 
