@@ -311,11 +311,12 @@ TEST(DfdServiceChain, FailedTrainingSweepDegradesTheHealthWithTheReason) {
   uint64_t id = 0;
   auto accepted = client.Call(sweep, 10s, &id);
   ASSERT_TRUE(accepted.ok()) << accepted.status().ToString();
-  auto done = client.WaitReply(id, 240s);
-  ASSERT_TRUE(done.ok()) << done.status().ToString() << "\n" << dfd.Log();
-  EXPECT_EQ(done->status().code(), msg::REPLY_REFUSED) << done->status().message();
-  EXPECT_EQ(done->status().message().rfind("training failed: ", 0), 0u) << done->status().message();
-  EXPECT_NE(done->status().message().find("optics not learned: "), std::string::npos) << done->status().message();
+  auto done = client.WaitReply(id, 240s);  // a REFUSED reply comes back as a kRefused status
+  ASSERT_FALSE(done.ok()) << dfd.Log();
+  ASSERT_EQ(done.status().code(), StatusCode::kRefused) << done.status().ToString() << "\n" << dfd.Log();
+  const std::string why = done.status().message();
+  EXPECT_EQ(why.rfind("training failed: ", 0), 0u) << why;
+  EXPECT_NE(why.find("optics not learned: "), std::string::npos) << why;
   // The health says so (wait for the sample that carries it).
   const auto deadline = dds::Clock::now() + 20s;
   dds::ServiceHealth h;
@@ -325,7 +326,7 @@ TEST(DfdServiceChain, FailedTrainingSweepDegradesTheHealthWithTheReason) {
     t.health().WaitForChange(500ms);
   }
   EXPECT_EQ(h.last.level(), msg::HEALTH_DEGRADED) << h.last.message();
-  EXPECT_EQ(h.last.message(), done->status().message());
+  EXPECT_EQ(h.last.message(), why);
   EXPECT_TRUE(t.health().IsHealthy("dfd"));
   EXPECT_EQ(dfd.Stop(), 0) << dfd.Log();
   EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
