@@ -208,21 +208,22 @@ class DfdService : public dds::ManagedService {
         rep.status().code(model.status().code() == StatusCode::kRefused ? msg::REPLY_REFUSED : msg::REPLY_ERROR);
         rep.status().message("training failed: " + model.status().message() + optics_note);
       }
-      ReportTrainingHealth(rep, back);
+      ReportTrainingHealth(rep, back, optics.ok());
       dds_->server->Reply(req, rep);
       training_ = false;
     });
   }
 
-  // A failed training sweep degrades the health with the reason (the service
-  // still estimates every frame: HEALTH_ERROR would make a supervisor drop it
-  // as a required service); a stage not back at the start is an error; the
-  // next sweep that trains clears the degradation.
-  void ReportTrainingHealth(const msg::DfdReply& rep, const Status& back) {
+  // A training sweep that failed to train or to learn the optics degrades the
+  // health with the reason (the service still estimates every frame:
+  // HEALTH_ERROR would make a supervisor drop it as a required service); a
+  // stage not back at the start is an error; the next sweep that trains and
+  // learns the optics clears the degradation.
+  void ReportTrainingHealth(const msg::DfdReply& rep, const Status& back, bool optics_learned) {
     if (!back.ok()) {
       ReportError("training sweep: returning to the start failed: " + back.message());
       training_degraded_ = false;
-    } else if (rep.status().code() != msg::REPLY_OK) {
+    } else if (rep.status().code() != msg::REPLY_OK || !optics_learned) {
       ReportDegraded(rep.status().message());
       training_degraded_ = true;
     } else if (training_degraded_) {

@@ -289,9 +289,9 @@ TEST(DfdServiceChain, TrainingSweepLearnsTheOptics) {
   EXPECT_EQ(stage.Stop(), 0) << stage.Log();
 }
 
-// A training sweep that cannot train (a texture-less sample: no frame has
-// focus information) is refused with the reason, and dfd's health turns
-// DEGRADED with that reason — not ERROR: it still estimates every frame, and
+// A training sweep that cannot learn the optics (a texture-less sample: no
+// frame has focus information) says why, and dfd's health turns DEGRADED
+// with that reason — not ERROR: it still estimates every frame, and
 // a supervisor keeps it as a required service. No optics are published.
 TEST(DfdServiceChain, FailedTrainingSweepDegradesTheHealthWithTheReason) {
   ServiceTest t;
@@ -311,11 +311,13 @@ TEST(DfdServiceChain, FailedTrainingSweepDegradesTheHealthWithTheReason) {
   uint64_t id = 0;
   auto accepted = client.Call(sweep, 10s, &id);
   ASSERT_TRUE(accepted.ok()) << accepted.status().ToString();
-  auto done = client.WaitReply(id, 240s);  // a REFUSED reply comes back as a kRefused status
-  ASSERT_FALSE(done.ok()) << dfd.Log();
-  ASSERT_EQ(done.status().code(), StatusCode::kRefused) << done.status().ToString() << "\n" << dfd.Log();
-  const std::string why = done.status().message();
-  EXPECT_EQ(why.rfind("training failed: ", 0), 0u) << why;
+  // The final reply (a repeated ACCEPTED is skipped); a REFUSED reply comes back as a kRefused status.
+  // The depth model may train or not on noise frames (some pass the texture test); the optics never.
+  auto done = client.WaitReply(id, 240s);
+  while (done.ok() && done->status().code() == msg::REPLY_ACCEPTED) done = client.WaitReply(id, 240s);
+  ASSERT_TRUE(done.ok() || done.status().code() == StatusCode::kRefused) << done.status().ToString() << dfd.Log();
+  const std::string why = done.ok() ? done->status().message() : done.status().message();
+  EXPECT_TRUE(why.rfind("training failed: ", 0) == 0 || why.rfind("trained: ", 0) == 0) << why;
   EXPECT_NE(why.find("optics not learned: "), std::string::npos) << why;
   // The health says so (wait for the sample that carries it).
   const auto deadline = dds::Clock::now() + 20s;
