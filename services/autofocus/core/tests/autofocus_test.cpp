@@ -1,5 +1,6 @@
 #include "semvs/autofocus/autofocus.h"
 
+#include <cstdio>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -200,6 +201,33 @@ TEST(Hysteresis, CompensatedRunsLandOnFocusUncompensatedSearchDoesNot) {
   col.hysteresis_um = h_um;
   RunAf(af, col);
   EXPECT_GT(std::abs(col.effective_mm - col.focus_mm) * 1e3, 1.2 * h_um);
+}
+
+// A lens play the core does not know (hysteresis_um = 0, as when the learned
+// one is below its own 1-σ): the closed loop approaches the polish frames and
+// the final WD from the best frame's side with a pre-move of 0.1 DoF, so the
+// play offsets the final bracket and the final WD alike and cancels; without
+// the pre-move (approach_premove_dof = 0) it does not, on the same runs.
+TEST(Hysteresis, UnknownPlayCancelsInTheClosedLoopWithThePremove) {
+  const double h_um = 3.0;  // half-width: 0.075 D, below the 0.1 D pre-move
+  double err_with = 0, err_without = 0;
+  for (double start : {9.9, 10.1, 9.7, 10.3}) {
+    for (double premove : {0.1, 0.0}) {
+      Options o = BaseOptions(Method::kClosedLoop);
+      o.closed_loop.approach_premove_dof = premove;
+      const Autofocus af = Autofocus::Create(o).value();
+      SyntheticColumn col = ColumnAt(start);
+      col.hysteresis_um = h_um;
+      const State s = RunAf(af, col);
+      EXPECT_EQ(s.outcome, Outcome::kConverged) << s.message;
+      EXPECT_LE(s.images, 15);
+      (premove > 0 ? err_with : err_without) += std::abs(col.effective_mm - col.focus_mm) * 1e3 / 4;
+    }
+  }
+  std::printf("unknown play of +-%.1f um: mean error %.2f um with the pre-move, %.2f um without\n", h_um, err_with,
+              err_without);
+  EXPECT_LT(err_with, h_um);  // within the half-width (the rest is the noise-limited vertex)
+  EXPECT_LT(err_with, err_without);
 }
 
 TEST(Options, InvalidOptionsAreRefusedWithAReason) {
