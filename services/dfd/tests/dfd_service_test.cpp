@@ -289,6 +289,52 @@ TEST(DfdServiceChain, TrainingSweepLearnsTheOptics) {
   EXPECT_EQ(stage.Stop(), 0) << stage.Log();
 }
 
+// A training sweep that cannot learn the optics (a texture-less sample: no
+// frame has focus information) says why, and dfd's health turns DEGRADED
+// with that reason — not ERROR: it still estimates every frame, and
+// a supervisor keeps it as a required service. No optics are published.
+TEST(DfdServiceChain, FailedTrainingSweepDegradesTheHealthWithTheReason) {
+  ServiceTest t;
+  auto& stage = t.Start("stage");
+  auto& imaging = t.Start("imaging", {"--scenario", "textureless", "--set", "streaming=true", "--set",
+                                      "pacing=fast"});
+  auto& dfd = t.Start("dfd");
+  ASSERT_TRUE(t.WaitHealthy("stage")) << stage.Log();
+  ASSERT_TRUE(t.WaitHealthy("imaging")) << imaging.Log();
+  ASSERT_TRUE(t.WaitHealthy("dfd")) << dfd.Log();
+  DfdClient client(t.participant(), dds::topics::kDfdRequest);
+  msg::DfdRequest sweep;
+  sweep.kind(msg::DFD_TRAIN_SWEEP);
+  sweep.z_from_um(-60);
+  sweep.z_to_um(60);
+  sweep.z_step_um(20);
+  uint64_t id = 0;
+  auto accepted = client.Call(sweep, 10s, &id);
+  ASSERT_TRUE(accepted.ok()) << accepted.status().ToString();
+  // The final reply (a repeated ACCEPTED is skipped); a REFUSED reply comes back as a kRefused status.
+  // The depth model may train or not on noise frames (some pass the texture test); the optics never.
+  auto done = client.WaitReply(id, 240s);
+  while (done.ok() && done->status().code() == msg::REPLY_ACCEPTED) done = client.WaitReply(id, 240s);
+  ASSERT_TRUE(done.ok() || done.status().code() == StatusCode::kRefused) << done.status().ToString() << dfd.Log();
+  const std::string why = done.ok() ? done->status().message() : done.status().message();
+  EXPECT_TRUE(why.rfind("training failed: ", 0) == 0 || why.rfind("trained: ", 0) == 0) << why;
+  EXPECT_NE(why.find("optics not learned: "), std::string::npos) << why;
+  // The health says so (wait for the sample that carries it).
+  const auto deadline = dds::Clock::now() + 20s;
+  dds::ServiceHealth h;
+  while (dds::Clock::now() < deadline) {
+    h = t.health().Snapshot()["dfd"];
+    if (h.last.level() != msg::HEALTH_OK) break;
+    t.health().WaitForChange(500ms);
+  }
+  EXPECT_EQ(h.last.level(), msg::HEALTH_DEGRADED) << h.last.message();
+  EXPECT_EQ(h.last.message(), why);
+  EXPECT_TRUE(t.health().IsHealthy("dfd"));
+  EXPECT_EQ(dfd.Stop(), 0) << dfd.Log();
+  EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
+  EXPECT_EQ(stage.Stop(), 0) << stage.Log();
+}
+
 // DFD_DEPTH_MAP end to end: semvs-dfd sweeps semvs-stage, semvs-imaging renders
 // where the stage is; the map crosses the wire (transient local: a reader
 // created after the reply still gets it), is saved as a float TIFF, and the
