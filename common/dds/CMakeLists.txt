@@ -3,7 +3,7 @@
 # adapters and tools link it; algorithm cores never do.
 add_library(semvs_common_dds STATIC
   src/participant.cpp src/signals.cpp src/dispatcher.cpp src/health.cpp
-  src/convert.cpp src/service.cpp src/frame_transport.cpp)
+  src/convert.cpp src/service.cpp src/frame_transport.cpp src/writer_binding.cpp)
 target_include_directories(semvs_common_dds PUBLIC include)
 target_link_libraries(semvs_common_dds
   PUBLIC semvs_common_core semvs_security semvs_msgs fastrtps fastcdr CLI11::CLI11 yaml-cpp Threads::Threads

@@ -97,7 +97,12 @@ int RunStatus(int argc, char** argv) {
                                  {"health", dds::ToString(h.last.level())},
                                  {"message", h.last.message()},
                                  {"pid", h.last.pid()},
-                                 {"host", h.last.host().to_string()}});
+                                 {"host", h.last.host().to_string()},
+                                 {"writer", h.writer},
+                                 {"ignored", h.ignored},
+                                 {"refused", h.refused}});
+    // Health samples from participants that may not speak for the service they name (health.h).
+    out["ignored_health_samples"] = monitor.ignored_samples();
     std::printf("%s\n", out.dump(2).c_str());
   } else {
     std::printf("domain %u: %zu service(s)\n", po.domain_id, snap.size());
@@ -106,6 +111,9 @@ int RunStatus(int argc, char** argv) {
       std::printf("  %-12s %-6s %-12s %-9s %-8u %s\n", name.c_str(), h.alive ? "yes" : "no",
                   dds::ToString(h.last.lifecycle()), dds::ToString(h.last.level()), h.last.pid(),
                   h.last.message().c_str());
+    if (const uint64_t n = monitor.ignored_samples(); n > 0)
+      std::printf("  %llu health sample(s) ignored from participants that may not speak for the service they name\n",
+                  static_cast<unsigned long long>(n));
   }
   return 0;
 }

@@ -4,7 +4,9 @@
 
 #include <cstdio>
 
+#include "semvs/common/log.h"
 #include "semvs/dds/convert.h"
+#include "semvs/dds/identity.h"
 #include "semvs/dds/topics.h"
 
 namespace semvs::dds {
@@ -83,18 +85,20 @@ void HealthMonitor::Update(fdds::DataReader* r) {
   std::lock_guard<std::mutex> lock(mu_);
   while (r->take_next_sample(&h, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
     if (info.valid_data) {
+      const std::string writer = WriterPrefixOf(info.publication_handle);
       const std::string name = h.service().to_string();
-      auto& s = services_[name];
-      s.last = h;
-      s.alive = true;
-      s.updated = Clock::now();
+      if (!Admit(h, writer)) {
+        candidates_[name] = Candidate{writer, HandleKey(info.publication_handle), h};
+        continue;
+      }
+      Accept(h, writer);
       service_of_writer_[HandleKey(info.publication_handle)] = name;
     } else {
-      // Instance disposed or its writer is gone: the service is not alive.
+      // Instance disposed or its writers are gone: the service is not alive.
       for (auto& [name, s] : services_) {
         msg::Health key;
         key.service(name);
-        if (r->lookup_instance(&key) == info.instance_handle) s.alive = false;
+        if (r->lookup_instance(&key) == info.instance_handle && s.alive) LostWriter(name);
       }
     }
   }
@@ -102,16 +106,69 @@ void HealthMonitor::Update(fdds::DataReader* r) {
   cv_.notify_all();
 }
 
+// May `writer` speak for h.service()? Only a participant announced as
+// "semvs-<service>", and while the bound writer lives only that one.
+bool HealthMonitor::Admit(const msg::Health& h, const std::string& writer) {
+  const std::string name = h.service().to_string();
+  const std::string announced = participant_.DiscoveredName(writer);
+  auto it = services_.find(name);
+  std::string why;
+  if (announced != "semvs-" + name)
+    why = "health for '" + name + "' from participant " + writer + " announced as '" + announced +
+          "', not 'semvs-" + name + "': ignored";
+  else if (it != services_.end() && it->second.alive && !it->second.writer.empty() && it->second.writer != writer)
+    why = "two writers claim '" + name + "': bound to " + it->second.writer + ", refused " + writer;
+  if (why.empty()) return true;
+  ++ignored_;
+  if (it != services_.end()) {
+    ++it->second.ignored;
+    if (it->second.refused != why) spdlog::warn("health monitor: {}", why);
+    it->second.refused = why;
+  } else if (ignored_ == 1 || ignored_ % 100 == 0) {
+    spdlog::warn("health monitor: {} ({} ignored so far)", why, ignored_);
+  }
+  return false;
+}
+
+void HealthMonitor::Accept(const msg::Health& h, const std::string& writer) {
+  const std::string name = h.service().to_string();
+  auto& s = services_[name];
+  if (!s.writer.empty() && s.writer != writer)
+    spdlog::info("health monitor: '{}' rebound from {} to {}", name, s.writer, writer);
+  s.last = h;
+  s.alive = true;
+  s.updated = Clock::now();
+  s.writer = writer;
+  candidates_.erase(name);
+}
+
+// The bound writer of `service` is gone: a waiting candidate (a restarted
+// service heard before the old lease ran out) binds now.
+void HealthMonitor::LostWriter(const std::string& service) {
+  services_[service].alive = false;
+  auto c = candidates_.find(service);
+  if (c == candidates_.end()) return;
+  const Candidate cand = c->second;
+  if (!Admit(cand.last, cand.writer)) return;
+  Accept(cand.last, cand.writer);
+  service_of_writer_[cand.handle] = service;
+}
+
 void HealthMonitor::Listener::on_data_available(fdds::DataReader* r) { owner->Update(r); }
 
 void HealthMonitor::Listener::on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) {
   std::lock_guard<std::mutex> lock(owner->mu_);
-  if (s.not_alive_count_change > 0 || s.alive_count_change < 0) {
-    auto it = owner->service_of_writer_.find(HandleKey(s.last_publication_handle));
-    if (it != owner->service_of_writer_.end()) owner->services_[it->second].alive = false;
-  } else if (s.alive_count_change > 0) {
-    auto it = owner->service_of_writer_.find(HandleKey(s.last_publication_handle));
-    if (it != owner->service_of_writer_.end()) owner->services_[it->second].alive = true;
+  const std::string key = HandleKey(s.last_publication_handle);
+  auto it = owner->service_of_writer_.find(key);
+  if (it != owner->service_of_writer_.end()) {
+    ServiceHealth& sh = owner->services_[it->second];
+    // Only the bound writer's liveliness speaks for the service (an old,
+    // replaced writer's late loss must not mark its successor dead).
+    const bool bound = sh.writer == WriterPrefixOf(s.last_publication_handle);
+    if (bound && (s.not_alive_count_change > 0 || s.alive_count_change < 0))
+      owner->LostWriter(it->second);
+    else if (bound && s.alive_count_change > 0)
+      sh.alive = true;
   }
   ++owner->generation_;
   owner->cv_.notify_all();
@@ -153,5 +210,16 @@ bool HealthMonitor::WaitForChange(std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mu_);
   const uint64_t seen = generation_;
   return cv_.wait_for(lock, timeout, [&] { return generation_ != seen; });
+}
+
+std::string HealthMonitor::BoundWriter(const std::string& service) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = services_.find(service);
+  return it == services_.end() ? std::string() : it->second.writer;
+}
+
+uint64_t HealthMonitor::ignored_samples() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return ignored_;
 }
 }  // namespace semvs::dds

@@ -157,7 +157,8 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
                      "unknown participant profile '" << options.profile << "' in " << QosFilePath());
   qos.name(options.name);
   if (!options.security_dir.empty()) AddSecurity(options, &qos);
-  participant_ = factory->create_participant(options.domain_id, qos);
+  discovery_.owner = this;
+  participant_ = factory->create_participant(options.domain_id, qos, &discovery_, fdds::StatusMask::none());
   if (!participant_)
     throw std::runtime_error("cannot create DDS participant on domain " + std::to_string(options.domain_id) +
                              " with profile " + options.profile +
@@ -165,6 +166,9 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
                                                            : " secured as '" + options.identity + "' from " +
                                                                  options.security_dir + " (see the log above)"));
   guid_prefix_ = HexGuidPrefix(participant_->guid().guidPrefix);
+  uint32_t h = 2166136261u;  // FNV-1a of the prefix
+  for (auto b : participant_->guid().guidPrefix.value) h = (h ^ b) * 16777619u;
+  request_id_high_ = h & 0x1fffffu;  // 21 bits: ids stay below 2^53 (exact in JSON / JavaScript)
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   if (!publisher_ || !subscriber_) throw std::runtime_error("cannot create DDS publisher/subscriber");
@@ -172,6 +176,7 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
 
 Participant::~Participant() {
   if (!participant_) return;
+  participant_->set_listener(nullptr);
   participant_->delete_contained_entities();
   fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
 }
@@ -190,6 +195,30 @@ fdds::Topic* Participant::GetOrCreateTopic(const std::string& name, fdds::TypeSu
   if (!t) throw std::runtime_error("cannot create topic '" + name + "' of type " + type_name);
   topics_[name] = t;
   return t;
+}
+
+void Participant::DiscoveryListener::on_participant_discovery(
+    fdds::DomainParticipant*, eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) {
+  using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
+  const std::string prefix = HexGuidPrefix(info.info.m_guid.guidPrefix);
+  std::lock_guard<std::mutex> lock(owner->names_mu_);
+  if (info.status == Status::DISCOVERED_PARTICIPANT || info.status == Status::CHANGED_QOS_PARTICIPANT)
+    owner->names_[prefix] = info.info.m_participantName.to_string();
+  else
+    owner->names_.erase(prefix);
+}
+
+std::string Participant::DiscoveredName(const std::string& hex_prefix) const {
+  if (hex_prefix == guid_prefix_) return options_.name;
+  std::lock_guard<std::mutex> lock(names_mu_);
+  auto it = names_.find(hex_prefix);
+  return it == names_.end() ? std::string() : it->second;
+}
+
+uint64_t Participant::NextRequestId() {
+  uint32_t low = ++request_counter_;
+  if (low == 0) low = ++request_counter_;  // 0 means "streamed" in frames
+  return (static_cast<uint64_t>(request_id_high_) << 32) | low;
 }
 
 }  // namespace semvs::dds

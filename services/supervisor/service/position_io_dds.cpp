@@ -18,8 +18,12 @@ double SteadyNowS() { return std::chrono::duration<double>(dds::Clock::now().tim
 double WallNowS() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
 }  // namespace
 
-DdsPositionIo::DdsPositionIo(dds::Participant& p, const Options& options, std::function<void()> check)
-    : o_(options), check_(std::move(check)) {
+DdsPositionIo::DdsPositionIo(dds::Participant& p, const Options& options, dds::HealthMonitor& health,
+                             std::function<void()> check)
+    : o_(options), check_(std::move(check)),
+      frames_from_(health, "imaging", "imaging frames"), servo_from_(health, "servo", "servo outputs"),
+      dfd_from_(health, "dfd", "dfd estimates"), tracker_from_(health, "tracker", "tracker states"),
+      stage_from_(health, "stage", "stage states") {
   status_ = p.MakeWriter<msg::SupervisorStatus>(topics::kSupervisorStatus, dds::qos::kCommand);
   stage_stop_ = p.MakeWriter<msg::StageStop>(topics::kStageStop, dds::qos::kCommand);
   stage_ = std::make_unique<dds::Client<msg::StageCommand, msg::StageReply>>(p, topics::kStageCommand);
@@ -42,6 +46,21 @@ DdsPositionIo::DdsPositionIo(dds::Participant& p, const Options& options, std::f
 
 DdsPositionIo::~DdsPositionIo() = default;
 
+uint64_t DdsPositionIo::IgnoredSamples() const {
+  uint64_t n = 0;
+  for (const auto* b : {&frames_from_, &servo_from_, &dfd_from_, &tracker_from_, &stage_from_}) n += b->ignored();
+  return n;
+}
+
+std::string DdsPositionIo::IgnoredReport() const {
+  std::string out;
+  for (const auto* b : {&frames_from_, &servo_from_, &dfd_from_, &tracker_from_, &stage_from_}) {
+    const std::string d = b->Describe();
+    if (!d.empty()) out += (out.empty() ? "" : "; ") + d;
+  }
+  return out;
+}
+
 // Runs `f`, turning the check's and the calls' exceptions into a Status.
 template <typename F>
 static Status Guard(F&& f) {
@@ -56,11 +75,12 @@ static Status Guard(F&& f) {
 }
 
 template <typename T, typename Pred>
-bool DdsPositionIo::WaitFor(dds::Reader<T>& r, T* out, Pred pred, std::chrono::milliseconds timeout) {
+bool DdsPositionIo::WaitFor(dds::Reader<T>& r, dds::WriterBinding& from, T* out, Pred pred,
+                            std::chrono::milliseconds timeout) {
   const auto deadline = dds::Clock::now() + timeout;
   while (dds::Clock::now() < deadline) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - dds::Clock::now());
-    if (!r.WaitTake(out, std::min<std::chrono::milliseconds>(left, 250ms))) {
+    if (!dds::WaitTakeBound(r, from, out, std::min<std::chrono::milliseconds>(left, 250ms))) {
       check_();
       continue;
     }
@@ -88,7 +108,7 @@ AcquiredMsg DdsPositionIo::AcquireMsg(const std::optional<Pose6>& expected_pose,
     uint64_t id = 0;
     auto r = grab_->Call(g, timeout, &id);
     if (!r.ok()) throw std::runtime_error("imaging grab: " + r.status().ToString());
-    if (!WaitFor(*frames_, &a.frame, [&](const msg::Frame& f) { return f.request_id() == id; }, timeout))
+    if (!WaitFor(*frames_, frames_from_, &a.frame, [&](const msg::Frame& f) { return f.request_id() == id; }, timeout))
       throw std::runtime_error("no frame from imaging within " + std::to_string(o_.frame_timeout_s) + " s");
     const auto t1 = dds::Clock::now();
     // Imaging stamps the header (wall clock) as it publishes; on the steady clock of NowS().
@@ -97,13 +117,13 @@ AcquiredMsg DdsPositionIo::AcquireMsg(const std::optional<Pose6>& expected_pose,
     a.frame_receipt_ms = 1e3 * age_s;
     const uint64_t seq = a.frame.header().seq();
     if (with_servo &&
-        !WaitFor(*servo_out_, &a.servo, [&](const msg::ServoOutput& s) { return s.frame_seq() == seq; }, timeout))
+        !WaitFor(*servo_out_, servo_from_, &a.servo, [&](const msg::ServoOutput& s) { return s.frame_seq() == seq; }, timeout))
       throw std::runtime_error("no servo output for frame " + std::to_string(seq));
     const auto t2 = dds::Clock::now();
-    if (!WaitFor(*dfd_out_, &a.dfd, [&](const msg::SharpnessEstimate& s) { return s.frame_seq() == seq; }, timeout))
+    if (!WaitFor(*dfd_out_, dfd_from_, &a.dfd, [&](const msg::SharpnessEstimate& s) { return s.frame_seq() == seq; }, timeout))
       throw std::runtime_error("no dfd estimate for frame " + std::to_string(seq));
     if (with_tracker &&
-        !WaitFor(*tracker_state_, &a.tracker, [&](const msg::TrackerState& s) { return s.frame_seq() == seq; },
+        !WaitFor(*tracker_state_, tracker_from_, &a.tracker, [&](const msg::TrackerState& s) { return s.frame_seq() == seq; },
                  timeout))
       throw std::runtime_error("no tracker state for frame " + std::to_string(seq));
     const auto t3 = dds::Clock::now();
@@ -142,7 +162,7 @@ Pose6 DdsPositionIo::Move(msg::StageCommandKind kind, const Pose6& target) {
 // The stage's pose now (its state topic: 100 Hz, keep last 1).
 Pose6 DdsPositionIo::CurrentStagePose() {
   msg::StageState st;
-  if (!stage_state_->WaitTake(&st, 2000ms)) throw std::runtime_error("no stage state within 2 s");
+  if (!dds::WaitTakeBound(*stage_state_, stage_from_, &st, 2000ms)) throw std::runtime_error("no stage state within 2 s");
   return dds::FromMsg(st.pose());
 }
 
@@ -150,9 +170,7 @@ Pose6 DdsPositionIo::CurrentStagePose() {
 // state period, 10 ms, old), for the continuous loop.
 Pose6 DdsPositionIo::LatestStagePose() {
   msg::StageState st;
-  dds::SampleInfo info;
-  while (stage_state_->TakeNext(&st, &info))
-    if (info.valid_data) latest_stage_pose_ = dds::FromMsg(st.pose());
+  while (dds::TakeNextBound(*stage_state_, stage_from_, &st)) latest_stage_pose_ = dds::FromMsg(st.pose());
   if (!latest_stage_pose_) latest_stage_pose_ = CurrentStagePose();
   return *latest_stage_pose_;
 }
@@ -172,9 +190,8 @@ double DdsPositionIo::StopStageMs(const std::string& reason, std::optional<Pose6
   uint64_t seen_seq = 0;  // states already queued predate the stop
   {
     msg::StageState old;
-    dds::SampleInfo info;
-    while (stage_state_->TakeNext(&old, &info))
-      if (info.valid_data) seen_seq = std::max<uint64_t>(seen_seq, old.header().seq());
+    while (dds::TakeNextBound(*stage_state_, stage_from_, &old))
+      seen_seq = std::max<uint64_t>(seen_seq, old.header().seq());
   }
   const auto t0 = dds::Clock::now();
   if (velocity_active_) {
@@ -194,7 +211,8 @@ double DdsPositionIo::StopStageMs(const std::string& reason, std::optional<Pose6
   msg::StageState st;
   const auto deadline = t0 + 2000ms;
   while (dds::Clock::now() < deadline &&
-         stage_state_->WaitTake(&st, std::chrono::duration_cast<std::chrono::milliseconds>(deadline - dds::Clock::now()))) {
+         dds::WaitTakeBound(*stage_state_, stage_from_, &st,
+                            std::chrono::duration_cast<std::chrono::milliseconds>(deadline - dds::Clock::now()))) {
     if (st.header().seq() > seen_seq && st.motion() != msg::MOTION_MOVING) {
       if (rest) *rest = dds::FromMsg(st.pose());
       return Ms(dds::Clock::now() - t0).count();

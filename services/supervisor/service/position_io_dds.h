@@ -16,6 +16,7 @@
 
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
+#include "semvs/dds/writer_binding.h"
 #include "semvs/supervisor/position_loop.h"
 #include "supervisor_msg.h"
 #include "supervisor_options.h"
@@ -34,8 +35,10 @@ struct RunStopped {
 
 class DdsPositionIo final : public PositionIo {
  public:
-  // `check` throws to end a blocking call (see above).
-  DdsPositionIo(dds::Participant& p, const Options& options, std::function<void()> check);
+  // `check` throws to end a blocking call (see above). Frames, outputs and
+  // stage states are taken only from the writer `health` binds each service
+  // to (writer_binding.h); others are counted (IgnoredSamples) and skipped.
+  DdsPositionIo(dds::Participant& p, const Options& options, dds::HealthMonitor& health, std::function<void()> check);
   ~DdsPositionIo() override;
 
   // Throwing API (teach, calibrate).
@@ -48,6 +51,9 @@ class DdsPositionIo final : public PositionIo {
   void PublishStatus(const std::string& phase, uint32_t it, const IterationRecord& rec, const std::string& message);
   dds::Client<msg::ServoRequest, msg::ServoReply>& servo() { return *servo_; }
   void set_desired(const msg::Frame& f) { desired_ = f; }  // the tracker's template
+  // Samples ignored from writers other than the bound ones: total, and "what: n ...; ..." ("" = none).
+  uint64_t IgnoredSamples() const;
+  std::string IgnoredReport() const;
 
   // PositionIo
   Result<Acquired> Acquire(const AcquireRequest& request) override;
@@ -63,7 +69,7 @@ class DdsPositionIo final : public PositionIo {
 
  private:
   template <typename T, typename Pred>
-  bool WaitFor(dds::Reader<T>& r, T* out, Pred pred, std::chrono::milliseconds timeout);
+  bool WaitFor(dds::Reader<T>& r, dds::WriterBinding& from, T* out, Pred pred, std::chrono::milliseconds timeout);
   Pose6 LatestStagePose();
 
   const Options& o_;
@@ -84,6 +90,7 @@ class DdsPositionIo final : public PositionIo {
   std::unique_ptr<dds::Reader<msg::ServoOutput>> servo_out_;
   std::unique_ptr<dds::Reader<msg::SharpnessEstimate>> dfd_out_;
   std::unique_ptr<dds::Reader<msg::StageState>> stage_state_;
+  dds::WriterBinding frames_from_, servo_from_, dfd_from_, tracker_from_, stage_from_;
 };
 
 }  // namespace semvs::supervisor

@@ -53,7 +53,7 @@ class SupervisorService : public dds::ManagedService {
     // Every blocking call of a run ends within ~0.1 s of a required service's
     // loss (its health liveliness, 1 s lease) or an abort, instead of waiting
     // out its timeout; not while the stage is being stopped (best effort).
-    io_ = std::make_unique<DdsPositionIo>(p, o_, [this] { Check(); });
+    io_ = std::make_unique<DdsPositionIo>(p, o_, *health_, [this] { Check(); });
     const auto check = [this] { Check(); };
     teacher_ = std::make_unique<Teacher>(p, o_, *io_, *health_, check);
     autofocus_->SetWaitCheck(check);
@@ -143,6 +143,10 @@ class SupervisorService : public dds::ManagedService {
       PublishStatus("fault", rep.status().message());
     }
     rep.wall_s(std::chrono::duration<double>(dds::Clock::now() - t0).count());
+    // Samples from writers other than the bound services' (issue 19): named
+    // in the reply, so a stray participant is visible, never obeyed.
+    if (const std::string ignored = io_->IgnoredReport(); !ignored.empty())
+      rep.status().message(rep.status().message() + " [ignored: " + ignored + "]");
     spdlog::info("{}", rep.status().message());
     return rep;
   }

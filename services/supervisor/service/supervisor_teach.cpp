@@ -14,7 +14,11 @@ namespace topics = dds::topics;
 
 Teacher::Teacher(dds::Participant& p, const Options& o, DdsPositionIo& io, dds::HealthMonitor& health,
                  std::function<void()> check)
-    : o_(o), io_(io), health_(health), check_(std::move(check)) {
+    : o_(o), io_(io), health_(health), check_(std::move(check)),
+      // Lenient: the model and column state are transient local, written once;
+      // one that arrives before the writer's health is bound is still taken.
+      dfd_from_(health, "dfd", "dfd models and depth maps", false),
+      imaging_from_(health, "imaging", "imaging column states", false) {
   dfd_ = std::make_unique<dds::Client<msg::DfdRequest, msg::DfdReply>>(p, topics::kDfdRequest);
   imaging_command_ = std::make_unique<dds::Client<msg::ColumnCommand, msg::ColumnReply>>(p, topics::kImagingCommand);
   depth_map_ = p.MakeReader<msg::DepthMap>(topics::kDfdDepthMap, dds::qos::kState);
@@ -75,9 +79,8 @@ TaughtGoal Teacher::Teach(msg::SupervisorReply* rep) {
 // The latest DfdModel with learned optics seen on rt/semvs/dfd/model.
 std::optional<msg::DfdModel> Teacher::LearnedModel() {
   msg::DfdModel m;
-  dds::SampleInfo info;
-  while (dfd_model_->TakeNext(&m, &info))
-    if (info.valid_data && m.optics_valid() && m.aperture_radius_um() > 0) model_ = m;
+  while (dds::TakeNextBound(*dfd_model_, dfd_from_, &m))
+    if (m.optics_valid() && m.aperture_radius_um() > 0) model_ = m;
   return model_;
 }
 
@@ -90,8 +93,7 @@ OpticsPrior Teacher::Optics(const msg::Frame& goal) {
   // The model is transient local: a supervisor started after dfd's training gets it on match.
   if (!LearnedModel() && dfd_up && dfd_model_->WaitForMatch(1, 2000ms)) {
     msg::DfdModel m;
-    dds::SampleInfo info;
-    if (dfd_model_->WaitTake(&m, 500ms, &info) && info.valid_data && m.optics_valid() && m.aperture_radius_um() > 0)
+    if (dds::WaitTakeBound(*dfd_model_, dfd_from_, &m, 500ms) && m.optics_valid() && m.aperture_radius_um() > 0)
       model_ = m;
   }
   if (!LearnedModel() && o_.teach_learn_optics != "off") {
@@ -140,8 +142,7 @@ void Teacher::LearnOptics() {
   while (!LearnedModel() && dds::Clock::now() < deadline) {
     check_();
     msg::DfdModel m;
-    dds::SampleInfo info;
-    if (dfd_model_->WaitTake(&m, 100ms, &info) && info.valid_data && m.optics_valid() && m.aperture_radius_um() > 0)
+    if (dds::WaitTakeBound(*dfd_model_, dfd_from_, &m, 100ms) && m.optics_valid() && m.aperture_radius_um() > 0)
       model_ = m;
   }
   if (!LearnedModel())
@@ -200,12 +201,11 @@ msg::DepthMap Teacher::MeasureDepthMap(const msg::Frame& goal, double depth_of_f
   if (!done.ok()) throw std::runtime_error("depth map: " + done.status().ToString());
   if (done->status().code() != msg::REPLY_OK) throw std::runtime_error("depth map: dfd: " + done->status().message());
   msg::DepthMap map;
-  dds::SampleInfo info;
   bool got = false;
   const auto deadline = dds::Clock::now() + 10s;
   while (!got && dds::Clock::now() < deadline) {
     check_();
-    if (depth_map_->WaitTake(&map, 100ms, &info)) got = info.valid_data && map.frame_seq() > goal.header().seq();
+    if (dds::WaitTakeBound(*depth_map_, dfd_from_, &map, 100ms)) got = map.frame_seq() > goal.header().seq();
   }
   if (!got) throw std::runtime_error("depth map: dfd replied OK but no new map on rt/semvs/dfd/depth_map");
   rep->height_map_measured(true);
@@ -287,12 +287,10 @@ std::string Teacher::SetDesiredOnMap(const msg::Frame& f, const msg::DepthMap& m
 
 std::string Teacher::ImagingModel() {
   msg::ColumnState st;
-  dds::SampleInfo info;
   if (!column_) {
-    if (column_state_->WaitTake(&st, 2000ms)) column_ = st;
+    if (dds::WaitTakeBound(*column_state_, imaging_from_, &st, 2000ms)) column_ = st;
   }
-  while (column_state_->TakeNext(&st, &info))
-    if (info.valid_data) column_ = st;
+  while (dds::TakeNextBound(*column_state_, imaging_from_, &st)) column_ = st;
   if (!column_) return "";
   return column_->projection() == msg::PROJECTION_PERSPECTIVE ? "perspective" : "parallel";
 }

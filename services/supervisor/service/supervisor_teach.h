@@ -73,6 +73,7 @@ class Teacher {
   std::unique_ptr<dds::Reader<msg::DepthMap>> depth_map_;
   std::unique_ptr<dds::Reader<msg::DfdModel>> dfd_model_;
   std::unique_ptr<dds::Reader<msg::ColumnState>> column_state_;
+  dds::WriterBinding dfd_from_, imaging_from_;
   std::optional<msg::ColumnState> column_;   // the latest imaging column state seen
   std::optional<msg::DfdModel> model_;       // the latest dfd model seen
 };

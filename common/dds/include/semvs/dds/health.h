@@ -2,6 +2,18 @@
 // Health of services on rt/semvs/health (keyed by service name, transient
 // local, liveliness with a 1 s lease). HealthMonitor tracks what every
 // service last said and whether its writer is still alive.
+//
+// Binding (issue 19, "readers trust only their bound writer"): a service name
+// is bound to one participant, the writer of its health. A health sample is
+// accepted only from a participant that announced itself in discovery as
+// "semvs-<service>" (ServiceMain's name) and, while the bound writer is alive,
+// only from that writer: a second writer claiming the same name is refused and
+// named in `refused` (never two bound writers). When the bound writer is lost
+// (death, hang past its lease) the next valid writer binds — a restarted
+// service is healthy again as soon as its health arrives (within one lease).
+// Every refused sample is counted (`ignored`). This is defence in depth beside
+// DDS-Security: a stray or misconfigured participant cannot speak for a
+// service; a hostile one that copies the name needs the security plugins.
 #include <chrono>
 #include <condition_variable>
 #include <map>
@@ -28,6 +40,11 @@ struct ServiceHealth {
   msg::Health last;
   bool alive = false;            // its health writer is alive
   Clock::time_point updated;
+  // The participant (hex GUID prefix) this service is bound to: the writer
+  // of its accepted health. Readers trust only that process (writer_binding.h).
+  std::string writer;
+  uint64_t ignored = 0;          // health samples for this name from any other writer
+  std::string refused;           // why the last of those was ignored ("" = none)
 };
 
 const char* ToString(msg::HealthLevel level);
@@ -46,6 +63,10 @@ class HealthMonitor {
   bool IsHealthy(const std::string& service);
   // Waits until any health sample or liveliness change arrives (or timeout).
   bool WaitForChange(std::chrono::milliseconds timeout);
+  // The hex GUID prefix of the participant `service` is bound to ("" = none yet).
+  std::string BoundWriter(const std::string& service);
+  // Health samples ignored because their writer may not speak for the service.
+  uint64_t ignored_samples();
 
  private:
   struct Listener : fdds::DataReaderListener {
@@ -54,6 +75,10 @@ class HealthMonitor {
     void on_liveliness_changed(fdds::DataReader* r, const fdds::LivelinessChangedStatus& s) override;
   };
   void Update(fdds::DataReader* r);
+  // Binding rules (mu_ held); true when `h` from `writer` may update the service.
+  bool Admit(const msg::Health& h, const std::string& writer);
+  void Accept(const msg::Health& h, const std::string& writer);
+  void LostWriter(const std::string& service);
 
   Participant& participant_;
   std::mutex mu_;
@@ -61,6 +86,15 @@ class HealthMonitor {
   std::map<std::string, ServiceHealth> services_;
   uint64_t generation_ = 0;
   std::map<std::string, std::string> service_of_writer_;  // publication handle (hex) -> service
+  // A refused writer's last word, by service: promoted when the bound writer
+  // is lost (a restarted service whose health came before the old lease ran out).
+  struct Candidate {
+    std::string writer;  // hex GUID prefix
+    std::string handle;  // its health writer's publication handle (hex)
+    msg::Health last;
+  };
+  std::map<std::string, Candidate> candidates_;
+  uint64_t ignored_ = 0;
   Listener listener_;
   fdds::Topic* topic_ = nullptr;
   fdds::DataReader* reader_ = nullptr;

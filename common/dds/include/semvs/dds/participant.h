@@ -5,6 +5,7 @@
 // the Participant that made them (declare them after it).
 #include <fastdds/dds/core/condition/StatusCondition.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
@@ -15,6 +16,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -180,6 +182,16 @@ class Participant {
 
   // Hex GUID prefix of this participant: the requester id in requests.
   const std::string& guid_prefix() const { return guid_prefix_; }
+  // The name a remote participant announced in discovery ("" when unknown or
+  // gone), by its hex GUID prefix. The health monitor binds a service only to
+  // a participant named "semvs-<service>" (writer_binding.h).
+  std::string DiscoveredName(const std::string& hex_prefix) const;
+  // A requester-qualified request id: a 21-bit hash of this participant's
+  // GUID prefix above a 32-bit counter shared by every client of the
+  // participant (below 2^53, exact in JSON). A frame's request id thus names
+  // its requester: two clients grabbing at once do not take each other's
+  // frames (they would also need equal hashes, 1 in 2^21, and equal counters).
+  uint64_t NextRequestId();
   const ParticipantOptions& options() const { return options_; }
   fdds::DomainParticipant* raw() { return participant_; }
 
@@ -195,8 +207,19 @@ class Participant {
  private:
   fdds::Topic* GetOrCreateTopic(const std::string& name, fdds::TypeSupport type);
 
+  struct DiscoveryListener : fdds::DomainParticipantListener {
+    Participant* owner = nullptr;
+    void on_participant_discovery(fdds::DomainParticipant*,
+                                  eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override;
+  };
+
   ParticipantOptions options_;
   std::string guid_prefix_;
+  uint32_t request_id_high_ = 0;
+  std::atomic<uint32_t> request_counter_{0};
+  mutable std::mutex names_mu_;
+  std::map<std::string, std::string> names_;  // hex prefix -> announced name
+  DiscoveryListener discovery_;
   fdds::DomainParticipant* participant_ = nullptr;
   fdds::Publisher* publisher_ = nullptr;
   fdds::Subscriber* subscriber_ = nullptr;

@@ -99,7 +99,7 @@ template <typename Req, typename Rep>
 class Client {
  public:
   Client(Participant& p, const std::string& base)
-      : base_(base), guid_(p.guid_prefix()),
+      : participant_(p), base_(base), guid_(p.guid_prefix()),
         requests_(p, RequestTopic(base), qos::kCommand),
         replies_(p, ReplyTopic(base), qos::kReply) {}
 
@@ -137,11 +137,7 @@ class Client {
   // Sends without waiting for the reply; returns the request id (0 if no server).
   uint64_t Send(Req* req, std::chrono::milliseconds match_timeout) {
     if (!WaitForServer(match_timeout)) return 0;
-    uint64_t id;
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      id = ++next_id_;
-    }
+    const uint64_t id = participant_.NextRequestId();
     req->id().request_id(id);
     req->id().requester(guid_);
     if (!requests_.Write(*req)) return 0;
@@ -204,12 +200,12 @@ class Client {
     }
   }
 
+  Participant& participant_;
   std::string base_;
   std::string guid_;
   Writer<Req> requests_;
   Reader<Rep> replies_;
   std::mutex mu_;
-  uint64_t next_id_ = 0;
   std::map<uint64_t, std::deque<Rep>> pending_;
   std::function<void()> check_;
 };
