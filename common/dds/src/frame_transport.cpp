@@ -1,4 +1,5 @@
 #include "semvs/dds/frame_transport.h"
+#include "semvs/dds/writer_binding.h"
 
 #include <cmath>
 #include <cstring>
@@ -218,11 +219,11 @@ namespace {
 // Takes every sample of `r` in place and hands each valid frame to `use`
 // while its loan is held; `overwritten` is called when the writer reused a
 // sample before the handler was done with it.
-template <typename T, typename Use, typename Bad>
-void DrainPlain(Reader<T>& r, const Use& use, const Bad& bad, uint64_t* overwritten) {
+template <typename T, typename Trust, typename Use, typename Bad>
+void DrainPlain(Reader<T>& r, const Trust& trust, const Use& use, const Bad& bad, uint64_t* overwritten) {
   ReaderLoan<T> loan(r.raw());
   while (loan.Take()) {
-    if (!loan.info().valid_data) continue;
+    if (!loan.info().valid_data || !trust(loan.info())) continue;
     const T& s = loan.sample();
     Result<Frame> f = ViewPlainFrame(s.info(), s.pixels().data(), s.pixels().size());
     if (!f.ok()) {
@@ -289,6 +290,10 @@ void FrameInput::DrainCopy() {
   SampleInfo info;
   while (copy_ && copy_->TakeNext(copy_sample_.get(), &info)) {
     if (!info.valid_data) continue;
+    if (binding_ && !binding_->Accept(info)) {
+      ++stats_.foreign;
+      continue;
+    }
     Result<Frame> f = FromMsg(*copy_sample_);
     if (!f.ok()) {
       on_bad_("bad frame " + std::to_string(copy_sample_->header().seq()) + ": " + f.status().message());
@@ -312,9 +317,14 @@ void FrameInput::OnPlainFrame() {
     ++stats_.zero_copy;
     Deliver(FrameRef{f, request_id, true});
   };
-  DrainPlain(*plain_->s, use, on_bad_, &stats_.overwritten);
-  DrainPlain(*plain_->m, use, on_bad_, &stats_.overwritten);
-  DrainPlain(*plain_->l, use, on_bad_, &stats_.overwritten);
+  const auto trust = [this](const SampleInfo& info) {
+    if (!binding_ || binding_->Accept(info)) return true;
+    ++stats_.foreign;
+    return false;
+  };
+  DrainPlain(*plain_->s, trust, use, on_bad_, &stats_.overwritten);
+  DrainPlain(*plain_->m, trust, use, on_bad_, &stats_.overwritten);
+  DrainPlain(*plain_->l, trust, use, on_bad_, &stats_.overwritten);
   if (transport_ != FrameTransport::kAuto || !copy_ || drop_posted_ || stats_.zero_copy == 0) return;
   // Frames come in place: stop the writer serialising for this reader.
   drop_posted_ = true;

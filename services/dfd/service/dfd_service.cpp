@@ -14,6 +14,7 @@
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
+#include "semvs/dds/writer_binding.h"
 #include "semvs/dfd/depth_map.h"
 #include "semvs/dfd/estimator.h"
 #include "semvs/dfd/optics.h"
@@ -48,6 +49,11 @@ class DfdService : public dds::ManagedService {
     dds_->frames = std::make_unique<dds::FrameInput>(
         participant(), dispatcher(), frame_transport(), [this](const dds::FrameRef& f) { OnFrame(f); },
         [this](const std::string& why) { ReportError(why); });
+    // Frames only from imaging's process (writer_binding.h); lenient until
+    // imaging's health is seen, so a test peer without health still feeds it.
+    dds_->health = std::make_unique<dds::HealthMonitor>(participant());
+    dds_->imaging = std::make_unique<dds::WriterBinding>(*dds_->health, "imaging", "imaging frames", false);
+    dds_->frames->TrustOnly(dds_->imaging.get());
     dds_->server = std::make_unique<DfdServer>(
         participant(), dispatcher(), dds::topics::kDfdRequest,
         [this](const msg::DfdRequest& r, msg::DfdReply* rep) { OnRequest(r, rep); });
@@ -256,6 +262,9 @@ class DfdService : public dds::ManagedService {
   // OnShutdown in reverse order (the server and the frames first, the sweep's
   // port, which OnFrame uses, last).
   struct DdsEntities {
+    // Declared first, destroyed last: the frame input consults the binding.
+    std::unique_ptr<dds::HealthMonitor> health;
+    std::unique_ptr<dds::WriterBinding> imaging;
     std::unique_ptr<SweepIo> sweep;
     std::unique_ptr<dds::Writer<msg::SharpnessEstimate>> estimates;
     std::unique_ptr<dds::Writer<msg::DepthMap>> depth_map;

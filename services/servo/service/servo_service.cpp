@@ -26,6 +26,7 @@
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
+#include "semvs/dds/writer_binding.h"
 #include "semvs/servo/photometric.h"
 #include "depth_map_input.h"
 #include "hand_eye_input.h"
@@ -59,6 +60,11 @@ class ServoService : public dds::ManagedService {
     dds_->frames = std::make_unique<dds::FrameInput>(
         participant(), dispatcher(), frame_transport(), [this](const dds::FrameRef& f) { OnFrame(f); },
         [this](const std::string& why) { ReportError(why); });
+    // Frames only from imaging's process (writer_binding.h); lenient until
+    // imaging's health is seen, so a test peer without health still feeds it.
+    dds_->health = std::make_unique<dds::HealthMonitor>(participant());
+    dds_->imaging = std::make_unique<dds::WriterBinding>(*dds_->health, "imaging", "imaging frames", false);
+    dds_->frames->TrustOnly(dds_->imaging.get());
     dds_->server = std::make_unique<dds::Server<msg::ServoRequest, msg::ServoReply>>(
         participant(), dispatcher(), dds::topics::kServoRequest,
         [this](const msg::ServoRequest& req, msg::ServoReply* rep) { OnRequest(req, rep); });
@@ -200,6 +206,9 @@ class ServoService : public dds::ManagedService {
   uint64_t seq_ = 0;
   // Every DDS entity of the adapter, made in OnConfigure, dropped at once (reverse order) in OnShutdown.
   struct DdsEntities {
+    // Declared first, destroyed last: the frame input consults the binding.
+    std::unique_ptr<dds::HealthMonitor> health;
+    std::unique_ptr<dds::WriterBinding> imaging;
     std::unique_ptr<dds::Writer<msg::ServoOutput>> output;
     std::unique_ptr<dds::Writer<msg::ServoDesired>> desired_topic;
     std::unique_ptr<dds::FrameInput> frames;

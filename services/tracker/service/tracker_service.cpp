@@ -15,6 +15,7 @@
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
+#include "semvs/dds/writer_binding.h"
 #include "semvs/tracker/session.h"
 #include "tracker_msg.h"
 #include "tracker_options.h"
@@ -39,10 +40,17 @@ class TrackerService : public dds::ManagedService {
     dds_->frames = std::make_unique<dds::FrameInput>(
         participant(), dispatcher(), frame_transport(), [this](const dds::FrameRef& f) { OnFrame(f); },
         [this](const std::string& why) { ReportError(why); });
+    // Frames only from imaging's process (writer_binding.h); lenient until
+    // imaging's health is seen, so a test peer without health still feeds it.
+    dds_->health = std::make_unique<dds::HealthMonitor>(participant());
+    dds_->imaging = std::make_unique<dds::WriterBinding>(*dds_->health, "imaging", "imaging frames", false);
+    dds_->frames->TrustOnly(dds_->imaging.get());
     dispatcher().On<msg::CalibrationResult>(
         *dds_->calibration, [this](const msg::CalibrationResult& m, const dds::SampleInfo&) { OnCalibration(m); });
-    dispatcher().On<msg::SharpnessEstimate>(
-        *dds_->dfd, [this](const msg::SharpnessEstimate& m, const dds::SampleInfo&) { OnDepth(m); });
+    dds_->dfd_from = std::make_unique<dds::WriterBinding>(*dds_->health, "dfd", "dfd estimates", false);
+    dispatcher().On<msg::SharpnessEstimate>(*dds_->dfd, [this](const msg::SharpnessEstimate& m, const dds::SampleInfo& i) {
+      if (dds_->dfd_from->Accept(i)) OnDepth(m);
+    });
     dds_->server = std::make_unique<TrackerServer>(
         participant(), dispatcher(), dds::topics::kTrackerRequest,
         [this](const msg::TrackerRequest& r, msg::TrackerReply* rep) { OnRequest(r, rep); });
@@ -130,6 +138,10 @@ class TrackerService : public dds::ManagedService {
   ServiceOptions options_;
   // Every DDS entity of the adapter, made in OnConfigure, dropped at once (reverse order) in OnShutdown.
   struct DdsEntities {
+    // Declared first, destroyed last: the frame input consults the binding.
+    std::unique_ptr<dds::HealthMonitor> health;
+    std::unique_ptr<dds::WriterBinding> imaging;
+    std::unique_ptr<dds::WriterBinding> dfd_from;
     std::unique_ptr<dds::FrameInput> frames;
     std::unique_ptr<dds::Reader<msg::CalibrationResult>> calibration;
     std::unique_ptr<dds::Reader<msg::SharpnessEstimate>> dfd;

@@ -92,7 +92,10 @@ struct FrameInputStats {
   uint64_t overwritten = 0;     // loaned samples the writer reused mid-handler
   uint64_t copy_reader_drops = 0;
   uint64_t copy_reader_restores = 0;
+  uint64_t foreign = 0;         // frames from a writer other than the bound imaging's, ignored
 };
+
+class WriterBinding;
 
 class FrameInput {
  public:
@@ -113,6 +116,9 @@ class FrameInput {
   bool copy_reader_active() const;
   const FrameInputStats& stats() const { return stats_; }
   FrameTransport transport() const { return transport_; }
+  // Frames are taken only from `binding`'s writer (writer_binding.h; it must
+  // outlive this input); the others are counted in stats().foreign.
+  void TrustOnly(WriterBinding* binding) { binding_ = binding; }
 
  private:
   struct Plain;
@@ -135,6 +141,7 @@ class FrameInput {
   std::deque<std::pair<uint64_t, double>> recent_;
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);  // the fallback timer outlives no FrameInput  // (seq, stamp) of handled frames
   FrameInputStats stats_;
+  WriterBinding* binding_ = nullptr;
 };
 
 }  // namespace semvs::dds
