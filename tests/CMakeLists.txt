@@ -5,3 +5,4 @@ add_subdirectory(fuzz)
 add_subdirectory(security)  # DDS-Security (docs/security.md)
 add_subdirectory(layering)  # the *_core-is-DDS-free configure check
 add_subdirectory(options)   # docs/<service>.md option tables match the code
+add_subdirectory(stray)     # readers trust only their bound writer (issue 19)

@@ -16,8 +16,9 @@ ExternalProject_Add(semvs_fuzz_targets
              -DSEMVS_ROOT=${SEMVS_SOURCE_ROOT} -DCMAKE_CXX_COMPILER_LAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER}
   BUILD_ALWAYS ON
   INSTALL_COMMAND "")
-set(SEMVS_FUZZ_SECONDS 20 CACHE STRING "seconds each fuzz target runs under ctest")
-foreach(t stage_options stage_commands calibration_json)
+# Total budget about a minute: SEMVS_FUZZ_SECONDS per target.
+set(SEMVS_FUZZ_SECONDS 10 CACHE STRING "seconds each fuzz target runs under ctest")
+foreach(t stage_options stage_commands calibration_json gcs_protocol console_protocol)
   add_test(NAME Fuzz.${t}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh ${_fuzz_bin}/fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t}
             ${SEMVS_FUZZ_SECONDS} ${CMAKE_BINARY_DIR}/test-logs/fuzz)

@@ -29,6 +29,7 @@
 #include "semvs/dds/request_reply.h"
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
+#include "semvs/dds/writer_binding.h"
 #include "semvs/imaging/column_control.h"
 #include "semvs/imaging/recording.h"
 #include "semvs/imaging/sim.h"
@@ -89,9 +90,13 @@ class ImagingService : public dds::ManagedService {
       dds_->raw = participant().MakeWriter<sensor_msgs::msg::Image>(dds::topics::kImagingImageRaw, dds::qos::kImageStream);
     dds_->state = participant().MakeWriter<msg::ColumnState>(dds::topics::kImagingState, dds::qos::kState);
     if (options_.follow_stage) {
+      // States only from the stage's process (writer_binding.h); lenient
+      // until the stage's health is seen (a test peer without health).
+      dds_->health = std::make_unique<dds::HealthMonitor>(participant());
+      dds_->stage_from = std::make_unique<dds::WriterBinding>(*dds_->health, "stage", "stage states", false);
       dds_->stage = participant().MakeReader<msg::StageState>(dds::topics::kStageState, dds::qos::kState);
-      dispatcher().On<msg::StageState>(*dds_->stage, [this](const msg::StageState& s, const dds::SampleInfo&) {
-        if (s.device_id() != options_.device_id) return;
+      dispatcher().On<msg::StageState>(*dds_->stage, [this](const msg::StageState& s, const dds::SampleInfo& info) {
+        if (s.device_id() != options_.device_id || !dds_->stage_from->Accept(info)) return;
         pose_ = dds::FromMsg(s.pose());
         stage_seen_ = true;
       });
@@ -308,6 +313,8 @@ class ImagingService : public dds::ManagedService {
 
   // Every DDS entity of the adapter, made in OnConfigure, dropped at once (reverse order) in OnShutdown.
   struct DdsEntities {
+    std::unique_ptr<dds::HealthMonitor> health;
+    std::unique_ptr<dds::WriterBinding> stage_from;
     std::unique_ptr<dds::Writer<msg::Frame>> frames;
     std::unique_ptr<dds::ZeroCopyFrameWriter> zero_copy;
     std::unique_ptr<dds::Writer<sensor_msgs::msg::Image>> raw;

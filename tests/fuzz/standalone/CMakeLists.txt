@@ -21,16 +21,18 @@ add_library(fuzz_cores STATIC
   ${R}/common/core/src/yaml_options.cpp
   ${R}/services/stage/core/src/types.cpp ${R}/services/stage/core/src/motion.cpp
   ${R}/services/stage/core/src/sim_backend.cpp
-  ${R}/services/calibration/core/src/model.cpp ${R}/services/calibration/core/src/json.cpp)
+  ${R}/services/calibration/core/src/model.cpp ${R}/services/calibration/core/src/json.cpp
+  ${R}/services/bridges/hexapod/core/src/gcs_protocol.cpp ${R}/services/console/core/src/protocol.cpp)
 target_compile_definitions(fuzz_cores PRIVATE SEMVS_SOURCE_ROOT="${R}")
 target_include_directories(fuzz_cores PUBLIC ${R}/common/core/include ${R}/services/stage/core/include
-  ${R}/services/calibration/core/include)
+  ${R}/services/calibration/core/include ${R}/services/bridges/hexapod/core/include
+  ${R}/services/console/core/include)
 target_link_libraries(fuzz_cores PUBLIC Eigen3::Eigen opencv_core yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
   Ceres::ceres)
 target_compile_options(fuzz_cores PUBLIC ${SAN} -fsanitize=fuzzer-no-link)
 target_link_options(fuzz_cores PUBLIC ${SAN})
 
-foreach(t stage_options stage_commands calibration_json)
+foreach(t stage_options stage_commands calibration_json gcs_protocol console_protocol)
   add_executable(fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/../fuzz_${t}.cpp)
   target_link_libraries(fuzz_${t} PRIVATE fuzz_cores)
   target_compile_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
