@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "semvs/cli/command.h"
+#include "semvs/common/log.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/signals.h"
 #include "semvs/launcher/launcher.h"
@@ -73,6 +74,7 @@ int RunStatus(int argc, char** argv) {
   app.add_option("--listen-ms", listen_ms, "how long to listen for services (discovery window)")
       ->capture_default_str()->check(CLI::Range(100, 60000));
   CLI11_PARSE(app, argc, argv);
+  InitLogging("status", "warn");  // the monitor's warnings (ignored health) go to stderr, never into --json
 
   dds::ParticipantOptions po;
   po.domain_id = domain >= 0 ? static_cast<uint32_t>(domain) : dds::DefaultDomainId();

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "semvs/common/log.h"
@@ -106,20 +107,28 @@ void HealthMonitor::Update(fdds::DataReader* r) {
   cv_.notify_all();
 }
 
-// May `writer` speak for h.service()? Only a participant announced as
-// "semvs-<service>", and while the bound writer lives only that one.
-bool HealthMonitor::Admit(const msg::Health& h, const std::string& writer) {
-  const std::string name = h.service().to_string();
+// May `writer` speak for `name`? Only a participant announced as
+// "semvs-<service>", and while the bound writer lives only that one (mu_ held).
+bool HealthMonitor::Allowed(const std::string& name, const std::string& writer, std::string* why) {
   const std::string announced = participant_.DiscoveredName(writer);
   auto it = services_.find(name);
-  std::string why;
   if (announced != "semvs-" + name)
-    why = "health for '" + name + "' from participant " + writer + " announced as '" + announced +
-          "', not 'semvs-" + name + "': ignored";
+    *why = "health for '" + name + "' from participant " + writer + " announced as '" + announced +
+           "', not 'semvs-" + name + "': ignored";
   else if (it != services_.end() && it->second.alive && !it->second.writer.empty() && it->second.writer != writer)
-    why = "two writers claim '" + name + "': bound to " + it->second.writer + ", refused " + writer;
-  if (why.empty()) return true;
+    *why = "two writers claim '" + name + "': bound to " + it->second.writer + ", refused " + writer;
+  else
+    return true;
+  return false;
+}
+
+// Allowed, and counts / names a refusal.
+bool HealthMonitor::Admit(const msg::Health& h, const std::string& writer) {
+  const std::string name = h.service().to_string();
+  std::string why;
+  if (Allowed(name, writer, &why)) return true;
   ++ignored_;
+  auto it = services_.find(name);
   if (it != services_.end()) {
     ++it->second.ignored;
     if (it->second.refused != why) spdlog::warn("health monitor: {}", why);
@@ -128,6 +137,22 @@ bool HealthMonitor::Admit(const msg::Health& h, const std::string& writer) {
     spdlog::warn("health monitor: {} ({} ignored so far)", why, ignored_);
   }
   return false;
+}
+
+// A candidate refused only because its participant's discovery data had not
+// arrived yet is bound as soon as it has (mu_ held; called on every query).
+void HealthMonitor::RetryCandidates() {
+  for (auto it = candidates_.begin(); it != candidates_.end();) {
+    std::string why;
+    const std::string name = it->first;
+    const Candidate cand = it->second;
+    ++it;
+    if (!Allowed(name, cand.writer, &why)) continue;
+    Accept(cand.last, cand.writer);  // erases the candidate
+    service_of_writer_[cand.handle] = name;
+    ++generation_;
+    cv_.notify_all();
+  }
 }
 
 void HealthMonitor::Accept(const msg::Health& h, const std::string& writer) {
@@ -149,7 +174,8 @@ void HealthMonitor::LostWriter(const std::string& service) {
   auto c = candidates_.find(service);
   if (c == candidates_.end()) return;
   const Candidate cand = c->second;
-  if (!Admit(cand.last, cand.writer)) return;
+  std::string why;
+  if (!Allowed(service, cand.writer, &why)) return;
   Accept(cand.last, cand.writer);
   service_of_writer_[cand.handle] = service;
 }
@@ -176,11 +202,13 @@ void HealthMonitor::Listener::on_liveliness_changed(fdds::DataReader*, const fdd
 
 std::map<std::string, ServiceHealth> HealthMonitor::Snapshot() {
   std::lock_guard<std::mutex> lock(mu_);
+  RetryCandidates();
   return services_;
 }
 
 bool HealthMonitor::IsHealthy(const std::string& service) {
   std::lock_guard<std::mutex> lock(mu_);
+  RetryCandidates();
   auto it = services_.find(service);
   return it != services_.end() && it->second.alive && it->second.last.lifecycle() == msg::LIFECYCLE_ACTIVE &&
          (it->second.last.level() == msg::HEALTH_OK || it->second.last.level() == msg::HEALTH_DEGRADED);
@@ -188,11 +216,19 @@ bool HealthMonitor::IsHealthy(const std::string& service) {
 
 bool HealthMonitor::WaitHealthy(const std::string& service, std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mu_);
-  return cv_.wait_for(lock, timeout, [&] {
+  const auto deadline = Clock::now() + timeout;
+  const auto healthy = [&] {
+    RetryCandidates();
     auto it = services_.find(service);
     return it != services_.end() && it->second.alive && it->second.last.lifecycle() == msg::LIFECYCLE_ACTIVE &&
            (it->second.last.level() == msg::HEALTH_OK || it->second.last.level() == msg::HEALTH_DEGRADED);
-  });
+  };
+  // Re-checked every 100 ms too: a candidate may become bindable without an event.
+  while (!healthy()) {
+    if (Clock::now() >= deadline) return false;
+    cv_.wait_for(lock, std::min<std::chrono::nanoseconds>(std::chrono::milliseconds(100), deadline - Clock::now()));
+  }
+  return true;
 }
 
 bool HealthMonitor::WaitGone(const std::string& service, std::chrono::milliseconds timeout) {
@@ -214,8 +250,16 @@ bool HealthMonitor::WaitForChange(std::chrono::milliseconds timeout) {
 
 std::string HealthMonitor::BoundWriter(const std::string& service) {
   std::lock_guard<std::mutex> lock(mu_);
+  if (!candidates_.empty()) RetryCandidates();
   auto it = services_.find(service);
   return it == services_.end() ? std::string() : it->second.writer;
+}
+
+bool HealthMonitor::MaySpeakFor(const std::string& service, const std::string& writer) {
+  if (participant_.DiscoveredName(writer) != "semvs-" + service) return false;
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = services_.find(service);
+  return it == services_.end() || !it->second.alive || it->second.writer.empty() || it->second.writer == writer;
 }
 
 uint64_t HealthMonitor::ignored_samples() {

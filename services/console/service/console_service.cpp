@@ -40,6 +40,8 @@
 #include "semvs/dds/health.h"
 #include "semvs/dds/service.h"
 #include "semvs/dds/topics.h"
+#include "semvs/dds/identity.h"
+#include "semvs/dds/writer_binding.h"
 #include "service/calls.h"
 #include "service/console_catalog.h"
 #include "service/gateway.h"
@@ -132,12 +134,17 @@ class ConsoleService : public dds::ManagedService {
     msg::Frame msg;
   };
 
-  // Forwards every sample of `topic` to channel `id` (cached per `key`).
+  // Forwards every sample of `topic` to channel `id` (cached per `key`);
+  // with `from`, only samples of that service's writer once it is bound
+  // (writer_binding.h, lenient), the others counted and dropped.
   template <typename T>
   void Forward(uint32_t id, const std::string& topic, const std::string& qos,
-               std::function<std::string(const T&)> key = nullptr) {
+               std::function<std::string(const T&)> key = nullptr, const std::string& from = "") {
     auto reader = participant().MakeReader<T>(topic, qos);
-    dispatcher().On<T>(*reader, [this, id, key](const T& m, const dds::SampleInfo&) {
+    std::shared_ptr<dds::WriterBinding> binding;
+    if (!from.empty()) binding = std::make_shared<dds::WriterBinding>(*dds_->health_monitor, from, topic, false);
+    dispatcher().On<T>(*reader, [this, id, key, binding](const T& m, const dds::SampleInfo& info) {
+      if (binding && !binding->Accept(info)) return;
       gateway_->Publish(id, NowNs(), std::make_shared<const std::string>(ToJson(m).dump()), key ? key(m) : "");
     });
     dds_->readers.push_back(std::shared_ptr<void>(std::move(reader)));
@@ -146,17 +153,25 @@ class ConsoleService : public dds::ManagedService {
   void MakeReaders() {
     namespace t = dds::topics;
     namespace q = dds::qos;
-    Forward<msg::Health>(kChHealth, t::kHealth, q::kHealth, [](const msg::Health& h) { return h.service().to_string(); });
+    dds_->health_monitor = std::make_unique<dds::HealthMonitor>(participant());
+    // Health: only from a participant that may speak for the service it names (health.h).
+    auto health = participant().MakeReader<msg::Health>(t::kHealth, q::kHealth);
+    dispatcher().On<msg::Health>(*health, [this](const msg::Health& h, const dds::SampleInfo& info) {
+      const std::string service = h.service().to_string();
+      if (!dds_->health_monitor->MaySpeakFor(service, dds::WriterPrefixOf(info.publication_handle))) return;
+      gateway_->Publish(kChHealth, NowNs(), std::make_shared<const std::string>(ToJson(h).dump()), service);
+    });
+    dds_->readers.push_back(std::shared_ptr<void>(std::move(health)));
     Forward<msg::StageState>(kChStageState, t::kStageState, q::kState,
-                             [](const msg::StageState& s) { return std::to_string(s.device_id()); });
+                             [](const msg::StageState& s) { return std::to_string(s.device_id()); }, "stage");
     Forward<msg::StageStop>(kChStageStop, t::kStageStop, q::kCommand);
-    Forward<msg::ColumnState>(kChImagingState, t::kImagingState, q::kState);
-    Forward<msg::SharpnessEstimate>(kChDfdEstimate, t::kDfdEstimate, q::kImageReliable);
-    Forward<msg::DfdModel>(kChDfdModel, t::kDfdModel, q::kState);
-    Forward<msg::ServoOutput>(kChServoOutput, t::kServoOutput, q::kImageReliable);
+    Forward<msg::ColumnState>(kChImagingState, t::kImagingState, q::kState, nullptr, "imaging");
+    Forward<msg::SharpnessEstimate>(kChDfdEstimate, t::kDfdEstimate, q::kImageReliable, nullptr, "dfd");
+    Forward<msg::DfdModel>(kChDfdModel, t::kDfdModel, q::kState, nullptr, "dfd");
+    Forward<msg::ServoOutput>(kChServoOutput, t::kServoOutput, q::kImageReliable, nullptr, "servo");
     Forward<msg::AutofocusProgress>(kChAutofocusProgress, t::kAutofocusProgress, q::kCommand);
     Forward<msg::CalibrationResult>(kChCalibrationResult, t::kCalibrationResult, q::kState);
-    Forward<msg::TrackerState>(kChTrackerState, t::kTrackerState, q::kImageReliable);
+    Forward<msg::TrackerState>(kChTrackerState, t::kTrackerState, q::kImageReliable, nullptr, "tracker");
     Forward<msg::SupervisorStatus>(kChSupervisorStatus, t::kSupervisorStatus, q::kCommand);
 
     auto desired = participant().MakeReader<msg::ServoDesired>(t::kServoDesired, q::kState);
@@ -178,7 +193,6 @@ class ConsoleService : public dds::ManagedService {
     });
     dds_->readers.push_back(std::shared_ptr<void>(std::move(raw)));
 
-    dds_->health_monitor = std::make_unique<dds::HealthMonitor>(participant());
     dds_->stop_writer = participant().MakeWriter<msg::StageStop>(t::kStageStop, q::kCommand);
   }
 
@@ -314,8 +328,8 @@ class ConsoleService : public dds::ManagedService {
 
   // Every DDS entity of the adapter, made in OnConfigure, dropped at once in OnShutdown.
   struct DdsEntities {
+    std::unique_ptr<dds::HealthMonitor> health_monitor;  // first: the readers' bindings consult it
     std::vector<std::shared_ptr<void>> readers;  // one per forwarded topic
-    std::unique_ptr<dds::HealthMonitor> health_monitor;
     std::unique_ptr<dds::Writer<msg::StageStop>> stop_writer;
     CallBridges bridges;
   };

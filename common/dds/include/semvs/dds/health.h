@@ -67,6 +67,10 @@ class HealthMonitor {
   std::string BoundWriter(const std::string& service);
   // Health samples ignored because their writer may not speak for the service.
   uint64_t ignored_samples();
+  // Whether a health sample for `service` from `writer` (hex GUID prefix)
+  // passes the binding rules above — for readers of rt/semvs/health of their
+  // own (the console's forwarding), without counting anything.
+  bool MaySpeakFor(const std::string& service, const std::string& writer);
 
  private:
   struct Listener : fdds::DataReaderListener {
@@ -76,7 +80,9 @@ class HealthMonitor {
   };
   void Update(fdds::DataReader* r);
   // Binding rules (mu_ held); true when `h` from `writer` may update the service.
+  bool Allowed(const std::string& name, const std::string& writer, std::string* why);
   bool Admit(const msg::Health& h, const std::string& writer);
+  void RetryCandidates();
   void Accept(const msg::Health& h, const std::string& writer);
   void LostWriter(const std::string& service);
 
