@@ -21,3 +21,10 @@ if(SEMVS_BUILD_TESTS)
   target_link_libraries(semvs_loan_tests PRIVATE semvs_common_dds semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_loan_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS transport TIMEOUT 120)
 endif()
+
+if(SEMVS_BUILD_TESTS)
+  # Readers trust only their bound writer (issue 19): real participants in one process.
+  add_executable(semvs_writer_binding_tests tests/binding_test.cpp)
+  target_link_libraries(semvs_writer_binding_tests PRIVATE semvs_common_dds semvs_warnings GTest::gtest_main)
+  gtest_discover_tests(semvs_writer_binding_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS service TIMEOUT 120)
+endif()

@@ -132,6 +132,7 @@ int Run() {
   dds::InstallTerminationHandlers();
   dds::ParticipantOptions po;
   po.name = "semvs-stray-peer";
+  po.domain_id = dds::DefaultDomainId();  // $SEMVS_DOMAIN (the test's)
   dds::Participant p(po);
   Stray s(p);
   std::printf("stray: participant %s on domain %u\n", p.guid_prefix().c_str(), po.domain_id);
