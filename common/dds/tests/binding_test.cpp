@@ -76,7 +76,9 @@ TEST(HealthBinding, OnlyTheNamedParticipantSpeaksNeverTwoAndTheBindingFollowsARe
   auto second = Make("semvs-foo");
   auto health2 = std::make_unique<HealthPublisher>(*second, "foo");
   health2->Publish(msg::LIFECYCLE_ACTIVE, msg::HEALTH_ERROR, "second");
-  ASSERT_TRUE(Until(monitor, [&] { return !monitor.Snapshot()["foo"].refused.empty(); }));
+  ASSERT_TRUE(Until(monitor, [&] {
+    return monitor.Snapshot()["foo"].refused.find("two writers claim 'foo'") != std::string::npos;
+  }));
   const auto snap = monitor.Snapshot()["foo"];
   EXPECT_NE(snap.refused.find("two writers claim 'foo'"), std::string::npos) << snap.refused;
   EXPECT_EQ(snap.writer, first->guid_prefix());
