@@ -25,7 +25,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (v->size() != axes.size()) std::abort();  // one value per axis asked, or an error
     for (double x : *v)
       if (!std::isfinite(x)) std::abort();
-    (void)FromControllerUnits(*v);
+    if (v->size() == 6) (void)FromControllerUnits(*v);  // its precondition: six values
   }
   (void)ParseHexMask(reply);
   if (auto i = ParseInt(reply); i.ok()) (void)DescribeGcsError(*i);

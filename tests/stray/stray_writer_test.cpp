@@ -104,7 +104,10 @@ TEST(StrayWriter, FakeFramesOutputsStatesAndHealthChangeNothing) {
   EXPECT_NE(m.find("[ignored: "), std::string::npos) << m;
   EXPECT_NE(m.find("imaging frames: "), std::string::npos) << m;
   EXPECT_NE(m.find("servo outputs: "), std::string::npos) << m;
-  EXPECT_NE(m.find("stage states: "), std::string::npos) << m;
+  // Step mode reads the pose from the move replies; the stage states the
+  // stray sends go to imaging (which renders at the stage's pose: the run
+  // converging shows it kept to the real stage) — it logged the ignored ones.
+  EXPECT_NE(t.Find("imaging")->Log().find("stage states: ignored"), std::string::npos);
 
   // Health: the fine servo stays fine, the stopped autofocus stays unknown.
   EXPECT_TRUE(t.health().IsHealthy("servo"));
