@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "semvs/cli/command.h"
+#include "semvs/common/log.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/signals.h"
 #include "semvs/launcher/launcher.h"
@@ -73,6 +74,7 @@ int RunStatus(int argc, char** argv) {
   app.add_option("--listen-ms", listen_ms, "how long to listen for services (discovery window)")
       ->capture_default_str()->check(CLI::Range(100, 60000));
   CLI11_PARSE(app, argc, argv);
+  InitLogging("status", "warn");  // the monitor's warnings (ignored health) go to stderr, never into --json
 
   dds::ParticipantOptions po;
   po.domain_id = domain >= 0 ? static_cast<uint32_t>(domain) : dds::DefaultDomainId();
@@ -97,7 +99,12 @@ int RunStatus(int argc, char** argv) {
                                  {"health", dds::ToString(h.last.level())},
                                  {"message", h.last.message()},
                                  {"pid", h.last.pid()},
-                                 {"host", h.last.host().to_string()}});
+                                 {"host", h.last.host().to_string()},
+                                 {"writer", h.writer},
+                                 {"ignored", h.ignored},
+                                 {"refused", h.refused}});
+    // Health samples from participants that may not speak for the service they name (health.h).
+    out["ignored_health_samples"] = monitor.ignored_samples();
     std::printf("%s\n", out.dump(2).c_str());
   } else {
     std::printf("domain %u: %zu service(s)\n", po.domain_id, snap.size());
@@ -106,6 +113,9 @@ int RunStatus(int argc, char** argv) {
       std::printf("  %-12s %-6s %-12s %-9s %-8u %s\n", name.c_str(), h.alive ? "yes" : "no",
                   dds::ToString(h.last.lifecycle()), dds::ToString(h.last.level()), h.last.pid(),
                   h.last.message().c_str());
+    if (const uint64_t n = monitor.ignored_samples(); n > 0)
+      std::printf("  %llu health sample(s) ignored from participants that may not speak for the service they name\n",
+                  static_cast<unsigned long long>(n));
   }
   return 0;
 }

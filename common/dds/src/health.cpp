@@ -2,9 +2,12 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 
+#include "semvs/common/log.h"
 #include "semvs/dds/convert.h"
+#include "semvs/dds/identity.h"
 #include "semvs/dds/topics.h"
 
 namespace semvs::dds {
@@ -83,18 +86,20 @@ void HealthMonitor::Update(fdds::DataReader* r) {
   std::lock_guard<std::mutex> lock(mu_);
   while (r->take_next_sample(&h, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
     if (info.valid_data) {
+      const std::string writer = WriterPrefixOf(info.publication_handle);
       const std::string name = h.service().to_string();
-      auto& s = services_[name];
-      s.last = h;
-      s.alive = true;
-      s.updated = Clock::now();
+      if (!Admit(h, writer)) {
+        candidates_[name] = Candidate{writer, HandleKey(info.publication_handle), h};
+        continue;
+      }
+      Accept(h, writer);
       service_of_writer_[HandleKey(info.publication_handle)] = name;
     } else {
-      // Instance disposed or its writer is gone: the service is not alive.
+      // Instance disposed or its writers are gone: the service is not alive.
       for (auto& [name, s] : services_) {
         msg::Health key;
         key.service(name);
-        if (r->lookup_instance(&key) == info.instance_handle) s.alive = false;
+        if (r->lookup_instance(&key) == info.instance_handle && s.alive) LostWriter(name);
       }
     }
   }
@@ -102,16 +107,94 @@ void HealthMonitor::Update(fdds::DataReader* r) {
   cv_.notify_all();
 }
 
+// May `writer` speak for `name`? Only a participant announced as
+// "semvs-<service>", and while the bound writer lives only that one (mu_ held).
+bool HealthMonitor::Allowed(const std::string& name, const std::string& writer, std::string* why) {
+  const std::string announced = participant_.DiscoveredName(writer);
+  auto it = services_.find(name);
+  if (announced != "semvs-" + name)
+    *why = "health for '" + name + "' from participant " + writer + " announced as '" + announced +
+           "', not 'semvs-" + name + "': ignored";
+  else if (it != services_.end() && it->second.alive && !it->second.writer.empty() && it->second.writer != writer)
+    *why = "two writers claim '" + name + "': bound to " + it->second.writer + ", refused " + writer;
+  else
+    return true;
+  return false;
+}
+
+// Allowed, and counts / names a refusal.
+bool HealthMonitor::Admit(const msg::Health& h, const std::string& writer) {
+  const std::string name = h.service().to_string();
+  std::string why;
+  if (Allowed(name, writer, &why)) return true;
+  ++ignored_;
+  auto it = services_.find(name);
+  if (it != services_.end()) {
+    ++it->second.ignored;
+    if (it->second.refused != why) spdlog::warn("health monitor: {}", why);
+    it->second.refused = why;
+  } else if (ignored_ == 1 || ignored_ % 100 == 0) {
+    spdlog::warn("health monitor: {} ({} ignored so far)", why, ignored_);
+  }
+  return false;
+}
+
+// A candidate refused only because its participant's discovery data had not
+// arrived yet is bound as soon as it has (mu_ held; called on every query).
+void HealthMonitor::RetryCandidates() {
+  for (auto it = candidates_.begin(); it != candidates_.end();) {
+    std::string why;
+    const std::string name = it->first;
+    const Candidate cand = it->second;
+    ++it;
+    if (!Allowed(name, cand.writer, &why)) continue;
+    Accept(cand.last, cand.writer);  // erases the candidate
+    service_of_writer_[cand.handle] = name;
+    ++generation_;
+    cv_.notify_all();
+  }
+}
+
+void HealthMonitor::Accept(const msg::Health& h, const std::string& writer) {
+  const std::string name = h.service().to_string();
+  auto& s = services_[name];
+  if (!s.writer.empty() && s.writer != writer)
+    spdlog::info("health monitor: '{}' rebound from {} to {}", name, s.writer, writer);
+  s.last = h;
+  s.alive = true;
+  s.updated = Clock::now();
+  s.writer = writer;
+  candidates_.erase(name);
+}
+
+// The bound writer of `service` is gone: a waiting candidate (a restarted
+// service heard before the old lease ran out) binds now.
+void HealthMonitor::LostWriter(const std::string& service) {
+  services_[service].alive = false;
+  auto c = candidates_.find(service);
+  if (c == candidates_.end()) return;
+  const Candidate cand = c->second;
+  std::string why;
+  if (!Allowed(service, cand.writer, &why)) return;
+  Accept(cand.last, cand.writer);
+  service_of_writer_[cand.handle] = service;
+}
+
 void HealthMonitor::Listener::on_data_available(fdds::DataReader* r) { owner->Update(r); }
 
 void HealthMonitor::Listener::on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) {
   std::lock_guard<std::mutex> lock(owner->mu_);
-  if (s.not_alive_count_change > 0 || s.alive_count_change < 0) {
-    auto it = owner->service_of_writer_.find(HandleKey(s.last_publication_handle));
-    if (it != owner->service_of_writer_.end()) owner->services_[it->second].alive = false;
-  } else if (s.alive_count_change > 0) {
-    auto it = owner->service_of_writer_.find(HandleKey(s.last_publication_handle));
-    if (it != owner->service_of_writer_.end()) owner->services_[it->second].alive = true;
+  const std::string key = HandleKey(s.last_publication_handle);
+  auto it = owner->service_of_writer_.find(key);
+  if (it != owner->service_of_writer_.end()) {
+    ServiceHealth& sh = owner->services_[it->second];
+    // Only the bound writer's liveliness speaks for the service (an old,
+    // replaced writer's late loss must not mark its successor dead).
+    const bool bound = sh.writer == WriterPrefixOf(s.last_publication_handle);
+    if (bound && (s.not_alive_count_change > 0 || s.alive_count_change < 0))
+      owner->LostWriter(it->second);
+    else if (bound && s.alive_count_change > 0)
+      sh.alive = true;
   }
   ++owner->generation_;
   owner->cv_.notify_all();
@@ -119,11 +202,13 @@ void HealthMonitor::Listener::on_liveliness_changed(fdds::DataReader*, const fdd
 
 std::map<std::string, ServiceHealth> HealthMonitor::Snapshot() {
   std::lock_guard<std::mutex> lock(mu_);
+  RetryCandidates();
   return services_;
 }
 
 bool HealthMonitor::IsHealthy(const std::string& service) {
   std::lock_guard<std::mutex> lock(mu_);
+  RetryCandidates();
   auto it = services_.find(service);
   return it != services_.end() && it->second.alive && it->second.last.lifecycle() == msg::LIFECYCLE_ACTIVE &&
          (it->second.last.level() == msg::HEALTH_OK || it->second.last.level() == msg::HEALTH_DEGRADED);
@@ -131,11 +216,19 @@ bool HealthMonitor::IsHealthy(const std::string& service) {
 
 bool HealthMonitor::WaitHealthy(const std::string& service, std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mu_);
-  return cv_.wait_for(lock, timeout, [&] {
+  const auto deadline = Clock::now() + timeout;
+  const auto healthy = [&] {
+    RetryCandidates();
     auto it = services_.find(service);
     return it != services_.end() && it->second.alive && it->second.last.lifecycle() == msg::LIFECYCLE_ACTIVE &&
            (it->second.last.level() == msg::HEALTH_OK || it->second.last.level() == msg::HEALTH_DEGRADED);
-  });
+  };
+  // Re-checked every 100 ms too: a candidate may become bindable without an event.
+  while (!healthy()) {
+    if (Clock::now() >= deadline) return false;
+    cv_.wait_for(lock, std::min<std::chrono::nanoseconds>(std::chrono::milliseconds(100), deadline - Clock::now()));
+  }
+  return true;
 }
 
 bool HealthMonitor::WaitGone(const std::string& service, std::chrono::milliseconds timeout) {
@@ -153,5 +246,24 @@ bool HealthMonitor::WaitForChange(std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mu_);
   const uint64_t seen = generation_;
   return cv_.wait_for(lock, timeout, [&] { return generation_ != seen; });
+}
+
+std::string HealthMonitor::BoundWriter(const std::string& service) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!candidates_.empty()) RetryCandidates();
+  auto it = services_.find(service);
+  return it == services_.end() ? std::string() : it->second.writer;
+}
+
+bool HealthMonitor::MaySpeakFor(const std::string& service, const std::string& writer) {
+  if (participant_.DiscoveredName(writer) != "semvs-" + service) return false;
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = services_.find(service);
+  return it == services_.end() || !it->second.alive || it->second.writer.empty() || it->second.writer == writer;
+}
+
+uint64_t HealthMonitor::ignored_samples() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return ignored_;
 }
 }  // namespace semvs::dds
