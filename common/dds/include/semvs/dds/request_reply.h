@@ -158,10 +158,10 @@ class Client {
     std::unique_lock<std::mutex> lock(mu_);
     while (true) {
       Drain();
-      auto& q = pending_[id];
-      if (!q.empty()) {
-        Rep rep = std::move(q.front());
-        q.pop_front();
+      if (auto it = pending_.find(id); it != pending_.end() && !it->second.empty()) {
+        Rep rep = std::move(it->second.front());
+        it->second.pop_front();
+        if (it->second.empty()) pending_.erase(it);
         return rep;
       }
       if (Clock::now() >= deadline)
@@ -190,7 +190,13 @@ class Client {
       if (!info.valid_data || rep.status().id().requester() != guid_) continue;
       pending_[rep.status().id().request_id()].push_back(rep);
     }
+    // Replies nobody waits for (progress after the caller's wait ended, a
+    // reply after its timeout) are dropped oldest first: ids grow, so the
+    // map's first entries are the oldest requests (the soak measured 86 KB
+    // per run kept here before).
+    while (pending_.size() > kMaxPendingRequests) pending_.erase(pending_.begin());
   }
+  static constexpr size_t kMaxPendingRequests = 64;
   static Result<Rep> ToResult(Rep rep) {
     switch (rep.status().code()) {
       case msg::REPLY_REFUSED: return Status(StatusCode::kRefused, rep.status().message());
