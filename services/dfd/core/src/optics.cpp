@@ -248,6 +248,7 @@ bool OpticsLearningOptions::IsValid(std::string* why) const {
   else if (!(max_sigma_px > 0)) w = "max_sigma_px must be > 0";
   else if (min_samples < 4) w = "min_samples must be >= 4 (the σ² fit has 3 coefficients)";
   else if (iterations < 1) w = "iterations must be >= 1";
+  else if (!(min_peak_contrast > 1 && std::isfinite(min_peak_contrast))) w = "min_peak_contrast must be > 1";
   if (why) *why = w;
   return w.empty();
 }
@@ -333,14 +334,18 @@ Result<LearnedOptics> LearnOpticsFromSweep(const std::vector<SweepImage>& sweep,
     samples.push_back({sweep[i].z_um, g->g_per_pixel, false, 0});
     index.push_back(i);
   }
-  size_t best = 0;
-  for (size_t i = 1; i < samples.size(); ++i)
+  size_t best = 0, flattest = 0;
+  for (size_t i = 1; i < samples.size(); ++i) {
     if (samples[i].g > samples[best].g) best = i;
+    if (samples[i].g < samples[flattest].g) flattest = i;
+  }
   const cv::Mat& ref = sweep[index[best]].image;
-  // A sweep with no texture even at its sharpest frame has no blur to match.
-  if (auto g = ComputeGradientFeature(ref, {}, gradient); !g.ok())
-    return Refused("optics learning: the sweep's sharpest frame (z " + std::to_string(sweep[index[best]].z_um) +
-                   " um) has " + g.status().message());
+  // A sweep whose G curve has no peak (texture-less: noise alone) has no blur to match.
+  if (!(samples[best].g > options.min_peak_contrast * samples[flattest].g))
+    return Refused("optics learning: no focus information in the sweep: its sharpest frame (z " +
+                   std::to_string(sweep[index[best]].z_um) + " um) has G/px " + std::to_string(samples[best].g) +
+                   ", not above " + std::to_string(options.min_peak_contrast) + " x the most blurred frame's " +
+                   std::to_string(samples[flattest].g));
   for (size_t i = 0; i < samples.size(); ++i) {
     auto s = MatchBlurSigmaPx(ref, sweep[index[i]].image, options.max_sigma_px + 1);
     if (s.status().code() == StatusCode::kRefused) continue;  // too saturated to match: no σ

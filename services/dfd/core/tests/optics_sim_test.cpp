@@ -118,6 +118,41 @@ TEST(OpticsMatch, ClippedPixelsDoNotBiasTheBlur) {
   EXPECT_EQ(r.status().code(), StatusCode::kRefused);
 }
 
+// Sweep frames of a scenario at its magnification, ±span µm about focus.
+std::vector<SweepImage> SweepOf(const std::string& scenario, double span_um, int n) {
+  sim::Scenario sc = sim::LoadScenario(scenario);
+  const sim::Microscope scope(sc);
+  std::vector<SweepImage> sweep;
+  for (int i = 0; i < n; ++i) {
+    const double z = -span_um + 2 * span_um * i / (n - 1);
+    Pose6 pose = sc.goal_pose;
+    pose.z_um += z;
+    sweep.push_back({z, scope.Render(pose, sc.column, 700 + i).frame.image});
+  }
+  return sweep;
+}
+
+// The low-texture membrane (issue 16): its sharpest frame is below the
+// single-frame texture test (G/px 1.6x white noise's) but its G curve has a
+// peak, so the optics are learned; a texture-less sample's curve is flat
+// (noise only) and the sweep is refused with the reason.
+TEST(OpticsSim, LearnsOnALowTextureMembraneAndRefusesATextureLessSample) {
+  const sim::Scenario low = sim::LoadScenario("robust-low-texture");
+  const sim::Microscope scope(low);
+  auto o = LearnOpticsFromSweep(SweepOf("robust-low-texture", 150, 31), low.column.working_distance_mm,
+                                1.0 / scope.PixelsPerUm(low.column));
+  ASSERT_TRUE(o.ok()) << o.status().ToString();
+  EXPECT_NEAR(o->aperture_radius_um / low.physics.aperture_radius_um, 1.0, 0.1);
+
+  const sim::Scenario flat = sim::LoadScenario("textureless");
+  const sim::Microscope flat_scope(flat);
+  auto r = LearnOpticsFromSweep(SweepOf("textureless", 150, 31), flat.column.working_distance_mm,
+                                1.0 / flat_scope.PixelsPerUm(flat.column));
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kRefused);
+  EXPECT_NE(r.status().message().find("no focus information"), std::string::npos) << r.status().message();
+}
+
 TEST(OpticsSim, RefusesASweepThatDoesNotCrossFocus) {
   // Too few frames to fit: refused with a reason, not a made-up aperture.
   std::vector<OpticsSample> s = {{0, 1, true, 0.1}, {1, 2, true, 0.2}, {2, 3, true, 0.3}};

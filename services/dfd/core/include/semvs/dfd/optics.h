@@ -45,6 +45,12 @@ struct OpticsLearningOptions {
   double max_sigma_px = 6.0;
   int min_samples = 6;        // in the final fit (both sides of focus together)
   int iterations = 3;         // exclusion refits
+  // The sweep carries focus information when its G curve has a peak: the
+  // sharpest frame's G above this multiple of the most blurred frame's
+  // (white noise alone gives a flat curve; a weak texture over the noise
+  // floor still gives a peak — the single-frame texture test of
+  // GradientOptions refuses a low-texture membrane whose curve is 1.6x).
+  double min_peak_contrast = 1.2;
   bool IsValid(std::string* why) const;
 };
 
