@@ -88,19 +88,17 @@ TEST(SimPosition, BadOptionsAreRefused) {
 }
 
 // Issue 16: each effect on, the hybrid loop from the small offset with the
-// normalised laws. x, y, theta_z reach the issue's figures (beam-relative
-// under drift) everywhere; z within 2 um with drift and the WD/probe
-// effects. Measured and not met: z 6.5 um (brightness: the shot noise's
-// share of G changes with the gain, so G per unit variance is not
-// invariant) and 4.7 um (low texture: G near the noise level), asserted
-// within 10 um so that a regression shows.
+// normalised laws: x, y, theta_z (beam-relative under drift) and z within the
+// issue's figures for every effect. Brightness needed G read under one
+// brightness (MeasureGPeak's up-and-down sweep taken again on a jump of the
+// frame mean; the refinement likewise): before, z ended 6.5 um off.
 TEST(SimPosition, EachEffectOnTheHybridLoopConverges) {
   struct Case {
     const char* name;
     double z_tol_um;
   };
-  for (const Case c : {Case{"robust-drift", 2.0}, Case{"robust-wd-probe", 2.0}, Case{"robust-brightness", 10.0},
-                       Case{"robust-low-texture", 10.0}}) {
+  for (const Case c : {Case{"robust-drift", 2.0}, Case{"robust-wd-probe", 2.0}, Case{"robust-brightness", 2.0},
+                       Case{"robust-low-texture", 2.0}}) {
     SCOPED_TRACE(c.name);
     SimPositionOptions o = Small(false);
     o.scenario = c.name;
