@@ -10,6 +10,9 @@
 #include <utility>
 #include <vector>
 
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
 #include "semvs/cli/command.h"
 #include "semvs/common/check.h"
 
@@ -91,6 +94,10 @@ bool TakeGlobalOptions(int* argc, char** argv) {
 
 int main(int argc, char** argv) {
   using namespace semvs::cli;
+  // Logs of every command (and of the libraries under it: the health
+  // monitor's warnings) go to stderr; stdout carries only a command's output
+  // (`--json`: JSON alone).
+  spdlog::set_default_logger(spdlog::stderr_color_mt("semvs"));
   if (!TakeGlobalOptions(&argc, argv)) return 2;
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
       !std::strcmp(argv[1], "help")) {
