@@ -115,7 +115,8 @@ bool HealthMonitor::Allowed(const std::string& name, const std::string& writer, 
   if (announced != "semvs-" + name)
     *why = "health for '" + name + "' from participant " + writer + " announced as '" + announced +
            "', not 'semvs-" + name + "': ignored";
-  else if (it != services_.end() && it->second.alive && !it->second.writer.empty() && it->second.writer != writer)
+  else if (it != services_.end() && it->second.alive && !it->second.writer.empty() && it->second.writer != writer &&
+           !participant_.DiscoveredName(it->second.writer).empty())
     *why = "two writers claim '" + name + "': bound to " + it->second.writer + ", refused " + writer;
   else
     return true;
@@ -142,6 +143,13 @@ bool HealthMonitor::Admit(const msg::Health& h, const std::string& writer) {
 // A candidate refused only because its participant's discovery data had not
 // arrived yet is bound as soon as it has (mu_ held; called on every query).
 void HealthMonitor::RetryCandidates() {
+  // A bound writer whose participant has left discovery (its lease ran out or
+  // it was deleted) is lost even when its liveliness change was not seen:
+  // its name was known when it was bound, so an unknown name now means gone.
+  for (auto& [name, s] : services_)
+    if (s.alive && !s.writer.empty() && s.writer != participant_.guid_prefix() &&
+        participant_.DiscoveredName(s.writer).empty())
+      LostWriter(name);
   for (auto it = candidates_.begin(); it != candidates_.end();) {
     std::string why;
     const std::string name = it->first;
