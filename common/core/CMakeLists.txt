@@ -1,7 +1,7 @@
 # semvs_common_core: the DDS-free part of common/ that algorithm cores link.
 add_library(semvs_common_core STATIC
   src/check.cpp src/status.cpp src/pose.cpp src/yaml_options.cpp src/log.cpp src/lifecycle.cpp src/process.cpp
-  src/shm_clean.cpp src/noise_level.cpp src/padded_spectrum.cpp)
+  src/shm_clean.cpp src/domain_lock.cpp src/noise_level.cpp src/padded_spectrum.cpp)
 target_include_directories(semvs_common_core PUBLIC include)
 target_link_libraries(semvs_common_core
   PUBLIC Eigen3::Eigen opencv_core yaml-cpp spdlog::spdlog

@@ -277,10 +277,15 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <!-- MANUAL_BY_TOPIC: asserted by the health samples themselves, which
+             HealthPublisher writes again every lease / 4; HealthMonitor takes
+             a bound writer silent for a lease as lost. Fast DDS 2.9's own
+             liveliness change came only at the participant lease (3 s) with
+             several participants (AUTOMATIC: eProsima/Fast-DDS#4373). The
+             readers keep AUTOMATIC (the weakest request: any writer matches). -->
         <liveliness>
-          <kind>AUTOMATIC</kind>
+          <kind>MANUAL_BY_TOPIC</kind>
           <lease_duration><sec>1</sec></lease_duration>
-          <announcement_period><sec>0</sec><nanosec>250000000</nanosec></announcement_period>
         </liveliness>
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>

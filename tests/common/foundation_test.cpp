@@ -56,6 +56,36 @@ TEST(RequestReply, AbsentServerTimesOutWithClearError) {
   EXPECT_GE(took, 300ms);
 }
 
+// Replies nobody waits for are kept for at most kMaxPendingRequests requests,
+// the oldest dropped first (the soak's supervisor grew ~86 KB per run here).
+TEST(RequestReply, UnclaimedRepliesAreCappedOldestFirst) {
+  ServiceTest t;
+  Process& echo = t.Start("echo");
+  ASSERT_TRUE(t.WaitHealthy("echo")) << echo.Log();
+  EchoClient client(t.participant(), "rt/semvs/test/echo");
+  msg::ColumnCommand req;
+  req.value(1);
+  std::vector<uint64_t> unclaimed;
+  const size_t n = EchoClient::kMaxPendingRequests + 36;
+  for (size_t i = 0; i < n; ++i) {
+    const uint64_t id = client.Send(&req, 10s);
+    ASSERT_NE(id, 0u);
+    unclaimed.push_back(id);
+    // A claimed call after it: its wait takes the unclaimed reply off the wire too.
+    auto r = client.Call(req, 10s);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+  }
+  // The cap counts the claimed call's own queue too while it drains.
+  const size_t kept = client.pending_requests();
+  EXPECT_LE(kept, EchoClient::kMaxPendingRequests);
+  EXPECT_GE(kept, EchoClient::kMaxPendingRequests - 1);
+  auto newest = client.WaitReply(unclaimed.back(), 1s);
+  EXPECT_TRUE(newest.ok()) << newest.status().ToString();
+  auto oldest = client.WaitReply(unclaimed.front(), 200ms);
+  EXPECT_EQ(oldest.status().code(), StatusCode::kTimeout);
+  EXPECT_EQ(client.pending_requests(), kept - 1);
+}
+
 TEST(RequestReply, ServerRefusesOrErrorsWithExplicitReply) {
   ServiceTest t;
   Process& echo = t.Start("echo");

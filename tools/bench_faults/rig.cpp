@@ -1,13 +1,14 @@
 #include "rig.h"
 
-#include <fcntl.h>
+#include "semvs/common/domain_lock.h"
+
 #include <signal.h>
-#include <sys/file.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 
+#include "semvs/common/domain_lock.h"
 #include "semvs/common/shm_clean.h"
 #include "semvs/dds/convert.h"
 #include "semvs/dds/topics.h"
@@ -40,32 +41,12 @@ bool RigOptions::IsValid(std::string* why) const {
   return true;
 }
 
-namespace {
-
-// A domain no service test or other bench holds now (the harness's lock
-// files, /tmp/semvs-test-domain-N.lock, N in [10, 209]); -1 when none.
-int ClaimDomain(uint32_t* domain) {
-  const uint32_t start = 10 + static_cast<uint32_t>(getpid()) % 200;
-  for (uint32_t i = 0; i < 200; ++i) {
-    const uint32_t d = 10 + (start - 10 + i) % 200;
-    const std::string path = "/tmp/semvs-test-domain-" + std::to_string(d) + ".lock";
-    const int fd = ::open(path.c_str(), O_CREAT | O_RDWR, 0666);
-    if (fd < 0) continue;
-    if (::flock(fd, LOCK_EX | LOCK_NB) == 0) {
-      *domain = d;
-      return fd;
-    }
-    ::close(fd);
-  }
-  return -1;
-}
-
-}  // namespace
-
 Rig::Rig(RigOptions o) : o_(std::move(o)) {
   std::string why;
   SEMVS_THROW_UNLESS(o_.IsValid(&why), "bench rig: " << why);
-  domain_lock_fd_ = ClaimDomain(&domain_);
+  // A domain no service test or other bench holds now.
+  domain_ = 10 + static_cast<uint32_t>(getpid()) % 200;
+  domain_lock_fd_ = ClaimTestDomain(&domain_);
   SEMVS_THROW_UNLESS(domain_lock_fd_ >= 0, "bench rig: every DDS domain in [10, 209] is held by a test");
   std::filesystem::create_directories(o_.run_dir);
   dds::ParticipantOptions po;

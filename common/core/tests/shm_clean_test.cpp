@@ -1,4 +1,5 @@
 #include "semvs/common/shm_clean.h"
+#include "semvs/common/domain_lock.h"
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -84,3 +85,24 @@ TEST_F(ShmClean, MissingDirectoryIsNotAnError) {
 
 }  // namespace
 }  // namespace semvs
+
+// ClaimTestDomain (domain_lock.h): a held domain is skipped, a released one
+// can be claimed again.
+TEST(DomainLock, AHeldDomainIsSkippedAndFreedWhenItsFdCloses) {
+  uint32_t a = 209;
+  const int fd_a = semvs::ClaimTestDomain(&a);
+  ASSERT_GE(fd_a, 0);
+  uint32_t b = a;
+  const int fd_b = semvs::ClaimTestDomain(&b);
+  ASSERT_GE(fd_b, 0);
+  EXPECT_NE(b, a);
+  EXPECT_GE(b, 10u);
+  EXPECT_LE(b, 209u);
+  ::close(fd_a);
+  uint32_t c = a;
+  const int fd_c = semvs::ClaimTestDomain(&c);
+  ASSERT_GE(fd_c, 0);
+  EXPECT_EQ(c, a);
+  ::close(fd_b);
+  ::close(fd_c);
+}

@@ -33,15 +33,44 @@ const char* ToString(msg::LifecycleState state) {
   return "?";
 }
 
+namespace {
+// A quarter of the writer's liveliness lease; 250 ms when it is infinite.
+std::chrono::nanoseconds AssertPeriod(fdds::DataWriter* w) {
+  const fdds::LivelinessQosPolicy& l = w->get_qos().liveliness();
+  if (l.lease_duration == eprosima::fastrtps::c_TimeInfinite) return std::chrono::milliseconds(250);
+  const auto lease = std::chrono::seconds(l.lease_duration.seconds) + std::chrono::nanoseconds(l.lease_duration.nanosec);
+  return std::max<std::chrono::nanoseconds>(lease / 4, std::chrono::milliseconds(10));
+}
+}  // namespace
+
 HealthPublisher::HealthPublisher(Participant& p, std::string service)
-    : service_(std::move(service)), writer_(p, topics::kHealth, qos::kHealth) {}
+    : service_(std::move(service)), writer_(p, topics::kHealth, qos::kHealth) {
+  asserter_ = std::thread([this, period = AssertPeriod(writer_.raw())] { AssertLoop(period); });
+}
+
+HealthPublisher::~HealthPublisher() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  if (asserter_.joinable()) asserter_.join();
+}
+
+void HealthPublisher::AssertLoop(std::chrono::nanoseconds period) {
+  std::unique_lock<std::mutex> lock(mu_);
+  while (!cv_.wait_for(lock, period, [this] { return stop_; })) {
+    if (!last_) continue;  // nothing said yet: the service is not up
+    last_->header().stamp(NowTime());
+    last_->header().seq(++seq_);
+    writer_.Write(*last_);
+  }
+}
 
 void HealthPublisher::Publish(msg::LifecycleState lifecycle, msg::HealthLevel level, const std::string& message) {
   msg::Health h;
   h.service(service_);
-  h.header().stamp(NowTime());
   h.header().frame_id("");
-  h.header().seq(++seq_);
   h.lifecycle(lifecycle);
   h.level(level);
   h.message(message);
@@ -49,7 +78,11 @@ void HealthPublisher::Publish(msg::LifecycleState lifecycle, msg::HealthLevel le
   char host[64] = {0};
   ::gethostname(host, sizeof host - 1);
   h.host(host);
+  std::lock_guard<std::mutex> lock(mu_);
+  h.header().stamp(NowTime());
+  h.header().seq(++seq_);
   writer_.Write(h);
+  last_ = h;
 }
 
 namespace {
@@ -150,6 +183,16 @@ void HealthMonitor::RetryCandidates() {
     if (s.alive && !s.writer.empty() && s.writer != participant_.guid_prefix() &&
         participant_.DiscoveredName(s.writer).empty())
       LostWriter(name);
+  // A bound writer silent for a lease is lost: HealthPublisher says its
+  // health again every quarter lease (liveliness from Fast DDS 2.9 alone
+  // came only at the participant lease, see health.h).
+  const auto now = Clock::now();
+  for (auto& [name, s] : services_)
+    if (s.alive && !s.writer.empty() && now - s.updated > kSilentLease) {
+      spdlog::info("health monitor: '{}' silent for {:.2f} s: lost", name,
+                   std::chrono::duration<double>(now - s.updated).count());
+      LostWriter(name);
+    }
   for (auto it = candidates_.begin(); it != candidates_.end();) {
     std::string why;
     const std::string name = it->first;
@@ -222,6 +265,17 @@ bool HealthMonitor::IsHealthy(const std::string& service) {
          (it->second.last.level() == msg::HEALTH_OK || it->second.last.level() == msg::HEALTH_DEGRADED);
 }
 
+std::string HealthMonitor::WhyNotHealthy(const std::string& service) {
+  std::lock_guard<std::mutex> lock(mu_);
+  RetryCandidates();
+  auto it = services_.find(service);
+  if (it == services_.end() || !it->second.alive) return "disappeared";
+  const msg::Health& h = it->second.last;
+  if (h.lifecycle() != msg::LIFECYCLE_ACTIVE) return std::string("is ") + ToString(h.lifecycle());
+  if (h.level() == msg::HEALTH_OK || h.level() == msg::HEALTH_DEGRADED) return "";
+  return std::string("reports ") + ToString(h.level()) + ": " + h.message();
+}
+
 bool HealthMonitor::WaitHealthy(const std::string& service, std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mu_);
   const auto deadline = Clock::now() + timeout;
@@ -231,7 +285,8 @@ bool HealthMonitor::WaitHealthy(const std::string& service, std::chrono::millise
     return it != services_.end() && it->second.alive && it->second.last.lifecycle() == msg::LIFECYCLE_ACTIVE &&
            (it->second.last.level() == msg::HEALTH_OK || it->second.last.level() == msg::HEALTH_DEGRADED);
   };
-  // Re-checked every 100 ms too: a candidate may become bindable without an event.
+  // Re-checked every 100 ms too: a candidate may become bindable, or a
+  // writer fall silent, without an event.
   while (!healthy()) {
     if (Clock::now() >= deadline) return false;
     cv_.wait_for(lock, std::min<std::chrono::nanoseconds>(std::chrono::milliseconds(100), deadline - Clock::now()));
@@ -241,10 +296,18 @@ bool HealthMonitor::WaitHealthy(const std::string& service, std::chrono::millise
 
 bool HealthMonitor::WaitGone(const std::string& service, std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mu_);
-  return cv_.wait_for(lock, timeout, [&] {
+  const auto deadline = Clock::now() + timeout;
+  const auto gone = [&] {
+    RetryCandidates();
     auto it = services_.find(service);
     return it != services_.end() && !it->second.alive;
-  });
+  };
+  // Re-checked every 50 ms: a silent writer is lost without an event.
+  while (!gone()) {
+    if (Clock::now() >= deadline) return false;
+    cv_.wait_for(lock, std::min<std::chrono::nanoseconds>(std::chrono::milliseconds(50), deadline - Clock::now()));
+  }
+  return true;
 }
 
 }  // namespace semvs::dds

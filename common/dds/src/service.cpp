@@ -59,6 +59,15 @@ void ManagedService::ReportDegraded(const std::string& message) {
   PublishHealth(msg::HEALTH_DEGRADED, message);
 }
 
+void ManagedService::ReportBadFrame(const std::string& why) {
+  ++bad_frames_;
+  if (bad_frames_ == 1 || bad_frames_ % 100 == 0) spdlog::warn("frame dropped ({} so far): {}", bad_frames_, why);
+  const auto now = std::chrono::steady_clock::now();
+  if (bad_frames_ > 1 && now - bad_frame_reported_ < std::chrono::seconds(1)) return;
+  bad_frame_reported_ = now;
+  PublishHealth(msg::HEALTH_DEGRADED, std::to_string(bad_frames_) + " frame(s) dropped; the last: " + why);
+}
+
 void ManagedService::Fault(const std::string& message) {
   spdlog::critical("fault: {}", message);
   faulted_ = true;

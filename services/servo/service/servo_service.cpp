@@ -59,7 +59,7 @@ class ServoService : public dds::ManagedService {
     dds_->desired_topic = participant().MakeWriter<msg::ServoDesired>(dds::topics::kServoDesired, dds::qos::kState);
     dds_->frames = std::make_unique<dds::FrameInput>(
         participant(), dispatcher(), frame_transport(), [this](const dds::FrameRef& f) { OnFrame(f); },
-        [this](const std::string& why) { ReportError(why); });
+        [this](const std::string& why) { ReportBadFrame(why); });
     // Frames only from imaging's process (writer_binding.h); lenient until
     // imaging's health is seen, so a test peer without health still feeds it.
     dds_->health = std::make_unique<dds::HealthMonitor>(participant());

@@ -155,7 +155,8 @@ class SupervisorService : public dds::ManagedService {
   void Check() {
     if (abort_) throw RunAborted("aborted by request");
     for (const auto& s : watched_)
-      if (!health_->IsHealthy(s)) throw std::runtime_error("required service '" + s + "' disappeared");
+      if (const std::string why = health_->WhyNotHealthy(s); !why.empty())
+        throw std::runtime_error("required service '" + s + "' " + why);
   }
 
   // Stops the stage (io_->StopStageMs) and says how long it took.
@@ -273,6 +274,8 @@ class SupervisorService : public dds::ManagedService {
   void RunPosition(const msg::SupervisorRequest& req, msg::SupervisorReply* rep) {
     const auto t0 = dds::Clock::now();
     const PositionOptions po = LoopOptions(req);
+    const std::string resent = teacher_->EnsureServoHasGoal(&*goal_);
+    if (!resent.empty()) spdlog::info("supervisor: {}", resent);
     const TaughtGoal& g = *goal_;
     Teach teach;
     teach.desired = cv::Mat(static_cast<int>(g.desired.height()), static_cast<int>(g.desired.width()), CV_8UC1,
@@ -306,6 +309,7 @@ class SupervisorService : public dds::ManagedService {
       spdlog::info("supervisor: removed the old report {} (retention: {} runs, {} MB)", gone,
                    o_.retention.keep_runs, o_.retention.max_total_mb);
     FillReply(po, *run, index.ok() ? *index : index.status().ToString(), rep);
+    if (!resent.empty()) rep->status().message(rep->status().message() + "; " + resent);
   }
 
   static void FillReply(const PositionOptions& po, const RunSummary& run, const std::string& report,

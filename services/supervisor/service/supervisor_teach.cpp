@@ -46,11 +46,13 @@ TaughtGoal Teacher::Teach(msg::SupervisorReply* rep) {
   if (WantDepthMap(servo_said, &map_note)) {
     const msg::DepthMap map = MeasureDepthMap(a.frame, goal.optics.depth_of_field_um, rep);
     servo_said = SetDesiredOnMap(a.frame, map);
+    goal.map = map;
     map_note = "; height map measured (" + std::to_string(map.frames()) + " frames, coverage " +
                std::to_string(map.coverage()) + ")";
   }
   FillPriors(servo_said, rep);
   goal.desired = a.frame;
+  goal.servo_writer = health_.BoundWriter("servo");
   io_.set_desired(a.frame);
   goal.g_desired = a.dfd.gradient_g();
   goal.goal_pose = a.frame.stage_pose_known() ? std::optional<Pose6>(dds::FromMsg(a.frame.stage_pose())) : std::nullopt;
@@ -164,6 +166,20 @@ void Teacher::LearnOptics() {
   }
   if (!LearnedModel())
     throw std::runtime_error("optics training sweep: dfd learned no optics (" + done->status().message() + ")");
+}
+
+std::string Teacher::EnsureServoHasGoal(TaughtGoal* goal) {
+  const std::string now = health_.BoundWriter("servo");
+  if (now.empty() || now == goal->servo_writer) return "";
+  if (goal->map) {
+    SetDesiredOnMap(goal->desired, *goal->map);
+  } else {
+    SetDesired(goal->desired);
+  }
+  const std::string what = "the servo was restarted since the teach (" + goal->servo_writer + " -> " + now +
+                           "): its desired image was sent again" + (goal->map ? " with the measured height map" : "");
+  goal->servo_writer = now;
+  return what;
 }
 
 // SERVO_SET_DESIRED with `f`; returns the servo's reply message (it names

@@ -34,6 +34,8 @@ struct TaughtGoal {
   double g_peak_offset_um = 0;        // MeasureGPeak (0: not measured)
   std::optional<Pose6> goal_pose;     // the frame's stage readback
   OpticsPrior optics;
+  std::optional<msg::DepthMap> map;   // the height map the servo took with `desired`
+  std::string servo_writer;           // the servo process that holds `desired` (its bound writer)
 };
 
 class Teacher {
@@ -46,6 +48,12 @@ class Teacher {
   // SUP_TEACH; fills the reply's priors and message. Throws on failure
   // (RunStopped when the G-peak moves failed: the stage is stopped already).
   TaughtGoal Teach(msg::SupervisorReply* rep);
+
+  // A servo that was restarted since `goal` was taught holds no desired
+  // image: sends it again (with its height map, if one was measured) when the
+  // servo's bound writer is not the one that took it. Returns what was done
+  // ("" = nothing: the same servo); throws when the servo refuses.
+  std::string EnsureServoHasGoal(TaughtGoal* goal);
 
   // The projection model of the running imaging scenario ("parallel",
   // "perspective"), "" when imaging has published no column state.

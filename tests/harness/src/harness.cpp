@@ -1,11 +1,11 @@
 #include "semvs/testing/harness.h"
 
-#include <fcntl.h>
 #include <gtest/gtest.h>
-#include <sys/file.h>
 #include <unistd.h>
 
 #include <filesystem>
+
+#include "semvs/common/domain_lock.h"
 
 namespace semvs::testing {
 
@@ -20,28 +20,9 @@ uint32_t TestDomainId() {
   return 10 + h % 200;
 }
 
-namespace {
-// Claims a domain no other test on this host holds right now (SHM is shared
-// across network namespaces, so concurrent tests must not share a domain):
-// starting at the test's hashed id, the first whose lock file can be locked.
-int ClaimDomain(uint32_t* domain) {
-  for (uint32_t i = 0; i < 200; ++i) {
-    const uint32_t d = 10 + (*domain - 10 + i) % 200;
-    const std::string path = "/tmp/semvs-test-domain-" + std::to_string(d) + ".lock";
-    const int fd = ::open(path.c_str(), O_CREAT | O_RDWR, 0666);
-    if (fd < 0) continue;
-    if (::flock(fd, LOCK_EX | LOCK_NB) == 0) {
-      *domain = d;
-      return fd;
-    }
-    ::close(fd);
-  }
-  return -1;
-}
-}  // namespace
 
 ServiceTest::ServiceTest(const std::string& profile) : domain_(TestDomainId()) {
-  domain_lock_fd_ = ClaimDomain(&domain_);
+  domain_lock_fd_ = ClaimTestDomain(&domain_);
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
   log_dir_ = std::string(SEMVS_TEST_LOG_DIR) + "/" +
              (info ? std::string(info->test_suite_name()) + "." + info->name() : "test");

@@ -18,22 +18,42 @@
 #include <condition_variable>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "semvs/dds/participant.h"
 
 namespace semvs::dds {
 
+// Liveliness: besides the DDS lease (MANUAL_BY_TOPIC, 1 s), HealthPublisher
+// says the last health again every quarter lease from its own thread, and
+// HealthMonitor takes a bound writer silent for kSilentLease as lost: a dead,
+// stopped or cut-off process is seen lost 0.75-1 s after the fault by every
+// monitor. Fast DDS 2.9's own liveliness change came only at the participant
+// lease (3 s) in a domain of several participants (AUTOMATIC: every writer a
+// reader knows is renewed whenever any participant asserts — eProsima/Fast-DDS
+// #4373; MANUAL_BY_TOPIC measured no better here), so it is not relied upon.
 class HealthPublisher {
  public:
   HealthPublisher(Participant& p, std::string service);
+  ~HealthPublisher();
+  HealthPublisher(const HealthPublisher&) = delete;
+  HealthPublisher& operator=(const HealthPublisher&) = delete;
   void Publish(msg::LifecycleState lifecycle, msg::HealthLevel level, const std::string& message);
 
  private:
+  void AssertLoop(std::chrono::nanoseconds period);
+
   std::string service_;
   Writer<msg::Health> writer_;
-  uint64_t seq_ = 0;
+  uint64_t seq_ = 0;                  // guarded by mu_, like last_
+  std::optional<msg::Health> last_;   // said again by AssertLoop
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+  std::thread asserter_;
 };
 
 struct ServiceHealth {
@@ -52,6 +72,8 @@ const char* ToString(msg::LifecycleState state);
 
 class HealthMonitor {
  public:
+  // A bound writer with no health sample for this long is lost (health.h top).
+  static constexpr std::chrono::milliseconds kSilentLease{1000};
   explicit HealthMonitor(Participant& p);
   ~HealthMonitor();
 
@@ -61,6 +83,9 @@ class HealthMonitor {
   // Waits until `service` is not alive (writer gone) — or timeout.
   bool WaitGone(const std::string& service, std::chrono::milliseconds timeout);
   bool IsHealthy(const std::string& service);
+  // "" when `service` is healthy; else why not, after its name: "disappeared"
+  // (never seen, or its writer lost), "reports error: <message>", "is <lifecycle>".
+  std::string WhyNotHealthy(const std::string& service);
   // Waits until any health sample or liveliness change arrives (or timeout).
   bool WaitForChange(std::chrono::milliseconds timeout);
   // The hex GUID prefix of the participant `service` is bound to ("" = none yet).

@@ -180,6 +180,13 @@ class Client {
   }
 
   const std::string& requester() const { return guid_; }
+  // Requests with replies taken off the wire that nobody has claimed yet
+  // (at most kMaxPendingRequests).
+  size_t pending_requests() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return pending_.size();
+  }
+  static constexpr size_t kMaxPendingRequests = 64;
 
  private:
   // Takes every available reply into the per-request queues (mu_ held).
@@ -196,7 +203,6 @@ class Client {
     // per run kept here before).
     while (pending_.size() > kMaxPendingRequests) pending_.erase(pending_.begin());
   }
-  static constexpr size_t kMaxPendingRequests = 64;
   static Result<Rep> ToResult(Rep rep) {
     switch (rep.status().code()) {
       case msg::REPLY_REFUSED: return Status(StatusCode::kRefused, rep.status().message());

@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -75,6 +76,13 @@ class ManagedService {
   // supervisor keeps it as a required service) but something it was asked
   // for failed.
   void ReportDegraded(const std::string& message);
+  // A frame that could not be used (malformed, or a zero-copy sample the
+  // writer reused while it was read): the frame is dropped, not the service.
+  // Logged (the first and every 100th), counted, and HEALTH_DEGRADED with the
+  // count and the last reason — published on the first bad frame and then at
+  // most once a second, so a flood of bad frames does not flood the health topic.
+  void ReportBadFrame(const std::string& why);
+  uint64_t bad_frames() const { return bad_frames_; }
   // A fault the service cannot serve through: logs, deactivates, stops Serve().
   void Fault(const std::string& message);
 
@@ -88,6 +96,8 @@ class ManagedService {
   Dispatcher dispatcher_;
   FrameTransport frame_transport_ = FrameTransport::kAuto;
   bool faulted_ = false;
+  uint64_t bad_frames_ = 0;
+  std::chrono::steady_clock::time_point bad_frame_reported_{};
 };
 
 // Entry point of a service executable.
