@@ -211,6 +211,21 @@
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>
     </data_reader>
+    <!--
+      The same frames, best effort: no acknowledgement between the processes
+      (in-place p50 about half the reliable reader's, docs/topics.md), but
+      frames written before the reader is attached to the writer's pool are
+      lost. FrameInput uses it in auto mode, where the copying reader covers
+      that start (frame_transport.h, ZeroCopyReliability).
+    -->
+    <data_reader profile_name="image_zero_copy_best_effort">
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>
+    </data_reader>
 
     <!-- command / request / reply: reliable, keep last 10, volatile; stale commands expire. -->
     <data_writer profile_name="command">

@@ -26,6 +26,9 @@ if(SEMVS_BUILD_TESTS)
   add_test(NAME Transport.ZeroCopyAndCopyingReaders
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/zero_copy_frames.sh $<TARGET_FILE:semvs_frame_peer>)
   set_tests_properties(Transport.ZeroCopyAndCopyingReaders PROPERTIES TIMEOUT 180 LABELS "service;transport")
+  add_test(NAME Transport.ZeroCopyMiddlewareDeliveryInPlaceFill
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/zero_copy_middleware.sh $<TARGET_FILE:semvs_frame_peer>)
+  set_tests_properties(Transport.ZeroCopyMiddlewareDeliveryInPlaceFill PROPERTIES TIMEOUT 180 LABELS "service;transport")
   add_test(NAME Transport.ZeroCopyFallbackAcrossNamespaces
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/zero_copy_fallback.sh $<TARGET_FILE:semvs_frame_peer>)
   set_tests_properties(Transport.ZeroCopyFallbackAcrossNamespaces PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180

@@ -1,8 +1,12 @@
 // semvs_frame_peer: the two ends of the zero-copy / copying frame tests.
 //   semvs_frame_peer pub --width W --height H --encoding mono8|mono16 --count N
-//                        --zero-copy-readers K --copy-readers J [--profile P]
+//                        --zero-copy-readers K --copy-readers J [--fill copy|in-place] [--profile P]
 //   semvs_frame_peer sub --transport copy|zero-copy|auto --width W --height H
-//                        --encoding E --count N [--expect-path zero-copy|copy] [--profile P]
+//                        --encoding E --count N [--expect-path zero-copy|copy]
+//                        [--delivery loop|middleware] [--profile P]
+// --fill in-place renders the zero-copy frame straight into a loaned sample
+// (ZeroCopyFrameWriter::Loan); --delivery middleware runs the handler on
+// Fast DDS's data-sharing listener thread (FrameDelivery::kMiddleware).
 // The publisher writes every frame on both paths, as imaging does (the
 // plain zero-copy topic of its size class and the copying topic), once K
 // zero-copy and J copying readers are matched; pixel (r, c) of frame s is
@@ -12,6 +16,8 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <mutex>
+#include <optional>
 #include <thread>
 
 #include "semvs/dds/convert.h"
@@ -26,6 +32,7 @@ namespace {
 
 struct Args {
   std::string mode, transport = "auto", encoding = "mono8", expect_path, profile = "semvs_loopback";
+  std::string fill = "copy", delivery = "loop";
   int width = 640, height = 480, count = 10, zero_copy_readers = 0, copy_readers = 0;
 };
 
@@ -34,10 +41,9 @@ uint32_t Pattern(int r, int c, uint64_t seq, bool mono16) {
   return mono16 ? (v & 0xffff) : (v & 0xff);
 }
 
-Frame MakeFrame(const Args& a, uint64_t seq) {
+// Fills `f` (its image already rows x cols of the encoding) for frame `seq`.
+void FillFrame(const Args& a, uint64_t seq, Frame& f) {
   const bool mono16 = a.encoding == "mono16";
-  Frame f;
-  f.image.create(a.height, a.width, mono16 ? CV_16UC1 : CV_8UC1);
   for (int r = 0; r < a.height; ++r)
     for (int c = 0; c < a.width; ++c) {
       if (mono16) f.image.at<uint16_t>(r, c) = static_cast<uint16_t>(Pattern(r, c, seq, true));
@@ -50,7 +56,22 @@ Frame MakeFrame(const Args& a, uint64_t seq) {
   f.working_distance_mm = 10.5;
   f.dwell_time_us = 0.4;
   f.stage_pose = Pose6{1.5, -2.5, 3.5, 0.01, 0.02, 0.03};
+}
+
+Frame MakeFrame(const Args& a, uint64_t seq) {
+  Frame f;
+  f.image.create(a.height, a.width, a.encoding == "mono16" ? CV_16UC1 : CV_8UC1);
+  FillFrame(a, seq, f);
   return f;
+}
+
+// The zero-copy write of frame `seq`, copied from `f` or rendered in place.
+bool WriteZeroCopy(dds::ZeroCopyFrameWriter& zc, const Args& a, const Frame& f) {
+  if (a.fill == "copy") return zc.Write(f, f.seq + 1);
+  std::optional<dds::LoanedFrame> loan = zc.Loan(a.height, a.width, a.encoding == "mono16" ? CV_16UC1 : CV_8UC1);
+  if (!loan) return false;
+  FillFrame(a, f.seq, loan->frame());
+  return loan->Publish(f.seq + 1);
 }
 
 std::string CheckFrame(const dds::FrameRef& ref, const Args& a) {
@@ -99,7 +120,7 @@ int RunPub(const Args& a) {
     std::this_thread::sleep_until(next);  // a 20 Hz frame clock, not a synchronisation
     next += 50ms;
     const Frame f = MakeFrame(a, static_cast<uint64_t>(i));
-    if (!zc.Write(f, f.seq + 1)) {
+    if (!WriteZeroCopy(zc, a, f)) {
       std::fprintf(stderr, "pub: zero-copy write of frame %d refused\n", i);
       return 1;
     }
@@ -134,9 +155,13 @@ int RunSub(const Args& a) {
   dds::Dispatcher d;
   int good = 0;
   std::string error;
+  std::mutex mu;  // middleware delivery: the handler runs beside the loop's timer
+  const dds::FrameDelivery delivery = a.delivery == "middleware" ? dds::FrameDelivery::kMiddleware
+                                                                  : dds::FrameDelivery::kLoop;
   dds::FrameInput in(
       p, d, *t,
       [&](const dds::FrameRef& ref) {
+        std::lock_guard<std::mutex> lock(mu);
         if (const std::string e = CheckFrame(ref, a); !e.empty()) {
           error = "frame " + std::to_string(ref.frame.seq) + ": " + e;
           d.Stop();
@@ -145,23 +170,28 @@ int RunSub(const Args& a) {
         if (++good >= a.count) d.Stop();
       },
       [&](const std::string& why) {
+        std::lock_guard<std::mutex> lock(mu);
         error = why;
         d.Stop();
-      });
+      },
+      delivery);
   const auto deadline = std::chrono::steady_clock::now() + 60s;
   d.Every(100ms, [&] {
+    std::lock_guard<std::mutex> lock(mu);
     if (std::chrono::steady_clock::now() > deadline) {
       error = "timeout after " + std::to_string(good) + " frames";
       d.Stop();
     }
   });
-  std::printf("sub: ready (%s)\n", a.transport.c_str());
+  std::printf("sub: ready (%s, delivery %s)\n", a.transport.c_str(), dds::ToString(in.delivery()));
   std::fflush(stdout);
   d.Run();
-  const dds::FrameInputStats& s = in.stats();
+  const dds::FrameInputStats s = in.stats();
+  const bool copy_kept = in.copy_reader_active();
+  std::lock_guard<std::mutex> lock(mu);  // after FrameInput's calls: a late handler holds its lock, then this
   std::printf("sub: %d frames verified byte for byte (zero-copy %lu, copied %lu, duplicates %lu, copy reader %s)\n",
               good, static_cast<unsigned long>(s.zero_copy), static_cast<unsigned long>(s.copied),
-              static_cast<unsigned long>(s.duplicates), in.copy_reader_active() ? "kept" : "dropped");
+              static_cast<unsigned long>(s.duplicates), copy_kept ? "kept" : "dropped");
   if (!error.empty()) {
     std::fprintf(stderr, "sub: %s\n", error.c_str());
     return 1;
@@ -170,7 +200,7 @@ int RunSub(const Args& a) {
     std::fprintf(stderr, "sub: expected every frame by the copying path\n");
     return 1;
   }
-  if (a.expect_path == "zero-copy" && (s.zero_copy == 0 || (*t == dds::FrameTransport::kAuto && in.copy_reader_active()))) {
+  if (a.expect_path == "zero-copy" && (s.zero_copy == 0 || (*t == dds::FrameTransport::kAuto && copy_kept))) {
     std::fprintf(stderr, "sub: expected the zero-copy path (and, auto, the copying reader dropped)\n");
     return 1;
   }
@@ -192,6 +222,8 @@ int FramePeerMain(int argc, char** argv) {
   app.add_option("--copy-readers", a.copy_readers);
   app.add_option("--expect-path", a.expect_path)->check(CLI::IsMember({"zero-copy", "copy"}));
   app.add_option("--profile", a.profile);
+  app.add_option("--fill", a.fill, "pub: copy|in-place")->check(CLI::IsMember({"copy", "in-place"}));
+  app.add_option("--delivery", a.delivery, "sub: loop|middleware")->check(CLI::IsMember({"loop", "middleware"}));
   CLI11_PARSE(app, argc, argv);
   return a.mode == "pub" ? RunPub(a) : RunSub(a);
 }

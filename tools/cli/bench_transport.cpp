@@ -247,8 +247,9 @@ int RunBench(int argc, char** argv) {
       if (!json) bench::PrintRow(r);
       out["results"].push_back(r);
     }
-    if (!no_zero_copy) {
-      nlohmann::json r = bench::RunZeroCopyRow(self, s, seconds, 30, domain, dir);
+    for (const char* reader : {"reliable", "best-effort"}) {
+      if (no_zero_copy) break;
+      nlohmann::json r = bench::RunZeroCopyRow(self, s, seconds, 30, domain, dir, reader);
       r["secure"] = false;
       if (!json) bench::PrintRow(r);
       out["results"].push_back(r);

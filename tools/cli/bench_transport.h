@@ -46,8 +46,9 @@ nlohmann::json ParseDdsperfPing(const std::string& log, const Size& s);
 void PrintDdsperfRow(const nlohmann::json& d);
 
 // The zero-copy row on one host (FrameS/M/L, data sharing, loans).
+// `reader`: "reliable" (transport "zero-copy") or "best-effort" ("zero-copy-best-effort").
 nlohmann::json RunZeroCopyRow(const std::string& self, const Size& s, double seconds, double rate_hz, int domain,
-                              const std::string& dir);
+                              const std::string& dir, const std::string& reader);
 
 // `--lab`: two network namespaces joined by a veth pair, a discovery
 // server, the semvs_lab profile, ddsperf over the same link. Returns the

@@ -172,6 +172,17 @@ int RunLabBench(const LabOptions& o, const std::string& self, nlohmann::json* ou
                                            std::to_string(kDiscoveryPort)});
   Process server("discovery-server", server_cmd.front(), {server_cmd.begin() + 1, server_cmd.end()}, {},
                  dir + "/discovery-server.log");
+  // Peers started before the server listens can stay undiscovered past the
+  // publisher's 20 s match wait (the first row failed that way): wait for
+  // the server's banner, a condition polled with a deadline.
+  const auto server_deadline = std::chrono::steady_clock::now() + 15s;
+  while (ReadFile(server.log_path()).find("Server is running") == std::string::npos) {
+    if (std::chrono::steady_clock::now() > server_deadline) {
+      *why = "the discovery server did not start (see " + server.log_path() + ")";
+      return 1;
+    }
+    std::this_thread::sleep_for(50ms);  // polling the log for the banner, bounded above
+  }
   const int domain = 200 + getpid() % 30;
   (*out)["lab"] = {{"namespaces", {net.a(), net.b()}},
                    {"addresses", {net.ip_a(), net.ip_b()}},

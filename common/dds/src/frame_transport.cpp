@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <stdexcept>
+#include <variant>
 #include <tuple>
 #include <type_traits>
 
@@ -23,6 +25,8 @@ namespace {
 
 // Handled frames remembered to skip the same frame coming by the other path.
 constexpr size_t kRecentFrames = 32;
+// The best-effort zero-copy reader profile (deploy/qos/semvs_qos.xml).
+constexpr char kImageZeroCopyBestEffort[] = "image_zero_copy_best_effort";
 // How often an auto FrameInput checks that its zero-copy writer is still there.
 constexpr std::chrono::milliseconds kFallbackCheck{200};
 
@@ -64,6 +68,14 @@ const char* ToString(FrameTransport t) {
     case FrameTransport::kCopy: return "copy";
     case FrameTransport::kZeroCopy: return "zero-copy";
     case FrameTransport::kAuto: return "auto";
+  }
+  return "?";
+}
+
+const char* ToString(FrameDelivery d) {
+  switch (d) {
+    case FrameDelivery::kLoop: return "loop";
+    case FrameDelivery::kMiddleware: return "middleware";
   }
   return "?";
 }
@@ -181,6 +193,63 @@ bool ZeroCopyFrameWriter::Write(const Frame& f, uint64_t request_id) {
   return false;
 }
 
+struct LoanedFrame::Impl {
+  template <typename T>
+  Impl(WriterLoan<T>&& l, int rows, int cols, int cv_type) : loan(std::in_place_type<WriterLoan<T>>, std::move(l)) {
+    std::visit([&](auto& w) { pixels = w->pixels().data(); }, loan);
+    frame.image = cv::Mat(rows, cols, cv_type, pixels);
+  }
+  std::variant<WriterLoan<msg::FrameS>, WriterLoan<msg::FrameM>, WriterLoan<msg::FrameL>> loan;
+  uint8_t* pixels = nullptr;
+  Frame frame;
+};
+
+LoanedFrame::LoanedFrame(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+LoanedFrame::LoanedFrame(LoanedFrame&&) noexcept = default;
+LoanedFrame::~LoanedFrame() = default;
+
+Frame& LoanedFrame::frame() { return impl_->frame; }
+
+bool LoanedFrame::Publish(uint64_t request_id) {
+  if (!impl_) return false;
+  const std::unique_ptr<Impl> spent = std::move(impl_);
+  const cv::Mat& m = spent->frame.image;
+  if (m.data != spent->pixels || !m.isContinuous() || (m.type() != CV_8UC1 && m.type() != CV_16UC1)) {
+    spdlog::error("frames: a loaned frame's image was replaced before Publish(); not published");
+    return false;  // the loan goes back to the pool with `spent`
+  }
+  return std::visit(
+      [&](auto& w) {
+        FillPlainInfo(spent->frame, request_id, &w->info());
+        return w.Write();
+      },
+      spent->loan);
+}
+
+namespace {
+
+template <typename T>
+std::optional<LoanedFrame> LoanFrom(Writer<T>& w, int rows, int cols, int cv_type) {
+  std::optional<WriterLoan<T>> loan = LoanSample(w);
+  if (!loan) return std::nullopt;
+  return LoanedFrame(std::make_unique<LoanedFrame::Impl>(std::move(*loan), rows, cols, cv_type));
+}
+
+}  // namespace
+
+std::optional<LoanedFrame> ZeroCopyFrameWriter::Loan(int rows, int cols, int cv_type) {
+  if (rows <= 0 || cols <= 0 || (cv_type != CV_8UC1 && cv_type != CV_16UC1)) return std::nullopt;
+  const uint64_t bytes = static_cast<uint64_t>(rows) * static_cast<uint64_t>(cols) * (cv_type == CV_16UC1 ? 2 : 1);
+  const std::optional<FrameClass> c = FrameClassFor(bytes);
+  if (!c) return std::nullopt;
+  switch (*c) {
+    case FrameClass::kS: return LoanFrom(*impl_->s, rows, cols, cv_type);
+    case FrameClass::kM: return LoanFrom(*impl_->m, rows, cols, cv_type);
+    case FrameClass::kL: return LoanFrom(*impl_->l, rows, cols, cv_type);
+  }
+  return std::nullopt;
+}
+
 int ZeroCopyFrameWriter::matched() const {
   return impl_->s->matched() + impl_->m->matched() + impl_->l->matched();
 }
@@ -201,17 +270,80 @@ bool ZeroCopyFrameWriter::WaitForAcknowledgments(std::chrono::milliseconds timeo
 
 // ---- reader side ----
 
+namespace {
+
+// A data-sharing reader of one class. Data is announced on its status
+// condition (loop delivery) or by calling `on_data` on the middleware's
+// thread (DeliverOnMiddlewareThread).
+template <typename T>
+class PlainReader {
+ public:
+  PlainReader(Participant& p, const char* topic, const char* profile) : participant_(p), topic_(topic) {
+    listener_.owner = this;
+    reader_ = p.subscriber()->create_datareader_with_profile(p.TopicFor<T>(topic), profile, &listener_,
+                                                             fdds::StatusMask::subscription_matched());
+    if (!reader_) ThrowEntityError(p, "data reader", topic, profile);
+    reader_->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
+  }
+  ~PlainReader() {
+    reader_->set_listener(nullptr);
+    participant_.subscriber()->delete_datareader(reader_);  // joins the middleware's threads for it
+  }
+  PlainReader(const PlainReader&) = delete;
+  PlainReader& operator=(const PlainReader&) = delete;
+
+  void DeliverOnMiddlewareThread(std::function<void()> fn) {
+    listener_.on_data = std::move(fn);
+    fdds::StatusMask mask = fdds::StatusMask::subscription_matched();
+    mask << fdds::StatusMask::data_available();
+    reader_->set_listener(&listener_, mask);
+    reader_->get_statuscondition().set_enabled_statuses(fdds::StatusMask::none());
+  }
+  int matched() const { return matches_.count(); }
+  bool WaitForMatch(int at_least, std::chrono::milliseconds timeout) const {
+    return matches_.WaitFor(at_least, timeout);
+  }
+  fdds::StatusCondition& condition() { return reader_->get_statuscondition(); }
+  fdds::DataReader* raw() { return reader_; }
+  const std::string& topic() const { return topic_; }
+
+ private:
+  struct Listener : fdds::DataReaderListener {
+    PlainReader* owner = nullptr;
+    std::function<void()> on_data;
+    void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) override {
+      owner->matches_.Set(s.current_count);
+    }
+    void on_data_available(fdds::DataReader*) override {
+      if (on_data) on_data();
+    }
+  };
+  Participant& participant_;
+  std::string topic_;
+  MatchCounter matches_;
+  Listener listener_;
+  fdds::DataReader* reader_ = nullptr;
+};
+
+}  // namespace
+
 struct FrameInput::Plain {
-  Plain(uint32_t domain_id, const std::string& name) : local(LocalOptions(domain_id, name)) {
-    s = local.MakeReader<msg::FrameS>(ZeroCopyTopic(FrameClass::kS), qos::kImageZeroCopy);
-    m = local.MakeReader<msg::FrameM>(ZeroCopyTopic(FrameClass::kM), qos::kImageZeroCopy);
-    l = local.MakeReader<msg::FrameL>(ZeroCopyTopic(FrameClass::kL), qos::kImageZeroCopy);
+  Plain(uint32_t domain_id, const std::string& name, const char* profile) : local(LocalOptions(domain_id, name)) {
+    s = std::make_unique<PlainReader<msg::FrameS>>(local, ZeroCopyTopic(FrameClass::kS), profile);
+    m = std::make_unique<PlainReader<msg::FrameM>>(local, ZeroCopyTopic(FrameClass::kM), profile);
+    l = std::make_unique<PlainReader<msg::FrameL>>(local, ZeroCopyTopic(FrameClass::kL), profile);
+  }
+  ~Plain() {
+    // The readers first: their middleware threads may be delivering.
+    s.reset();
+    m.reset();
+    l.reset();
   }
   int matched() const { return s->matched() + m->matched() + l->matched(); }
   Participant local;
-  std::unique_ptr<Reader<msg::FrameS>> s;
-  std::unique_ptr<Reader<msg::FrameM>> m;
-  std::unique_ptr<Reader<msg::FrameL>> l;
+  std::unique_ptr<PlainReader<msg::FrameS>> s;
+  std::unique_ptr<PlainReader<msg::FrameM>> m;
+  std::unique_ptr<PlainReader<msg::FrameL>> l;
 };
 
 namespace {
@@ -220,7 +352,7 @@ namespace {
 // while its loan is held; `overwritten` is called when the writer reused a
 // sample before the handler was done with it.
 template <typename T, typename Trust, typename Use, typename Bad>
-void DrainPlain(Reader<T>& r, const Trust& trust, const Use& use, const Bad& bad, uint64_t* overwritten) {
+void DrainPlain(PlainReader<T>& r, const Trust& trust, const Use& use, const Bad& bad, uint64_t* overwritten) {
   ReaderLoan<T> loan(r.raw());
   while (loan.Take()) {
     if (!loan.info().valid_data || !trust(loan.info())) continue;
@@ -242,30 +374,55 @@ void DrainPlain(Reader<T>& r, const Trust& trust, const Use& use, const Bad& bad
 }  // namespace
 
 FrameInput::FrameInput(Participant& participant, Dispatcher& dispatcher, FrameTransport transport, Handler on_frame,
-                       BadFrame on_bad)
+                       BadFrame on_bad, FrameDelivery delivery, ZeroCopyReliability reliability)
     : participant_(participant),
       dispatcher_(dispatcher),
       transport_(transport),
+      delivery_(delivery),
       on_frame_(std::move(on_frame)),
       on_bad_(std::move(on_bad)),
       copy_sample_(std::make_unique<msg::Frame>()) {
+  std::lock_guard<std::recursive_mutex> lock(mu_);
   if (transport_ != FrameTransport::kCopy) {
-    plain_ = std::make_unique<Plain>(participant.options().domain_id, participant.options().name);
-    dispatcher_.Watch(&plain_->s->condition(), plain_->s->topic(), [this] { OnPlainFrame(); });
-    dispatcher_.Watch(&plain_->m->condition(), plain_->m->topic(), [this] { OnPlainFrame(); });
-    dispatcher_.Watch(&plain_->l->condition(), plain_->l->topic(), [this] { OnPlainFrame(); });
+    const bool best_effort = reliability == ZeroCopyReliability::kBestEffort ||
+                             (reliability == ZeroCopyReliability::kDefault && transport_ == FrameTransport::kAuto);
+    plain_ = std::make_unique<Plain>(participant.options().domain_id, participant.options().name,
+                                     best_effort ? kImageZeroCopyBestEffort : qos::kImageZeroCopy);
+    if (delivery_ == FrameDelivery::kMiddleware) {
+      plain_->s->DeliverOnMiddlewareThread([this] { OnPlainFrame(); });
+      plain_->m->DeliverOnMiddlewareThread([this] { OnPlainFrame(); });
+      plain_->l->DeliverOnMiddlewareThread([this] { OnPlainFrame(); });
+    } else {
+      dispatcher_.Watch(&plain_->s->condition(), plain_->s->topic(), [this] { OnPlainFrame(); });
+      dispatcher_.Watch(&plain_->m->condition(), plain_->m->topic(), [this] { OnPlainFrame(); });
+      dispatcher_.Watch(&plain_->l->condition(), plain_->l->topic(), [this] { OnPlainFrame(); });
+    }
   }
   if (transport_ != FrameTransport::kZeroCopy) MakeCopyReader();
   if (transport_ == FrameTransport::kAuto) WatchFallback();
 }
 
 FrameInput::~FrameInput() {
-  if (copy_) dispatcher_.Unwatch(&copy_->condition());
-  if (plain_) {
+  if (plain_ && delivery_ == FrameDelivery::kLoop) {
     dispatcher_.Unwatch(&plain_->s->condition());
     dispatcher_.Unwatch(&plain_->m->condition());
     dispatcher_.Unwatch(&plain_->l->condition());
   }
+  plain_.reset();  // joins the middleware's delivery threads (not under mu_: they may be waiting for it)
+  std::lock_guard<std::recursive_mutex> lock(mu_);
+  if (copy_) dispatcher_.Unwatch(&copy_->condition());
+}
+
+void FrameInput::TrustOnly(WriterBinding* binding) {
+  if (delivery_ != FrameDelivery::kLoop)
+    throw std::logic_error("FrameInput::TrustOnly needs loop delivery (a writer binding is loop state)");
+  std::lock_guard<std::recursive_mutex> lock(mu_);
+  binding_ = binding;
+}
+
+FrameInputStats FrameInput::stats() const {
+  std::lock_guard<std::recursive_mutex> lock(mu_);
+  return stats_;
 }
 
 void FrameInput::MakeCopyReader() {
@@ -278,7 +435,9 @@ void FrameInput::WatchFallback() {
   dispatcher_.Every(
       kFallbackCheck,
       [this, alive = std::weak_ptr<bool>(alive_)] {
-        if (alive.expired() || copy_ || plain_->matched() > 0) return;
+        if (alive.expired()) return;
+        std::lock_guard<std::recursive_mutex> lock(mu_);
+        if (copy_ || plain_->matched() > 0) return;
         MakeCopyReader();
         ++stats_.copy_reader_restores;
         spdlog::info("frames: no zero-copy writer matched any more, back on the copying topic");
@@ -287,6 +446,7 @@ void FrameInput::WatchFallback() {
 }
 
 void FrameInput::DrainCopy() {
+  std::lock_guard<std::recursive_mutex> lock(mu_);
   SampleInfo info;
   while (copy_ && copy_->TakeNext(copy_sample_.get(), &info)) {
     if (!info.valid_data) continue;
@@ -309,6 +469,7 @@ void FrameInput::DrainCopy() {
 }
 
 void FrameInput::OnPlainFrame() {
+  std::lock_guard<std::recursive_mutex> lock(mu_);
   const auto use = [this](const Frame& f, uint64_t request_id) {
     if (SeenBefore(f)) {
       ++stats_.duplicates;
@@ -329,6 +490,7 @@ void FrameInput::OnPlainFrame() {
   // Frames come in place: stop the writer serialising for this reader.
   drop_posted_ = true;
   dispatcher_.Post([this] {
+    std::lock_guard<std::recursive_mutex> lock(mu_);
     if (!copy_) return;
     dispatcher_.Unwatch(&copy_->condition());
     copy_.reset();
@@ -348,23 +510,25 @@ bool FrameInput::SeenBefore(const Frame& f) {
 
 void FrameInput::Deliver(const FrameRef& ref) { on_frame_(ref); }
 
-int FrameInput::matched() const { return (copy_ ? copy_->matched() : 0) + (plain_ ? plain_->matched() : 0); }
+int FrameInput::matched() const {
+  std::lock_guard<std::recursive_mutex> lock(mu_);
+  return (copy_ ? copy_->matched() : 0) + (plain_ ? plain_->matched() : 0);
+}
 
 bool FrameInput::WaitForMatch(int at_least, std::chrono::milliseconds timeout) const {
   const auto deadline = Clock::now() + timeout;
   while (matched() < at_least) {
     if (Clock::now() >= deadline) return false;
-    if (plain_ && transport_ == FrameTransport::kZeroCopy) {
-      plain_->s->WaitForMatch(at_least, std::chrono::milliseconds(20));
-    } else if (copy_) {
-      copy_->WaitForMatch(at_least, std::chrono::milliseconds(20));
-    } else {
-      plain_->s->WaitForMatch(at_least, std::chrono::milliseconds(20));
-    }
+    // plain_ lives as long as this; copy_ is only dropped when plain_ exists.
+    if (plain_) plain_->s->WaitForMatch(at_least, std::chrono::milliseconds(20));
+    else copy_->WaitForMatch(at_least, std::chrono::milliseconds(20));
   }
   return true;
 }
 
-bool FrameInput::copy_reader_active() const { return copy_ != nullptr; }
+bool FrameInput::copy_reader_active() const {
+  std::lock_guard<std::recursive_mutex> lock(mu_);
+  return copy_ != nullptr;
+}
 
 }  // namespace semvs::dds

@@ -5,6 +5,9 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <mutex>
+#include <optional>
+
 #include "semvs/dds/frame_transport.h"
 #include "semvs/dds/loan.h"
 
@@ -32,8 +35,9 @@ struct Received {
   Frame kept;
 };
 
-// Writes one 640x480 frame zero-copy and takes it with a FrameInput.
-Received WriteAndTakeOne() {
+// Writes one 640x480 frame zero-copy (copied into a loan, or rendered in
+// place) and takes it with a FrameInput delivering on `delivery`'s thread.
+Received WriteAndTakeOne(FrameDelivery delivery = FrameDelivery::kLoop, bool in_place = false) {
   ParticipantOptions o;
   o.domain_id = static_cast<uint32_t>(180 + getpid() % 40);
   o.profile = "semvs_shm_only";
@@ -41,9 +45,11 @@ Received WriteAndTakeOne() {
   Participant p(o);
   Dispatcher d;
   Received got;
+  std::mutex mu;  // middleware delivery: the handler runs beside this thread
   FrameInput in(
       p, d, FrameTransport::kZeroCopy,
       [&](const FrameRef& r) {
+        std::lock_guard<std::mutex> lock(mu);
         ++got.frames;
         got.zero_copy = r.zero_copy;
         got.request_id = r.request_id;
@@ -54,15 +60,31 @@ Received WriteAndTakeOne() {
       [&](const std::string& why) {
         ADD_FAILURE() << why;
         d.Stop();
-      });
+      },
+      delivery);
   ZeroCopyFrameWriter w(o.domain_id, "semvs-loan-test-writer");
   EXPECT_TRUE(w.WaitForMatch(FrameClass::kM, 1, 20s));
-  EXPECT_TRUE(w.Write(PatternFrame(640, 480, 3), 7));
+  if (in_place) {
+    std::optional<LoanedFrame> loan = w.Loan(480, 640, CV_8UC1);
+    EXPECT_TRUE(loan.has_value());
+    if (loan) {
+      Frame& f = loan->frame();
+      const Frame pattern = PatternFrame(640, 480, 3);
+      pattern.image.copyTo(f.image);  // renders into the loan (same size and type: no reallocation)
+      f.seq = pattern.seq;
+      f.stamp_s = pattern.stamp_s;
+      f.pixel_size_um = pattern.pixel_size_um;
+      EXPECT_TRUE(loan->Publish(7));
+    }
+  } else {
+    EXPECT_TRUE(w.Write(PatternFrame(640, 480, 3), 7));
+  }
   const auto deadline = std::chrono::steady_clock::now() + 20s;
   d.Every(50ms, [&] {
     if (std::chrono::steady_clock::now() > deadline) d.Stop();
   });
   d.Run();
+  std::lock_guard<std::mutex> lock(mu);
   return got;
 }
 
@@ -77,6 +99,29 @@ TEST(Loan, HandlerSeesTheSampleInPlaceAndKeepCopiesIt) {
   EXPECT_NE(got.kept.image.data, got.view) << "Keep() must own its pixels";
   EXPECT_EQ(got.kept.seq, 3u);
   EXPECT_DOUBLE_EQ(got.kept.stamp_s, 45.0);
+}
+
+TEST(Loan, RenderedInPlaceAndDeliveredOnTheMiddlewareThread) {
+  const Received got = WriteAndTakeOne(FrameDelivery::kMiddleware, true);
+  ASSERT_EQ(got.frames, 1);
+  EXPECT_TRUE(got.zero_copy);
+  EXPECT_EQ(got.request_id, 7u);
+  const Frame expected = PatternFrame(640, 480, 3);
+  ASSERT_EQ(got.kept.image.size(), expected.image.size());
+  EXPECT_EQ(cv::norm(got.kept.image, expected.image, cv::NORM_INF), 0.0);
+  EXPECT_EQ(got.kept.seq, 3u);
+  EXPECT_DOUBLE_EQ(got.kept.stamp_s, 45.0);
+}
+
+TEST(Loan, ALoanedFrameWhoseImageWasReplacedIsNotPublished) {
+  ZeroCopyFrameWriter w(static_cast<uint32_t>(180 + getpid() % 40), "semvs-loan-test-replaced");
+  EXPECT_FALSE(w.Loan(480, 640, CV_32FC1).has_value()) << "only mono8 and mono16";
+  EXPECT_FALSE(w.Loan(4096, 4096, CV_16UC1).has_value()) << "larger than the largest class";
+  std::optional<LoanedFrame> loan = w.Loan(480, 640, CV_8UC1);
+  ASSERT_TRUE(loan.has_value());
+  loan->frame().image = cv::Mat(480, 640, CV_8UC1, cv::Scalar(1));  // no longer the loaned pixels
+  EXPECT_FALSE(loan->Publish(1));
+  EXPECT_FALSE(loan->Publish(1)) << "the loan is spent";
 }
 
 TEST(Loan, UseAfterReturnIsReportedUnderAddressSanitizer) {
