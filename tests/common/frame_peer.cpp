@@ -167,7 +167,7 @@ int RunSub(const Args& a) {
           d.Stop();
           return;
         }
-        if (++good >= a.count) d.Stop();
+        ++good;  // the timer stops the loop once all came (and, auto, the copying reader was dropped)
       },
       [&](const std::string& why) {
         std::lock_guard<std::mutex> lock(mu);
@@ -176,8 +176,11 @@ int RunSub(const Args& a) {
       },
       delivery);
   const auto deadline = std::chrono::steady_clock::now() + 60s;
-  d.Every(100ms, [&] {
+  const bool await_drop = *t == dds::FrameTransport::kAuto && a.expect_path == "zero-copy";
+  d.Every(20ms, [&] {
+    const bool dropped = !in.copy_reader_active();  // before `mu`: FrameInput's lock comes first
     std::lock_guard<std::mutex> lock(mu);
+    if (good >= a.count && (!await_drop || dropped)) d.Stop();
     if (std::chrono::steady_clock::now() > deadline) {
       error = "timeout after " + std::to_string(good) + " frames";
       d.Stop();

@@ -1,6 +1,7 @@
 #include "semvs/dds/frame_transport.h"
 #include "semvs/dds/writer_binding.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -486,8 +487,22 @@ void FrameInput::OnPlainFrame() {
   DrainPlain(*plain_->s, trust, use, on_bad_, &stats_.overwritten);
   DrainPlain(*plain_->m, trust, use, on_bad_, &stats_.overwritten);
   DrainPlain(*plain_->l, trust, use, on_bad_, &stats_.overwritten);
-  if (transport_ != FrameTransport::kAuto || !copy_ || drop_posted_ || stats_.zero_copy == 0) return;
-  // Frames come in place: stop the writer serialising for this reader.
+}
+
+// A frame seen before came by both paths. In auto mode that is when the
+// copying reader goes: the zero-copy path is up (it loses nothing after its
+// first frame) and the copying path, reliable and in order, has delivered
+// every frame before it (a best-effort zero-copy reader may have missed the
+// first ones, and the copying path can lag by more than a frame: 2048x2048).
+bool FrameInput::SeenBefore(const Frame& f) {
+  const std::pair<uint64_t, double> key{f.seq, f.stamp_s};
+  const bool seen = std::find(recent_.begin(), recent_.end(), key) != recent_.end();
+  if (!seen) {
+    recent_.push_back(key);
+    if (recent_.size() > kRecentFrames) recent_.pop_front();
+    return false;
+  }
+  if (transport_ != FrameTransport::kAuto || !copy_ || drop_posted_) return true;
   drop_posted_ = true;
   dispatcher_.Post([this] {
     std::lock_guard<std::recursive_mutex> lock(mu_);
@@ -495,17 +510,9 @@ void FrameInput::OnPlainFrame() {
     dispatcher_.Unwatch(&copy_->condition());
     copy_.reset();
     ++stats_.copy_reader_drops;
-    spdlog::info("frames: zero-copy from imaging on this host, copying reader dropped");
+    spdlog::info("frames: zero-copy from imaging on this host and the copying path caught up, copying reader dropped");
   });
-}
-
-bool FrameInput::SeenBefore(const Frame& f) {
-  const std::pair<uint64_t, double> key{f.seq, f.stamp_s};
-  for (const auto& k : recent_)
-    if (k == key) return true;
-  recent_.push_back(key);
-  if (recent_.size() > kRecentFrames) recent_.pop_front();
-  return false;
+  return true;
 }
 
 void FrameInput::Deliver(const FrameRef& ref) { on_frame_(ref); }
