@@ -9,7 +9,8 @@
 // once to one handler whichever path brought it:
 //  - copy:      the copying topic only (today's path);
 //  - zero-copy: the plain topics only (same host as the writer);
-//  - auto:      both at start; once a frame came in place, the copying reader
+//  - auto:      both at start; once a frame came by both paths (the copying
+//               one caught up with the in-place one), the copying reader
 //               is dropped (the writer then stops serialising for it), and it
 //               is made again when no zero-copy writer is matched any more
 //               (the writer went away, or was restarted without zero-copy).
