@@ -34,13 +34,29 @@ ParticipantOptions LocalOptions(uint32_t domain_id, const std::string& name) {
   return o;
 }
 
+// A Frame{S,M,L} is its PlainFrameInfo (first member, offset 0) followed by
+// its uint8 pixels (alignment 1, so right after it): the offsets used on
+// loaned bytes, which are never accessed as a T (loan.h).
+template <typename T>
+using PixelsOf = std::remove_reference_t<decltype(std::declval<T>().pixels())>;
+
+template <typename T>
+constexpr size_t PixelsOffset() {
+  static_assert(std::is_standard_layout_v<T>, "the header must be at offset 0");
+  constexpr size_t packed = sizeof(msg::PlainFrameInfo) + sizeof(PixelsOf<T>);
+  static_assert(sizeof(T) == (packed + alignof(T) - 1) / alignof(T) * alignof(T),
+                "pixels must follow the header without padding");
+  return sizeof(msg::PlainFrameInfo);
+}
+
 template <typename T>
 bool WritePlain(Writer<T>& w, const Frame& f, uint64_t request_id) {
   std::optional<WriterLoan<T>> loan = LoanSample(w);
   if (!loan) return false;
-  msg::PlainFrameInfo& info = (*loan)->info();
+  msg::PlainFrameInfo info;
   FillPlainInfo(f, request_id, &info);
-  uint8_t* out = (*loan)->pixels().data();
+  StorePlainInfo(info, loan->bytes());
+  uint8_t* out = static_cast<uint8_t*>(loan->bytes()) + PixelsOffset<T>();
   const size_t row_bytes = info.step();
   if (f.image.isContinuous()) {
     std::memcpy(out, f.image.data, row_bytes * static_cast<size_t>(f.image.rows));
@@ -144,6 +160,16 @@ Result<Frame> ViewPlainFrame(const msg::PlainFrameInfo& m, const uint8_t* pixels
   return f;
 }
 
+msg::PlainFrameInfo LoadPlainInfo(const void* sample) {
+  msg::PlainFrameInfo info;
+  std::memcpy(static_cast<void*>(&info), sample, sizeof(info));
+  return info;
+}
+
+void StorePlainInfo(const msg::PlainFrameInfo& info, void* sample) {
+  std::memcpy(sample, static_cast<const void*>(&info), sizeof(info));
+}
+
 Frame FrameRef::Keep() const {
   Frame f = frame;
   f.image = frame.image.clone();
@@ -224,13 +250,14 @@ void DrainPlain(Reader<T>& r, const Trust& trust, const Use& use, const Bad& bad
   ReaderLoan<T> loan(r.raw());
   while (loan.Take()) {
     if (!loan.info().valid_data || !trust(loan.info())) continue;
-    const T& s = loan.sample();
-    Result<Frame> f = ViewPlainFrame(s.info(), s.pixels().data(), s.pixels().size());
+    const msg::PlainFrameInfo info = LoadPlainInfo(loan.bytes());
+    const uint8_t* pixels = static_cast<const uint8_t*>(loan.bytes()) + PixelsOffset<T>();
+    Result<Frame> f = ViewPlainFrame(info, pixels, sizeof(PixelsOf<T>));
     if (!f.ok()) {
-      bad("bad zero-copy frame " + std::to_string(s.info().seq()) + ": " + f.status().message());
+      bad("bad zero-copy frame " + std::to_string(info.seq()) + ": " + f.status().message());
       continue;
     }
-    use(*f, s.info().request_id());
+    use(*f, info.request_id());
     if (!loan.still_valid()) {
       ++*overwritten;
       bad("zero-copy frame " + std::to_string(f->seq) +

@@ -112,6 +112,25 @@ TEST(Loan, PlainViewRefusesInconsistentHeaders) {
   EXPECT_FALSE(ViewPlainFrame(info, px.data(), px.size()).ok()) << "step shorter than a mono16 row";
 }
 
+// Fast DDS hands out loans only 4-byte aligned (loan.h): the header must
+// round-trip at such an address without a typed access (UBSan would report
+// "misaligned address" in the sanitized build).
+TEST(Loan, PlainInfoRoundTripsAtAFourByteAlignedAddress) {
+  msg::PlainFrameInfo info;
+  FillPlainInfo(PatternFrame(64, 32, 9), 77, &info);
+  alignas(8) uint8_t buffer[sizeof(msg::PlainFrameInfo) + 8] = {};
+  uint8_t* at = buffer + 4;
+  StorePlainInfo(info, at);
+  const msg::PlainFrameInfo back = LoadPlainInfo(at);
+  EXPECT_EQ(back.seq(), 9u);
+  EXPECT_EQ(back.request_id(), 77u);
+  EXPECT_EQ(back.width(), 64u);
+  EXPECT_EQ(back.height(), 32u);
+  EXPECT_EQ(back.payload_bytes(), 64u * 32u);
+  EXPECT_DOUBLE_EQ(back.pixel_size_um(), 0.2);
+  EXPECT_DOUBLE_EQ(back.stamp().sec() + back.stamp().nanosec() * 1e-9, 51.0);
+}
+
 TEST(Loan, FrameClassesCoverUpTo2048x2048Mono8) {
   EXPECT_EQ(FrameClassFor(512 * 512), FrameClass::kS);
   EXPECT_EQ(FrameClassFor(512 * 512 + 1), FrameClass::kM);

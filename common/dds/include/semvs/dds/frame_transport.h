@@ -50,6 +50,10 @@ void FillPlainInfo(const Frame& f, uint64_t request_id, msg::PlainFrameInfo* inf
 // A Frame whose image is a view (no copy) of `pixels`, after the checks of
 // FromMsg(msg::Frame) plus payload_bytes <= capacity; InvalidInput otherwise.
 Result<Frame> ViewPlainFrame(const msg::PlainFrameInfo& info, const uint8_t* pixels, uint64_t capacity_bytes);
+// The plain header copied bytewise out of / into the start of a loaned
+// Frame{S,M,L} at `sample`, which may be only 4-byte aligned (loan.h).
+msg::PlainFrameInfo LoadPlainInfo(const void* sample);
+void StorePlainInfo(const msg::PlainFrameInfo& info, void* sample);
 
 // What a frame handler receives. On the zero-copy path `frame.image` views
 // the loaned sample: valid during the call only; Keep() to hold it longer.

@@ -11,6 +11,12 @@
 // LoanUseAfterReturn test checks that it is). With data sharing a reader that
 // holds a sample longer than the writer's history lasts can see it
 // overwritten: `still_valid()` says whether it was (check after processing).
+//
+// Alignment: Fast DDS 2.9 places a loaned sample right after the 4-byte CDR
+// representation header of its payload buffer, so a loan is only 4-byte
+// aligned while a T holding uint64 or double needs 8 (UBSan: "misaligned
+// address"). Loans therefore hand out raw bytes(), never a T& or T*: copy
+// multi-byte members in and out bytewise (see LoadPlainInfo/StorePlainInfo).
 #include <fastdds/dds/core/LoanableSequence.hpp>
 
 #include <memory>
@@ -60,14 +66,14 @@ constexpr bool kLoanPoisoning =
 template <typename T>
 class WriterLoan {
  public:
-  WriterLoan(fdds::DataWriter* w, T* sample) : writer_(w), sample_(sample) {}
+  WriterLoan(fdds::DataWriter* w, void* sample) : writer_(w), sample_(sample) {}
   WriterLoan(WriterLoan&& o) noexcept : writer_(o.writer_), sample_(std::exchange(o.sample_, nullptr)) {}
   WriterLoan& operator=(WriterLoan&&) = delete;
   WriterLoan(const WriterLoan&) = delete;
   ~WriterLoan() { Discard(); }
 
-  T& operator*() { return *sample_; }
-  T* operator->() { return sample_; }
+  // The sample's bytes (only 4-byte aligned: see the header comment).
+  void* bytes() { return sample_; }
   // Publishes the sample; the loan is spent either way. False when refused.
   bool Write() {
     void* s = std::exchange(sample_, nullptr);
@@ -83,7 +89,7 @@ class WriterLoan {
     writer_->discard_loan(s);
   }
   fdds::DataWriter* writer_;
-  T* sample_;
+  void* sample_;
 };
 
 // Loans an uninitialised sample; nullopt when the pool is exhausted or the
@@ -95,7 +101,7 @@ std::optional<WriterLoan<T>> LoanSample(Writer<T>& w) {
       eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
     return std::nullopt;
   UnpoisonLoanedBytes(s, sizeof(T));  // a reader in this process may have poisoned it when it returned it
-  return WriterLoan<T>(w.raw(), static_cast<T*>(s));
+  return WriterLoan<T>(w.raw(), s);
 }
 
 // One sample taken in place from the reader (move-only).
@@ -115,19 +121,20 @@ class ReaderLoan {
       return false;
     if (held_->data.length() == 0) return false;
     held_->taken = true;
-    UnpoisonLoanedBytes(&held_->data[0], sizeof(T));
+    UnpoisonLoanedBytes(bytes(), sizeof(T));
     return true;
   }
   bool has_sample() const { return held_ && held_->taken; }
-  const T& sample() const { return held_->data[0]; }
+  // The taken sample's bytes (only 4-byte aligned: see the header comment).
+  const void* bytes() const { return held_->data.buffer()[0]; }
   const SampleInfo& info() const { return held_->infos[0]; }
   // False when the writer reused the sample's memory while it was held.
-  bool still_valid() const { return has_sample() && reader_->is_sample_valid(&held_->data[0], &held_->infos[0]); }
+  bool still_valid() const { return has_sample() && reader_->is_sample_valid(bytes(), &held_->infos[0]); }
   // Gives the sample back to the middleware; later reads of it are bugs
   // (reported by ASan builds).
   void Return() {
     if (!has_sample()) return;
-    PoisonLoanedBytes(&held_->data[0], sizeof(T));
+    PoisonLoanedBytes(bytes(), sizeof(T));
     held_->taken = false;
     reader_->return_loan(held_->data, held_->infos);
   }
