@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <functional>
+
 #include "semvs/dds/frame_transport.h"
 #include "semvs/dds/loan.h"
 
@@ -32,8 +34,10 @@ struct Received {
   Frame kept;
 };
 
-// Writes one 640x480 frame zero-copy and takes it with a FrameInput.
-Received WriteAndTakeOne() {
+// Writes one 640x480 frame zero-copy and takes it with a FrameInput;
+// `after_return` runs once the handler is done and the loan returned, while
+// the writer and its pool still live.
+Received WriteAndTakeOne(const std::function<void(const Received&)>& after_return = {}) {
   ParticipantOptions o;
   o.domain_id = static_cast<uint32_t>(180 + getpid() % 40);
   o.profile = "semvs_shm_only";
@@ -63,6 +67,7 @@ Received WriteAndTakeOne() {
     if (std::chrono::steady_clock::now() > deadline) d.Stop();
   });
   d.Run();
+  if (after_return) after_return(got);
   return got;
 }
 
@@ -81,16 +86,14 @@ TEST(Loan, HandlerSeesTheSampleInPlaceAndKeepCopiesIt) {
 
 TEST(Loan, UseAfterReturnIsReportedUnderAddressSanitizer) {
   if (!kLoanPoisoning) GTEST_SKIP() << "needs an AddressSanitizer build (-fsanitize=address)";
-  const Received got = WriteAndTakeOne();
-  ASSERT_EQ(got.frames, 1);
-  ASSERT_NE(got.view, nullptr);
-  const uint8_t* stale = got.view;
-  EXPECT_DEATH(
-      {
-        volatile uint8_t b = stale[0];
-        (void)b;
-      },
-      "use-after-poison");
+  // The stale read must happen while the pool lives: after teardown ASan
+  // would report heap-use-after-free whether the loan was poisoned or not.
+  EXPECT_DEATH(WriteAndTakeOne([](const Received& got) {
+                 if (got.frames != 1 || got.view == nullptr) return;  // no frame: no death, the test fails
+                 volatile uint8_t b = got.view[0];
+                 (void)b;
+               }),
+               "use-after-poison");
 }
 
 TEST(Loan, PlainViewRefusesInconsistentHeaders) {
