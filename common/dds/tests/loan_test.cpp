@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <functional>
 #include <mutex>
 #include <optional>
 
@@ -36,8 +37,11 @@ struct Received {
 };
 
 // Writes one 640x480 frame zero-copy (copied into a loan, or rendered in
-// place) and takes it with a FrameInput delivering on `delivery`'s thread.
-Received WriteAndTakeOne(FrameDelivery delivery = FrameDelivery::kLoop, bool in_place = false) {
+// place) and takes it with a FrameInput delivering on `delivery`'s thread;
+// `after_return` runs once the handler is done and the loan returned, while
+// the writer and its pool still live.
+Received WriteAndTakeOne(FrameDelivery delivery = FrameDelivery::kLoop, bool in_place = false,
+                         const std::function<void(const Received&)>& after_return = {}) {
   ParticipantOptions o;
   o.domain_id = static_cast<uint32_t>(180 + getpid() % 40);
   o.profile = "semvs_shm_only";
@@ -85,6 +89,7 @@ Received WriteAndTakeOne(FrameDelivery delivery = FrameDelivery::kLoop, bool in_
   });
   d.Run();
   std::lock_guard<std::mutex> lock(mu);
+  if (after_return) after_return(got);
   return got;
 }
 
@@ -126,16 +131,14 @@ TEST(Loan, ALoanedFrameWhoseImageWasReplacedIsNotPublished) {
 
 TEST(Loan, UseAfterReturnIsReportedUnderAddressSanitizer) {
   if (!kLoanPoisoning) GTEST_SKIP() << "needs an AddressSanitizer build (-fsanitize=address)";
-  const Received got = WriteAndTakeOne();
-  ASSERT_EQ(got.frames, 1);
-  ASSERT_NE(got.view, nullptr);
-  const uint8_t* stale = got.view;
-  EXPECT_DEATH(
-      {
-        volatile uint8_t b = stale[0];
-        (void)b;
-      },
-      "use-after-poison");
+  // The stale read must happen while the pool lives: after teardown ASan
+  // would report heap-use-after-free whether the loan was poisoned or not.
+  EXPECT_DEATH(WriteAndTakeOne(FrameDelivery::kLoop, false, [](const Received& got) {
+                 if (got.frames != 1 || got.view == nullptr) return;  // no frame: no death, the test fails
+                 volatile uint8_t b = got.view[0];
+                 (void)b;
+               }),
+               "use-after-poison");
 }
 
 TEST(Loan, PlainViewRefusesInconsistentHeaders) {
@@ -155,6 +158,25 @@ TEST(Loan, PlainViewRefusesInconsistentHeaders) {
   EXPECT_FALSE(ViewPlainFrame(info, px.data(), px.size()).ok()) << "unknown encoding";
   info.encoding(msg::PLAIN_ENCODING_MONO16);
   EXPECT_FALSE(ViewPlainFrame(info, px.data(), px.size()).ok()) << "step shorter than a mono16 row";
+}
+
+// Fast DDS hands out loans only 4-byte aligned (loan.h): the header must
+// round-trip at such an address without a typed access (UBSan would report
+// "misaligned address" in the sanitized build).
+TEST(Loan, PlainInfoRoundTripsAtAFourByteAlignedAddress) {
+  msg::PlainFrameInfo info;
+  FillPlainInfo(PatternFrame(64, 32, 9), 77, &info);
+  alignas(8) uint8_t buffer[sizeof(msg::PlainFrameInfo) + 8] = {};
+  uint8_t* at = buffer + 4;
+  StorePlainInfo(info, at);
+  const msg::PlainFrameInfo back = LoadPlainInfo(at);
+  EXPECT_EQ(back.seq(), 9u);
+  EXPECT_EQ(back.request_id(), 77u);
+  EXPECT_EQ(back.width(), 64u);
+  EXPECT_EQ(back.height(), 32u);
+  EXPECT_EQ(back.payload_bytes(), 64u * 32u);
+  EXPECT_DOUBLE_EQ(back.pixel_size_um(), 0.2);
+  EXPECT_DOUBLE_EQ(back.stamp().sec() + back.stamp().nanosec() * 1e-9, 51.0);
 }
 
 TEST(Loan, FrameClassesCoverUpTo2048x2048Mono8) {
