@@ -16,7 +16,9 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
+#include <opencv2/imgcodecs.hpp>
 #include <yaml-cpp/yaml.h>
 
 #include "semvs/common/check.h"
@@ -81,13 +83,48 @@ void ReadImageSample(const fs::path& file) {
   }
 }
 
+const char* const kExts[] = {".pgm", ".png", ".tif", ".bmp"};
+
+// The first input byte for `reader` and extension index `ext`.
+uint8_t Selector(int reader, int ext) {
+  for (int b = 0; b < 256; ++b)
+    if (b % 3 == reader && (b >> 2) % 4 == ext) return uint8_t(b);
+  std::abort();
+}
+
 }  // namespace
+
+// `SEMVS_FUZZ_WRITE_SEEDS=DIR`: writes small valid images for each reader and exits.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  const char* dir = std::getenv("SEMVS_FUZZ_WRITE_SEEDS");
+  if (!dir) return 0;
+  cv::Mat grey(6, 8, CV_8UC1), deep(5, 7, CV_16UC1), depth(5, 6, CV_32FC1), colour(4, 4, CV_8UC3);
+  cv::randu(grey, 0, 255);
+  cv::randu(deep, 0, 65535);
+  cv::randu(depth, 9000.f, 10000.f);
+  cv::randu(colour, 0, 255);
+  const struct {
+    const char* name;
+    int reader, ext;
+    const cv::Mat* image;
+  } seeds[] = {{"recording-mono8", 0, 0, &grey},      {"recording-mono16", 0, 1, &deep},
+               {"recording-colour", 0, 3, &colour},   {"height-map-float", 1, 2, &depth},
+               {"height-map-mono8", 1, 0, &grey},     {"sample-mono16", 2, 1, &deep},
+               {"sample-mono8", 2, 0, &grey},         {"sample-tiff", 2, 2, &deep}};
+  for (const auto& seed : seeds) {
+    std::vector<uint8_t> bytes;
+    if (!cv::imencode(kExts[seed.ext], *seed.image, bytes)) std::abort();
+    std::ofstream out(std::string(dir) + "/" + seed.name + ".bin", std::ios::binary);
+    out.put(char(Selector(seed.reader, seed.ext)));
+    out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+  }
+  std::exit(0);
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1 || size > 1 << 16) return -1;
-  const char* exts[] = {".pgm", ".png", ".tif", ".bmp"};
   for (const auto& e : fs::directory_iterator(Dir())) fs::remove(e.path());
-  const fs::path file = Dir() / (std::string("image") + exts[(data[0] >> 2) % 4]);
+  const fs::path file = Dir() / (std::string("image") + kExts[(data[0] >> 2) % 4]);
   std::ofstream(file, std::ios::binary | std::ios::trunc)
       .write(reinterpret_cast<const char*>(data + 1), std::streamsize(size - 1));
   switch (data[0] % 3) {

@@ -22,13 +22,14 @@
 #include "semvs/dds/types.h"
 #include "semvs/stage/backend.h"
 #include "semvs/tracker/session.h"
-#include "service/calibration_msg.h"
-#include "service/dfd_msg.h"
-#include "service/imaging_msg.h"
-#include "service/servo_msg.h"
-#include "service/stage_msg.h"
-#include "service/supervisor_msg.h"
-#include "service/tracker_msg.h"
+#include "servo/service/depth_map_input.h"
+#include "calibration/service/calibration_msg.h"
+#include "dfd/service/dfd_msg.h"
+#include "imaging/service/imaging_msg.h"
+#include "servo/service/servo_msg.h"
+#include "stage/service/stage_msg.h"
+#include "supervisor/service/supervisor_msg.h"
+#include "tracker/service/tracker_msg.h"
 
 namespace {
 using namespace semvs;
@@ -229,6 +230,23 @@ void CheckAcquired(const uint8_t* data, size_t size) {
   if (with_servo) Require(r.servo.period_s > 0);
 }
 
+// The servo's desired depth from the dfd's depth map: a refusal, or a depth
+// image of the map's size, finite and > 0 everywhere, with a 0/255 mask.
+void CheckDepthMap(const msg::DepthMap& m) {
+  const Result<servo::DesiredDepth> d = servo::DesiredDepthFromMsg(m);
+  if (!d.ok()) return;
+  Require(d->depth_um.type() == CV_32FC1 && d->mask.type() == CV_8UC1);
+  Require(d->depth_um.cols == int(m.width()) && d->depth_um.rows == int(m.height()) &&
+          d->mask.size() == d->depth_um.size());
+  for (int r = 0; r < d->depth_um.rows; ++r)
+    for (int c = 0; c < d->depth_um.cols; ++c) {
+      const float z = d->depth_um.at<float>(r, c);
+      Require(std::isfinite(z) && z > 0);
+      const uint8_t k = d->mask.at<uint8_t>(r, c);
+      Require(k == 0 || k == 255);
+    }
+}
+
 struct Entry {
   const char* name;
   std::function<void(const uint8_t*, size_t)> run;
@@ -303,6 +321,10 @@ std::vector<Entry> MakeEntries() {
   const auto ts = Encode(msg::TrackerState{});
   acq.insert(acq.end(), ts.begin(), ts.end());
   e.push_back({"acquired", CheckAcquired, {acq}});
+  msg::DepthMap dm;
+  dm.width(3), dm.height(2), dm.height_um({1, 2, 3, 4, 5, 6}), dm.mask({255, 255, 0, 255, 0, 255});
+  dm.working_distance_mm(10), dm.best_focus_z_um(20), dm.coverage(4.0 / 6);
+  e.push_back({"depth_map", Run(&CheckDepthMap), {Encode(dm)}});
   return e;
 }
 

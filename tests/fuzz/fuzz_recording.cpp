@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -85,6 +86,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   o.order = orders[(data[0] >> 1) & 3];
   o.loop = data[0] & 8;
   Result<imaging::Recording> r = imaging::Recording::Load(o);
-  if (r.ok()) CheckLoaded(*r);
+  if (!r.ok()) return 0;
+  imaging::Recording loaded = std::move(r).value();
+  CheckLoaded(loaded);
   return 0;
 }
