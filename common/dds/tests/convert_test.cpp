@@ -66,3 +66,33 @@ TEST(Convert, RosImageMirrorHasSameLayout) {
 
 }  // namespace
 }  // namespace semvs::dds
+
+namespace semvs::dds {
+namespace {
+
+// A bool byte that is neither 0 nor 1 (fastcdr throws BadParamException) is
+// refused by deserialize() — it used to escape DataReader::take (fuzz target
+// msg_converters); a well-formed sample still round-trips.
+TEST(TypeSupport, MalformedSampleIsRefusedNotThrown) {
+  msg::CalibrationRequest m;
+  m.model("parallel");
+  m.views(5);
+  m.hand_eye(true);  // the last field: the payload's last non-padding byte is 1
+  TypeSupportOf<msg::CalibrationRequest>::type type;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
+  ASSERT_TRUE(type.serialize(&m, &payload));
+  msg::CalibrationRequest back;
+  ASSERT_TRUE(type.deserialize(&payload, &back));
+  EXPECT_TRUE(back.hand_eye());
+  EXPECT_EQ(back.views(), 5u);
+  uint32_t last = payload.length - 1;
+  while (last > 0 && payload.data[last] == 0) --last;
+  ASSERT_EQ(payload.data[last], 1);
+  payload.data[last] = 7;
+  bool ok = true;
+  EXPECT_NO_THROW(ok = type.deserialize(&payload, &back));
+  EXPECT_FALSE(ok);
+}
+
+}  // namespace
+}  // namespace semvs::dds

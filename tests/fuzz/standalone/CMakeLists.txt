@@ -55,8 +55,7 @@ target_link_libraries(fuzz_cores PUBLIC Eigen3::Eigen opencv_core opencv_imgproc
 target_compile_options(fuzz_cores PUBLIC ${SAN} -fsanitize=fuzzer-no-link)
 target_link_options(fuzz_cores PUBLIC ${SAN})
 # The main build's libraries the instrumented code calls into (g++-built,
-# the same libstdc++): after fuzz_cores on the link line, fuzz_cores again
-# for what they need from it.
+# the same libstdc++; the servo core's OpenMP is libgomp).
 set(SEMVS_MAIN_LIBS)
 foreach(l services/calibration/libsemvs_calibration_core services/tracker/libsemvs_tracker_core
           services/servo/libsemvs_servo_core services/dfd/libsemvs_dfd_core
@@ -93,8 +92,13 @@ set(SEMVS_FUZZ_TARGETS stage_options stage_commands calibration_json gcs_protoco
     msg_converters option_tables scenario recording image_readers)
 foreach(t ${SEMVS_FUZZ_TARGETS})
   add_executable(fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/../fuzz_${t}.cpp)
-  target_link_libraries(fuzz_${t} PRIVATE fuzz_cores -Wl,--start-group ${SEMVS_MAIN_LIBS} -Wl,--end-group fuzz_cores)
+  set(_own fuzz_cores)
+  if(t STREQUAL msg_converters)
+    set(_own fuzz_msgs fuzz_cores)
+  endif()
+  # One group: the instrumented libraries and the main build's resolve each other.
+  target_link_libraries(fuzz_${t} PRIVATE ${_own} -Wl,--start-group ${_own} ${SEMVS_MAIN_LIBS} -Wl,--end-group
+    gomp)
   target_compile_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
-target_link_libraries(fuzz_msg_converters PRIVATE fuzz_msgs)

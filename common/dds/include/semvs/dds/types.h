@@ -23,14 +23,36 @@
 #include "Tracker.h"
 #include "TrackerPubSubTypes.h"
 
+#include <fastcdr/exceptions/Exception.h>
+
 namespace semvs::dds {
 
 template <typename T>
 struct TypeSupportOf;
 
+// The generated TypeSupport with a malformed sample refused. fastcdr throws
+// BadParamException on a bool byte other than 0 or 1, a bounded sequence
+// over its bound or a bad encapsulation, and the generated deserialize()
+// catches only NotEnoughMemoryException: the exception escaped
+// DataReader::take with the sample left in the reader's history, so every
+// later take threw again (the topic was dead for that reader; found by
+// tests/fuzz msg_converters). Fast DDS drops a sample whose deserialize()
+// returns false.
+template <typename Generated>
+class CheckedTypeSupport : public Generated {
+ public:
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    try {
+      return Generated::deserialize(payload, data);
+    } catch (const eprosima::fastcdr::exception::Exception&) {
+      return false;
+    }
+  }
+};
+
 #define SEMVS_DDS_TYPE(T) \
   template <>             \
-  struct TypeSupportOf<T> { using type = T##PubSubType; }
+  struct TypeSupportOf<T> { using type = CheckedTypeSupport<T##PubSubType>; }
 
 SEMVS_DDS_TYPE(semvs::msg::Health);
 SEMVS_DDS_TYPE(semvs::msg::Frame);

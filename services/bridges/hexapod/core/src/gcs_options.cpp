@@ -102,6 +102,8 @@ const OptionTable<GcsHexapodOptions>& GcsHexapodOptionTable() {
           .AddCustom("limits", "the stage keys of docs/stage.md (`sim.` there) but the simulator-only ones",
                      "what `Validate()` uses: `travel`, speeds, accelerations, watchdog bounds, `absurd_factor`, `resolution_um`/`_urad`, `pivot_um`; simulator-only keys (`time_mode`, `repeatability_*`, `seed`, `initial_pose`, `settle_time_s`) are refused",
                      [](const YAML::Node& limits, O* o) {
+                       // A scalar or a list here threw YAML::BadSubscript at limits[k] (fuzz target option_tables).
+                       SEMVS_THROW_UNLESS(limits.IsMap(), "gcs options limits must be a map of stage keys");
                        for (const char* k :
                             {"time_mode", "repeatability_um", "repeatability_urad", "seed", "initial_pose", "settle_time_s"})
                          SEMVS_THROW_UNLESS(!limits[k],

@@ -486,6 +486,9 @@ TEST(GcsHexapodOptions, BadOptionsAreRefused) {
   EXPECT_NE(refused("{host: ''}").find("host"), std::string::npos);
   EXPECT_NE(refused("{limits: {time_mode: fast}}").find("simulator"), std::string::npos);
   EXPECT_NE(refused("{limits: {travel: {x_um: [1, -1]}}}").find("travel"), std::string::npos);
+  // A scalar or a list as `limits` is an InputError naming it, not a YAML::BadSubscript (fuzz target option_tables).
+  EXPECT_NE(refused("{limits: Table 5.1}").find("limits must be a map"), std::string::npos);
+  EXPECT_NE(refused("{limits: [1, 2]}").find("limits must be a map"), std::string::npos);
   EXPECT_EQ(refused("{host: 127.0.0.1, port: 50000, poll_hz: 20, axes: [A, B, C, D, E, F]}"), "");
   const GcsHexapodOptions o = ReadGcsHexapodOptions(YAML::Load("{}"));
   EXPECT_EQ(o.port, 50000);

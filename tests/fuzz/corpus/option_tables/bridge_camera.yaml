@@ -1,0 +1,20 @@
+	camera_id: ""
+exposure_us: 0
+gain_db: -1
+frame_rate_hz: 0
+roi: {x: 0, y: 0, width: 0, height: 0}
+pixel_format: Mono8
+streaming: false
+magnification: 1
+sensor_pixel_um: 5.86
+working_distance_mm: 0
+follow_stage: true
+device_id: 0
+stage_pose_max_age_s: 0.5
+frame_timeout_ms: 2000
+reconnect_period_s: 1
+health_period_s: 1
+max_grab_count: 1000
+publish_image_raw: false
+connect_timeout_s: 10
+projection: parallel

@@ -1,0 +1,14 @@
+backend: topics
+rig_scenario: calibration-rig
+store: ""
+views: 8
+model: parallel
+distortion: none
+move_timeout_s: 30
+grab_timeout_s: 20
+magnification: 0
+rz_span_deg: 15
+hand_eye_store: ""
+hand_eye_scenario: ""
+hand_eye_xy_move_px: 80
+hand_eye_z_move_px: 80

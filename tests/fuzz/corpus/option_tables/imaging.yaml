@@ -1,0 +1,21 @@
+backend: sim
+scenario: thesis-sem-1000x
+initial_pose: goal
+follow_stage: true
+device_id: 0
+streaming: false
+pacing: fast
+stream_max_hz: 20
+publish_image_raw: false
+max_grab_count: 1000
+seed: 0
+files:
+  dir: ""
+  sidecar: ""
+  order: sequence
+  loop: true
+  pixel_size_um: 1
+  magnification: 1000
+  working_distance_mm: 10
+  rotation_weight_um_per_rad: 1000
+  max_frames: 5000
