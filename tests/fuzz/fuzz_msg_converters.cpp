@@ -225,9 +225,10 @@ void CheckAcquired(const uint8_t* data, size_t size) {
   const auto [d, nd] = in.Next();
   if (nd && !Decode(d, nd, &a.dfd)) return;
   if (in.left && !Decode(in.p, in.left, &a.tracker)) return;
-  const supervisor::Acquired r = supervisor::ToAcquired(a, with_servo, with_tracker);
-  Require(r.image.type() == CV_8UC1 && r.image.cols == int(a.frame.width()) && r.image.rows == int(a.frame.height()));
-  if (with_servo) Require(r.servo.period_s > 0);
+  const Result<supervisor::Acquired> r = supervisor::ToAcquired(a, with_servo, with_tracker);
+  if (!r.ok()) return;
+  Require(r->image.type() == CV_8UC1 && r->image.cols == int(a.frame.width()) && r->image.rows == int(a.frame.height()));
+  if (with_servo) Require(r->servo.period_s > 0);
 }
 
 // The servo's desired depth from the dfd's depth map: a refusal, or a depth

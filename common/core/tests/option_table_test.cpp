@@ -80,5 +80,24 @@ TEST(OptionTable, HelpAndMarkdownListEveryKeyWithItsDefault) {
   for (const auto& k : Table().Keys()) EXPECT_NE(help.find("  " + k + " = "), std::string::npos) << k;
 }
 
+// A custom reader's YAML error (a scalar where it converts a list) is an
+// InputError naming the key, not a YAML::Exception (fuzz target option_tables).
+TEST(OptionTable, CustomReaderYamlErrorIsAnInputErrorNamingTheKey) {
+  struct Names {
+    std::vector<std::string> names;
+  };
+  const auto table = OptionTable<Names>("names config")
+                         .AddCustom("names", "a list of names", "the names",
+                                    [](const YAML::Node& n, Names* o) { o->names = n.as<std::vector<std::string>>(); },
+                                    [](const Names&) { return std::string("[]"); });
+  EXPECT_EQ(table.Parse(YAML::Load("{names: [a, b]}")).names, (std::vector<std::string>{"a", "b"}));
+  try {
+    table.Parse(YAML::Load("{names: ggg}"));
+    ADD_FAILURE() << "a scalar was read as a list";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("option 'names'"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace semvs

@@ -22,13 +22,19 @@ ServoReading ServoOf(const msg::ServoOutput& m) {
 }
 }  // namespace
 
-Acquired ToAcquired(const AcquiredMsg& m, bool with_servo, bool with_tracker) {
+Result<Acquired> ToAcquired(const AcquiredMsg& m, bool with_servo, bool with_tracker) {
+  // The frame's header is checked against its pixels (dds::FromMsg): the
+  // buffer used to be read as width x height mono8 bytes whatever its size,
+  // step or encoding (a short buffer read past its end: fuzz target
+  // msg_converters). mono16 is scaled to the loop's 8-bit grey.
+  Result<Frame> frame = dds::FromMsg(m.frame);
+  if (!frame.ok())
+    return InvalidInput("frame " + std::to_string(m.frame.header().seq()) + " refused: " + frame.status().message());
   Acquired a;
   a.frame_seq = m.frame.header().seq();
-  a.image = cv::Mat(static_cast<int>(m.frame.height()), static_cast<int>(m.frame.width()), CV_8UC1,
-                    const_cast<uint8_t*>(m.frame.pixels().data()))
-                .clone();
-  if (m.frame.stage_pose_known()) a.stage_pose = dds::FromMsg(m.frame.stage_pose());
+  if (frame->image.type() == CV_16UC1) frame->image.convertTo(a.image, CV_8U, 1.0 / 256);
+  else a.image = frame->image;  // FromMsg's own copy of the rows
+  a.stage_pose = frame->stage_pose;
   // semvs-imaging renders a frame at the stage pose of its scan start (and
   // stamps that pose): the image shows the stamp, not a mid-scan pose. A
   // bridge to a column that scans while the stage moves would report its

@@ -26,8 +26,9 @@ struct AcquiredMsg {
   double frame_receipt_ms = 0;        // the frame's header stamp → received here
 };
 
-// msg → the loop's types.
-Acquired ToAcquired(const AcquiredMsg& a, bool with_servo, bool with_tracker);
+// msg → the loop's types; InvalidInput when the frame's header disagrees
+// with its pixels (dds::FromMsg's checks).
+Result<Acquired> ToAcquired(const AcquiredMsg& a, bool with_servo, bool with_tracker);
 msg::SupervisorStage ToMsg(Stage s);
 
 // The request's mode and law; UNSET → std::nullopt (the service's). An

@@ -37,7 +37,11 @@ TEST(SupervisorMsg, AcquiredCarriesEachServicesComputeAndTheFrameStamp) {
   m.dfd.compute_ms(2.5);
   m.frame_stamp_s = 100.5;
   m.frame_receipt_ms = 0.75;
-  const Acquired a = ToAcquired(m, /*with_servo=*/true, /*with_tracker=*/false);
+  m.frame.step(4);
+  m.frame.encoding("mono8");
+  const Result<Acquired> r = ToAcquired(m, /*with_servo=*/true, /*with_tracker=*/false);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const Acquired& a = *r;
   EXPECT_EQ(a.frame_seq, 42u);
   EXPECT_EQ(a.servo.error_mean_abs, 3.5);
   EXPECT_EQ(a.servo.compute_ms, 1.25);
@@ -46,6 +50,32 @@ TEST(SupervisorMsg, AcquiredCarriesEachServicesComputeAndTheFrameStamp) {
   EXPECT_EQ(a.frame_stamp_s, 100.5);
   EXPECT_EQ(a.frame_receipt_ms, 0.75);
   EXPECT_TRUE(a.g_ok);
+}
+
+// A frame whose header disagrees with its pixels is refused, not read past
+// the buffer's end (fuzz target msg_converters); mono16 becomes 8-bit grey.
+TEST(SupervisorMsg, AcquiredRefusesAFrameShorterThanItsHeaderAndScalesMono16) {
+  AcquiredMsg m;
+  m.frame.width(64);
+  m.frame.height(64);
+  m.frame.step(64);
+  m.frame.encoding("mono8");
+  m.frame.pixels(std::vector<uint8_t>(10, 1));
+  const Result<Acquired> short_frame = ToAcquired(m, true, false);
+  ASSERT_FALSE(short_frame.ok());
+  EXPECT_NE(short_frame.status().message().find("pixel buffer"), std::string::npos) << short_frame.status().message();
+  m.frame.pixels({});
+  EXPECT_FALSE(ToAcquired(m, true, false).ok());
+  m.frame.width(2);
+  m.frame.height(1);
+  m.frame.step(4);
+  m.frame.encoding("mono16");
+  m.frame.pixels({0x00, 0x80, 0xff, 0xff});  // little endian: 32768, 65535
+  const Result<Acquired> deep = ToAcquired(m, true, false);
+  ASSERT_TRUE(deep.ok()) << deep.status().ToString();
+  ASSERT_EQ(deep->image.type(), CV_8UC1);
+  EXPECT_EQ(deep->image.at<uint8_t>(0, 0), 128);
+  EXPECT_EQ(deep->image.at<uint8_t>(0, 1), 255);
 }
 
 TEST(SupervisorMsg, StatusCarriesTheRecordsTimings) {

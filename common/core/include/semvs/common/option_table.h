@@ -175,11 +175,19 @@ class OptionTable {
   }
   // Anything else (a list, a mapping of ranges): `read` gets the key's node
   // when present and throws InputError on a bad value; checks go in a Rule.
+  // A YAML error inside `read` (a scalar where it wants a list...) becomes an
+  // InputError naming the key (it escaped as YAML::Exception: fuzz target
+  // option_tables).
   OptionTable&& AddCustom(const char* key, std::string allowed, std::string doc,
                           std::function<void(const YAML::Node&, T*)> read, std::function<std::string(const T&)> show) && {
     Spec s{key, std::move(allowed), std::move(doc), {}, [](const T&) { return std::string(); }, std::move(show), {}};
-    s.read = [key = std::string(key), read](const YAML::Node& n, T* o) {
-      if (n && n[key]) read(n[key], o);
+    s.read = [key = std::string(key), read, where = where_](const YAML::Node& n, T* o) {
+      if (!n || !n[key]) return;
+      try {
+        read(n[key], o);
+      } catch (const YAML::Exception& e) {
+        SEMVS_THROW_UNLESS(false, where << ": option '" << key << "': " << e.what());
+      }
     };
     specs_.push_back(std::move(s));
     return std::move(*this);
