@@ -190,7 +190,11 @@ ServiceOptions LoadServiceOptions(const YAML::Node& config) {
   o.height_map_source = DepthSource(o);
   o.feature.camera_T_stage = DefaultCameraTStage(o.nominal_wd_mm);
   if (o.height_map_path.empty()) return o;
-  o.height_map_um = cv::imread(o.height_map_path, cv::IMREAD_UNCHANGED);
+  try {
+    o.height_map_um = cv::imread(o.height_map_path, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {  // a header OpenCV refuses (absurd size...): fuzz target image_readers
+    SEMVS_THROW_UNLESS(false, "height_map: cannot read '" << o.height_map_path << "': " << e.what());
+  }
   SEMVS_THROW_UNLESS(!o.height_map_um.empty(), "height_map: cannot read '" << o.height_map_path << "'");
   SEMVS_THROW_UNLESS(o.height_map_um.type() == CV_32FC1,
                      "height_map: '" << o.height_map_path << "' must be a one-channel 32-bit float image (um)");

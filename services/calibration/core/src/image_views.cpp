@@ -37,7 +37,11 @@ Result<ImageViews> LoadImageViews(const std::string& dir, const std::string& glo
   const auto t0 = std::chrono::steady_clock::now();
   for (const auto& f : out.files) {
     const std::string name = fs::path(f).filename().string();
-    const cv::Mat img = cv::imread(f, cv::IMREAD_GRAYSCALE);
+    cv::Mat img;
+    try {
+      img = cv::imread(f, cv::IMREAD_GRAYSCALE);
+    } catch (const cv::Exception&) {  // a header OpenCV refuses (absurd size...) throws
+    }
     if (img.empty()) {
       out.rejected.push_back(name + ": cannot read the image");
       continue;

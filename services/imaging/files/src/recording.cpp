@@ -30,7 +30,12 @@ bool IsImageFile(const fs::path& p) {
 
 // Decodes an image as 8- or 16-bit grey (colour → grey); refuses other depths.
 Result<cv::Mat> Decode(const std::string& path) {
-  cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
+  cv::Mat m;
+  try {
+    m = cv::imread(path, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {  // a header OpenCV refuses (absurd size...): fuzz target image_readers
+    return InvalidInput(path + ": not a readable image (" + e.what() + ")");
+  }
   if (m.empty()) return InvalidInput(path + ": not a readable image");
   if (m.depth() != CV_8U && m.depth() != CV_16U)
     return InvalidInput(path + ": pixel depth is not 8 or 16 bit (only mono8/mono16 frames)");
@@ -64,6 +69,18 @@ std::vector<std::string> SplitCsv(const std::string& line) {
   return out;
 }
 
+// A recorded working distance or magnification is finite and > 0, a pose
+// finite (a sidecar's .nan, -1 or 0 reached the published frames: fuzz
+// target recording).
+Status CheckRecordedValues(const RecordedFrame& f, const std::string& where) {
+  if (f.wd_mm && !(std::isfinite(*f.wd_mm) && *f.wd_mm > 0))
+    return InvalidInput(where + ": wd_mm must be finite and > 0, not " + std::to_string(*f.wd_mm));
+  if (f.magnification && !(std::isfinite(*f.magnification) && *f.magnification > 0))
+    return InvalidInput(where + ": magnification must be finite and > 0, not " + std::to_string(*f.magnification));
+  if (f.pose && !f.pose->AllFinite()) return InvalidInput(where + ": the pose must be finite");
+  return Status::Ok();
+}
+
 // Reads one CSV row into `f` given the header's column names.
 Status ReadCsvRow(const std::vector<std::string>& header, const std::vector<std::string>& cells,
                   const std::string& where, RecordedFrame* f) {
@@ -91,7 +108,7 @@ Status ReadCsvRow(const std::vector<std::string>& header, const std::vector<std:
   }
   if (f->file.empty()) return InvalidInput(where + ": empty file name");
   if (has_pose) f->pose = pose;
-  return Status::Ok();
+  return CheckRecordedValues(*f, where);
 }
 
 Status CheckCsvHeader(const std::vector<std::string>& header, const std::string& where) {
@@ -158,6 +175,7 @@ Result<RecordedFrame> ReadYamlFrame(const YAML::Node& n, const std::string& wher
     return InvalidInput(e.what());
   }
   if (f.file.empty()) return InvalidInput(where + ": no file");
+  if (Status s = CheckRecordedValues(f, where); !s.ok()) return s;
   return f;
 }
 
@@ -171,10 +189,19 @@ Result<std::vector<RecordedFrame>> ReadYaml(const std::string& path, double* pix
   if (!root.IsMap() || !root["frames"] || !root["frames"].IsSequence())
     return InvalidInput(path + ": expected a map with a 'frames' list");
   for (const auto& kv : root) {
-    const std::string k = kv.first.as<std::string>();
+    const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : YAML::Dump(kv.first);
     if (k != "frames" && k != "pixel_size_um") return InvalidInput(path + ": unknown key '" + k + "'");
   }
-  if (root["pixel_size_um"]) *pixel_size_um = root["pixel_size_um"].as<double>();
+  if (root["pixel_size_um"]) {
+    // Outside ReadYamlFrame's try: a bad value threw YAML::TypedBadConversion out of Load (fuzz target recording).
+    try {
+      *pixel_size_um = root["pixel_size_um"].as<double>();
+    } catch (const YAML::Exception& e) {
+      return InvalidInput(path + ": pixel_size_um: " + e.what());
+    }
+    if (!(std::isfinite(*pixel_size_um) && *pixel_size_um > 0))
+      return InvalidInput(path + ": pixel_size_um must be finite and > 0");
+  }
   std::vector<RecordedFrame> rows;
   for (size_t i = 0; i < root["frames"].size(); ++i) {
     Result<RecordedFrame> f = ReadYamlFrame(root["frames"][i], path + ": frames[" + std::to_string(i) + "]");

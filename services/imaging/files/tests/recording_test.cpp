@@ -204,6 +204,15 @@ TEST(Recording, BadSidecarsAreRefusedWithTheFileAndLine) {
       {"frames.yaml", "frames:\n  - {file: " + a + ", pose: {x_um: 1}}\n", "pose lacks y_um"},
       {"frames.yaml", "pixel_size: 1\nframes: []\n", "unknown key 'pixel_size'"},
       {"frames.yaml", "frames: [\n", "frames.yaml"},
+      // Found by the fuzz target recording: bad values reached the published frames, or threw out of Load.
+      {"frames.csv", "file,wd_mm\n" + a + ",-1\n", "wd_mm must be finite and > 0"},
+      {"frames.csv", "file,magnification\n" + a + ",0\n", "magnification must be finite and > 0"},
+      {"frames.yaml", "frames:\n  - {file: " + a + ", wd_mm: .nan}\n", "wd_mm must be finite and > 0"},
+      {"frames.yaml", "frames:\n  - {file: " + a + ", pose: {x_um: .inf, y_um: 0, z_um: 0, rx_rad: 0, ry_rad: 0, rz_rad: 0}}\n",
+       "pose must be finite"},
+      {"frames.yaml", "pixel_size_um: 0.y5\nframes: []\n", "pixel_size_um"},
+      {"frames.yaml", "pixel_size_um: -2\nframes:\n  - {file: " + a + "}\n", "pixel_size_um must be finite and > 0"},
+      {"frames.yaml", "{[1, 2]: 3, frames: []}\n", "unknown key"},
   };
   for (const BadCase& c : cases) {
     TempDir d;
