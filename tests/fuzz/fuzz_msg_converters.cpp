@@ -180,11 +180,13 @@ void CheckDfdRequest(const msg::DfdRequest& m) {
   if (f.ok()) Require(dfd::ToMsg(*f) == m.function());
 }
 
-// calibration::FromMsg copies the request; the service bounds `views`.
+// calibration::FromMsg copies the request (the service then refuses any
+// `views` outside [3, 12], a wrapped negative one included, and parses the
+// pattern and model names with their own checks).
 void CheckCalibrationRequest(const msg::CalibrationRequest& m) {
   const calibration::CalibrationJobRequest r = calibration::FromMsg(m);
   Require(r.images_dir == m.images_dir() && r.pattern == m.pattern() && r.model == m.model());
-  Require(r.views >= 0 && uint32_t(r.views) == m.views());
+  Require(r.hand_eye == m.hand_eye() && r.views == static_cast<int>(m.views()));
 }
 
 // imaging::SettingOf then the column control: a refusal or a valid state.
