@@ -31,8 +31,8 @@ template <typename T>
 struct TypeSupportOf;
 
 // The generated TypeSupport with a malformed sample refused. fastcdr throws
-// BadParamException on a bool byte other than 0 or 1, a bounded sequence
-// over its bound or a bad encapsulation, and the generated deserialize()
+// BadParamException on a bool byte other than 0 or 1 (and its other
+// exceptions on other malformed input), and the generated deserialize()
 // catches only NotEnoughMemoryException: the exception escaped
 // DataReader::take with the sample left in the reader's history, so every
 // later take threw again (the topic was dead for that reader; found by
