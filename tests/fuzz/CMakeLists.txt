@@ -23,7 +23,7 @@ ExternalProject_Add(semvs_fuzz_targets
 add_dependencies(semvs_fuzz_targets semvs_msgs semvs_calibration_core semvs_tracker_core semvs_servo_core
   semvs_dfd_core semvs_supervisor_report semvs_supervisor_core semvs_autofocus_core semvs_imaging_core
   semvs_bridge_hexapod_core semvs_stage_core semvs_common_core)
-# Total budget under two minutes: SEMVS_FUZZ_SECONDS per target (ten targets).
+# Total budget about two minutes: SEMVS_FUZZ_SECONDS per target (ten targets).
 set(SEMVS_FUZZ_SECONDS 10 CACHE STRING "seconds each fuzz target runs under ctest")
 foreach(t stage_options stage_commands calibration_json gcs_protocol console_protocol
           msg_converters option_tables scenario recording image_readers)
