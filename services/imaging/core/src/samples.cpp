@@ -498,6 +498,10 @@ std::shared_ptr<const Sample> MakeSampleFromYaml(const YAML::Node& node) {
   const std::string key = YAML::Dump(node);
   static std::mutex mu;
   // Strong references: samples are immutable and a process uses only a few.
+  // At most kCached: a process that loads many distinct samples (the fuzz
+  // target scenario grew without bound) starts the cache again; the holders
+  // of a dropped sample keep it.
+  constexpr size_t kCached = 16;
   static std::map<std::string, std::shared_ptr<const Sample>> cache;
   {
     std::lock_guard<std::mutex> lock(mu);
@@ -580,6 +584,7 @@ std::shared_ptr<const Sample> MakeSampleFromYaml(const YAML::Node& node) {
                                   << "' (membrane, chessboard_rig, mems, gold_on_carbon, image, uniform)");
   }
   std::lock_guard<std::mutex> lock(mu);
+  if (cache.size() >= kCached) cache.clear();
   cache[key] = sample;
   return sample;
 }

@@ -34,9 +34,9 @@ struct TypeSupportOf;
 // BadParamException on a bool byte other than 0 or 1 (and its other
 // exceptions on other malformed input), and the generated deserialize()
 // catches only NotEnoughMemoryException: the exception escaped
-// DataReader::take with the sample left in the reader's history, so every
-// later take threw again (the topic was dead for that reader; found by
-// tests/fuzz msg_converters). Fast DDS drops a sample whose deserialize()
+// DataReader::take into the service, the change left in the reader's
+// history (Fast DDS 2.9's read path does not catch it), so every later
+// take would throw again (found by tests/fuzz msg_converters). Fast DDS drops a sample whose deserialize()
 // returns false.
 template <typename Generated>
 class CheckedTypeSupport : public Generated {
