@@ -226,6 +226,16 @@ TEST(Recording, BadSidecarsAreRefusedWithTheFileAndLine) {
   }
 }
 
+// An image header OpenCV refuses by exception (a width over its limit) is a
+// refusal of the recording, not a cv::Exception out of Load (fuzz target image_readers).
+TEST(Recording, ImageWithAnAbsurdHeaderIsRefused) {
+  TempDir d;
+  d.Write("huge.pgm", "P5\n4000000 1\n255\nx");
+  const Result<Recording> r = Recording::Load(In(d.path()));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("not a readable image"), std::string::npos) << r.status().message();
+}
+
 TEST(Recording, YamlSidecarWithPixelSizeAndPoses) {
   TempDir d;
   d.Write("frames.yaml", "pixel_size_um: 0.25\nframes:\n  - {file: " + Blur("0.5") +
