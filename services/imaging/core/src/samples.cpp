@@ -507,7 +507,8 @@ std::shared_ptr<const Sample> MakeSampleFromYaml(const YAML::Node& node) {
     std::lock_guard<std::mutex> lock(mu);
     if (auto it = cache.find(key); it != cache.end()) return it->second;
   }
-  const std::string kind = node["kind"].as<std::string>();
+  std::string kind;
+  ReadOpt(node, "kind", &kind);  // a list or map here threw YAML::TypedBadConversion (fuzz target scenario)
   std::shared_ptr<const Sample> sample;
   if (kind == "membrane") {
     RejectUnknownKeys(node, {"kind", "size_um", "texel_um", "relief_um", "wrinkle_height_um", "wrinkles", "texture_contrast", "debris", "seed"}, "sample (membrane)");

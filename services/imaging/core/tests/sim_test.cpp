@@ -612,6 +612,8 @@ TEST(SimSamples, MissingImageFileIsAnInputError) {
 
 TEST(SimSamples, UnknownSampleKindOrKeyIsRefused) {
   EXPECT_THROW(MakeSampleFromYaml(YAML::Load("{kind: plasma}")), InputError);
+  EXPECT_THROW(MakeSampleFromYaml(YAML::Load("{kind: [membrane]}")), InputError);  // found by fuzzing
+  EXPECT_THROW(MakeSampleFromYaml(YAML::Load("{kind: {a: 1}}")), InputError);
   EXPECT_THROW(MakeSampleFromYaml(YAML::Load("{kind: membrane, sizee_um: 10}")), InputError);
   EXPECT_THROW(MakeSampleFromYaml(YAML::Load("{kind: membrane, size_um: -10}")), InputError);
 }
