@@ -431,7 +431,12 @@ cv::Mat ReadUnitRaster(const std::string& path, const char* what) {
                      what << " file '" << path << "' not found (the shipped real-texture scenarios use images "
                           << "of the Debian packages visp-images-data and opencv-doc: install them, or give "
                           << "your own PNG/TIFF)");
-  const cv::Mat raw = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
+  cv::Mat raw;
+  try {
+    raw = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
+  } catch (const cv::Exception& e) {  // a header OpenCV refuses (absurd size...): fuzz target image_readers
+    SEMVS_THROW_UNLESS(false, "cannot read " << what << " file '" << path << "': " << e.what());
+  }
   SEMVS_THROW_UNLESS(!raw.empty(), "cannot read " << what << " file '" << path << "' as an image");
   SEMVS_THROW_UNLESS(raw.depth() == CV_8U || raw.depth() == CV_16U,
                      what << " file '" << path << "' must be 8- or 16-bit grey (or colour)");
@@ -493,12 +498,17 @@ std::shared_ptr<const Sample> MakeSampleFromYaml(const YAML::Node& node) {
   const std::string key = YAML::Dump(node);
   static std::mutex mu;
   // Strong references: samples are immutable and a process uses only a few.
+  // At most kCached: a process that loads many distinct samples (the fuzz
+  // target scenario grew without bound) starts the cache again; the holders
+  // of a dropped sample keep it.
+  constexpr size_t kCached = 16;
   static std::map<std::string, std::shared_ptr<const Sample>> cache;
   {
     std::lock_guard<std::mutex> lock(mu);
     if (auto it = cache.find(key); it != cache.end()) return it->second;
   }
-  const std::string kind = node["kind"].as<std::string>();
+  std::string kind;
+  ReadOpt(node, "kind", &kind);  // a list or map here threw YAML::TypedBadConversion (fuzz target scenario)
   std::shared_ptr<const Sample> sample;
   if (kind == "membrane") {
     RejectUnknownKeys(node, {"kind", "size_um", "texel_um", "relief_um", "wrinkle_height_um", "wrinkles", "texture_contrast", "debris", "seed"}, "sample (membrane)");
@@ -575,6 +585,7 @@ std::shared_ptr<const Sample> MakeSampleFromYaml(const YAML::Node& node) {
                                   << "' (membrane, chessboard_rig, mems, gold_on_carbon, image, uniform)");
   }
   std::lock_guard<std::mutex> lock(mu);
+  if (cache.size() >= kCached) cache.clear();
   cache[key] = sample;
   return sample;
 }
