@@ -3,14 +3,14 @@
 # adapters and tools link it; algorithm cores never do.
 add_library(semvs_common_dds STATIC
   src/participant.cpp src/signals.cpp src/dispatcher.cpp src/health.cpp
-  src/convert.cpp src/service.cpp src/frame_transport.cpp src/writer_binding.cpp)
+  src/convert.cpp src/service.cpp src/frame_transport.cpp src/writer_binding.cpp src/safe_type.cpp)
 target_include_directories(semvs_common_dds PUBLIC include)
 target_link_libraries(semvs_common_dds
   PUBLIC semvs_common_core semvs_security semvs_msgs fastrtps fastcdr CLI11::CLI11 yaml-cpp Threads::Threads
   PRIVATE semvs_warnings)
 
 if(SEMVS_BUILD_TESTS)
-  add_executable(semvs_common_dds_tests tests/convert_test.cpp tests/options_test.cpp)
+  add_executable(semvs_common_dds_tests tests/convert_test.cpp tests/options_test.cpp tests/safe_type_test.cpp)
   target_link_libraries(semvs_common_dds_tests PRIVATE semvs_common_dds semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_common_dds_tests DISCOVERY_MODE PRE_TEST)
 endif()

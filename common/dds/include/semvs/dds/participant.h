@@ -26,6 +26,7 @@
 #include <string>
 
 #include "semvs/common/status.h"
+#include "semvs/dds/safe_type.h"
 #include "semvs/dds/types.h"
 
 namespace semvs::dds {
@@ -199,7 +200,7 @@ class Participant {
   template <typename T>
   fdds::Topic* TopicFor(const std::string& name) {
     using PS = typename TypeSupportOf<T>::type;
-    return GetOrCreateTopic(name, fdds::TypeSupport(new PS()));
+    return GetOrCreateTopic(name, fdds::TypeSupport(new SafeTypeSupport<PS>()));  // deserialize never throws
   }
   fdds::Publisher* publisher() { return publisher_; }
   fdds::Subscriber* subscriber() { return subscriber_; }
