@@ -14,11 +14,11 @@
 // The zero-copy frame topics get plain frames through a shared-memory-only
 // participant, at a lower rate (their samples are 256 KiB to 4 MiB).
 // Every second, and once more at exit, it prints one line per topic:
-//   fuzz-topic <topic> typed=N raw=N matched=N deser_threw=N
+//   fuzz-topic <topic> typed=N raw=N matched=N deser_unsafe=N
 //   fuzz-replies <request topic> ok=N accepted=N refused=N error=N other=N forged=N
-// and "fuzz: done" last. `deser_threw` counts mutated payloads whose
-// deserialisation threw instead of returning false (a reader would see the
-// exception thrown out of take()).
+// and "fuzz: done" last. `deser_unsafe` counts mutated payloads that the
+// generated type support alone would have thrown on (out of a reader's
+// take()) or over-allocated for; dds::SafeTypeSupport refuses them.
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -129,7 +129,7 @@ class RawWriter {
 // ---- one topic ----
 
 struct Counts {
-  uint64_t typed = 0, raw = 0, deser_threw = 0;
+  uint64_t typed = 0, raw = 0, deser_unsafe = 0;
 };
 
 // Which sample a topic gets: data, a reply, or a hostile request.
@@ -171,12 +171,12 @@ class TopicChannel : public Channel {
       // Hostile words inside a valid layout: sent typed when it still parses.
       Mutate(f, Mutation::kWords, &bytes);
       auto t = std::make_unique<T>();
-      bool threw = false;
-      if (Deserialize(bytes, t.get(), &threw)) {
+      bool unsafe = false;
+      if (Deserialize(bytes, t.get(), &unsafe)) {
         if (typed_.Write(*t)) ++n_.typed;
         return;
       }
-      if (threw) ++n_.deser_threw;
+      if (unsafe) ++n_.deser_unsafe;
     } else if (kRole == Role::kRequest) {
       // A request's bytes must never parse (a mutated one could be valid).
       Break(f, &bytes);
@@ -186,9 +186,9 @@ class TopicChannel : public Channel {
     if (raw_->Write(std::move(bytes))) ++n_.raw;
   }
   void Print() const override {
-    std::printf("fuzz-topic %s typed=%llu raw=%llu matched=%d deser_threw=%llu\n", topic_.c_str(),
+    std::printf("fuzz-topic %s typed=%llu raw=%llu matched=%d deser_unsafe=%llu\n", topic_.c_str(),
                 static_cast<unsigned long long>(n_.typed), static_cast<unsigned long long>(n_.raw), typed_.matched(),
-                static_cast<unsigned long long>(n_.deser_threw));
+                static_cast<unsigned long long>(n_.deser_unsafe));
   }
   dds::Writer<T>& typed() { return typed_; }
 

@@ -140,12 +140,16 @@ TEST(FuzzPeer, PositioningSurvivesRandomAndMalformedSamplesOnEveryTopic) {
   Process& sup = t.Start("supervisor", {"--set", "report_dir=" + t.log_dir(), "--set", "max_iterations=120"});
   ASSERT_TRUE(t.WaitHealthy("supervisor", 90s)) << sup.Log();
   StageWatch stage(t);
+  // Matched with the real supervisor before the peer comes: the peer also
+  // reads the request topic, and a client that took it for the server would
+  // write its request before the supervisor's reader matched (lost, volatile).
+  SupClient c(t.participant(), dds::topics::kSupervisorRequest);
+  ASSERT_TRUE(c.WaitForServer(20s));
 
   Process& peer = t.StartExecutable("fuzz", BinDir() + "/semvs_fuzz_peer", {"--seed", "19", "--rate-hz", "40"});
   ASSERT_TRUE(WaitCoverage(peer, 60s)) << peer.Log();
   ExpectPipelineAlive(t, "under the first fuzz samples");
 
-  SupClient c(t.participant(), dds::topics::kSupervisorRequest);
   msg::SupervisorRequest teach;
   teach.kind(msg::SUP_TEACH);
   auto taught = RunToEnd(c, teach, 300s);

@@ -119,10 +119,11 @@ void Hostile(Fuzz& f, msg::SupervisorRequest* m);
 template <typename T>
 std::vector<uint8_t> Serialize(const T& sample);
 // Deserialises `bytes` as T with the generated type support. Returns false
-// when it fails; sets *threw when it failed by an exception escaping the
-// type support (a reader taking such a sample would see it thrown).
+// when it fails; sets *unsafe when the generated code alone would have thrown
+// (out of a reader's take()) or allocated a forged sequence length — what
+// dds::SafeTypeSupport guards every reader against.
 template <typename T>
-bool Deserialize(const std::vector<uint8_t>& bytes, T* out, bool* threw);
+bool Deserialize(const std::vector<uint8_t>& bytes, T* out, bool* unsafe);
 
 enum class Mutation { kWords, kAny };
 // kWords: overwrite aligned 4/8-byte words with hostile patterns or flip

@@ -1,11 +1,12 @@
 #pragma once
 // Template part of fuzz_samples.h: CDR round trips through the generated
 // Fast DDS type support.
-#include <fastcdr/exceptions/Exception.h>
 #include <fastdds/rtps/common/SerializedPayload.h>
 
 #include <cstring>
 #include <exception>
+
+#include "semvs/dds/safe_type.h"
 
 namespace semvs::fuzz {
 
@@ -19,18 +20,20 @@ std::vector<uint8_t> Serialize(const T& sample) {
 }
 
 template <typename T>
-bool Deserialize(const std::vector<uint8_t>& bytes, T* out, bool* threw) {
-  *threw = false;
+bool Deserialize(const std::vector<uint8_t>& bytes, T* out, bool* unsafe) {
+  *unsafe = false;
   typename dds::TypeSupportOf<T>::type ps;
   eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(bytes.size()));
   if (!bytes.empty()) std::memcpy(payload.data, bytes.data(), bytes.size());
   payload.length = static_cast<uint32_t>(bytes.size());
+  if (!dds::PayloadFits<T>(payload)) {  // the generated code would allocate what it claims
+    *unsafe = true;
+    return false;
+  }
   try {
     return ps.deserialize(&payload, out);
-  } catch (const eprosima::fastcdr::exception::Exception&) {
-    *threw = true;
-  } catch (const std::exception&) {
-    *threw = true;
+  } catch (const std::exception&) {  // fastcdr's exceptions derive from it
+    *unsafe = true;
   }
   return false;
 }

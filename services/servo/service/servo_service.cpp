@@ -68,15 +68,19 @@ class ServoService : public dds::ManagedService {
     dds_->server = std::make_unique<dds::Server<msg::ServoRequest, msg::ServoReply>>(
         participant(), dispatcher(), dds::topics::kServoRequest,
         [this](const msg::ServoRequest& req, msg::ServoReply* rep) { OnRequest(req, rep); });
+    // A refused input sample (hand-eye result, depth map: the previous value
+    // is kept) degrades the servo but leaves it serving: as ERROR, one bad
+    // sample from any participant made the servo unhealthy and every run was
+    // refused (issue 19, found by the DDS fuzz peer).
     if (options_.calibrated_camera_T_stage)
       dds_->hand_eye = std::make_unique<HandEyeInput>(participant(), dispatcher(),
-                                                 [this](const std::string& why) { ReportError(why); });
+                                                 [this](const std::string& why) { ReportDegraded(why); });
     PublishDesired();  // is_set = false, for late joiners
     if (options_.height_map_source == "topic") {
       dds_->depth_maps = participant().MakeReader<msg::DepthMap>(dds::topics::kDfdDepthMap, dds::qos::kState);
       dispatcher().On<msg::DepthMap>(*dds_->depth_maps, [this](const msg::DepthMap& m, const dds::SampleInfo&) {
         auto d = DesiredDepthFromMsg(m);
-        if (!d.ok()) return ReportError("depth map refused: " + d.status().message());
+        if (!d.ok()) return ReportDegraded("depth map refused: " + d.status().message());
         topic_depth_ = std::move(d).value();
         spdlog::info("servo: depth map from {}", topic_depth_->Describe());
       });

@@ -175,5 +175,33 @@ TEST_F(ServoServiceTest, BadRequestsAreRefused) {
   EXPECT_EQ(proc_->Stop(), 0) << proc_->Log();
 }
 
+// A refused hand-eye result (issue 19, found by the DDS fuzz peer) degrades
+// the servo but leaves it serving: it used to publish HEALTH_ERROR, so one bad
+// sample from any participant made the servo unhealthy and every run refused.
+TEST(ServoHandEye, RefusedResultDegradesButKeepsTheServoHealthy) {
+  testing::ServiceTest t;
+  Process& p = t.Start("servo", {"--set", "camera_T_stage=calibrated"});
+  ASSERT_TRUE(t.WaitHealthy("servo")) << p.Log();
+  auto w = t.participant().MakeWriter<msg::HandEyeResult>(dds::topics::kCalibrationHandEye, dds::qos::kState);
+  ASSERT_TRUE(w->WaitForMatch(1, 10s));
+  msg::HandEyeResult bad;
+  bad.valid(true);  // camera_R_stage all zero: not a rotation
+  ASSERT_TRUE(w->Write(bad));
+  const auto deadline = dds::Clock::now() + 20s;
+  std::optional<msg::Health> seen;
+  while (!seen && dds::Clock::now() < deadline) {
+    const auto snap = t.health().Snapshot();
+    const auto it = snap.find("servo");
+    if (it != snap.end() && it->second.last.message().find("hand-eye result refused") != std::string::npos)
+      seen = it->second.last;
+    else
+      t.health().WaitForChange(500ms);
+  }
+  ASSERT_TRUE(seen.has_value()) << p.Log();
+  EXPECT_EQ(seen->level(), msg::HEALTH_DEGRADED);
+  EXPECT_TRUE(t.health().IsHealthy("servo"));
+  EXPECT_TRUE(p.Running());
+}
+
 }  // namespace
 }  // namespace semvs
