@@ -17,3 +17,9 @@ if(SEMVS_BUILD_TESTS AND TARGET semvs-supervisor AND TARGET semvs-imaging)
   gtest_discover_tests(semvs_fuzz_peer_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "service;reliability"
                        TIMEOUT 300)
 endif()
+
+if(SEMVS_BUILD_TESTS)
+  add_executable(semvs_fuzz_samples_tests fuzz_samples_test.cpp)
+  target_link_libraries(semvs_fuzz_samples_tests PRIVATE semvs_fuzz_samples semvs_warnings GTest::gtest_main)
+  gtest_discover_tests(semvs_fuzz_samples_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS reliability)
+endif()

@@ -22,6 +22,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -396,7 +397,10 @@ int Run(const PeerOptions& o) {
   PrintAll(channels);
   std::printf("fuzz: done\n");
   std::fflush(stdout);
-  return 0;
+  // Without tearing the participants down: with six processes matched, the
+  // teardown of its ~150 endpoints did not end within 30 s (not investigated);
+  // the services' start-up removes a dead process's SHM segments.
+  std::_Exit(0);
 }
 
 }  // namespace

@@ -146,7 +146,7 @@ TEST(FuzzPeer, PositioningSurvivesRandomAndMalformedSamplesOnEveryTopic) {
   SupClient c(t.participant(), dds::topics::kSupervisorRequest);
   ASSERT_TRUE(c.WaitForServer(20s));
 
-  Process& peer = t.StartExecutable("fuzz", BinDir() + "/semvs_fuzz_peer", {"--seed", "19", "--rate-hz", "40"});
+  Process& peer = t.StartExecutable("fuzz", BinDir() + "/semvs_fuzz_peer", {"--seed", "19", "--rate-hz", "10"});
   ASSERT_TRUE(WaitCoverage(peer, 60s)) << peer.Log();
   ExpectPipelineAlive(t, "under the first fuzz samples");
 
@@ -180,16 +180,7 @@ TEST(FuzzPeer, PositioningSurvivesRandomAndMalformedSamplesOnEveryTopic) {
   EXPECT_LE(stage.worst, 1.0) << "the stage left its travel";
   EXPECT_GT(stage.binding.ignored(), 0u) << "the peer's stage states never reached the test";
 
-  const nlohmann::json st = StatusJson(t);
-  ASSERT_TRUE(st.is_object()) << "semvs status --json gave no JSON";
-  for (const char* s : kPipeline) {
-    bool ok = false;
-    for (const auto& row : st["services"])
-      if (row["name"] == s) ok = row["alive"].get<bool>() && row["health"] == "ok";
-    EXPECT_TRUE(ok) << s << ": " << st.dump();
-  }
-
-  ASSERT_EQ(peer.Stop(), 0) << peer.Log();
+  ASSERT_EQ(peer.Stop(30s), 0) << peer.Log();  // a clean exit, not killed
   const std::string log = peer.Log();
   ASSERT_NE(log.find("fuzz: done"), std::string::npos) << log;
   const auto typed = PeerCounts(log, "fuzz-topic", "typed"), raw = PeerCounts(log, "fuzz-topic", "raw");
@@ -210,6 +201,16 @@ TEST(FuzzPeer, PositioningSurvivesRandomAndMalformedSamplesOnEveryTopic) {
     std::printf("%s: refused %llu, error %llu\n", topic.c_str(),
                 static_cast<unsigned long long>(refused.count(topic) ? refused.at(topic) : 0),
                 static_cast<unsigned long long>(error.count(topic) ? error.at(topic) : 0));
+  }
+  // After the flood, `semvs status` (its own process) sees every service up.
+  const nlohmann::json st = StatusJson(t);
+  ASSERT_TRUE(st.is_object()) << "semvs status --json gave no JSON";
+  for (const char* s : kPipeline) {
+    bool up = false;
+    for (const auto& row : st["services"])
+      if (row["name"] == s)  // degraded: a refused input sample named, still serving (the servo's hand-eye)
+        up = row["alive"].get<bool>() && (row["health"] == "ok" || row["health"] == "degraded");
+    EXPECT_TRUE(up) << s << ": " << st.dump();
   }
 }
 

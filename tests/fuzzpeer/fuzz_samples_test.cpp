@@ -56,10 +56,11 @@ TEST(FuzzSamples, HostileSupervisorRequestsNeverAbortOrTeach) {
     Hostile(f, &r);
     EXPECT_NE(r.kind(), msg::SUP_ABORT) << i;
     EXPECT_NE(r.kind(), msg::SUP_TEACH) << i;
-    if (r.kind() == msg::SUP_POSITION)
+    if (r.kind() == msg::SUP_POSITION) {
       EXPECT_TRUE(AnyBad(r.start_offset(), 1e9) || r.mode() > msg::SUP_MODE_CONTINUOUS ||
                   r.law() > msg::SUP_LAW_POSE)
           << i;
+    }
   }
 }
 

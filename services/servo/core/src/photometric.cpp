@@ -189,8 +189,10 @@ bool CoarseOptions::IsValid(std::string* why) const {
 }
 
 bool ServoOptions::IsValid(std::string* why) const {
-  if (!(gain > 0) || !std::isfinite(gain)) return Fail(why, "gain must be > 0 and finite");
-  if (!(mu >= 0) || !std::isfinite(mu)) return Fail(why, "mu must be >= 0 and finite");
+  // Upper bounds: absurd values (a unit error, or the 1e9 a hostile client
+  // sent over DDS, issue 19) are refused rather than obeyed.
+  if (!(gain > 0 && gain <= kMaxGain)) return Fail(why, "gain must be in (0, 100] (1/s)");
+  if (!(mu >= 0 && mu <= kMaxMu)) return Fail(why, "mu must be in [0, 1e6]");
   if (dof_mask & ~kDof6) return Fail(why, "dof_mask has bits beyond the 6 DoFs");
   if (!(tikhonov_relative >= 0 && tikhonov_relative < 1)) return Fail(why, "tikhonov_relative must be in [0, 1)");
   if (!(weak_dof_ratio >= 0 && weak_dof_ratio < 1)) return Fail(why, "weak_dof_ratio must be in [0, 1)");

@@ -177,6 +177,20 @@ TEST_F(PhotometricTest, InvalidOptionsAreRefusedByName) {
   std::string why;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("gain"), std::string::npos);
+  // Absurd but finite values too (the DDS fuzz peer's SET_GAINS were obeyed).
+  for (double g : {1e9, 1e300, 100.5}) {
+    ServoOptions a;
+    a.gain = g;
+    EXPECT_FALSE(a.IsValid(&why)) << g;
+  }
+  ServoOptions m;
+  m.mu = 1e300;
+  EXPECT_FALSE(m.IsValid(&why));
+  EXPECT_NE(why.find("mu"), std::string::npos);
+  ServoOptions edge;
+  edge.gain = 100;
+  edge.mu = 1e6;
+  EXPECT_TRUE(edge.IsValid(&why)) << why;
   EXPECT_EQ(ServoStep(desired_frame_, *desired_, o, ServoState{}).status.code(), StatusCode::kInvalidInput);
   o = ServoOptions{};
   o.perspective_tikhonov_relative = 1;

@@ -116,6 +116,8 @@ struct CoarseOptions {
 
 // The control law (eq. 5.8, 5.10) and the loop; read at every step.
 struct ServoOptions {
+  static constexpr double kMaxGain = 100;  // 1/s
+  static constexpr double kMaxMu = 1e6;
   ControlLaw law = ControlLaw::kLevenbergMarquardt;
   JacobianAt jacobian = JacobianAt::kDesired;
   double gain = 0.5;   // lambda (1/s)
