@@ -42,7 +42,7 @@ struct FaultRow {
   std::optional<double> health_lost_s;    // fault → the bench's own health monitor saw it lost
   std::optional<double> healthy_again_s;  // restart / resume / heal → healthy
   bool others_restarted = false;
-  bool reteach = false;                   // the recovery needed a new teach (a restarted supervisor)
+  bool reteach = false;                   // the recovery taught again (a restarted supervisor / servo)
   std::string message;                    // the reply or the client's error
   std::string recovery;                   // why not recovered, when not
   nlohmann::json Json() const;

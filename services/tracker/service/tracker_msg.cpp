@@ -1,5 +1,6 @@
 #include "tracker_msg.h"
 
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -84,8 +85,11 @@ Result<std::optional<CameraIntrinsics>> IntrinsicsFromMsg(const msg::Calibration
 }
 
 std::optional<std::pair<double, double>> DepthFromMsg(const msg::SharpnessEstimate& m) {
-  if (!m.depth_valid()) return std::nullopt;
-  return std::make_pair(m.depth_um(), m.depth_std_um() > 0 ? m.depth_std_um() : 5.0);
+  // A non-finite depth is no depth (found by tests/fuzz msg_converters);
+  // a missing or non-finite spread is the default 5 um.
+  if (!m.depth_valid() || !std::isfinite(m.depth_um())) return std::nullopt;
+  const double sd = m.depth_std_um();
+  return std::make_pair(m.depth_um(), std::isfinite(sd) && sd > 0 ? sd : 5.0);
 }
 
 msg::TrackerState ToMsg(const FrameEstimate& e, WarpKind warp, uint64_t seq, uint64_t frame_seq) {
