@@ -56,6 +56,11 @@ endif()
 # DDS adapter semvs-servo and its service-level test (docs/adding-a-service.md).
 # The service's option table (docs/servo.md; tests/options), DDS-free.
 semvs_add_options_library(servo SOURCES service/servo_options.cpp LIBS semvs_servo_core opencv_imgcodecs)
+if(SEMVS_BUILD_TESTS)
+  add_executable(semvs_servo_options_tests tests/servo_options_test.cpp)
+  target_link_libraries(semvs_servo_options_tests PRIVATE semvs_servo_options yaml-cpp semvs_warnings GTest::gtest_main)
+  gtest_discover_tests(semvs_servo_options_tests DISCOVERY_MODE PRE_TEST)
+endif()
 
 if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
   semvs_add_service_executable(servo SOURCES service/servo_service.cpp service/servo_msg.cpp service/depth_map_input.cpp

@@ -468,12 +468,14 @@ TEST(DfdServiceChain, ServoTakesTheMeasuredDepthMap) {
   // The map reaches the servo asynchronously (transient local): ask until it is used.
   std::string message;
   const auto deadline = dds::Clock::now() + 20s;
-  while (message.find("rt/semvs/dfd/depth_map") == std::string::npos && dds::Clock::now() < deadline) {
+  // (A reply before the map arrived says "planar (no depth map on rt/semvs/dfd/depth_map yet)".)
+  const std::string used = "depth: rt/semvs/dfd/depth_map (frame ";
+  while (message.find(used) == std::string::npos && dds::Clock::now() < deadline) {
     auto rep = servo_client.Call(req, 10s);
     ASSERT_TRUE(rep.ok()) << rep.status().ToString() << servo.Log();
     message = rep->status().message();
   }
-  EXPECT_NE(message.find("depth: rt/semvs/dfd/depth_map (frame "), std::string::npos) << message;
+  EXPECT_NE(message.find(used), std::string::npos) << message;
   EXPECT_EQ(servo.Stop(), 0) << servo.Log();
   EXPECT_EQ(dfd.Stop(), 0) << dfd.Log();
   EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();

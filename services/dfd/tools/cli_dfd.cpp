@@ -13,6 +13,7 @@
 
 #include "semvs/cli/command.h"
 #include "semvs/common/check.h"
+#include "semvs/common/image_file.h"
 #include "semvs/imaging/sim.h"
 #include "tools/focus_sweep.h"
 
@@ -136,8 +137,9 @@ void StackCurve(const FocusCurveArgs& a, const tools::SweepOptions& so, nlohmann
   size_t best = 0;
   double best_g = -1;
   for (size_t i = 0; i < files.size(); ++i) {
-    cv::Mat m = cv::imread(files[i], cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
-    SEMVS_THROW_UNLESS(!m.empty(), "cannot read image '" << files[i] << "'");
+    Result<cv::Mat> read = ReadImageFile(files[i], cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
+    SEMVS_THROW_UNLESS(read.ok(), "cannot read image: " << read.status().message());
+    cv::Mat m = std::move(*read);
     GradientOptions go = so.gradient;
     go.refuse_textureless = false;
     auto g = ComputeGradientFeature(m, {}, go);

@@ -1,9 +1,12 @@
 #include "servo_options.h"
 
+#include <cfloat>
 #include <cmath>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
+
+#include "semvs/common/image_file.h"
 
 namespace semvs {
 namespace servo {
@@ -190,14 +193,15 @@ ServiceOptions LoadServiceOptions(const YAML::Node& config) {
   o.height_map_source = DepthSource(o);
   o.feature.camera_T_stage = DefaultCameraTStage(o.nominal_wd_mm);
   if (o.height_map_path.empty()) return o;
-  try {
-    o.height_map_um = cv::imread(o.height_map_path, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {  // a header OpenCV refuses (absurd size...): fuzz target image_readers
-    SEMVS_THROW_UNLESS(false, "height_map: cannot read '" << o.height_map_path << "': " << e.what());
-  }
-  SEMVS_THROW_UNLESS(!o.height_map_um.empty(), "height_map: cannot read '" << o.height_map_path << "'");
+  Result<cv::Mat> map = ReadImageFile(o.height_map_path, cv::IMREAD_UNCHANGED);
+  SEMVS_THROW_UNLESS(map.ok(), "height_map: cannot read it: " << map.status().message());
+  o.height_map_um = std::move(*map);
   SEMVS_THROW_UNLESS(o.height_map_um.type() == CV_32FC1,
                      "height_map: '" << o.height_map_path << "' must be a one-channel 32-bit float image (um)");
+  // minMaxLoc skips NaN: a NaN pixel is found by checkRange (fuzz target image_readers).
+  cv::Point bad;
+  SEMVS_THROW_UNLESS(cv::checkRange(o.height_map_um, true, &bad, -FLT_MAX, FLT_MAX),
+                     "height_map: depths must be finite, pixel (" << bad.x << ", " << bad.y << ") is not");
   double lo = 0, hi = 0;
   cv::minMaxLoc(o.height_map_um, &lo, &hi);
   SEMVS_THROW_UNLESS(std::isfinite(lo) && std::isfinite(hi) && lo > 0,

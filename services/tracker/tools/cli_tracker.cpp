@@ -13,6 +13,7 @@
 
 #include "semvs/cli/command.h"
 #include "semvs/common/check.h"
+#include "semvs/common/image_file.h"
 #include "tools/sim_run.h"
 
 namespace semvs::tracker {
@@ -44,8 +45,9 @@ int TrackImages(const std::string& dir, const std::string& roi_text, double pixe
   std::sort(files.begin(), files.end());
   SEMVS_THROW_UNLESS(files.size() >= 2, "need at least 2 images in '" << dir << "'");
   Frame ref;
-  ref.image = cv::imread(files[0].string(), cv::IMREAD_UNCHANGED);
-  SEMVS_THROW_UNLESS(!ref.image.empty(), "cannot read '" << files[0].string() << "'");
+  Result<cv::Mat> first = ReadImageFile(files[0].string(), cv::IMREAD_UNCHANGED);
+  SEMVS_THROW_UNLESS(first.ok(), first.status().message());
+  ref.image = std::move(*first);
   if (ref.image.channels() == 3) cv::cvtColor(ref.image, ref.image, cv::COLOR_BGR2GRAY);
   cv::Rect roi;
   if (roi_text.empty()) {
@@ -69,11 +71,12 @@ int TrackImages(const std::string& dir, const std::string& roi_text, double pixe
   for (size_t k = 0; k < files.size(); ++k) {
     Frame f;
     f.seq = k;
-    f.image = cv::imread(files[k].string(), cv::IMREAD_UNCHANGED);
-    if (f.image.empty()) {
-      std::cerr << "skipping unreadable " << files[k] << "\n";
+    Result<cv::Mat> read = ReadImageFile(files[k].string(), cv::IMREAD_UNCHANGED);
+    if (!read.ok()) {
+      std::cerr << "skipping " << read.status().message() << "\n";
       continue;
     }
+    f.image = std::move(*read);
     if (f.image.channels() == 3) cv::cvtColor(f.image, f.image, cv::COLOR_BGR2GRAY);
     const FrameEstimate e = ts.Step(f);
     const bool ok = e.track.state.status == TrackStatus::kOk;

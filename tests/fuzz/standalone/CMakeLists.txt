@@ -30,7 +30,7 @@ set(SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-f
 set(S ${R}/services)
 add_library(fuzz_cores STATIC
   ${R}/common/core/src/check.cpp ${R}/common/core/src/status.cpp ${R}/common/core/src/pose.cpp
-  ${R}/common/core/src/yaml_options.cpp
+  ${R}/common/core/src/yaml_options.cpp ${R}/common/core/src/image_file.cpp
   ${S}/stage/core/src/types.cpp ${S}/stage/core/src/motion.cpp ${S}/stage/core/src/sim_backend.cpp
   ${S}/calibration/core/src/model.cpp ${S}/calibration/core/src/json.cpp ${S}/calibration/core/src/hand_eye_json.cpp
   ${S}/bridges/hexapod/core/src/gcs_protocol.cpp ${S}/bridges/hexapod/core/src/gcs_options.cpp

@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 
+#include "semvs/common/image_file.h"
+
 namespace semvs::calibration {
 
 Result<ImageViews> LoadImageViews(const std::string& dir, const std::string& glob,
@@ -37,15 +39,12 @@ Result<ImageViews> LoadImageViews(const std::string& dir, const std::string& glo
   const auto t0 = std::chrono::steady_clock::now();
   for (const auto& f : out.files) {
     const std::string name = fs::path(f).filename().string();
-    cv::Mat img;
-    try {
-      img = cv::imread(f, cv::IMREAD_GRAYSCALE);
-    } catch (const cv::Exception&) {  // a header OpenCV refuses (absurd size...) throws
-    }
-    if (img.empty()) {
-      out.rejected.push_back(name + ": cannot read the image");
+    Result<cv::Mat> read = ReadImageFile(f, cv::IMREAD_GRAYSCALE);
+    if (!read.ok()) {
+      out.rejected.push_back(name + ": cannot read the image (" + read.status().message() + ")");
       continue;
     }
+    const cv::Mat img = std::move(*read);
     auto v = DetectChessboard(img, candidates, options, nominal_px_per_um, name);
     if (v.ok()) {
       out.views.push_back(std::move(v).value());

@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "semvs/common/check.h"
+#include "semvs/common/image_file.h"
 #include "semvs/common/yaml_options.h"
 
 namespace semvs::sim {
@@ -431,13 +432,9 @@ cv::Mat ReadUnitRaster(const std::string& path, const char* what) {
                      what << " file '" << path << "' not found (the shipped real-texture scenarios use images "
                           << "of the Debian packages visp-images-data and opencv-doc: install them, or give "
                           << "your own PNG/TIFF)");
-  cv::Mat raw;
-  try {
-    raw = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
-  } catch (const cv::Exception& e) {  // a header OpenCV refuses (absurd size...): fuzz target image_readers
-    SEMVS_THROW_UNLESS(false, "cannot read " << what << " file '" << path << "': " << e.what());
-  }
-  SEMVS_THROW_UNLESS(!raw.empty(), "cannot read " << what << " file '" << path << "' as an image");
+  Result<cv::Mat> read = ReadImageFile(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
+  SEMVS_THROW_UNLESS(read.ok(), "cannot read " << what << " file: " << read.status().message());
+  const cv::Mat raw = std::move(*read);
   SEMVS_THROW_UNLESS(raw.depth() == CV_8U || raw.depth() == CV_16U,
                      what << " file '" << path << "' must be 8- or 16-bit grey (or colour)");
   cv::Mat unit;

@@ -13,6 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "semvs/common/image_file.h"
 #include "semvs/common/yaml_options.h"
 
 namespace semvs::imaging {
@@ -30,13 +31,9 @@ bool IsImageFile(const fs::path& p) {
 
 // Decodes an image as 8- or 16-bit grey (colour → grey); refuses other depths.
 Result<cv::Mat> Decode(const std::string& path) {
-  cv::Mat m;
-  try {
-    m = cv::imread(path, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {  // a header OpenCV refuses (absurd size...): fuzz target image_readers
-    return InvalidInput(path + ": not a readable image (" + e.what() + ")");
-  }
-  if (m.empty()) return InvalidInput(path + ": not a readable image");
+  Result<cv::Mat> read = ReadImageFile(path, cv::IMREAD_UNCHANGED);
+  if (!read.ok()) return read.status();
+  cv::Mat m = std::move(*read);
   if (m.depth() != CV_8U && m.depth() != CV_16U)
     return InvalidInput(path + ": pixel depth is not 8 or 16 bit (only mono8/mono16 frames)");
   if (m.channels() == 3) cv::cvtColor(m, m, cv::COLOR_BGR2GRAY);
