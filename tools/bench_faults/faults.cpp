@@ -244,6 +244,12 @@ FaultRow RunFaultRow(Rig& rig, const std::string& service, Fault fault, bool con
   row.fault = fault;
   row.mode = continuous ? "continuous" : "step";
   const std::vector<int> pids_before = rig.Pids();
+  // The start offset is relative to where the stage is: from the taught pose,
+  // whatever the row before left (a stopped run leaves the stage mid-way).
+  if (Status s = rig.ResetStage(60s); !s.ok()) {
+    row.why_not = s.message();
+    return row;
+  }
   auto id = rig.StartPosition(kFaultOffset, continuous);
   if (!id.ok()) {
     row.why_not = id.status().message();

@@ -99,8 +99,10 @@ AcquiredMsg DdsPositionIo::AcquireMsg(const std::optional<Pose6>& expected_pose,
       (with_servo && !servo_out_->WaitForMatch(1, timeout)))
     throw std::runtime_error("imaging, dfd or servo output not matched within " + std::to_string(o_.frame_timeout_s) +
                              " s");
+  const auto output_wait = std::min(timeout, std::chrono::milliseconds(static_cast<int64_t>(o_.output_wait_s * 1000)));
   for (int attempt = 0; attempt < o_.grab_retries; ++attempt) {
     check_();
+    const bool last = attempt + 1 == o_.grab_retries;
     AcquiredMsg a;
     const auto t0 = dds::Clock::now();
     msg::GrabRequest g;
@@ -116,16 +118,31 @@ AcquiredMsg DdsPositionIo::AcquireMsg(const std::optional<Pose6>& expected_pose,
     a.frame_stamp_s = SteadyNowS() - age_s;
     a.frame_receipt_ms = 1e3 * age_s;
     const uint64_t seq = a.frame.header().seq();
+    // A frame's outputs are awaited output_wait_s, and the last attempt's
+    // frame_timeout_s: a frame one service never got (written before it had
+    // matched the writer again, after a restart or a hang) is taken anew.
+    const auto wait = last ? timeout : output_wait;
+    const auto missing = [&](const char* what) {
+      if (last) throw std::runtime_error(std::string("no ") + what + " for frame " + std::to_string(seq));
+      spdlog::info("frame {}: no {} within {:.1f} s, taking a new frame (attempt {} of {})", seq, what,
+                   Ms(wait).count() / 1000, attempt + 2, o_.grab_retries);
+    };
     if (with_servo &&
-        !WaitFor(*servo_out_, servo_from_, &a.servo, [&](const msg::ServoOutput& s) { return s.frame_seq() == seq; }, timeout))
-      throw std::runtime_error("no servo output for frame " + std::to_string(seq));
+        !WaitFor(*servo_out_, servo_from_, &a.servo, [&](const msg::ServoOutput& s) { return s.frame_seq() == seq; }, wait)) {
+      missing("servo output");
+      continue;
+    }
     const auto t2 = dds::Clock::now();
-    if (!WaitFor(*dfd_out_, dfd_from_, &a.dfd, [&](const msg::SharpnessEstimate& s) { return s.frame_seq() == seq; }, timeout))
-      throw std::runtime_error("no dfd estimate for frame " + std::to_string(seq));
+    if (!WaitFor(*dfd_out_, dfd_from_, &a.dfd, [&](const msg::SharpnessEstimate& s) { return s.frame_seq() == seq; }, wait)) {
+      missing("dfd estimate");
+      continue;
+    }
     if (with_tracker &&
         !WaitFor(*tracker_state_, tracker_from_, &a.tracker, [&](const msg::TrackerState& s) { return s.frame_seq() == seq; },
-                 timeout))
-      throw std::runtime_error("no tracker state for frame " + std::to_string(seq));
+                 wait)) {
+      missing("tracker state");
+      continue;
+    }
     const auto t3 = dds::Clock::now();
     a.acquire_ms = Ms(t1 - t0).count();
     a.servo_ms = Ms(t2 - t1).count();

@@ -96,7 +96,11 @@ const OptionTable<Options>& OptionsTable() {
           .Add("priors_note", &O::priors_note, "any text", nullptr, "a note shown with the report's priors")
           .Add("pose_gain", &O::pose_gain, OpenClosed(0, 1), "pose law: step = -gain x pose error (x, y, rz)")
           .Add("grab_retries", &O::grab_retries, InRange(1, 100),
-               "step mode: frames re-taken when the frame's stage pose is stale")
+               "frames taken in all for one step: again when the frame's stage pose is stale or an output of it "
+               "does not come within output_wait_s")
+          .Add("output_wait_s", &O::output_wait_s, Duration(3600),
+               "wait for a frame's servo, dfd and tracker outputs before taking a new frame (the last attempt waits "
+               "frame_timeout_s)")
           .Add("frame_timeout_s", &O::frame_timeout_s, Duration(3600), "wait for one frame (and its analyses)")
           .Add("move_timeout_s", &O::move_timeout_s, Duration(3600), "wait for one stage move to settle")
           .Add("autofocus_method", &O::autofocus_method, OneOf{{"closed-loop", "search", "brent", "model"}},

@@ -30,7 +30,11 @@ struct Options {
   std::string teach_learn_optics = "auto";
   double optics_sweep_half_um = 150;
   int optics_sweep_frames = 41;
-  int grab_retries = 5;                 // frames taken before the stage state reached imaging
+  // Frames taken again, in all, when a frame's stage pose is stale or one of
+  // its outputs (servo, dfd, tracker) does not come within output_wait_s; the
+  // last attempt waits frame_timeout_s for them.
+  int grab_retries = 5;
+  double output_wait_s = 2;
   double frame_timeout_s = 20;
   double move_timeout_s = 60;
   std::string autofocus_method = "closed-loop";
