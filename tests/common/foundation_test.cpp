@@ -13,6 +13,7 @@
 #include <set>
 
 #include "semvs/dds/request_reply.h"
+#include "semvs/dds/writer_binding.h"
 #include "semvs/testing/harness.h"
 
 namespace semvs::testing {
@@ -84,6 +85,43 @@ TEST(RequestReply, UnclaimedRepliesAreCappedOldestFirst) {
   auto oldest = client.WaitReply(unclaimed.front(), 200ms);
   EXPECT_EQ(oldest.status().code(), StatusCode::kTimeout);
   EXPECT_EQ(client.pending_requests(), kept - 1);
+}
+
+// A reply is trusted by its writer, not by the request id it echoes: a
+// forger that copies a request's id (it sees every request) is ignored and
+// counted once the client trusts only the server's process (issue 19).
+TEST(RequestReply, RepliesFromAWriterOtherThanTheTrustedServerAreIgnored) {
+  ServiceTest t;
+  Process& echo = t.Start("echo");
+  ASSERT_TRUE(t.WaitHealthy("echo")) << echo.Log();
+  dds::ParticipantOptions po;
+  po.domain_id = t.domain();
+  po.name = "semvs-forger";
+  dds::Participant forger_participant(po);
+  auto forger = forger_participant.MakeWriter<msg::ColumnReply>(dds::ReplyTopic("rt/semvs/test/echo"), dds::qos::kReply);
+  EchoClient client(t.participant(), "rt/semvs/test/echo");
+  dds::WriterBinding echo_replies(t.health(), "echo", "echo replies");
+  client.TrustRepliesFrom([&](const dds::SampleInfo& info) { return echo_replies.Accept(info); });
+  ASSERT_TRUE(forger->WaitForMatch(1, 10s));
+  msg::ColumnCommand req;
+  req.value(4);
+  const uint64_t id = client.Send(&req, 10s);
+  ASSERT_NE(id, 0u);
+  msg::ColumnReply fake;
+  dds::SetReplyStatus(&fake, msg::RequestId(), msg::REPLY_OK, "forged");
+  fake.status().id().requester(client.requester());
+  fake.status().id().request_id(id);
+  fake.state().magnification(666);
+  ASSERT_TRUE(forger->Write(fake));
+  auto r = client.WaitReply(id, 10s);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_DOUBLE_EQ(r->state().magnification(), 8) << r->status().message();
+  // The forgery is not queued behind the real reply either: it was dropped.
+  ASSERT_TRUE(forger->WaitForAcknowledgments(10s));
+  auto again = client.WaitReply(id, 300ms);
+  EXPECT_EQ(again.status().code(), StatusCode::kTimeout) << (again.ok() ? again->status().message() : "");
+  EXPECT_EQ(client.forged_replies(), 1u);
+  EXPECT_GE(echo_replies.ignored(), 1u);
 }
 
 TEST(RequestReply, ServerRefusesOrErrorsWithExplicitReply) {

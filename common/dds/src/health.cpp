@@ -34,12 +34,14 @@ const char* ToString(msg::LifecycleState state) {
 }
 
 namespace {
-// A quarter of the writer's liveliness lease; 250 ms when it is infinite.
+// The health profile's liveliness lease (writer or reader side); 1 s when infinite.
+std::chrono::nanoseconds LeaseOf(const fdds::LivelinessQosPolicy& l) {
+  if (l.lease_duration == eprosima::fastrtps::c_TimeInfinite) return std::chrono::seconds(1);
+  return std::chrono::seconds(l.lease_duration.seconds) + std::chrono::nanoseconds(l.lease_duration.nanosec);
+}
+// A quarter of the writer's liveliness lease.
 std::chrono::nanoseconds AssertPeriod(fdds::DataWriter* w) {
-  const fdds::LivelinessQosPolicy& l = w->get_qos().liveliness();
-  if (l.lease_duration == eprosima::fastrtps::c_TimeInfinite) return std::chrono::milliseconds(250);
-  const auto lease = std::chrono::seconds(l.lease_duration.seconds) + std::chrono::nanoseconds(l.lease_duration.nanosec);
-  return std::max<std::chrono::nanoseconds>(lease / 4, std::chrono::milliseconds(10));
+  return std::max<std::chrono::nanoseconds>(LeaseOf(w->get_qos().liveliness()) / 4, std::chrono::milliseconds(10));
 }
 }  // namespace
 
@@ -104,6 +106,7 @@ HealthMonitor::HealthMonitor(Participant& p) : participant_(p) {
   mask << fdds::StatusMask::liveliness_changed();
   reader_ = p.subscriber()->create_datareader_with_profile(topic_, qos::kHealth, &listener_, mask);
   if (!reader_) ThrowEntityError(p, "data reader", topics::kHealth, qos::kHealth);
+  silent_lease_ = LeaseOf(reader_->get_qos().liveliness());
 }
 
 HealthMonitor::~HealthMonitor() {
@@ -188,7 +191,7 @@ void HealthMonitor::RetryCandidates() {
   // came only at the participant lease, see health.h).
   const auto now = Clock::now();
   for (auto& [name, s] : services_)
-    if (s.alive && !s.writer.empty() && now - s.updated > kSilentLease) {
+    if (s.alive && !s.writer.empty() && now - s.updated > silent_lease_) {
       spdlog::info("health monitor: '{}' silent for {:.2f} s: lost", name,
                    std::chrono::duration<double>(now - s.updated).count());
       LostWriter(name);
@@ -257,16 +260,9 @@ std::map<std::string, ServiceHealth> HealthMonitor::Snapshot() {
   return services_;
 }
 
-bool HealthMonitor::IsHealthy(const std::string& service) {
-  std::lock_guard<std::mutex> lock(mu_);
-  RetryCandidates();
-  auto it = services_.find(service);
-  return it != services_.end() && it->second.alive && it->second.last.lifecycle() == msg::LIFECYCLE_ACTIVE &&
-         (it->second.last.level() == msg::HEALTH_OK || it->second.last.level() == msg::HEALTH_DEGRADED);
-}
-
-std::string HealthMonitor::WhyNotHealthy(const std::string& service) {
-  std::lock_guard<std::mutex> lock(mu_);
+// Why `service` is not healthy ("" when it is: alive, active, OK or
+// DEGRADED); mu_ held.
+std::string HealthMonitor::WhyNotHealthyLocked(const std::string& service) {
   RetryCandidates();
   auto it = services_.find(service);
   if (it == services_.end() || !it->second.alive) return "disappeared";
@@ -276,15 +272,17 @@ std::string HealthMonitor::WhyNotHealthy(const std::string& service) {
   return std::string("reports ") + ToString(h.level()) + ": " + h.message();
 }
 
+bool HealthMonitor::IsHealthy(const std::string& service) { return WhyNotHealthy(service).empty(); }
+
+std::string HealthMonitor::WhyNotHealthy(const std::string& service) {
+  std::lock_guard<std::mutex> lock(mu_);
+  return WhyNotHealthyLocked(service);
+}
+
 bool HealthMonitor::WaitHealthy(const std::string& service, std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mu_);
   const auto deadline = Clock::now() + timeout;
-  const auto healthy = [&] {
-    RetryCandidates();
-    auto it = services_.find(service);
-    return it != services_.end() && it->second.alive && it->second.last.lifecycle() == msg::LIFECYCLE_ACTIVE &&
-           (it->second.last.level() == msg::HEALTH_OK || it->second.last.level() == msg::HEALTH_DEGRADED);
-  };
+  const auto healthy = [&] { return WhyNotHealthyLocked(service).empty(); };
   // Re-checked every 100 ms too: a candidate may become bindable, or a
   // writer fall silent, without an event.
   while (!healthy()) {

@@ -23,7 +23,9 @@ DdsPositionIo::DdsPositionIo(dds::Participant& p, const Options& options, dds::H
     : o_(options), check_(std::move(check)),
       frames_from_(health, "imaging", "imaging frames"), servo_from_(health, "servo", "servo outputs"),
       dfd_from_(health, "dfd", "dfd estimates"), tracker_from_(health, "tracker", "tracker states"),
-      stage_from_(health, "stage", "stage states") {
+      stage_from_(health, "stage", "stage states"), stage_replies_(health, "stage", "stage replies"),
+      grab_replies_(health, "imaging", "imaging grab replies"), servo_replies_(health, "servo", "servo replies"),
+      tracker_replies_(health, "tracker", "tracker replies") {
   status_ = p.MakeWriter<msg::SupervisorStatus>(topics::kSupervisorStatus, dds::qos::kCommand);
   stage_stop_ = p.MakeWriter<msg::StageStop>(topics::kStageStop, dds::qos::kCommand);
   stage_ = std::make_unique<dds::Client<msg::StageCommand, msg::StageReply>>(p, topics::kStageCommand);
@@ -38,6 +40,11 @@ DdsPositionIo::DdsPositionIo(dds::Participant& p, const Options& options, dds::H
   const auto wait_check = [this] {
     if (!stopping_) check_();
   };
+  const auto trust = [](dds::WriterBinding& b) { return [&b](const dds::SampleInfo& i) { return b.Accept(i); }; };
+  stage_->TrustRepliesFrom(trust(stage_replies_));
+  grab_->TrustRepliesFrom(trust(grab_replies_));
+  servo_->TrustRepliesFrom(trust(servo_replies_));
+  tracker_->TrustRepliesFrom(trust(tracker_replies_));
   stage_->SetWaitCheck(wait_check);
   grab_->SetWaitCheck(wait_check);
   servo_->SetWaitCheck(wait_check);
@@ -48,13 +55,16 @@ DdsPositionIo::~DdsPositionIo() = default;
 
 uint64_t DdsPositionIo::IgnoredSamples() const {
   uint64_t n = 0;
-  for (const auto* b : {&frames_from_, &servo_from_, &dfd_from_, &tracker_from_, &stage_from_}) n += b->ignored();
+  for (const auto* b : {&frames_from_, &servo_from_, &dfd_from_, &tracker_from_, &stage_from_, &stage_replies_,
+                        &grab_replies_, &servo_replies_, &tracker_replies_})
+    n += b->ignored();
   return n;
 }
 
 std::string DdsPositionIo::IgnoredReport() const {
   std::string out;
-  for (const auto* b : {&frames_from_, &servo_from_, &dfd_from_, &tracker_from_, &stage_from_}) {
+  for (const auto* b : {&frames_from_, &servo_from_, &dfd_from_, &tracker_from_, &stage_from_, &stage_replies_,
+                        &grab_replies_, &servo_replies_, &tracker_replies_}) {
     const std::string d = b->Describe();
     if (!d.empty()) out += (out.empty() ? "" : "; ") + d;
   }

@@ -91,6 +91,9 @@ class DdsPositionIo final : public PositionIo {
   std::unique_ptr<dds::Reader<msg::SharpnessEstimate>> dfd_out_;
   std::unique_ptr<dds::Reader<msg::StageState>> stage_state_;
   dds::WriterBinding frames_from_, servo_from_, dfd_from_, tracker_from_, stage_from_;
+  // The clients' replies: only from the bound service's process (a forged
+  // reply echoing a request id is counted and ignored).
+  dds::WriterBinding stage_replies_, grab_replies_, servo_replies_, tracker_replies_;
 };
 
 }  // namespace semvs::supervisor

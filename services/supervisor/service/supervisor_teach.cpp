@@ -18,13 +18,17 @@ Teacher::Teacher(dds::Participant& p, const Options& o, DdsPositionIo& io, dds::
       // Lenient: the model and column state are transient local, written once;
       // one that arrives before the writer's health is bound is still taken.
       dfd_from_(health, "dfd", "dfd models and depth maps", false),
-      imaging_from_(health, "imaging", "imaging column states", false) {
+      imaging_from_(health, "imaging", "imaging column states", false),
+      dfd_replies_(health, "dfd", "dfd replies"),
+      imaging_replies_(health, "imaging", "imaging command replies") {
   dfd_ = std::make_unique<dds::Client<msg::DfdRequest, msg::DfdReply>>(p, topics::kDfdRequest);
   imaging_command_ = std::make_unique<dds::Client<msg::ColumnCommand, msg::ColumnReply>>(p, topics::kImagingCommand);
   depth_map_ = p.MakeReader<msg::DepthMap>(topics::kDfdDepthMap, dds::qos::kState);
   dfd_model_ = p.MakeReader<msg::DfdModel>(topics::kDfdModel, dds::qos::kState);
   column_state_ = p.MakeReader<msg::ColumnState>(topics::kImagingState, dds::qos::kState);
   dfd_->SetWaitCheck(check_);
+  dfd_->TrustRepliesFrom([this](const dds::SampleInfo& i) { return dfd_replies_.Accept(i); });
+  imaging_command_->TrustRepliesFrom([this](const dds::SampleInfo& i) { return imaging_replies_.Accept(i); });
 }
 
 Teacher::~Teacher() = default;

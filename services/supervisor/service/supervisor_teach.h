@@ -83,6 +83,7 @@ class Teacher {
   std::unique_ptr<dds::Reader<msg::DfdModel>> dfd_model_;
   std::unique_ptr<dds::Reader<msg::ColumnState>> column_state_;
   dds::WriterBinding dfd_from_, imaging_from_;
+  dds::WriterBinding dfd_replies_, imaging_replies_;  // the clients' replies (strict)
   std::optional<msg::ColumnState> column_;   // the latest imaging column state seen
   std::optional<msg::DfdModel> model_;       // the latest dfd model seen
 };

@@ -29,7 +29,8 @@ namespace semvs::dds {
 
 // Liveliness: besides the DDS lease (MANUAL_BY_TOPIC, 1 s), HealthPublisher
 // says the last health again every quarter lease from its own thread, and
-// HealthMonitor takes a bound writer silent for kSilentLease as lost: a dead,
+// HealthMonitor takes a bound writer silent for a lease (silent_lease(), the
+// liveliness lease of the health QoS profile, both ends) as lost: a dead,
 // stopped or cut-off process is seen lost 0.75-1 s after the fault by every
 // monitor. Fast DDS 2.9's own liveliness change came only at the participant
 // lease (3 s) in a domain of several participants (AUTOMATIC: every writer a
@@ -72,9 +73,10 @@ const char* ToString(msg::LifecycleState state);
 
 class HealthMonitor {
  public:
-  // A bound writer with no health sample for this long is lost (health.h top).
-  static constexpr std::chrono::milliseconds kSilentLease{1000};
   explicit HealthMonitor(Participant& p);
+  // A bound writer with no health sample for this long is lost (top of this
+  // file): the health profile's liveliness lease, 1 s when it is infinite.
+  std::chrono::nanoseconds silent_lease() const { return silent_lease_; }
   ~HealthMonitor();
 
   std::map<std::string, ServiceHealth> Snapshot();
@@ -108,6 +110,7 @@ class HealthMonitor {
   bool Allowed(const std::string& name, const std::string& writer, std::string* why);
   bool Admit(const msg::Health& h, const std::string& writer);
   void RetryCandidates();
+  std::string WhyNotHealthyLocked(const std::string& service);
   void Accept(const msg::Health& h, const std::string& writer);
   void LostWriter(const std::string& service);
 
@@ -129,6 +132,7 @@ class HealthMonitor {
   Listener listener_;
   fdds::Topic* topic_ = nullptr;
   fdds::DataReader* reader_ = nullptr;
+  std::chrono::nanoseconds silent_lease_{std::chrono::seconds(1)};
 };
 
 }  // namespace semvs::dds

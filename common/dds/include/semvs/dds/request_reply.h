@@ -12,7 +12,10 @@
 // before its handler runs, so correlation, ownership (the stage's velocity
 // commander) and logs use the DDS identity, never the sender's own claim. A
 // client that writes someone else's requester gets no reply and owns nothing
-// under that name.
+// under that name. The other way round, a reply is only as good as its
+// writer: a client told whom to trust (TrustRepliesFrom, e.g. a WriterBinding
+// to the server's process) ignores and counts replies written by anyone else,
+// so a forger that echoes a request's id cannot answer for the server.
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -110,6 +113,18 @@ class Client {
   static constexpr std::chrono::milliseconds kCheckPeriod{100};
   void SetWaitCheck(std::function<void()> check) { check_ = std::move(check); }
 
+  // Only replies for which `trusted(info)` holds are kept (the writer's DDS
+  // identity, SampleInfo::publication_handle); the others are counted in
+  // forged_replies() and dropped. Unset: every writer's replies are kept.
+  void TrustRepliesFrom(std::function<bool(const SampleInfo&)> trusted) {
+    std::lock_guard<std::mutex> lock(mu_);
+    trusted_ = std::move(trusted);
+  }
+  uint64_t forged_replies() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return forged_;
+  }
+
   // Waits until a server is matched both ways (so its reply cannot be lost).
   bool WaitForServer(std::chrono::milliseconds timeout) {
     const auto deadline = Clock::now() + timeout;
@@ -195,6 +210,10 @@ class Client {
     SampleInfo info;
     while (replies_.TakeNext(&rep, &info)) {
       if (!info.valid_data || rep.status().id().requester() != guid_) continue;
+      if (trusted_ && !trusted_(info)) {
+        ++forged_;
+        continue;
+      }
       pending_[rep.status().id().request_id()].push_back(rep);
     }
     // Replies nobody waits for (progress after the caller's wait ended, a
@@ -220,6 +239,8 @@ class Client {
   std::mutex mu_;
   std::map<uint64_t, std::deque<Rep>> pending_;
   std::function<void()> check_;
+  std::function<bool(const SampleInfo&)> trusted_;  // mu_
+  uint64_t forged_ = 0;                              // mu_
 };
 
 }  // namespace semvs::dds
