@@ -35,9 +35,10 @@ if(SEMVS_BUILD_TESTS)
                        LABELS "service;transport")
   add_test(NAME Transport.BenchLabSmoke
            COMMAND ${SEMVS_BIN_DIR}/semvs bench transport --lab --smoke --no-ddsperf --require-no-loss --json)
-  # Disabled in the default run: it failed 1 of 2 full-suite runs at the
-  # merge (a peer wrote no result line: "cannot use value() with null"), cause
-  # not found yet (issue 21, open). By hand: semvs bench transport --lab --smoke --require-no-loss
-  set_tests_properties(Transport.BenchLabSmoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 LABELS "service;transport"
-                       DISABLED TRUE)
+  # Two namespaces, a discovery server, 30 frames of 1024x768 across the veth
+  # pair, no loss. Re-enabled after the publisher waits for the first frame's
+  # acknowledgement before streaming (the reader could match the writer later
+  # than the writer matched it, and lose what left the writer's history) and
+  # the row names a peer that wrote no result line instead of throwing.
+  set_tests_properties(Transport.BenchLabSmoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 LABELS "service;transport")
 endif()

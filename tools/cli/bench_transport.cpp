@@ -84,6 +84,16 @@ int RunPeer(int argc, char** argv) {
       m.header().stamp().sec(static_cast<int32_t>(ns / 1000000000));
       m.header().stamp().nanosec(static_cast<uint32_t>(ns % 1000000000));
       if (w->Write(m)) ++sent;
+      // The writer matched the reader, but the reader may match the writer
+      // later (two hosts: each learns of the other through the discovery
+      // server): a frame it dropped meanwhile is repaired only while it is
+      // in the writer's history (keep last 4). The first frame is a
+      // warm-up: the stream starts once the reader acknowledged it.
+      if (i == 0 && !w->WaitForAcknowledgments(20s)) {
+        std::fprintf(stderr, "the subscriber did not acknowledge the first frame in 20 s\n");
+        return 1;
+      }
+      if (i == 0) next = std::chrono::steady_clock::now() + period;
     }
     const double cpu_us = ProcessCpuUs() - cpu0;
     w->WaitForAcknowledgments(5s);
@@ -161,7 +171,7 @@ int Finish(nlohmann::json* out, bool json, bool require_no_loss) {
   return 0;
 }
 
-int RunLab(double seconds, bool smoke, bool no_ddsperf, const std::vector<std::string>& cases, bool json,
+int RunLab(double seconds, bool smoke, bool no_ddsperf, int mtu, const std::vector<std::string>& cases, bool json,
            bool require_no_loss) {
   nlohmann::json out;
   out["machine"] = std::to_string(std::thread::hardware_concurrency()) + " cores";
@@ -173,6 +183,7 @@ int RunLab(double seconds, bool smoke, bool no_ddsperf, const std::vector<std::s
   o.seconds = seconds;
   o.smoke = smoke;
   o.no_ddsperf = no_ddsperf;
+  o.mtu = mtu;
   o.cases = cases;
   std::string why;
   const int rc = bench::RunLabBench(o, BinaryDir() + "/semvs", &out, &why);
@@ -204,11 +215,15 @@ int RunBench(int argc, char** argv) {
   app.add_flag("--lab", lab,
                "the two-host case: two network namespaces joined by a veth pair (made here), a discovery server, "
                "profile semvs_lab, ddsperf over the same link (needs root)");
+  int lab_mtu = 1500;
+  app.add_option("--mtu", lab_mtu, "--lab: the link's MTU (9000: jumbo frames, as on a camera LAN)")
+      ->capture_default_str()
+      ->check(CLI::Range(1280, 65535));
   app.add_flag("--no-zero-copy", no_zero_copy, "skip the zero-copy rows (data sharing, loaned samples)");
   app.add_flag("--require-no-loss", require_no_loss, "exit 1 when a row lost or corrupted frames (CI)");
   CLI11_PARSE(app, argc, argv);
   if (smoke) seconds = 1;
-  if (lab) return RunLab(seconds, smoke, no_ddsperf, lab_cases, json, require_no_loss);
+  if (lab) return RunLab(seconds, smoke, no_ddsperf, lab_mtu, lab_cases, json, require_no_loss);
   std::vector<Size> sizes{{512, 512}, {1024, 768}, {2048, 2048}};
   if (smoke) sizes = {{512, 512}, {1024, 768}};
   const std::string self = BinaryDir() + "/semvs";

@@ -57,6 +57,7 @@ struct LabOptions {
   double seconds = 5;
   bool smoke = false;
   bool no_ddsperf = false;
+  int mtu = 1500;                  // of the veth pair (9000: a jumbo-frame rig LAN)
   std::vector<std::string> cases;  // "WxH@HZ"; empty: 512x512@30, 1024x768@30, 2048x2048@10
 };
 int RunLabBench(const LabOptions& o, const std::string& self, nlohmann::json* out, std::string* why);

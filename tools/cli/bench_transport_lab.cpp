@@ -38,7 +38,7 @@ int RunCommand(const std::string& exe, const std::vector<std::string>& args, con
 // Two namespaces joined by a veth pair; everything in them ends with it.
 class LabNet {
  public:
-  LabNet(std::string dir) : dir_(std::move(dir)) {
+  LabNet(std::string dir, int mtu) : dir_(std::move(dir)), mtu_(mtu) {
     const int id = static_cast<int>(getpid() % 100000);
     a_ = "semvs-bench-a-" + std::to_string(id);
     b_ = "semvs-bench-b-" + std::to_string(id);
@@ -75,6 +75,8 @@ class LabNet {
         {"-n", b_, "addr", "add", ip_b_ + "/24", "dev", vb},
         {"-n", a_, "link", "set", "lo", "up"},
         {"-n", b_, "link", "set", "lo", "up"},
+        {"-n", a_, "link", "set", va, "mtu", std::to_string(mtu_)},
+        {"-n", b_, "link", "set", vb, "mtu", std::to_string(mtu_)},
         {"-n", a_, "link", "set", va, "up"},
         {"-n", b_, "link", "set", vb, "up"}};
     for (const auto& s : steps) {
@@ -98,6 +100,7 @@ class LabNet {
     return false;
   }
   std::string dir_, a_, b_, ip_a_, ip_b_;
+  int mtu_;
   bool made_ = false;
 };
 
@@ -166,7 +169,11 @@ int RunLabBench(const LabOptions& o, const std::string& self, nlohmann::json* ou
     }
     cases.push_back(k);
   }
-  LabNet net(dir);
+  if (o.mtu < 1280 || o.mtu > 65535) {
+    *why = "--mtu must be in [1280, 65535], got " + std::to_string(o.mtu);
+    return 2;
+  }
+  LabNet net(dir, o.mtu);
   if (!net.Make(why)) return 77;
   const auto server_cmd = net.In(net.a(), {kFastdds, "discovery", "-i", "0", "-l", net.ip_a(), "-p",
                                            std::to_string(kDiscoveryPort)});
@@ -186,7 +193,8 @@ int RunLabBench(const LabOptions& o, const std::string& self, nlohmann::json* ou
   const int domain = 200 + getpid() % 30;
   (*out)["lab"] = {{"namespaces", {net.a(), net.b()}},
                    {"addresses", {net.ip_a(), net.ip_b()}},
-                   {"link", "veth, MTU 1500"},
+                   {"link", "veth, MTU " + std::to_string(o.mtu)},
+                   {"mtu", o.mtu},
                    {"discovery_server", net.ip_a() + ":" + std::to_string(kDiscoveryPort)},
                    {"profile", "semvs_lab"},
                    {"log_dir", dir}};
