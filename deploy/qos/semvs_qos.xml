@@ -34,7 +34,9 @@
         the largest UDP datagram (fewer datagrams and syscalls per frame; the
         kernel fragments them to the link MTU), blocking sends (a full send
         buffer waits instead of dropping a fragment that reliability would
-        then have to repair).
+        then have to repair). No flow controller (a throughput controller at
+        GbE line rate multiplied p99 by 5). The link's MTU is the rig's: 9000
+        (jumbo frames) cut p50 by a quarter and the sender's CPU by 30 %.
       -->
       <transport_descriptor>
         <transport_id>semvs_udp_lab</transport_id>
