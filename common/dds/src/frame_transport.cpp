@@ -2,6 +2,8 @@
 #include "semvs/dds/writer_binding.h"
 
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -354,6 +356,44 @@ class PlainReader {
   fdds::DataReader* reader_ = nullptr;
 };
 
+// Where the in-place frames' time goes, for the log line when the input
+// goes: the producer's stamp → the writer's write() (SampleInfo's source
+// timestamp: the producer's copy into the loan), write() → the reader's
+// reception (the data-sharing notification and its listener thread's
+// wake-up), reception → the handler (the delivery thread's wake-up and the
+// drain). Only frames stamped on the wall clock (imaging's; the benchmark
+// stamps CLOCK_MONOTONIC) and at most kMaxPathSamples of them.
+class PathTimes {
+ public:
+  void Add(double stamp_s, const SampleInfo& info) {
+    const double now_s =
+        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    if (std::abs(now_s - stamp_s) > 60 || to_write_ms_.size() >= kMaxPathSamples) return;
+    const double write_s = static_cast<double>(info.source_timestamp.to_ns()) * 1e-9;
+    const double reception_s = static_cast<double>(info.reception_timestamp.to_ns()) * 1e-9;
+    to_write_ms_.push_back((write_s - stamp_s) * 1e3);
+    to_reception_ms_.push_back((reception_s - write_s) * 1e3);
+    to_handler_ms_.push_back((now_s - reception_s) * 1e3);
+  }
+  bool empty() const { return to_write_ms_.empty(); }
+  std::string Summary() const {
+    return std::to_string(to_write_ms_.size()) + " frames, p50 / p99 in ms: stamp to write() " + Quantiles(to_write_ms_) +
+           ", write() to reception " + Quantiles(to_reception_ms_) + ", reception to handler " +
+           Quantiles(to_handler_ms_);
+  }
+
+ private:
+  static constexpr size_t kMaxPathSamples = 100000;
+  static std::string Quantiles(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    const auto at = [&v](double q) { return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1) + 0.5)]; };
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.3f / %.3f", at(0.5), at(0.99));
+    return buf;
+  }
+  std::vector<double> to_write_ms_, to_reception_ms_, to_handler_ms_;
+};
+
 }  // namespace
 
 struct FrameInput::Plain {
@@ -369,6 +409,7 @@ struct FrameInput::Plain {
     l.reset();
   }
   int matched() const { return s->matched() + m->matched() + l->matched(); }
+  PathTimes path;  // guarded by FrameInput::mu_
   Participant local;
   std::unique_ptr<PlainReader<msg::FrameS>> s;
   std::unique_ptr<PlainReader<msg::FrameM>> m;
@@ -392,7 +433,7 @@ void DrainPlain(PlainReader<T>& r, const Trust& trust, const Use& use, const Bad
       bad("bad zero-copy frame " + std::to_string(info.seq()) + ": " + f.status().message());
       continue;
     }
-    use(*f, info.request_id());
+    use(*f, info.request_id(), loan.info());
     if (!loan.still_valid()) {
       ++*overwritten;
       bad("zero-copy frame " + std::to_string(f->seq) +
@@ -433,6 +474,10 @@ FrameInput::FrameInput(Participant& participant, Dispatcher& dispatcher, FrameTr
 }
 
 FrameInput::~FrameInput() {
+  if (plain_) {
+    std::lock_guard<std::recursive_mutex> lock(mu_);
+    if (!plain_->path.empty()) spdlog::info("frames in place: {}", plain_->path.Summary());
+  }
   if (plain_ && delivery_ == FrameDelivery::kLoop) {
     dispatcher_.Unwatch(&plain_->s->condition());
     dispatcher_.Unwatch(&plain_->m->condition());
@@ -500,12 +545,13 @@ void FrameInput::DrainCopy() {
 
 void FrameInput::OnPlainFrame() {
   std::lock_guard<std::recursive_mutex> lock(mu_);
-  const auto use = [this](const Frame& f, uint64_t request_id) {
+  const auto use = [this](const Frame& f, uint64_t request_id, const SampleInfo& info) {
     if (SeenBefore(f)) {
       ++stats_.duplicates;
       return;
     }
     ++stats_.zero_copy;
+    plain_->path.Add(f.stamp_s, info);
     Deliver(FrameRef{f, request_id, true});
   };
   const auto trust = [this](const SampleInfo& info) {
