@@ -13,7 +13,9 @@
 // ("zero-copy-best-effort", the reader FrameInput's auto mode uses; frames
 // before the first received are startup_lost). write_p50_us: stamp to
 // write() returned, the writer's share. The peer's --fill copy (stamp, then
-// copy into a loan, the old method) and --delivery loop stay for A/B runs.
+// copy into a loan, the old method) and --delivery loop stay for A/B runs;
+// --clock wall stamps on the wall clock as imaging does, and the reader's
+// FrameInput then logs where the time went (stamp, write, reception, handler).
 // CPU per frame: process CPU time (all threads) over the measured frames.
 #include <CLI/CLI.hpp>
 
@@ -35,14 +37,23 @@ constexpr uint64_t kWarmupFrames = 3;
 
 uint8_t FillValue(uint64_t seq) { return static_cast<uint8_t>(seq % 251); }
 
+
 struct PeerArgs {
   std::string mode;
   std::string fill = "copy";       // copy: render, then Write() copies into a loan; in-place: render into the loan
   std::string delivery = "loop";   // FrameDelivery of the reader
   std::string reader = "reliable"; // ZeroCopyReliability of the reader
+  std::string clock = "monotonic"; // of the stamps; wall: as imaging stamps, FrameInput then logs where the time went
   int width = 0, height = 0, count = 0, domain = 0;
   double rate_hz = 30;
 };
+
+// Now on the stamps' clock, ns (both peers use the same one).
+int64_t StampNowNs(const PeerArgs& a) {
+  if (a.clock == "monotonic") return MonotonicNs();
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
 
 int RunZeroCopyPub(const PeerArgs& a) {
   dds::ZeroCopyFrameWriter w(static_cast<uint32_t>(a.domain), "semvs-bench-zc-pub");
@@ -72,18 +83,18 @@ int RunZeroCopyPub(const PeerArgs& a) {
       Frame& lf = loan->frame();
       lf.seq = static_cast<uint64_t>(i);
       lf.image.setTo(FillValue(lf.seq));
-      const int64_t stamp_ns = MonotonicNs();  // after the fill, as imaging would stamp
+      const int64_t stamp_ns = StampNowNs(a);  // after the fill, as imaging would stamp
       lf.stamp_s = static_cast<double>(stamp_ns) / 1e9;
       if (loan->Publish(0)) ++sent;
-      if (i >= static_cast<int>(kWarmupFrames)) write_us.push_back(static_cast<double>(MonotonicNs() - stamp_ns) / 1e3);
+      if (i >= static_cast<int>(kWarmupFrames)) write_us.push_back(static_cast<double>(StampNowNs(a) - stamp_ns) / 1e3);
       continue;
     }
     f.seq = static_cast<uint64_t>(i);
     f.image.setTo(FillValue(f.seq));
-    const int64_t stamp_ns = MonotonicNs();
+    const int64_t stamp_ns = StampNowNs(a);
     f.stamp_s = static_cast<double>(stamp_ns) / 1e9;
     if (w.Write(f, 0)) ++sent;
-    if (i >= static_cast<int>(kWarmupFrames)) write_us.push_back(static_cast<double>(MonotonicNs() - stamp_ns) / 1e3);
+    if (i >= static_cast<int>(kWarmupFrames)) write_us.push_back(static_cast<double>(StampNowNs(a) - stamp_ns) / 1e3);
   }
   const double cpu_us = ProcessCpuUs() - cpu0;
   w.WaitForAcknowledgments(5s);
@@ -123,7 +134,7 @@ int RunZeroCopySub(const PeerArgs& a) {
   const auto handler = [&](const dds::FrameRef& ref) {
     std::lock_guard<std::mutex> lock(mu);
     const int64_t stamp_ns = static_cast<int64_t>(ref.frame.stamp_s * 1e9 + 0.5);
-    const double us = static_cast<double>(MonotonicNs() - stamp_ns) / 1e3;
+    const double us = static_cast<double>(StampNowNs(a) - stamp_ns) / 1e3;
     if (ref.frame.seq == kWarmupFrames) cpu0 = ProcessCpuUs();
     if (ref.frame.seq >= kWarmupFrames) lat_us.push_back(us);
     if (!RowsIntact(ref.frame)) ++corrupt;
@@ -179,6 +190,7 @@ int RunZeroCopyPeer(int argc, char** argv) {
   app.add_option("--fill", a.fill)->check(CLI::IsMember({"copy", "in-place"}));
   app.add_option("--delivery", a.delivery)->check(CLI::IsMember({"loop", "middleware"}));
   app.add_option("--reader", a.reader)->check(CLI::IsMember({"reliable", "best-effort"}));
+  app.add_option("--clock", a.clock)->check(CLI::IsMember({"monotonic", "wall"}));
   CLI11_PARSE(app, argc, argv);
   return a.mode == "pub" ? RunZeroCopyPub(a) : RunZeroCopySub(a);
 }
