@@ -79,9 +79,12 @@ void ExpectNamedHaltedRecovered(const FaultRow& row) {
   EXPECT_TRUE(row.recovered) << row.recovery;
 }
 
-// Disabled in the default run for the same open bug as the killed-supervisor
-// row below: a restarted service is sometimes not seen healthy again (failed
-// 1 of 3 at load 13-16, and once at load ~3 on 2026-12-15 13:41).
+// Disabled in the default run: a restarted service was sometimes not seen
+// healthy again (1 of 3 at load 13-16, once at load ~3, before the silent
+// lease); on 2026-12-15 with the silent lease and the supervisor's re-grab
+// (output_wait_s) it passed 4 of 5 at load 3-7, the fifth ending "no dfd
+// estimate for frame 187" after every re-grab (cause not found: its logs were
+// overwritten by the next run). Run it with --gtest_also_run_disabled_tests.
 TEST(FaultRows, DISABLED_KilledDfdMidRunIsNamedTheStageHaltsAndARestartRecovers) {
   Rig rig(Options());
   StartAndTeach(rig);
@@ -123,12 +126,12 @@ TEST(FaultRows, PartitionedImagingIsNamedAndHealsWithoutRestart) {
   EXPECT_EQ(rig.Find("imaging")->pid(), pid) << "the partitioned imaging was healed, not replaced";
 }
 
-// Disabled in the default run: the restarted supervisor is sometimes never
-// seen healthy again by the rig's monitor (failed 1 of 3 at load 13-16 and
-// once in a full suite at load ~2, 2026-12-15; the bench's monitor did not see
-// the old supervisor's writer lost either: health_lost_s null). Open in
-// issue 19 (docs/reliability.md); run it with --gtest_also_run_disabled_tests.
-TEST(FaultRows, DISABLED_KilledSupervisorIsNamedByItsClientAndARestartRecovers) {
+// Disabled until session 8: the restarted supervisor was sometimes never seen
+// healthy again by the rig's monitor (1 of 3 at load 13-16, once at load ~2)
+// while losses came at the 3 s participant lease; with the silent lease
+// (health.h) it passed 4 of 4 on 2026-12-15 (load 3-7), and once more under
+// busy loops before it was enabled.
+TEST(FaultRows, KilledSupervisorIsNamedByItsClientAndARestartRecovers) {
   Rig rig(Options());
   StartAndTeach(rig);
   if (HasFatalFailure()) return;
