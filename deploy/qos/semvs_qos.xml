@@ -243,13 +243,26 @@
       </qos>
       <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
     </data_writer>
+    <!-- The reader keeps every request until it is taken (at most 256):
+         with keep-last 10, a burst of more than 10 requests between two
+         takes (a flooding or hostile client) pushed out the ones before it,
+         a teach included (FuzzPeer.Positioning..., MalformedSamples.*).
+         When it is full, reliable writers send again later. -->
     <data_reader profile_name="command">
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec></lease_duration></liveliness>
       </qos>
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>256</max_samples>
+          <max_instances>1</max_instances>
+          <max_samples_per_instance>256</max_samples_per_instance>
+          <allocated_samples>16</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
     </data_reader>
 
     <!--

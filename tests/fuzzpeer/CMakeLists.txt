@@ -23,3 +23,13 @@ if(SEMVS_BUILD_TESTS)
   target_link_libraries(semvs_fuzz_samples_tests PRIVATE semvs_fuzz_samples semvs_warnings GTest::gtest_main)
   gtest_discover_tests(semvs_fuzz_samples_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS reliability)
 endif()
+
+# In one process, real participants: valid samples behind malformed ones.
+if(SEMVS_BUILD_TESTS)
+  add_executable(semvs_malformed_drain_tests malformed_drain_test.cpp)
+  target_include_directories(semvs_malformed_drain_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(semvs_malformed_drain_tests PRIVATE semvs_common_dds semvs_warnings GTest::gtest_main)
+  set_target_properties(semvs_malformed_drain_tests PROPERTIES CROSSCOMPILING_EMULATOR ${SEMVS_SOURCE_ROOT}/tools/netns-run.sh)
+  gtest_discover_tests(semvs_malformed_drain_tests DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "service;reliability"
+                       TIMEOUT 120 SKIP_RETURN_CODE 77)
+endif()
