@@ -155,11 +155,20 @@ void AddZSample(double g, const HybridOptions& o, HybridState& n) {
   while (static_cast<int>(n.samples.size()) > 32) n.samples.pop_front();
 }
 
-// Divergence is judged on the intensity error (outside the depth stage).
+// Divergence is judged on the intensity error outside the depth stage, and
+// against the best error outside it: the depth stage moves z (so the blur,
+// so the error) on purpose, and a low error seen there is no best to hold
+// the in-plane stage to (the soak's one failure in ~900 runs: a continuous
+// run "diverged" over its first 8 in-plane iterations, which converged the
+// error below inplane_done_error).
 void TrackDivergence(const Observation& obs, const HybridOptions& o, HybridState& n) {
   if (!obs.intensity_valid) return;
+  if (n.stage == Stage::kDepth) {
+    n.worse = 0;
+    return;
+  }
   if (obs.error_mean_abs < n.best_error) n.best_error = obs.error_mean_abs;
-  n.worse = (n.stage != Stage::kDepth && obs.error_mean_abs > o.diverge_factor * n.best_error) ? n.worse + 1 : 0;
+  n.worse = obs.error_mean_abs > o.diverge_factor * n.best_error ? n.worse + 1 : 0;
 }
 
 // The vertex of the parabola through three samples, clamped to [x0, x2].

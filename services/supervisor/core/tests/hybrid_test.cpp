@@ -214,6 +214,36 @@ TEST(Hybrid, GrowingErrorIsDivergence) {
   EXPECT_EQ(c.step.norm(), 0) << "no step on divergence";
 }
 
+// An error seen while the depth stage moves z is no best for divergence: the
+// in-plane stage's larger (and falling) errors do not end the run.
+TEST(Hybrid, ALowErrorInTheDepthStageIsNoBestToDivergeFrom) {
+  HybridOptions o;
+  HybridState s;
+  s.stage = Stage::kDepth;
+  Observation obs;
+  obs.g = obs.g_desired = 100;
+  obs.intensity_valid = true;
+  obs.intensity_twist << 1, 0, 0, 0, 0, 0;
+  obs.error_mean_abs = 1;
+  s = HybridStep(obs, s, o).next;
+  EXPECT_EQ(s.worse, 0);
+  s.stage = Stage::kAll;
+  HybridCommand c;
+  for (int i = 0; i < 2 * o.diverge_iterations; ++i) {
+    obs.error_mean_abs = 10 - 0.1 * i;  // falling, but above 3x the depth stage's 1
+    c = HybridStep(obs, s, o);
+    s = c.next;
+  }
+  EXPECT_NE(s.stage, Stage::kDiverged) << c.event;
+  // Growing from the in-plane stage's own best still is divergence.
+  obs.error_mean_abs = 10 * o.diverge_factor;
+  for (int i = 0; i < o.diverge_iterations; ++i) {
+    c = HybridStep(obs, s, o);
+    s = c.next;
+  }
+  EXPECT_EQ(s.stage, Stage::kDiverged);
+}
+
 TEST(Hybrid, GainIsScheduledNearTheGoal) {
   HybridOptions o;
   HybridState s;
