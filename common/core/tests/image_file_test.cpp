@@ -73,6 +73,29 @@ TEST_F(ImageFileTest, OtherFormatsAreRefusedBeforeAnyDecoderRuns) {
   EXPECT_NE(missing.status().message().find("none.png: cannot open"), std::string::npos);
 }
 
+// A header that claims more pixels than any real image is refused before
+// OpenCV allocates for it (a 60-byte BMP claimed 2.1 GB: fuzz target image_readers).
+TEST_F(ImageFileTest, AHeaderClaimingAHugeImageIsRefusedBeforeDecoding) {
+  std::string bmp(60, '\0');
+  bmp[0] = 'B';
+  bmp[1] = 'M';
+  const auto le32 = [&](size_t at, uint32_t v) {
+    for (int i = 0; i < 4; ++i) bmp[at + i] = char((v >> (8 * i)) & 0xff);
+  };
+  le32(14, 40);     // info header size
+  le32(18, 27701);  // width
+  le32(22, 25860);  // height
+  bmp[28] = 24;     // bits per pixel
+  Result<cv::Mat> m = ReadImageFile(Write("huge.bmp", bmp), cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("claims 716347860 pixels"), std::string::npos) << m.status().message();
+  std::string png("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16);
+  png += std::string("\0\1\0\0\0\1\0\0", 8);  // 65536 x 65536
+  Result<cv::Mat> p = ReadImageFile(Write("huge.png", png), cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(p.ok());
+  EXPECT_NE(p.status().message().find("8192 x 8192"), std::string::npos) << p.status().message();
+}
+
 // The right signature with a broken body is OpenCV's to refuse, with the path.
 TEST_F(ImageFileTest, ATruncatedFileOfASupportedFormatIsRefusedWithItsPath) {
   const std::string p = Write("cut.png", std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16));

@@ -40,6 +40,25 @@ std::string ParseError(const std::string& yaml) {
   return "";
 }
 
+// AddVia into an integral field: a value beyond the field's range is refused
+// before the (undefined) cast, naming the key (fuzz target option_tables).
+TEST(OptionTable, AnIntegralFieldReadThroughAScaleRefusesValuesBeyondItsRange) {
+  struct Sized {
+    size_t bytes = 1024;
+  };
+  const auto t = OptionTable<Sized>("sized").AddVia<size_t>(
+      "kib", [](Sized& o) -> size_t& { return o.bytes; }, InRange(1, 1e12), "a size in KiB", 1024.0);
+  EXPECT_EQ(t.Parse(YAML::Load("{kib: 2}")).bytes, 2048u);
+  for (const char* bad : {"{kib: 6.55e38}", "{kib: -1e30}", "{kib: .inf}"}) {
+    try {
+      t.Parse(YAML::Load(bad));
+      ADD_FAILURE() << bad << " was taken";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("kib"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(OptionTable, ReadsOverTheDefaults) {
   const Opts o = Table().Parse(YAML::Load("{levels: 5, mode: continuous, fuse: false}"));
   EXPECT_EQ(o.levels, 5);

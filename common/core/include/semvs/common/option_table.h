@@ -16,6 +16,7 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <type_traits>
@@ -162,7 +163,15 @@ class OptionTable {
       if (!n || !n[key]) return;
       double v = 0;
       ReadOpt(n, key.c_str(), &v);
-      ref(*o) = static_cast<V>(v * scale);
+      const double scaled = v * scale;
+      // An integral field cannot hold every double: casting one outside its
+      // range is undefined (fuzz target option_tables), so it is refused here.
+      if constexpr (std::is_integral_v<V>) {
+        SEMVS_THROW_UNLESS(std::isfinite(scaled) && scaled >= static_cast<double>(std::numeric_limits<V>::lowest()) &&
+                               scaled < static_cast<double>(std::numeric_limits<V>::max()),
+                           key << ": " << v << " is out of range");
+      }
+      ref(*o) = static_cast<V>(scaled);
     };
     s.check = [key = std::string(key), get, allowed](const T& o) -> std::string {
       const double v = get(o);
