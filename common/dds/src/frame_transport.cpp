@@ -365,25 +365,38 @@ class PlainReader {
 // stamps CLOCK_MONOTONIC) and at most kMaxPathSamples of them.
 class PathTimes {
  public:
+  PathTimes() {
+    to_write_ms_.reserve(kMaxPathSamples);
+    to_reception_ms_.reserve(kMaxPathSamples);
+    to_handler_ms_.reserve(kMaxPathSamples);
+  }
   void Add(double stamp_s, const SampleInfo& info) {
     const double now_s =
         std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-    if (std::abs(now_s - stamp_s) > 60 || to_write_ms_.size() >= kMaxPathSamples) return;
+    if (std::abs(now_s - stamp_s) > 60) return;
     const double write_s = static_cast<double>(info.source_timestamp.to_ns()) * 1e-9;
     const double reception_s = static_cast<double>(info.reception_timestamp.to_ns()) * 1e-9;
-    to_write_ms_.push_back((write_s - stamp_s) * 1e3);
-    to_reception_ms_.push_back((reception_s - write_s) * 1e3);
-    to_handler_ms_.push_back((now_s - reception_s) * 1e3);
+    // The last kMaxPathSamples frames, in place: no allocation per frame, no growth.
+    const size_t i = count_++ % kMaxPathSamples;
+    if (to_write_ms_.size() < kMaxPathSamples) {
+      to_write_ms_.push_back(0);
+      to_reception_ms_.push_back(0);
+      to_handler_ms_.push_back(0);
+    }
+    to_write_ms_[i] = (write_s - stamp_s) * 1e3;
+    to_reception_ms_[i] = (reception_s - write_s) * 1e3;
+    to_handler_ms_[i] = (now_s - reception_s) * 1e3;
   }
   bool empty() const { return to_write_ms_.empty(); }
   std::string Summary() const {
-    return std::to_string(to_write_ms_.size()) + " frames, p50 / p99 in ms: stamp to write() " + Quantiles(to_write_ms_) +
+    return std::to_string(count_) + " frames (the last " + std::to_string(to_write_ms_.size()) +
+           "), p50 / p99 in ms: stamp to write() " + Quantiles(to_write_ms_) +
            ", write() to reception " + Quantiles(to_reception_ms_) + ", reception to handler " +
            Quantiles(to_handler_ms_);
   }
 
  private:
-  static constexpr size_t kMaxPathSamples = 100000;
+  static constexpr size_t kMaxPathSamples = 4096;
   static std::string Quantiles(std::vector<double> v) {
     std::sort(v.begin(), v.end());
     const auto at = [&v](double q) { return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1) + 0.5)]; };
@@ -392,6 +405,7 @@ class PathTimes {
     return buf;
   }
   std::vector<double> to_write_ms_, to_reception_ms_, to_handler_ms_;
+  uint64_t count_ = 0;
 };
 
 }  // namespace
