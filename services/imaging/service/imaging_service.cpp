@@ -264,24 +264,12 @@ class ImagingService : public dds::ManagedService {
     if (dds_->raw) dds_->raw->Write(dds::ToRosImage(m));
   }
 
+  // At most one scan finished and one started per call, then back to the
+  // dispatcher: commands and grabs are served between frames even when a
+  // frame takes longer to render than 1 / stream_max_hz.
   void Tick() {
     const auto now = SteadyClock::now();
-    if (scan_ && now >= scan_->due) {
-      Scan done = std::move(*scan_);
-      scan_.reset();
-      Publish(done);
-      if (done.request_id != 0 && !grabs_pending_.empty() &&
-          grabs_pending_.front().request.id().request_id() == done.request_id) {
-        PendingGrab& g = grabs_pending_.front();
-        if (--g.remaining == 0) {
-          msg::ColumnReply rep;
-          rep.state(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, state_seq_));
-          dds::SetReplyStatus(&rep, g.request.id(), msg::REPLY_OK, "done");
-          dds_->grabs->Reply(g.request, rep);
-          grabs_pending_.pop_front();
-        }
-      }
-    }
+    if (scan_ && now >= scan_->due) FinishScan();
     if (scan_) return;  // one beam: one scan at a time
     if (!grabs_pending_.empty()) {
       StartScan(grabs_pending_.front().request.id().request_id());
@@ -291,7 +279,24 @@ class ImagingService : public dds::ManagedService {
                                  std::chrono::duration<double>(1.0 / options_.stream_max_hz));
       StartScan(0);
     }
-    if (scan_ && scan_->due <= SteadyClock::now()) Tick();  // fast pacing: publish at once
+    if (scan_ && scan_->due <= SteadyClock::now()) FinishScan();  // fast pacing: publish at once
+  }
+
+  // Publishes the current scan and answers its grab once all its frames are out.
+  void FinishScan() {
+    Scan done = std::move(*scan_);
+    scan_.reset();
+    Publish(done);
+    if (done.request_id == 0 || grabs_pending_.empty() ||
+        grabs_pending_.front().request.id().request_id() != done.request_id)
+      return;
+    PendingGrab& g = grabs_pending_.front();
+    if (--g.remaining > 0) return;
+    msg::ColumnReply rep;
+    rep.state(ToMsg(column_, PixelSizeUm(), streaming_, options_.backend, state_seq_));
+    dds::SetReplyStatus(&rep, g.request.id(), msg::REPLY_OK, "done");
+    dds_->grabs->Reply(g.request, rep);
+    grabs_pending_.pop_front();
   }
 
   std::string cli_scenario_, cli_backend_, cli_files_dir_;

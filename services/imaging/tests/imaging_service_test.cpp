@@ -165,6 +165,49 @@ TEST(ImagingService, StreamingPublishesFramesUntilSwitchedOff) {
   EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
 }
 
+// At stream_max_hz 1000 every frame takes longer to render than the stream
+// period: commands and grabs must still be served between frames (a Tick that
+// started the next frame itself before returning never gave the dispatcher
+// back, so no command was answered while streaming: found under ASan).
+TEST(ImagingService, CommandsAreServedWhileStreamingFasterThanFramesRender) {
+  ServiceTest t;
+  std::vector<std::string> args = kArgs;
+  args.insert(args.end(), {"--set", "stream_max_hz=1000"});
+  auto& imaging = t.Start("imaging", args);
+  ASSERT_TRUE(t.WaitHealthy("imaging")) << imaging.Log();
+  auto frames = t.participant().MakeReader<msg::Frame>(dds::topics::kImagingFrame, dds::qos::kImageReliable);
+  ASSERT_TRUE(frames->WaitForMatch(1, 10s));
+  CommandClient column(t.participant(), dds::topics::kImagingCommand);
+  GrabClient grab(t.participant(), dds::topics::kImagingGrab);
+  msg::ColumnCommand on;
+  on.kind(msg::COLUMN_SET_STREAMING);
+  on.value(1);
+  const Result<msg::ColumnReply> r = column.Call(on, 10s);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  for (int i = 0; i < 2; ++i) ASSERT_TRUE(WaitFrame(*frames, 0, 10s).has_value()) << "streamed frame " << i;
+
+  msg::ColumnCommand dwell;
+  dwell.kind(msg::COLUMN_SET_DWELL_TIME);
+  dwell.value(r->state().dwell_time_us());
+  const Result<msg::ColumnReply> r_dwell = column.Call(dwell, 10s);
+  ASSERT_TRUE(r_dwell.ok()) << "a command while streaming: " << r_dwell.status().ToString() << imaging.Log();
+  msg::GrabRequest req;
+  req.count(1);
+  uint64_t id = 0;
+  const Result<msg::ColumnReply> accepted = grab.Call(req, 10s, &id);
+  ASSERT_TRUE(accepted.ok()) << "a grab while streaming: " << accepted.status().ToString();
+  const Result<msg::ColumnReply> done = grab.WaitReply(id, 10s);
+  ASSERT_TRUE(done.ok()) << "the grab done while streaming: " << done.status().ToString();
+  EXPECT_EQ(done->status().code(), msg::REPLY_OK);  // sent once its frame is published
+
+  msg::ColumnCommand off = on;
+  off.value(0);
+  const Result<msg::ColumnReply> r_off = column.Call(off, 10s);
+  ASSERT_TRUE(r_off.ok()) << r_off.status().ToString();
+  EXPECT_FALSE(r_off->state().streaming());
+  EXPECT_EQ(imaging.Stop(), 0) << imaging.Log();
+}
+
 TEST(ImagingService, RealtimePacingTakesAtLeastTheScanTime) {
   ServiceTest t;
   auto& imaging = t.Start("imaging", {"--scenario", "thesis-sem-1000x", "--set", "pacing=realtime"});
