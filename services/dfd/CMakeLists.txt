@@ -77,6 +77,10 @@ if(TARGET semvs_common_dds AND COMMAND semvs_add_service_executable)
   target_include_directories(semvs-dfd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   semvs_add_service_test(semvs_dfd_service_tests SOURCES tests/dfd_service_test.cpp
     LIBS opencv_imgproc opencv_imgcodecs semvs_imaging_core DEPENDS semvs-dfd semvs-stage semvs-imaging semvs-servo)
+  # SweepIo on its own, against a real semvs-stage.
+  semvs_add_service_test(semvs_dfd_sweep_io_tests SOURCES tests/sweep_io_test.cpp service/sweep_io.cpp
+    LIBS semvs_dfd_options DEPENDS semvs-stage)
+  target_include_directories(semvs_dfd_sweep_io_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/service)
 endif()
 
 # Issue 15: no service but imaging is given a scenario's optics (deploy/*.yaml,

@@ -22,6 +22,8 @@ void SweepIo::OnFrame(const dds::FrameRef& ref, const EstimatorOutput& out) {
   const bool at_pose = !capture_expect_z_ || !frame.stage_pose ||
                        std::abs(frame.stage_pose->z_um - *capture_expect_z_) <= capture_tol_um_;
   if (capture_ && frame.seq >= capture_min_seq_ && at_pose) {
+    if (capture_sets_start_ && frame.stage_pose) start_z_ = frame.stage_pose->z_um;
+    capture_sets_start_ = false;
     capture_->set_value({ref.Keep(), out.status.ok() ? std::optional<FrameEstimate>(out.estimate) : std::nullopt});
     capture_.reset();
   }
@@ -53,14 +55,17 @@ Status SweepIo::MoveZ(double dz_um) {
   return Status::Ok();
 }
 
-Result<Captured> SweepIo::CaptureAt(double offset_um) {
+Result<Captured> SweepIo::CaptureAt(double offset_um) { return Capture(offset_um, false); }
+
+Result<Captured> SweepIo::Capture(double offset_um, bool at_start) {
   const auto frame_timeout = std::chrono::milliseconds(static_cast<int>(frame_timeout_s_ * 1000));
   auto p = std::make_shared<std::promise<Captured>>();
   std::future<Captured> fut = p->get_future();
-  dispatcher_.Post([this, p, offset_um] {
+  dispatcher_.Post([this, p, offset_um, at_start] {
     capture_ = p;
     capture_min_seq_ = last_seq_ + 2;  // skip a frame scanned during the move
     capture_expect_z_ = start_z_ ? std::optional<double>(*start_z_ + offset_um) : std::nullopt;
+    capture_sets_start_ = at_start && !start_z_;
   });
   if (fut.wait_for(frame_timeout) != std::future_status::ready) {
     dispatcher_.Post([this] { capture_.reset(); });
@@ -71,6 +76,15 @@ Result<Captured> SweepIo::CaptureAt(double offset_um) {
 
 SweepResult SweepIo::Drive(const SweepPlan& plan, const std::atomic<bool>& cancel,
                            const std::function<void(double, Captured&&)>& on_frame) {
+  // Frames seen before Begin may carry no pose (scanned before imaging
+  // heard from the stage): without a start z no capture below could be
+  // checked against its pose, and under load a frame queued from before a
+  // move would pass the sequence rule alone. One frame before the first move
+  // gives the start z whenever frames are stamped.
+  {
+    auto start = Capture(0, true);
+    if (!start.ok()) return {start.status(), Status::Ok()};
+  }
   Status status = Status::Ok();
   double at = 0;  // current offset from the start pose
   for (int i = 0; i < plan.steps && status.ok() && !cancel; ++i) {

@@ -58,7 +58,8 @@ class SweepIo {
   Status MoveZ(double dz_um);
   // Worker: the next frame scanned at `offset_um` from the start.
   Result<Captured> CaptureAt(double offset_um);
-  // Worker: move to each offset of `plan`, capture, on_frame(offset, frame);
+  // Worker: one frame at the start (its pose the start z if Begin had
+  // none), then move to each offset of `plan`, capture, on_frame(offset, frame);
   // stops at the first failure or when `cancel` is set. The stage returns to
   // the start on every path.
   SweepResult Drive(const SweepPlan& plan, const std::atomic<bool>& cancel,
@@ -66,6 +67,9 @@ class SweepIo {
 
  private:
   using StageClient = dds::Client<msg::StageCommand, msg::StageReply>;
+  // CaptureAt; `at_start` (before the first move): the frame's pose becomes
+  // the start z when Begin saw none.
+  Result<Captured> Capture(double offset_um, bool at_start);
 
   dds::Participant& participant_;
   dds::Dispatcher& dispatcher_;
@@ -76,6 +80,7 @@ class SweepIo {
   uint64_t capture_min_seq_ = 0, last_seq_ = 0;
   std::optional<double> last_stage_z_, start_z_, capture_expect_z_;  // stage readback on frames
   double capture_tol_um_ = 0.5;
+  bool capture_sets_start_ = false;
 };
 
 }  // namespace semvs::dfd
