@@ -214,6 +214,8 @@ void HealthMonitor::Accept(const msg::Health& h, const std::string& writer) {
   auto& s = services_[name];
   if (!s.writer.empty() && s.writer != writer)
     spdlog::info("health monitor: '{}' rebound from {} to {}", name, s.writer, writer);
+  else if (!s.writer.empty() && !s.alive)
+    spdlog::info("health monitor: '{}' back (writer {})", name, writer);
   s.last = h;
   s.alive = true;
   s.updated = Clock::now();
@@ -245,10 +247,11 @@ void HealthMonitor::Listener::on_liveliness_changed(fdds::DataReader*, const fdd
     // Only the bound writer's liveliness speaks for the service (an old,
     // replaced writer's late loss must not mark its successor dead).
     const bool bound = sh.writer == WriterPrefixOf(s.last_publication_handle);
-    if (bound && (s.not_alive_count_change > 0 || s.alive_count_change < 0))
-      owner->LostWriter(it->second);
-    else if (bound && s.alive_count_change > 0)
-      sh.alive = true;
+    // Regained liveliness alone does not make it alive again: its next
+    // health sample does (within a quarter lease). Marking it alive here
+    // left `updated` at the sample before the fault, so the silent-lease
+    // check lost it again at once.
+    if (bound && (s.not_alive_count_change > 0 || s.alive_count_change < 0)) owner->LostWriter(it->second);
   }
   ++owner->generation_;
   owner->cv_.notify_all();

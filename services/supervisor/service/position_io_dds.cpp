@@ -110,7 +110,13 @@ AcquiredMsg DdsPositionIo::AcquireMsg(const std::optional<Pose6>& expected_pose,
     throw std::runtime_error("imaging, dfd or servo output not matched within " + std::to_string(o_.frame_timeout_s) +
                              " s");
   const auto output_wait = std::min(timeout, std::chrono::milliseconds(static_cast<int64_t>(o_.output_wait_s * 1000)));
-  for (int attempt = 0; attempt < o_.grab_retries; ++attempt) {
+  // Frames at a stale pose are taken anew for up to frame_timeout_s (not
+  // counted as attempts): imaging follows the stage's published state, and
+  // after a stage restart it follows the new stage only once its own health
+  // monitor has bound it, which can come a little after ours.
+  const auto stale_until = dds::Clock::now() + timeout;
+  std::string stale;
+  for (int attempt = 0; attempt < o_.grab_retries;) {
     check_();
     const bool last = attempt + 1 == o_.grab_retries;
     AcquiredMsg a;
@@ -136,6 +142,7 @@ AcquiredMsg DdsPositionIo::AcquireMsg(const std::optional<Pose6>& expected_pose,
       if (last) throw std::runtime_error(std::string("no ") + what + " for frame " + std::to_string(seq));
       spdlog::info("frame {}: no {} within {:.1f} s, taking a new frame (attempt {} of {})", seq, what,
                    Ms(wait).count() / 1000, attempt + 2, o_.grab_retries);
+      ++attempt;
     };
     if (with_servo &&
         !WaitFor(*servo_out_, servo_from_, &a.servo, [&](const msg::ServoOutput& s) { return s.frame_seq() == seq; }, wait)) {
@@ -161,11 +168,17 @@ AcquiredMsg DdsPositionIo::AcquireMsg(const std::optional<Pose6>& expected_pose,
     // scanned before the settled state reached it is taken again.
     if (expected_pose && a.frame.stage_pose_known()) {
       const Vector6d d = dds::FromMsg(a.frame.stage_pose()).AsVector() - expected_pose->AsVector();
-      if (d.head<3>().norm() > 2e-3 || d.tail<3>().norm() > 2e-6) continue;
+      if (d.head<3>().norm() > 2e-3 || d.tail<3>().norm() > 2e-6) {
+        stale = fmt::format("frame {} scanned {:.4f} um / {:.6f} rad from the stage's pose", seq, d.head<3>().norm(),
+                            d.tail<3>().norm());
+        if (dds::Clock::now() >= stale_until) break;
+        continue;
+      }
     }
     return a;
   }
-  throw std::runtime_error("imaging kept delivering frames at a stale stage pose");
+  throw std::runtime_error("imaging kept delivering frames at a stale stage pose for " +
+                           std::to_string(o_.frame_timeout_s) + " s (last: " + stale + ")");
 }
 
 // A point-to-point move; returns once the stage reports it settled (DONE).
