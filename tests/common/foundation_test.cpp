@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iterator>
 #include <set>
 
@@ -202,6 +203,15 @@ bool LockHeld(const std::string& path) {
   return held;
 }
 
+// Whether this process maps `path` (/proc/self/maps).
+bool MappedHere(const std::string& path) {
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  while (std::getline(maps, line))
+    if (line.find(path) != std::string::npos) return true;
+  return false;
+}
+
 std::set<std::string> FastDdsShmLocks() {
   std::set<std::string> out;
   std::error_code ec;
@@ -242,10 +252,14 @@ TEST(ManagedService, StaleShmOfAKilledServiceIsRemovedAtTheNextStart) {
   const auto now = FastDdsShmLocks();
   for (const auto& n : its) {
     if (!now.count(n)) continue;
-    // A port (fastrtps_port<N>) may be taken again by the new service at the
-    // same number; a segment's name is random, so it must be gone.
+    // A segment's name is random, so it must be gone. A port
+    // (fastrtps_port<N>) may be taken again by the new service at the same
+    // number, or kept because a live peer still maps it — this test's own
+    // participant sent to the killed echo (shm_clean.h).
     EXPECT_EQ(n.rfind("fastrtps_port", 0), 0u) << n << " of the killed service is still there";
-    EXPECT_TRUE(LockHeld("/dev/shm/" + n)) << n << " is still there and nobody holds it";
+    const std::string port = n.substr(0, n.size() - 3);
+    EXPECT_TRUE(LockHeld("/dev/shm/" + n) || MappedHere("/dev/shm/" + port))
+        << n << " is still there, nobody holds it and nobody maps its port";
   }
   EXPECT_EQ(b.Stop(), 0) << b.Log();
 }

@@ -180,9 +180,10 @@ void Recover(Rig& rig, uint64_t id, Injector& inj, const FaultRowOptions& o, boo
     if (PipelineServices()[i] != row->service && pids[i] != pids_before[i]) row->others_restarted = true;
   if (row->service == "supervisor" && row->fault != Fault::kKill) EndOldRun(rig, id);
   // A restarted supervisor has no goal: it needs a new teach. A restarted
-  // servo is sent the taught desired image again by the supervisor, but that
-  // path is not proven yet (docs/reliability.md): the bench teaches again.
-  row->reteach = row->fault == Fault::kKill && (row->service == "supervisor" || row->service == "servo");
+  // servo is not taught again: the supervisor sends it the taught desired
+  // image itself at the next run (Teacher::EnsureServoHasGoal), which the
+  // servo kill rows prove.
+  row->reteach = row->fault == Fault::kKill && row->service == "supervisor";
   if (row->reteach) {
     if (Status s = rig.Teach(240s); !s.ok()) {
       row->recovery = s.message();

@@ -55,8 +55,12 @@ Rig::Rig(RigOptions o) : o_(std::move(o)) {
   po.name = "semvs-bench-faults";
   participant_ = std::make_unique<dds::Participant>(po);
   health_ = std::make_unique<dds::HealthMonitor>(*participant_);
+  sup_replies_ = std::make_unique<dds::WriterBinding>(*health_, "supervisor", "supervisor replies");
+  stage_replies_ = std::make_unique<dds::WriterBinding>(*health_, "stage", "stage replies");
   sup_ = std::make_unique<SupClient>(*participant_, topics::kSupervisorRequest);
   stage_ = std::make_unique<StageClient>(*participant_, topics::kStageCommand);
+  sup_->BindServer(*sup_replies_);
+  stage_->BindServer(*stage_replies_);
   status_ = participant_->MakeReader<msg::SupervisorStatus>(topics::kSupervisorStatus, dds::qos::kCommand);
   stage_state_ = participant_->MakeReader<msg::StageState>(topics::kStageState, dds::qos::kState);
 }
@@ -69,6 +73,8 @@ Rig::~Rig() {
   processes_.clear();
   sup_.reset();
   stage_.reset();
+  sup_replies_.reset();
+  stage_replies_.reset();
   status_.reset();
   stage_state_.reset();
   health_.reset();

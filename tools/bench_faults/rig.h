@@ -79,6 +79,9 @@ class Rig {
   int domain_lock_fd_ = -1;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::HealthMonitor> health_;
+  // The clients' servers: the processes the monitor binds (a restarted one's
+  // request reader must be matched before a request goes).
+  std::unique_ptr<dds::WriterBinding> sup_replies_, stage_replies_;
   std::unique_ptr<SupClient> sup_;
   std::unique_ptr<StageClient> stage_;
   std::unique_ptr<dds::Reader<msg::SupervisorStatus>> status_;

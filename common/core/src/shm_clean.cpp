@@ -6,7 +6,10 @@
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
+#include <optional>
 #include <regex>
+#include <set>
 #include <system_error>
 
 namespace semvs {
@@ -32,6 +35,33 @@ bool OlderThan(const fs::path& p, double min_age_s) {
   return std::chrono::duration<double>(age).count() >= min_age_s;
 }
 
+// Every file under `dir` that some process maps, from /proc/<pid>/maps.
+// A process whose maps this user may not read (another user's, or one the
+// sandbox hides, like pid 1 here) is taken as no peer: a service and its
+// peers run as one user. nullopt when /proc cannot be read at all.
+std::optional<std::set<std::string>> MappedFilesUnder(const std::string& dir) {
+  std::set<std::string> out;
+  std::error_code ec;
+  const std::string prefix = fs::weakly_canonical(dir, ec).string() + "/";
+  const std::string self = "/proc/self/maps";
+  if (!std::ifstream(self)) return std::nullopt;  // no /proc: nobody can tell
+  for (const auto& e : fs::directory_iterator("/proc", ec)) {
+    const std::string pid = e.path().filename().string();
+    if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream maps(e.path() / "maps");
+    if (!maps) continue;  // exited meanwhile, or not ours to read (above)
+    std::string line;
+    while (std::getline(maps, line)) {
+      const auto at = line.find(prefix);
+      if (at == std::string::npos) continue;
+      std::string path = line.substr(at);
+      if (const auto del = path.find(" (deleted)"); del != std::string::npos) path.resize(del);
+      out.insert(path);
+    }
+  }
+  return out;
+}
+
 void Remove(const fs::path& p, ShmCleanReport* report) {
   std::error_code ec;
   if (fs::remove(p, ec) && !ec) report->removed.push_back(p.filename().string());
@@ -51,6 +81,20 @@ ShmCleanReport CleanStaleFastDdsShm(const std::string& dir, double min_age_s) {
     const std::string name = e.path().filename().string();
     if (std::regex_match(name, kSegmentLock) || std::regex_match(name, kPortLock)) locks.push_back(e.path());
   }
+  // A dead process's port that a live process still maps stays: that peer
+  // keeps the port open to send to it, and a restarted service very often
+  // takes the same port number again. Fast DDS finds the old port dead when
+  // the new owner opens it and marks it so that its senders open the new
+  // one; removed here first, the new owner made a fresh file, the old one
+  // was never marked, and the peers kept pushing into the unlinked old port:
+  // the restarted service never heard from them (never healthy again).
+  std::optional<std::optional<std::set<std::string>>> mapped_cache;
+  const auto mapped_by_anyone = [&](const fs::path& p) {
+    if (!mapped_cache) mapped_cache = MappedFilesUnder(dir);
+    if (!*mapped_cache) return true;  // cannot tell: keep it
+    std::error_code ec2;
+    return (*mapped_cache)->count(fs::weakly_canonical(p, ec2).string()) > 0;
+  };
   for (const auto& lock : locks) {
     if (!OlderThan(lock, min_age_s) || HeldByALiveProcess(lock)) {
       ++report.in_use;
@@ -59,12 +103,31 @@ ShmCleanReport CleanStaleFastDdsShm(const std::string& dir, double min_age_s) {
     const std::string name = lock.filename().string();
     const fs::path data = lock.parent_path() / name.substr(0, name.size() - 3);
     const bool port = name.rfind("fastrtps_port", 0) == 0;
+    if (port && mapped_by_anyone(data)) {
+      ++report.in_use;
+      continue;
+    }
     Remove(data, &report);
     Remove(lock, &report);
     if (port) {
       Remove(lock.parent_path() / (data.filename().string() + "_sl"), &report);
       Remove(lock.parent_path() / ("sem." + data.filename().string() + "_mutex"), &report);
     }
+  }
+  // Data-sharing segments (zero-copy frames, one per writer) have no lock
+  // file: a segment no process maps any more, and older than min_age_s, is a
+  // dead writer's. Left alone when some process's maps cannot be read.
+  static const std::regex kDataSharing("^fast_datasharing_[0-9a-f.]+_[0-9a-f.]+$");
+  std::vector<fs::path> segments;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (std::regex_match(e.path().filename().string(), kDataSharing)) segments.push_back(e.path());
+  if (segments.empty()) return report;
+  for (const auto& seg : segments) {
+    if (!OlderThan(seg, min_age_s) || mapped_by_anyone(seg)) {
+      ++report.in_use;
+      continue;
+    }
+    Remove(seg, &report);
   }
   return report;
 }

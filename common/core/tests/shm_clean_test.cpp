@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/file.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -75,6 +76,51 @@ TEST_F(ShmClean, RemovesUnlockedSegmentsAndPortsKeepsLockedAndFreshOnes) {
   EXPECT_TRUE(Exists("unrelated_file"));
   EXPECT_EQ(r.removed.size(), 6u);
   EXPECT_EQ(r.in_use, 3);
+}
+
+// Data-sharing segments have no lock: a segment no process maps is a dead
+// writer's; one this process maps (a live writer or reader) stays, and so
+// does a segment too young to be mapped yet.
+TEST_F(ShmClean, RemovesDataSharingSegmentsNoProcessMaps) {
+  const std::string dead = "fast_datasharing_01.0f.7f.01.05.24.30.f1.01.00.00.00_0.0.1.4";
+  const std::string live = "fast_datasharing_01.0f.7f.01.23.48.f4.fb.02.00.00.00_0.0.2.3";
+  const std::string fresh = "fast_datasharing_01.0f.7f.01.11.3b.40.35.01.00.00.00_0.0.3.3";
+  Touch(dead, 60);
+  const fs::path live_path = Touch(live, 60);
+  Touch(fresh, 0);
+  const int fd = ::open(live_path.c_str(), O_RDONLY);
+  ASSERT_GE(fd, 0);
+  void* map = ::mmap(nullptr, 1, PROT_READ, MAP_SHARED, fd, 0);
+  ASSERT_NE(map, MAP_FAILED);
+  ::close(fd);  // the mapping alone keeps it in use
+  const ShmCleanReport r = CleanStaleFastDdsShm(dir_.string(), 1.0);
+  ::munmap(map, 1);
+  EXPECT_FALSE(Exists(dead));
+  EXPECT_TRUE(Exists(live));
+  EXPECT_TRUE(Exists(fresh));
+  EXPECT_EQ(r.removed, std::vector<std::string>{dead});
+  EXPECT_EQ(r.in_use, 2);
+}
+
+// A dead process's port that a live peer still maps stays for Fast DDS to
+// retire when a new owner opens it (see shm_clean.h); unmapped, it goes.
+TEST_F(ShmClean, AnUnlockedPortAPeerStillMapsIsKept) {
+  const fs::path mapped = Touch("fastrtps_port7420", 60);
+  Touch("fastrtps_port7420_el", 60);
+  Touch("fastrtps_port7421", 60);
+  Touch("fastrtps_port7421_el", 60);
+  const int fd = ::open(mapped.c_str(), O_RDONLY);
+  ASSERT_GE(fd, 0);
+  void* map = ::mmap(nullptr, 1, PROT_READ, MAP_SHARED, fd, 0);
+  ASSERT_NE(map, MAP_FAILED);
+  ::close(fd);
+  const ShmCleanReport r = CleanStaleFastDdsShm(dir_.string(), 1.0);
+  ::munmap(map, 1);
+  EXPECT_TRUE(Exists("fastrtps_port7420"));
+  EXPECT_TRUE(Exists("fastrtps_port7420_el"));
+  EXPECT_FALSE(Exists("fastrtps_port7421"));
+  EXPECT_FALSE(Exists("fastrtps_port7421_el"));
+  EXPECT_EQ(r.in_use, 1);
 }
 
 TEST_F(ShmClean, MissingDirectoryIsNotAnError) {

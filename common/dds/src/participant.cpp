@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "semvs/common/check.h"
+#include "semvs/common/log.h"
 #include "semvs/common/yaml_options.h"
 #include "semvs/dds/identity.h"
 #include "semvs/security/documents.h"
@@ -65,6 +66,24 @@ void MatchCounter::Set(int count, int) {
     count_ = count;
   }
   cv_.notify_all();
+}
+
+void MatchCounter::Update(int count, int change, const eprosima::fastrtps::rtps::InstanceHandle_t& last) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    count_ = count;
+    const std::string peer = WriterPrefixOf(last);
+    for (int i = 0; i < change; ++i) peers_.insert(peer);
+    for (int i = 0; i > change; --i)
+      if (auto it = peers_.find(peer); it != peers_.end()) peers_.erase(it);
+  }
+  cv_.notify_all();
+}
+
+bool MatchCounter::WaitForPeer(const std::function<bool(const std::string&)>& accept,
+                               std::chrono::milliseconds timeout) const {
+  std::unique_lock<std::mutex> lock(mu_);
+  return cv_.wait_for(lock, timeout, [&] { return std::any_of(peers_.begin(), peers_.end(), accept); });
 }
 
 int MatchCounter::count() const {
@@ -201,9 +220,19 @@ void Participant::DiscoveryListener::on_participant_discovery(
     fdds::DomainParticipant*, eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) {
   using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
   const std::string prefix = HexGuidPrefix(info.info.m_guid.guidPrefix);
+  const std::string name = info.info.m_participantName.to_string();
+  // Participants coming and going, in every service's log: a participant
+  // dropped at its lease and found again (a hang or a partition longer than
+  // the lease) is where a lost rediscovery would show.
+  if (info.status == Status::DISCOVERED_PARTICIPANT)
+    spdlog::info("discovery: participant '{}' ({}) found", name, prefix);
+  else if (info.status == Status::DROPPED_PARTICIPANT)
+    spdlog::info("discovery: participant '{}' ({}) dropped: its lease ran out", name, prefix);
+  else if (info.status == Status::REMOVED_PARTICIPANT)
+    spdlog::debug("discovery: participant '{}' ({}) left", name, prefix);
   std::lock_guard<std::mutex> lock(owner->names_mu_);
   if (info.status == Status::DISCOVERED_PARTICIPANT || info.status == Status::CHANGED_QOS_PARTICIPANT)
-    owner->names_[prefix] = info.info.m_participantName.to_string();
+    owner->names_[prefix] = name;
   else
     owner->names_.erase(prefix);
 }

@@ -40,11 +40,11 @@ DdsPositionIo::DdsPositionIo(dds::Participant& p, const Options& options, dds::H
   const auto wait_check = [this] {
     if (!stopping_) check_();
   };
-  const auto trust = [](dds::WriterBinding& b) { return [&b](const dds::SampleInfo& i) { return b.Accept(i); }; };
-  stage_->TrustRepliesFrom(trust(stage_replies_));
-  grab_->TrustRepliesFrom(trust(grab_replies_));
-  servo_->TrustRepliesFrom(trust(servo_replies_));
-  tracker_->TrustRepliesFrom(trust(tracker_replies_));
+  // Replies only from, and requests only once matched with, the bound process.
+  stage_->BindServer(stage_replies_);
+  grab_->BindServer(grab_replies_);
+  servo_->BindServer(servo_replies_);
+  tracker_->BindServer(tracker_replies_);
   stage_->SetWaitCheck(wait_check);
   grab_->SetWaitCheck(wait_check);
   servo_->SetWaitCheck(wait_check);

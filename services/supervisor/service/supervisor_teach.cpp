@@ -27,8 +27,8 @@ Teacher::Teacher(dds::Participant& p, const Options& o, DdsPositionIo& io, dds::
   dfd_model_ = p.MakeReader<msg::DfdModel>(topics::kDfdModel, dds::qos::kState);
   column_state_ = p.MakeReader<msg::ColumnState>(topics::kImagingState, dds::qos::kState);
   dfd_->SetWaitCheck(check_);
-  dfd_->TrustRepliesFrom([this](const dds::SampleInfo& i) { return dfd_replies_.Accept(i); });
-  imaging_command_->TrustRepliesFrom([this](const dds::SampleInfo& i) { return imaging_replies_.Accept(i); });
+  dfd_->BindServer(dfd_replies_);
+  imaging_command_->BindServer(imaging_replies_);
 }
 
 Teacher::~Teacher() = default;

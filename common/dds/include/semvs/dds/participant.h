@@ -20,9 +20,11 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 
 #include "semvs/common/status.h"
@@ -64,13 +66,20 @@ uint32_t DefaultDomainId();
 class MatchCounter {
  public:
   void Set(int count, int alive_delta = 0);
+  // Set, and keeps which remote endpoints are matched: the status's last
+  // handle, added or removed by the sign of its count change.
+  void Update(int count, int change, const eprosima::fastrtps::rtps::InstanceHandle_t& last);
   int count() const;
   bool WaitFor(int at_least, std::chrono::milliseconds timeout) const;
+  // Waits until a remote endpoint whose participant (hex GUID prefix)
+  // `accept` holds for is matched.
+  bool WaitForPeer(const std::function<bool(const std::string&)>& accept, std::chrono::milliseconds timeout) const;
 
  private:
   mutable std::mutex mu_;
   mutable std::condition_variable cv_;
   int count_ = 0;
+  std::multiset<std::string> peers_;  // hex GUID prefix of each matched remote endpoint
 };
 
 class Participant;
@@ -89,6 +98,10 @@ class Writer {
   bool WaitForMatch(int at_least, std::chrono::milliseconds timeout) const {
     return matches_.WaitFor(at_least, timeout);
   }
+  // Waits until a reader of a participant `accept` holds for is matched.
+  bool WaitForPeer(const std::function<bool(const std::string&)>& accept, std::chrono::milliseconds timeout) const {
+    return matches_.WaitForPeer(accept, timeout);
+  }
   // Blocks until reliable samples are acknowledged (or timeout).
   bool WaitForAcknowledgments(std::chrono::milliseconds timeout);
   fdds::DataWriter* raw() { return writer_; }
@@ -98,7 +111,7 @@ class Writer {
   struct Listener : fdds::DataWriterListener {
     MatchCounter* m;
     void on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) override {
-      m->Set(s.current_count);
+      m->Update(s.current_count, s.current_count_change, s.last_subscription_handle);
     }
   };
   Participant& participant_;
@@ -133,6 +146,10 @@ class Reader {
   bool WaitForMatch(int at_least, std::chrono::milliseconds timeout) const {
     return matches_.WaitFor(at_least, timeout);
   }
+  // Waits until a writer of a participant `accept` holds for is matched.
+  bool WaitForPeer(const std::function<bool(const std::string&)>& accept, std::chrono::milliseconds timeout) const {
+    return matches_.WaitForPeer(accept, timeout);
+  }
   LivelinessInfo liveliness() const {
     std::lock_guard<std::mutex> lock(live_mu_);
     return live_;
@@ -145,7 +162,7 @@ class Reader {
   struct Listener : fdds::DataReaderListener {
     Reader* owner;
     void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) override {
-      owner->matches_.Set(s.current_count);
+      owner->matches_.Update(s.current_count, s.current_count_change, s.last_publication_handle);
     }
     void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override {
       std::lock_guard<std::mutex> lock(owner->live_mu_);

@@ -16,6 +16,7 @@
 // writer: a client told whom to trust (TrustRepliesFrom, e.g. a WriterBinding
 // to the server's process) ignores and counts replies written by anyone else,
 // so a forger that echoes a request's id cannot answer for the server.
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -31,6 +32,7 @@
 #include "semvs/dds/identity.h"
 #include "semvs/dds/participant.h"
 #include "semvs/dds/topics.h"
+#include "semvs/dds/writer_binding.h"
 
 namespace semvs::dds {
 
@@ -120,6 +122,18 @@ class Client {
     std::lock_guard<std::mutex> lock(mu_);
     trusted_ = std::move(trusted);
   }
+  // Binds the client to one server process: only its replies are kept
+  // (`binding.Accept`; the others counted in forged_replies()), and a
+  // request is written only once that process's request reader and reply
+  // writer are matched (WaitForServer). Without the second, a request
+  // written while a dead server's reader is still matched (its participant
+  // lingers until its lease runs out) and a restarted server's is not yet
+  // is lost, and the caller waits out its timeout.
+  void BindServer(WriterBinding& binding) {
+    std::lock_guard<std::mutex> lock(mu_);
+    trusted_ = [&binding](const SampleInfo& i) { return binding.Accept(i); };
+    server_ = [&binding] { return binding.Bound(); };
+  }
   uint64_t forged_replies() {
     std::lock_guard<std::mutex> lock(mu_);
     return forged_;
@@ -132,7 +146,7 @@ class Client {
       const auto left = std::max(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()),
                                  std::chrono::milliseconds(0));
       const auto slice = check_ ? std::min(left, kCheckPeriod) : left;
-      if (requests_.WaitForMatch(1, slice) && replies_.WaitForMatch(1, slice)) return true;
+      if (requests_.WaitForMatch(1, slice) && replies_.WaitForMatch(1, slice) && ServerMatched(slice)) return true;
       if (Clock::now() >= deadline) return false;
       if (check_) check_();
     }
@@ -204,6 +218,26 @@ class Client {
   static constexpr size_t kMaxPendingRequests = 64;
 
  private:
+  // The bound server's own endpoints are matched both ways (true when no
+  // server is bound). The binding can change without an event here, so it
+  // is read again at least every 50 ms.
+  bool ServerMatched(std::chrono::milliseconds slice) {
+    std::function<std::string()> server;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      server = server_;
+    }
+    if (!server) return true;
+    const auto poll = std::min(slice, std::chrono::milliseconds(50));
+    const std::string process = server();
+    const auto same = [&process](const std::string& peer) { return SameWriterProcess(process, peer); };
+    if (process.empty()) {
+      (void)requests_.WaitForPeer([](const std::string&) { return false; }, poll);  // wakes on any match change
+      return false;
+    }
+    return requests_.WaitForPeer(same, poll) && replies_.WaitForPeer(same, poll);
+  }
+
   // Takes every available reply into the per-request queues (mu_ held).
   void Drain() {
     Rep rep;
@@ -240,6 +274,7 @@ class Client {
   std::map<uint64_t, std::deque<Rep>> pending_;
   std::function<void()> check_;
   std::function<bool(const SampleInfo&)> trusted_;  // mu_
+  std::function<std::string()> server_;             // mu_: the bound server's process ("" = none yet)
   uint64_t forged_ = 0;                              // mu_
 };
 

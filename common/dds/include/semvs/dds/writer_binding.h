@@ -41,6 +41,8 @@ class WriterBinding {
   bool Accept(const SampleInfo& info);
   bool AcceptWriter(const std::string& writer_prefix);
 
+  // The hex GUID prefix of the bound writer ("" = none yet).
+  std::string Bound() const { return health_.BoundWriter(service_); }
   uint64_t ignored() const { return ignored_.load(); }
   uint64_t accepted() const { return accepted_.load(); }
   const std::string& service() const { return service_; }
