@@ -19,11 +19,19 @@
           <address>127.0.0.1</address>
         </interfaceWhiteList>
       </transport_descriptor>
-      <!-- Shared memory with segments well above a 4 MB frame (default 512 KiB loses 1 MB frames). -->
+      <!--
+        Shared memory with segments well above a 4 MB frame (default 512 KiB
+        loses 1 MB frames). The port health check waits 250 ms, not Fast
+        DDS's 1 s: a sender that opens again the port of a killed peer waits
+        that long for its dead listener, and with 1 s every peer of a killed
+        service went silent for a second, which the health monitors' 1 s
+        silent lease took for the loss of every service (docs/reliability.md).
+      -->
       <transport_descriptor>
         <transport_id>semvs_shm</transport_id>
         <type>SHM</type>
         <segment_size>33554432</segment_size>
+        <healthy_check_timeout_ms>250</healthy_check_timeout_ms>
         <maxInitialPeersRange>40</maxInitialPeersRange>
       </transport_descriptor>
       <!--
@@ -48,7 +56,16 @@
       </transport_descriptor>
     </transport_descriptors>
 
-    <!-- Default for the local demo, tests, CI and benchmarks: SHM + UDP on 127.0.0.1. -->
+    <!--
+      Default for the local demo, tests, CI and benchmarks: SHM + UDP on
+      127.0.0.1. The participant lease (10 s) is longer than a hang or a
+      network partition the services recover from without a restart (the
+      fault bench holds them 5 s): a participant dropped at its lease by one
+      side only is not rediscovered by Fast DDS 2.9 (the side that kept it
+      ignores the other's new acknowledgements), so the resumed service never
+      heard from its peers again. Loss is detected by the health monitors'
+      own 1 s silent lease (health.h), not by this lease.
+    -->
     <participant profile_name="semvs_loopback" is_default_profile="true">
       <rtps>
         <userTransports>
@@ -58,7 +75,7 @@
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
-            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseDuration><sec>10</sec></leaseDuration>
             <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
           </discovery_config>
           <initialPeersList>
@@ -77,7 +94,7 @@
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
-            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseDuration><sec>10</sec></leaseDuration>
             <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
           </discovery_config>
         </builtin>
@@ -93,7 +110,7 @@
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
-            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseDuration><sec>10</sec></leaseDuration>
             <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
           </discovery_config>
           <initialPeersList>
@@ -117,7 +134,7 @@
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
-            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseDuration><sec>10</sec></leaseDuration>
             <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
           </discovery_config>
         </builtin>

@@ -171,8 +171,8 @@ TEST(ManagedService, CleanStopOnSigtermAndDeathSeenByMonitor) {
   EXPECT_EQ(b.Stop(), 0) << b.Log();
 }
 
-// A service that hangs longer than its lease (SIGSTOP 5 s: liveliness and the
-// participant lease both expire) is seen gone, and after SIGCONT it is seen
+// A service that hangs longer than its health lease (SIGSTOP 5 s: the 1 s
+// silent lease expires, the 10 s participant lease does not) is seen gone, and after SIGCONT it is seen
 // healthy again by the same long-lived monitor within about one lease — no
 // restart of anything. (Issue 19: the monitor never marked it alive again.)
 TEST(ManagedService, HungServiceIsHealthyAgainAfterItResumes) {
@@ -183,7 +183,8 @@ TEST(ManagedService, HungServiceIsHealthyAgainAfterItResumes) {
   const auto t0 = dds::Clock::now();
   EXPECT_TRUE(t.health().WaitGone("echo", 10s));
   const double gone_s = std::chrono::duration<double>(dds::Clock::now() - t0).count();
-  // Hold it stopped past the participant lease (3 s), as a 5 s hang does.
+  // Hold it stopped 5 s, as the fault bench's hang does (within the 10 s
+  // participant lease: no side drops the other, see semvs_qos.xml).
   while (dds::Clock::now() - t0 < 5s) t.health().WaitForChange(100ms);
   ASSERT_EQ(::kill(a.pid(), SIGCONT), 0);
   const auto t1 = dds::Clock::now();

@@ -152,7 +152,7 @@ std::string Participant(const std::string& profile, const std::string& transport
   return "    <participant profile_name=\"" + profile + "\">\n      <rtps>\n        <userTransports><transport_id>" +
          transport + "</transport_id></userTransports>\n"
          "        <useBuiltinTransports>false</useBuiltinTransports>\n        <builtin>\n          <discovery_config>\n"
-         "            <leaseDuration><sec>3</sec></leaseDuration>\n"
+         "            <leaseDuration><sec>10</sec></leaseDuration>\n"
          "            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>\n          </discovery_config>\n"
          "          <initialPeersList>\n            <locator><udpv4><address>" + near_ip +
          "</address></udpv4></locator>\n            <locator><udpv4><address>" + far_ip +

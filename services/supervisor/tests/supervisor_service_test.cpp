@@ -31,11 +31,12 @@ TEST_F(SupervisorPipeline, RefusesToPositionWithoutTeachAndTeachesThenConverges)
   ExpectWithin(dds::FromMsg(pos->final_error()), 0.2, 5.0, 0.01);
 }
 
-// Disabled in the default run on 2026-12-15 (session 8): in the last full
-// suite the restarted servo was not seen healthy within 60 s (line 78), the
-// same open bug as the fault bench's "dfd not healthy within 60 s" after a
-// hang (docs/reliability.md). Run it with --gtest_also_run_disabled_tests.
-TEST_F(SupervisorPipeline, DISABLED_ServoKilledMidRunStopsTheStageAndNamesItThenRecovers) {
+// Disabled from session 8 until the cause of "the restarted servo not seen
+// healthy within 60 s" was found (2026-12-15: the SHM cleaner removed the
+// killed servo's port, which its peers still mapped; docs/reliability.md).
+// The restarted servo is not taught again: the supervisor sends it the
+// taught desired image itself at the next run.
+TEST_F(SupervisorPipeline, ServoKilledMidRunStopsTheStageAndNamesItThenRecovers) {
   StartPipeline(t_);
   if (HasFatalFailure()) return;
   SupClient c(t_.participant(), dds::topics::kSupervisorRequest);
@@ -77,19 +78,18 @@ TEST_F(SupervisorPipeline, DISABLED_ServoKilledMidRunStopsTheStageAndNamesItThen
   EXPECT_NE(fin.status().message().find("stage stopped in"), std::string::npos);
   std::printf("fault reply: %s\n", fin.status().message().c_str());
 
-  // Restart the servo: a new run (teach + position) succeeds.
+  // Restart the servo: a new run converges without a new teach (the
+  // supervisor gives the new servo the taught desired image).
   Process& again = t_.Start("servo");
   ASSERT_TRUE(t_.WaitHealthy("servo", 60s)) << again.Log();
-  req.kind(msg::SUP_TEACH);
-  req.move_to_start(false);
-  auto taught = RunToEnd(c, req, 180s);
-  ASSERT_TRUE(taught.ok()) << taught.status().ToString();
   req.kind(msg::SUP_POSITION);
   req.move_to_start(true);
   req.start_offset(dds::ToMsg(Pose6{2, 1, 10, 0, 0, 0.5 * kDegToRad}));
   auto pos = RunToEnd(c, req, 300s);
   ASSERT_TRUE(pos.ok()) << pos.status().ToString();
   EXPECT_TRUE(pos->converged()) << pos->status().message();
+  const std::string sup_log = t_.Find("supervisor")->Log();
+  EXPECT_NE(sup_log.find("its desired image was sent again"), std::string::npos) << sup_log;
 }
 
 }  // namespace

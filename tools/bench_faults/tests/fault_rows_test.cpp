@@ -79,13 +79,10 @@ void ExpectNamedHaltedRecovered(const FaultRow& row) {
   EXPECT_TRUE(row.recovered) << row.recovery;
 }
 
-// Disabled in the default run: a restarted service was sometimes not seen
-// healthy again (1 of 3 at load 13-16, once at load ~3, before the silent
-// lease); on 2026-12-15 with the silent lease and the supervisor's re-grab
-// (output_wait_s) it passed 4 of 5 at load 3-7, the fifth ending "no dfd
-// estimate for frame 187" after every re-grab (cause not found: its logs were
-// overwritten by the next run). Run it with --gtest_also_run_disabled_tests.
-TEST(FaultRows, DISABLED_KilledDfdMidRunIsNamedTheStageHaltsAndARestartRecovers) {
+// Disabled until 2026-12-15 (4 of 5: "no dfd estimate" after every re-grab):
+// a restarted service's peers could not reach it when the SHM cleaner had
+// removed the port they still mapped (docs/reliability.md), fixed then.
+TEST(FaultRows, KilledDfdMidRunIsNamedTheStageHaltsAndARestartRecovers) {
   Rig rig(Options());
   StartAndTeach(rig);
   if (HasFatalFailure()) return;

@@ -155,7 +155,17 @@ Status Prepare(Loop& l) {
   if (Status s = l.io.SetServoCoarse(false); !s.ok()) return s;
   if (!l.o.start_offset) return Status::Ok();
   l.io.Publish({"move-to-start", 0, nullptr, "moving to the start offset"});
-  auto p = l.io.MoveRelative(*l.o.start_offset);
+  // The offset is from the goal (the stage readback at the teach), wherever
+  // the stage is now: after a run that ended away from the goal (a fault, a
+  // limit) a move by the offset from there would start further off each
+  // time. Without a goal pose: from here.
+  Pose6 delta = *l.o.start_offset;
+  if (l.teach.goal_pose) {
+    auto now = l.io.StagePose();
+    if (!now.ok()) return now.status();
+    delta = Pose6::FromVector(l.teach.goal_pose->AsVector() + l.o.start_offset->AsVector() - now->AsVector());
+  }
+  auto p = l.io.MoveRelative(delta);
   if (!p.ok()) return p.status();
   l.settled = *p;
   return Status::Ok();

@@ -33,7 +33,7 @@ namespace semvs::dds {
 // liveliness lease of the health QoS profile, both ends) as lost: a dead,
 // stopped or cut-off process is seen lost 0.75-1 s after the fault by every
 // monitor. Fast DDS 2.9's own liveliness change came only at the participant
-// lease (3 s) in a domain of several participants (AUTOMATIC: every writer a
+// lease (3 s then, 10 s now) in a domain of several participants (AUTOMATIC: every writer a
 // reader knows is renewed whenever any participant asserts — eProsima/Fast-DDS
 // #4373; MANUAL_BY_TOPIC measured no better here), so it is not relied upon.
 class HealthPublisher {
