@@ -57,8 +57,19 @@
     </transport_descriptors>
 
     <!--
-      Default for the local demo, tests, CI and benchmarks: SHM + UDP on
-      127.0.0.1. The participant lease (10 s) is longer than a hang or a
+      Default for the local demo, tests, CI and benchmarks: UDP on 127.0.0.1.
+      No SHM transport since 2026-12-15: Fast DDS 2.9's shared-memory ports
+      did not survive the faults the services must survive. A restarted
+      service that took a killed one's port number never heard from peers
+      that had that port open; a peer sending to a hung (SIGSTOPped) service
+      regenerated its port over and over, waiting out the port health check
+      each time, until its own health went silent (fault bench, imaging hang:
+      "required service 'servo' disappeared"). UDP on loopback has neither
+      and costs little for commands, states and copied frames; frames on one
+      host still go zero-copy (data sharing, semvs_zero_copy below) when
+      SEMVS_FRAME_TRANSPORT / --frame-transport allow it. The transport
+      benchmark's SHM rows keep their own profile (semvs_shm_only).
+      The participant lease (10 s) is longer than a hang or a
       network partition the services recover from without a restart (the
       fault bench holds them 5 s): a participant dropped at its lease by one
       side only is not rediscovered by Fast DDS 2.9 (the side that kept it
@@ -69,7 +80,6 @@
     <participant profile_name="semvs_loopback" is_default_profile="true">
       <rtps>
         <userTransports>
-          <transport_id>semvs_shm</transport_id>
           <transport_id>semvs_udp_loopback</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>

@@ -226,9 +226,10 @@ std::set<std::string> FastDdsShmLocks() {
 // kill -9 leaves a service's SHM segments behind; the next service to start
 // removes them (the owner's lock is free), and nothing of a live process.
 TEST(ManagedService, StaleShmOfAKilledServiceIsRemovedAtTheNextStart) {
-  ServiceTest t;
+  // Shared memory only: the default profile is UDP (semvs_qos.xml).
+  ServiceTest t("semvs_shm_only");
   const auto before = FastDdsShmLocks();
-  Process& a = t.Start("echo");
+  Process& a = t.Start("echo", {"--profile", "semvs_shm_only"});
   ASSERT_TRUE(t.WaitHealthy("echo")) << a.Log();
   std::set<std::string> its;
   for (const auto& n : FastDdsShmLocks())
@@ -248,7 +249,7 @@ TEST(ManagedService, StaleShmOfAKilledServiceIsRemovedAtTheNextStart) {
            std::filesystem::file_time_type::clock::now() - std::filesystem::last_write_time(p, ec) < 1200ms)
       t.health().WaitForChange(50ms);
   }
-  Process& b = t.Start("echo");
+  Process& b = t.Start("echo", {"--profile", "semvs_shm_only"});
   ASSERT_TRUE(t.WaitHealthy("echo")) << b.Log();
   const auto now = FastDdsShmLocks();
   for (const auto& n : its) {

@@ -81,13 +81,16 @@ ShmCleanReport CleanStaleFastDdsShm(const std::string& dir, double min_age_s) {
     const std::string name = e.path().filename().string();
     if (std::regex_match(name, kSegmentLock) || std::regex_match(name, kPortLock)) locks.push_back(e.path());
   }
-  // A dead process's port that a live process still maps stays: that peer
-  // keeps the port open to send to it, and a restarted service very often
-  // takes the same port number again. Fast DDS finds the old port dead when
-  // the new owner opens it and marks it so that its senders open the new
-  // one; removed here first, the new owner made a fresh file, the old one
-  // was never marked, and the peers kept pushing into the unlinked old port:
-  // the restarted service never heard from them (never healthy again).
+  // A dead process's port that a live process still maps loses only its
+  // lock files; its segment stays. The peers keep that port open to send to
+  // the dead process, and a restarted service very often takes the same port
+  // number again. Fast DDS 2.9 marks the old port dead (so that its senders
+  // open the new one) only when the new owner finds the segment without a
+  // lock file and the old listeners fail its health check; with a stale
+  // unlocked `_el` it resets the port as a "zombie" without marking it, and
+  // with no segment it just makes a new one — both leave the peers pushing
+  // into the old port forever: the restarted service never heard from them
+  // (never seen healthy, its grabs never answered).
   std::optional<std::optional<std::set<std::string>>> mapped_cache;
   const auto mapped_by_anyone = [&](const fs::path& p) {
     if (!mapped_cache) mapped_cache = MappedFilesUnder(dir);
@@ -103,16 +106,30 @@ ShmCleanReport CleanStaleFastDdsShm(const std::string& dir, double min_age_s) {
     const std::string name = lock.filename().string();
     const fs::path data = lock.parent_path() / name.substr(0, name.size() - 3);
     const bool port = name.rfind("fastrtps_port", 0) == 0;
+    const fs::path shared_lock = lock.parent_path() / (data.filename().string() + "_sl");
     if (port && mapped_by_anyone(data)) {
-      ++report.in_use;
+      Remove(lock, &report);
+      Remove(shared_lock, &report);
       continue;
     }
     Remove(data, &report);
     Remove(lock, &report);
     if (port) {
-      Remove(lock.parent_path() / (data.filename().string() + "_sl"), &report);
+      Remove(shared_lock, &report);
       Remove(lock.parent_path() / ("sem." + data.filename().string() + "_mutex"), &report);
     }
+  }
+  // Ports left without lock files (above, or by older cleaners) that nobody
+  // maps any more go too.
+  static const std::regex kPort("^fastrtps_port[0-9]{1,5}$");
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const fs::path p = e.path();
+    const std::string name = p.filename().string();
+    if (!std::regex_match(name, kPort) || fs::exists(p.string() + "_el") || fs::exists(p.string() + "_sl") ||
+        !OlderThan(p, min_age_s) || mapped_by_anyone(p))
+      continue;
+    Remove(p, &report);
+    Remove(p.parent_path() / ("sem." + name + "_mutex"), &report);
   }
   // Data-sharing segments (zero-copy frames, one per writer) have no lock
   // file: a segment no process maps any more, and older than min_age_s, is a

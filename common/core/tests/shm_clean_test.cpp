@@ -102,13 +102,19 @@ TEST_F(ShmClean, RemovesDataSharingSegmentsNoProcessMaps) {
   EXPECT_EQ(r.in_use, 2);
 }
 
-// A dead process's port that a live peer still maps stays for Fast DDS to
-// retire when a new owner opens it (see shm_clean.h); unmapped, it goes.
-TEST_F(ShmClean, AnUnlockedPortAPeerStillMapsIsKept) {
+// A dead process's port that a live peer still maps keeps its segment (and
+// mutex) but loses its lock files, for Fast DDS to retire when a new owner
+// opens it (see shm_clean.h); unmapped, it goes whole, and so does a
+// lock-less port nobody maps.
+TEST_F(ShmClean, AnUnlockedPortAPeerStillMapsKeepsItsSegmentForFastDdsToRetire) {
   const fs::path mapped = Touch("fastrtps_port7420", 60);
   Touch("fastrtps_port7420_el", 60);
+  Touch("fastrtps_port7420_sl", 60);
+  Touch("sem.fastrtps_port7420_mutex", 60);
   Touch("fastrtps_port7421", 60);
   Touch("fastrtps_port7421_el", 60);
+  Touch("fastrtps_port7422", 60);  // an older cleaner's leftover: no lock file, nobody maps it
+  Touch("sem.fastrtps_port7422_mutex", 60);
   const int fd = ::open(mapped.c_str(), O_RDONLY);
   ASSERT_GE(fd, 0);
   void* map = ::mmap(nullptr, 1, PROT_READ, MAP_SHARED, fd, 0);
@@ -117,10 +123,14 @@ TEST_F(ShmClean, AnUnlockedPortAPeerStillMapsIsKept) {
   const ShmCleanReport r = CleanStaleFastDdsShm(dir_.string(), 1.0);
   ::munmap(map, 1);
   EXPECT_TRUE(Exists("fastrtps_port7420"));
-  EXPECT_TRUE(Exists("fastrtps_port7420_el"));
+  EXPECT_TRUE(Exists("sem.fastrtps_port7420_mutex"));
+  EXPECT_FALSE(Exists("fastrtps_port7420_el"));
+  EXPECT_FALSE(Exists("fastrtps_port7420_sl"));
   EXPECT_FALSE(Exists("fastrtps_port7421"));
   EXPECT_FALSE(Exists("fastrtps_port7421_el"));
-  EXPECT_EQ(r.in_use, 1);
+  EXPECT_FALSE(Exists("fastrtps_port7422"));
+  EXPECT_FALSE(Exists("sem.fastrtps_port7422_mutex"));
+  EXPECT_EQ(r.in_use, 0);
 }
 
 TEST_F(ShmClean, MissingDirectoryIsNotAnError) {

@@ -334,6 +334,11 @@ class PlainReader {
   bool WaitForMatch(int at_least, std::chrono::milliseconds timeout) const {
     return matches_.WaitFor(at_least, timeout);
   }
+  // A writer of the process `process` (hex GUID prefix) is matched.
+  bool MatchedFrom(const std::string& process) const {
+    return matches_.WaitForPeer([&](const std::string& peer) { return SameWriterProcess(process, peer); },
+                                std::chrono::milliseconds(0));
+  }
   fdds::StatusCondition& condition() { return reader_->get_statuscondition(); }
   fdds::DataReader* raw() { return reader_; }
   const std::string& topic() const { return topic_; }
@@ -343,7 +348,7 @@ class PlainReader {
     PlainReader* owner = nullptr;
     std::function<void()> on_data;
     void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) override {
-      owner->matches_.Set(s.current_count);
+      owner->matches_.Update(s.current_count, s.current_count_change, s.last_publication_handle);
     }
     void on_data_available(fdds::DataReader*) override {
       if (on_data) on_data();
@@ -423,6 +428,9 @@ struct FrameInput::Plain {
     l.reset();
   }
   int matched() const { return s->matched() + m->matched() + l->matched(); }
+  bool MatchedFrom(const std::string& process) const {
+    return s->MatchedFrom(process) || m->MatchedFrom(process) || l->MatchedFrom(process);
+  }
   PathTimes path;  // guarded by FrameInput::mu_
   Participant local;
   std::unique_ptr<PlainReader<msg::FrameS>> s;
@@ -523,13 +531,27 @@ void FrameInput::MakeCopyReader() {
 void FrameInput::WatchFallback() {
   dispatcher_.Every(
       kFallbackCheck,
-      [this, alive = std::weak_ptr<bool>(alive_)] {
+      [this, alive = std::weak_ptr<bool>(alive_), last_bound = std::string()]() mutable {
         if (alive.expired()) return;
         std::lock_guard<std::recursive_mutex> lock(mu_);
-        if (copy_ || plain_->matched() > 0) return;
+        // With a binding: the copying path is back whenever the bound writer
+        // changes (the imaging side restarted), and while the bound
+        // process's zero-copy writer is not matched. A killed writer stays
+        // matched until its participant lease runs out (10 s), and Fast DDS
+        // 2.9 delivered no frame in place from the new writer meanwhile
+        // (fault bench, imaging kill, frames auto): the copying path carries
+        // them until the zero-copy path has caught up again (SeenBefore).
+        const std::string bound = binding_ ? binding_->Bound() : std::string();
+        const bool rebound = !bound.empty() && !last_bound.empty() && bound != last_bound;
+        if (!bound.empty()) last_bound = bound;
+        if (copy_) return;
+        if (!rebound && (bound.empty() ? plain_->matched() > 0 : plain_->MatchedFrom(bound))) return;
         MakeCopyReader();
         ++stats_.copy_reader_restores;
-        spdlog::info("frames: no zero-copy writer matched any more, back on the copying topic");
+        spdlog::info(rebound ? "frames: the writer is a new process (" + bound + "), back on the copying topic"
+                     : plain_->matched() == 0 ? std::string("frames: no zero-copy writer matched any more, back on the copying topic")
+                                              : "frames: no zero-copy writer of the bound process " + bound +
+                                                    " matched, back on the copying topic");
       },
       "frame fallback");
 }

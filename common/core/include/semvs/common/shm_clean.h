@@ -8,9 +8,11 @@
 // `fastdds shm clean`. Files of live processes are never touched, and files
 // younger than `min_age_s` are left alone so a process that is creating a
 // segment at this very moment (file made, lock not yet taken) keeps it.
-// A dead process's port that a live process still maps is kept: Fast DDS
-// retires it when a new owner takes the same port number (its peers then
-// open the new port), which it cannot do once the file is gone.
+// A dead process's port that a live process still maps loses only its lock
+// files: Fast DDS retires it when a new owner takes the same port number and
+// its health check fails (its peers then open the new port), which it does
+// only for a segment with no lock file (shm_clean.cpp). Lock-less ports
+// nobody maps any more are removed.
 // Data-sharing segments `fast_datasharing_<guid>` (one per zero-copy writer)
 // have no lock file: one that no process maps (/proc/<pid>/maps) is a dead
 // writer's. That needs every process that may map it visible in /proc (one
