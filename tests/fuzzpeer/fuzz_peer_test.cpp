@@ -130,7 +130,13 @@ void ExpectPipelineAlive(ServiceTest& t, const std::string& when) {
 }
 
 // Disabled in the default run: the teach request got no reply within 20 s in 3
-// of 7 runs (session 7; cause not found, see docs/reliability.md "DDS fuzz peer").
+// of 7 runs (session 7). The lost replies were the command readers' keep-last
+// 10 (fixed in session 8). Run again on 2026-12-15 (session 9), 2 of 2 failed
+// differently: "refused: busy: a run is in progress" — the peer's random but
+// valid SupervisorRequests start runs of their own (without DDS-Security any
+// participant may command the supervisor), so the test's teach is refused.
+// The supervisor is right; the test must wait out or abort the peer's runs,
+// or keep the peer off the supervisor's request topic (docs/reliability.md).
 TEST(FuzzPeer, DISABLED_PositioningSurvivesRandomAndMalformedSamplesOnEveryTopic) {
   ServiceTest t;
   for (const char* s : {"stage", "imaging", "dfd", "servo"}) {

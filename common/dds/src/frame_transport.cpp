@@ -38,6 +38,7 @@ ParticipantOptions LocalOptions(uint32_t domain_id, const std::string& name) {
   o.domain_id = domain_id;
   o.profile = "semvs_zero_copy";
   o.name = name + "-zc";
+  o.client_lease_s = 0;  // the profile's lease, like its service (participant.h)
   return o;
 }
 

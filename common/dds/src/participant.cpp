@@ -53,6 +53,10 @@ bool ParticipantOptions::IsValid(std::string* why) const {
     if (why) *why = "participant profile must not be empty";
     return false;
   }
+  if (!(client_lease_s == 0 || (client_lease_s >= 1 && client_lease_s <= 3600))) {
+    if (why) *why = "client lease must be 0 (the profile's) or in [1, 3600] s, got " + std::to_string(client_lease_s);
+    return false;
+  }
   if (!security_dir.empty() && identity.empty()) {
     if (why) *why = "a secured participant needs an identity (--identity / $SEMVS_IDENTITY)";
     return false;
@@ -175,6 +179,15 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   SEMVS_THROW_UNLESS(factory->get_participant_qos_from_profile(options.profile, qos) == ReturnCode_t::RETCODE_OK,
                      "unknown participant profile '" << options.profile << "' in " << QosFilePath());
   qos.name(options.name);
+  if (options.client_lease_s > 0) {
+    auto& d = qos.wire_protocol().builtin.discovery_config;
+    const eprosima::fastrtps::Duration_t lease(options.client_lease_s);
+    if (d.leaseDuration > lease) {
+      d.leaseDuration = lease;
+      const eprosima::fastrtps::Duration_t third(options.client_lease_s / 3);
+      if (d.leaseDuration_announcementperiod > third) d.leaseDuration_announcementperiod = third;
+    }
+  }
   if (!options.security_dir.empty()) AddSecurity(options, &qos);
   discovery_.owner = this;
   participant_ = factory->create_participant(options.domain_id, qos, &discovery_, fdds::StatusMask::none());

@@ -207,6 +207,7 @@ int ServiceMain(int argc, char** argv, const std::string& name, const std::strin
     popts.domain_id = domain >= 0 ? static_cast<uint32_t>(domain) : DefaultDomainId();
     popts.profile = profile;
     popts.name = "semvs-" + name;
+    popts.client_lease_s = 0;  // a service keeps the profile's lease (participant.h)
     popts.security_dir = security_dir;
     popts.identity = identity;
     Result<FrameTransport> t = ParseFrameTransport(frame_transport);

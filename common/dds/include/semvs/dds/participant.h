@@ -55,6 +55,13 @@ struct ParticipantOptions {
   // Any profile works secured; "" leaves security off.
   std::string security_dir = DefaultSecurityDir();
   std::string identity = DefaultIdentity();
+  // The participant lease this participant announces, at most (s); 0 keeps
+  // the profile's. Services (ServiceMain) and the zero-copy participants keep
+  // the profile's 10 s, longer than a hang they recover from; everything else
+  // — CLIs, tools, the console, tests — is a client that announces 3 s, so
+  // the stage unmatches a dead client commander within 3 s even when Fast
+  // DDS 2.9 misses its writer's liveliness loss (several command writers).
+  double client_lease_s = 3.0;
 
   bool IsValid(std::string* why) const;
 };
